@@ -1,0 +1,2 @@
+//! Motion-capture I/O: BVH and C3D readers, a BVH writer, rotations and exponential maps.
+#![warn(missing_docs)]

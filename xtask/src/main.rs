@@ -1,0 +1,4 @@
+//! `cargo xtask <command>`.
+fn main() {
+    println!("xtask: nothing yet");
+}

@@ -1,4 +1,41 @@
-//! `cargo xtask <command>`.
-fn main() {
-    println!("xtask: nothing yet");
+//! `cargo xtask <command>`: project tasks.
+//!
+//! - `cargo xtask check`: `cargo fmt --all -- --check`, `cargo clippy --workspace --all-targets
+//!   -- -D warnings`, `cargo test --workspace`, stopping at the first failure.
+//! - `cargo xtask paper [toy|walking|treadmill|sync|page|all] [--out DIR]`: regenerates the
+//!   paper's figures and experiments (default folder `target/paper/`).
+
+mod check;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The workspace root (the parent of this crate's manifest directory).
+pub fn workspace_root() -> PathBuf {
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    here.parent().map(PathBuf::from).unwrap_or(here)
+}
+
+const USAGE: &str = "usage: cargo xtask <command>
+  check                               fmt --check, clippy -D warnings, tests (stops at first failure)
+  paper [STAGE...] [--out DIR]        reproduce the paper into DIR (default target/paper/)
+        stages: toy walking treadmill sync page all (default: all)";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("check") if args.len() == 1 => check::run(),
+        Some("help" | "--help" | "-h") | None => {
+            println!("{USAGE}");
+            Ok(())
+        }
+        Some(other) => Err(format!("unknown command `{other}`\n{USAGE}")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("xtask: {message}");
+            ExitCode::FAILURE
+        }
+    }
 }

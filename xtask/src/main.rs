@@ -6,6 +6,10 @@
 //!   paper's figures and experiments (default folder `target/paper/`).
 
 mod check;
+mod csv;
+mod plot;
+mod report;
+mod timer;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

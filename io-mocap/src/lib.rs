@@ -1,2 +1,4 @@
 //! Motion-capture I/O: BVH and C3D readers, a BVH writer, rotations and exponential maps.
 #![warn(missing_docs)]
+
+pub mod rotation;

@@ -25,10 +25,10 @@
 //! let cg = minimize(&mut rosenbrock, &x0, &MinimizeOptions::from_length(200), &mut ())?;
 //! assert!(cg.value < 1e-10);
 //!
-//! let opts = ScgOptions { max_iterations: 1000, tol_x: 1e-10, tol_f: 1e-14 };
-//! let sc = scg(&mut rosenbrock, &x0, &opts, &mut ())?;
+//! let sc = scg(&mut rosenbrock, &x0, &ScgOptions::default(), &mut ())?;
 //! assert!(sc.value < 1e-10 && (sc.x[0] - 1.0).abs() < 1e-4);
 //! assert_eq!(sc.stop, StopReason::Converged);
+//! assert!(sc.value <= cg.trace[0] && sc.evaluations < 200);
 //! # Ok::<(), optim::OptimError>(())
 //! ```
 #![warn(missing_docs)]

@@ -5,20 +5,9 @@
 //! - `cargo xtask paper [toy|walking|treadmill|sync|page|all] [--out DIR]`: regenerates the
 //!   paper's figures and experiments (default folder `target/paper/`).
 
-mod check;
-mod csv;
-mod plot;
-mod report;
-mod timer;
-
-use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// The workspace root (the parent of this crate's manifest directory).
-pub fn workspace_root() -> PathBuf {
-    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    here.parent().map(PathBuf::from).unwrap_or(here)
-}
+use xtask::check;
 
 const USAGE: &str = "usage: cargo xtask <command>
   check                               fmt --check, clippy -D warnings, tests (stops at first failure)

@@ -1,4 +1,5 @@
 //! Motion-capture I/O: BVH and C3D readers, a BVH writer, rotations and exponential maps.
 #![warn(missing_docs)]
 
+pub mod c3d;
 pub mod rotation;

@@ -59,4 +59,26 @@ pub enum KernelError {
         /// What is wrong.
         reason: String,
     },
+    /// An input value that is NaN or infinite.
+    #[error("kernel `{kernel}`: input {what} has a non-finite value at row {row}, column {col}")]
+    NonFiniteInput {
+        /// Kernel name.
+        kernel: &'static str,
+        /// Which input (`"x"`, `"a"` or `"b"`).
+        what: &'static str,
+        /// Row of the value.
+        row: usize,
+        /// Column of the value.
+        col: usize,
+    },
+    /// A flat parameter index past the end of the parameter vector.
+    #[error("kernel `{kernel}`: parameter index {index} out of range (the kernel has {n_params})")]
+    ParamIndex {
+        /// Kernel name.
+        kernel: &'static str,
+        /// The index given.
+        index: usize,
+        /// Number of hyperparameters.
+        n_params: usize,
+    },
 }

@@ -1,0 +1,164 @@
+//! The internal evaluation contract shared by every kernel node.
+//!
+//! The public [`crate::Kernel`] methods overwrite their outputs and check
+//! everything; the internal methods *accumulate* a scaled contribution
+//! (`out += alpha * K`), which lets [`crate::Sum`] and [`crate::Scale`] combine
+//! their parts without N×N temporaries. Back-propagation takes the same scale
+//! `alpha` (the effective dL/dK is `alpha * dl_dk`) and returns the inner
+//! product `<alpha * dl_dk, K>`, which is exactly the gradient with respect to
+//! the log of any multiplicative factor in front of the node (used by
+//! [`crate::Scale`]).
+
+use faer::{MatMut, MatRef};
+
+use crate::KernelError;
+
+/// Node-level evaluation, implemented by every kernel type in the crate.
+pub(crate) trait Eval {
+    /// Short name for messages.
+    fn name(&self) -> &'static str;
+    /// Columns needed (see [`crate::Kernel::input_dim`]).
+    fn input_dim(&self) -> Option<usize>;
+    /// Number of flat hyperparameters.
+    fn n_params(&self) -> usize;
+    /// Writes the flat hyperparameters (length checked by the caller).
+    fn params_into(&self, out: &mut [f64]);
+    /// Reads the flat hyperparameters (length and finiteness checked by the caller).
+    fn load_params(&mut self, params: &[f64]);
+    /// Appends prefixed parameter names.
+    fn param_names_into(&self, prefix: &str, out: &mut Vec<String>);
+    /// Appends the fixed flags.
+    fn fixed_mask_into(&self, out: &mut Vec<bool>);
+    /// Marks flat parameter `index` (checked by the caller to be `< n_params`).
+    fn mark_fixed(&mut self, index: usize, fixed: bool);
+    /// Marks every parameter.
+    fn mark_all(&mut self, fixed: bool);
+    /// Structural checks (lengths, non-empty lists) without looking at values.
+    fn check_structure(&self) -> Result<(), KernelError>;
+    /// The first non-finite flat parameter, as (flat index, owning kernel name).
+    fn first_non_finite(&self) -> Option<(usize, &'static str)>;
+
+    /// `out += alpha * k(x, x)` (N×N).
+    fn add_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError>;
+    /// `out += alpha * k(a, b)` (Na×Nb).
+    fn add_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError>;
+    /// `out[i] += alpha * k(x_i, x_i)`.
+    fn add_diag(&self, x: MatRef<'_, f64>, alpha: f64, out: &mut [f64]) -> Result<(), KernelError>;
+    /// Adds dL/dθ and dL/dX for L depending on K = k(X, X) through
+    /// dL/dK = `alpha * g`; returns `<alpha * g, K>`.
+    fn backprop_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError>;
+    /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA only.
+    fn backprop_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        da: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError>;
+}
+
+/// Checks that `a` and `b` have the same width (a cross matrix compares rows).
+pub(crate) fn same_width(
+    kernel: &'static str,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+) -> Result<(), KernelError> {
+    if a.ncols() == b.ncols() {
+        Ok(())
+    } else {
+        Err(KernelError::InputDim {
+            kernel,
+            expected: a.ncols(),
+            got: b.ncols(),
+        })
+    }
+}
+
+/// Checks an exact column count (ARD kernels read exactly their number of columns).
+pub(crate) fn exact_width(
+    kernel: &'static str,
+    x: MatRef<'_, f64>,
+    expected: usize,
+) -> Result<(), KernelError> {
+    if x.ncols() == expected {
+        Ok(())
+    } else {
+        Err(KernelError::InputDim {
+            kernel,
+            expected,
+            got: x.ncols(),
+        })
+    }
+}
+
+/// Copies the rows of `x` into a row-major buffer, column `d` multiplied by
+/// `scale[d]` (or `scale[0]` for every column when `scale` has length 1).
+///
+/// This is the one O(N·D) scratch a base kernel allocates per call; it makes
+/// the O(N²·D) pair loops read contiguous memory.
+pub(crate) fn scaled_rows(x: MatRef<'_, f64>, scale: &[f64]) -> Vec<f64> {
+    let (n, d) = (x.nrows(), x.ncols());
+    let mut z = vec![0.0; n * d];
+    for c in 0..d {
+        let s = if scale.len() == 1 { scale[0] } else { scale[c] };
+        for i in 0..n {
+            z[i * d + c] = x[(i, c)] * s;
+        }
+    }
+    z
+}
+
+/// Adds a row-major N×D buffer into `dx`.
+pub(crate) fn add_rows_into(rows: &[f64], mut dx: MatMut<'_, f64>) {
+    let (n, d) = (dx.nrows(), dx.ncols());
+    for c in 0..d {
+        for i in 0..n {
+            dx[(i, c)] += rows[i * d + c];
+        }
+    }
+}
+
+/// Checks a flat slice of values for the first non-finite entry.
+pub(crate) fn first_non_finite_in(values: &[f64]) -> Option<usize> {
+    values.iter().position(|v| !v.is_finite())
+}
+
+/// Checks that a fixed-flag vector matches the parameter count.
+pub(crate) fn check_fixed_len(
+    kernel: &'static str,
+    fixed: &[bool],
+    n_params: usize,
+) -> Result<(), KernelError> {
+    if fixed.len() == n_params {
+        Ok(())
+    } else {
+        Err(KernelError::Invalid {
+            kernel,
+            reason: format!(
+                "fixed mask has {} entries but the kernel has {} hyperparameters",
+                fixed.len(),
+                n_params
+            ),
+        })
+    }
+}

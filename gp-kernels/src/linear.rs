@@ -1,0 +1,249 @@
+//! The linear kernel k(x, x') = Σ_d v_d x_d x'_d.
+//!
+//! Gram K = X V Xᵀ with V = diag(v), computed with faer's matmul. For dL/dK = G:
+//! ∂L/∂ln v_d = v_d x_dᵀ G x_d and ∂L/∂X = (G + Gᵀ) X V.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+use serde::{Deserialize, Serialize};
+
+use crate::KernelError;
+use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
+
+/// Linear kernel Σ_d v_d x_d x'_d, with one variance for all columns or one per column (ARD).
+///
+/// Flat parameters: `[ln v]` or `[ln v_1, …, ln v_D]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Linear {
+    log_variances: Vec<f64>,
+    ard: bool,
+    fixed: Vec<bool>,
+}
+
+const NAME: &str = "linear";
+
+impl Linear {
+    /// One variance v for every column (natural units).
+    pub fn isotropic(variance: f64) -> Self {
+        Self {
+            log_variances: vec![variance.ln()],
+            ard: false,
+            fixed: vec![false],
+        }
+    }
+
+    /// One variance per column.
+    ///
+    /// # Errors
+    /// [`KernelError::Invalid`] on an empty slice.
+    pub fn ard(variances: &[f64]) -> Result<Self, KernelError> {
+        if variances.is_empty() {
+            return Err(KernelError::Invalid {
+                kernel: NAME,
+                reason: "ARD needs at least one variance".into(),
+            });
+        }
+        Ok(Self {
+            log_variances: variances.iter().map(|v| v.ln()).collect(),
+            ard: true,
+            fixed: vec![false; variances.len()],
+        })
+    }
+
+    /// The variances (one entry when isotropic).
+    pub fn variances(&self) -> Vec<f64> {
+        self.log_variances.iter().map(|v| v.exp()).collect()
+    }
+
+    fn check_input(&self, x: MatRef<'_, f64>) -> Result<(), KernelError> {
+        if self.ard {
+            exact_width(NAME, x, self.log_variances.len())
+        } else {
+            Ok(())
+        }
+    }
+
+    /// X V as a new N×D matrix.
+    fn scaled(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let v: Vec<f64> = self.variances();
+        Mat::from_fn(x.nrows(), x.ncols(), |i, c| {
+            x[(i, c)] * if self.ard { v[c] } else { v[0] }
+        })
+    }
+
+    /// Adds the per-column gradient `sum_i x_ic m_ic * half` into dtheta; returns the total.
+    fn add_variance_grads(
+        &self,
+        x: MatRef<'_, f64>,
+        m: MatRef<'_, f64>,
+        factor: f64,
+        dtheta: &mut [f64],
+    ) -> f64 {
+        let mut total = 0.0;
+        for c in 0..x.ncols() {
+            let mut s = 0.0;
+            for i in 0..x.nrows() {
+                s += x[(i, c)] * m[(i, c)];
+            }
+            let s = s * factor;
+            total += s;
+            if self.ard {
+                dtheta[c] += s;
+            }
+        }
+        if !self.ard {
+            dtheta[0] += total;
+        }
+        total
+    }
+}
+
+impl Eval for Linear {
+    fn name(&self) -> &'static str {
+        NAME
+    }
+
+    fn input_dim(&self) -> Option<usize> {
+        self.ard.then_some(self.log_variances.len())
+    }
+
+    fn n_params(&self) -> usize {
+        self.log_variances.len()
+    }
+
+    fn params_into(&self, out: &mut [f64]) {
+        out.copy_from_slice(&self.log_variances);
+    }
+
+    fn load_params(&mut self, params: &[f64]) {
+        self.log_variances.copy_from_slice(params);
+    }
+
+    fn param_names_into(&self, prefix: &str, out: &mut Vec<String>) {
+        if self.ard {
+            for d in 0..self.log_variances.len() {
+                out.push(format!("{prefix}{NAME}.variance[{d}]"));
+            }
+        } else {
+            out.push(format!("{prefix}{NAME}.variance"));
+        }
+    }
+
+    fn fixed_mask_into(&self, out: &mut Vec<bool>) {
+        out.extend((0..self.n_params()).map(|i| self.fixed.get(i).copied().unwrap_or(false)));
+    }
+
+    fn mark_fixed(&mut self, index: usize, fixed: bool) {
+        self.fixed.resize(self.n_params(), false);
+        self.fixed[index] = fixed;
+    }
+
+    fn mark_all(&mut self, fixed: bool) {
+        self.fixed = vec![fixed; self.n_params()];
+    }
+
+    fn check_structure(&self) -> Result<(), KernelError> {
+        if self.log_variances.is_empty() || (!self.ard && self.log_variances.len() != 1) {
+            return Err(KernelError::Invalid {
+                kernel: NAME,
+                reason: format!(
+                    "{} variances for an {} kernel",
+                    self.log_variances.len(),
+                    if self.ard { "ARD" } else { "isotropic" }
+                ),
+            });
+        }
+        check_fixed_len(NAME, &self.fixed, self.n_params())
+    }
+
+    fn first_non_finite(&self) -> Option<(usize, &'static str)> {
+        first_non_finite_in(&self.log_variances).map(|i| (i, NAME))
+    }
+
+    fn add_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.add_cross(x, x, alpha, out)
+    }
+
+    fn add_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.check_input(a)?;
+        same_width(NAME, a, b)?;
+        let av = self.scaled(a);
+        matmul(out, Accum::Add, av.as_ref(), b.transpose(), alpha, Par::Seq);
+        Ok(())
+    }
+
+    fn add_diag(&self, x: MatRef<'_, f64>, alpha: f64, out: &mut [f64]) -> Result<(), KernelError> {
+        self.check_input(x)?;
+        let v = self.variances();
+        for c in 0..x.ncols() {
+            let vc = alpha * if self.ard { v[c] } else { v[0] };
+            for (i, o) in out.iter_mut().enumerate() {
+                *o += vc * x[(i, c)] * x[(i, c)];
+            }
+        }
+        Ok(())
+    }
+
+    fn backprop_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        let xv = self.scaled(x);
+        // m = α (G + Gᵀ) X V = dL/dX.
+        let mut m = Mat::<f64>::zeros(x.nrows(), x.ncols());
+        matmul(m.as_mut(), Accum::Add, g, xv.as_ref(), alpha, Par::Seq);
+        matmul(
+            m.as_mut(),
+            Accum::Add,
+            g.transpose(),
+            xv.as_ref(),
+            alpha,
+            Par::Seq,
+        );
+        for c in 0..x.ncols() {
+            for i in 0..x.nrows() {
+                dx[(i, c)] += m[(i, c)];
+            }
+        }
+        // Σ_i x_ic m_ic = 2 α v_c x_cᵀ G x_c.
+        Ok(self.add_variance_grads(x, m.as_ref(), 0.5, dtheta))
+    }
+
+    fn backprop_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut da: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(a)?;
+        same_width(NAME, a, b)?;
+        let bv = self.scaled(b);
+        let mut m = Mat::<f64>::zeros(a.nrows(), a.ncols());
+        matmul(m.as_mut(), Accum::Add, g, bv.as_ref(), alpha, Par::Seq);
+        for c in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                da[(i, c)] += m[(i, c)];
+            }
+        }
+        Ok(self.add_variance_grads(a, m.as_ref(), 1.0, dtheta))
+    }
+}

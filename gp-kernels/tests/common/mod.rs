@@ -1,0 +1,159 @@
+//! Shared helpers of the integration tests: L = <G, K> and its finite differences.
+#![allow(dead_code)]
+
+use faer::{Mat, MatRef};
+use gp_kernels::{AnyKernel, Kernel};
+
+/// L = Σ_ij G_ij K_ij for K = k(X, X).
+pub fn loss_gram(k: &AnyKernel, x: MatRef<'_, f64>, g: MatRef<'_, f64>) -> f64 {
+    let kk = k.gram(x).unwrap();
+    dot(g, kk.as_ref())
+}
+
+/// L = Σ_ij G_ij K_ij for K = k(A, B).
+pub fn loss_cross(
+    k: &AnyKernel,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+) -> f64 {
+    let kk = k.cross(a, b).unwrap();
+    dot(g, kk.as_ref())
+}
+
+/// Frobenius inner product.
+pub fn dot(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
+    let mut s = 0.0;
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            s += a[(i, j)] * b[(i, j)];
+        }
+    }
+    s
+}
+
+/// Central differences of `f` at `x0` with step `h`, one entry per coordinate.
+pub fn central_diff(x0: &[f64], h: f64, mut f: impl FnMut(&[f64]) -> f64) -> Vec<f64> {
+    let mut x = x0.to_vec();
+    (0..x0.len())
+        .map(|i| {
+            x[i] = x0[i] + h;
+            let fp = f(&x);
+            x[i] = x0[i] - h;
+            let fm = f(&x);
+            x[i] = x0[i];
+            (fp - fm) / (2.0 * h)
+        })
+        .collect()
+}
+
+/// Column-major copy of a matrix into a vector.
+pub fn to_vec(m: MatRef<'_, f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
+}
+
+/// Matrix from a column-major vector.
+pub fn from_vec(v: &[f64], rows: usize, cols: usize) -> Mat<f64> {
+    Mat::from_fn(rows, cols, |i, j| v[j * rows + i])
+}
+
+/// The worst violation of |a − f| ≤ rtol·max(|a|, |f|) + atol, as
+/// (index, analytic, finite difference), or None when all entries pass.
+pub fn worst_mismatch(
+    analytic: &[f64],
+    fd: &[f64],
+    rtol: f64,
+    atol: f64,
+) -> Option<(usize, f64, f64)> {
+    assert_eq!(analytic.len(), fd.len());
+    analytic
+        .iter()
+        .zip(fd)
+        .enumerate()
+        .filter(|(_, (a, f))| (*a - *f).abs() > rtol * a.abs().max(f.abs()) + atol)
+        .max_by(|(_, (a1, f1)), (_, (a2, f2))| {
+            (*a1 - *f1).abs().partial_cmp(&(*a2 - *f2).abs()).unwrap()
+        })
+        .map(|(i, (a, f))| (i, *a, *f))
+}
+
+/// Analytic (dθ, dX) of L = <G, k(X, X)> versus central differences; returns the
+/// worst mismatch message, if any.
+pub fn check_gram_gradients(
+    k: &AnyKernel,
+    x: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    h: f64,
+    rtol: f64,
+    atol: f64,
+) -> Result<(), String> {
+    let (n, d) = (x.nrows(), x.ncols());
+    let mut dtheta = vec![0.0; k.n_params()];
+    let mut dx = Mat::zeros(n, d);
+    k.backprop_gram(x, g, &mut dtheta, dx.as_mut())
+        .map_err(|e| e.to_string())?;
+
+    let theta0 = k.params();
+    let mut kk = k.clone();
+    let fd_theta = central_diff(&theta0, h, |t| {
+        kk.set_params(t).unwrap();
+        loss_gram(&kk, x, g)
+    });
+    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
+        return Err(format!(
+            "dθ[{i}] ({}) analytic {a} vs fd {f}",
+            k.param_names()[i]
+        ));
+    }
+    let x0 = to_vec(x);
+    let fd_x = central_diff(&x0, h, |v| loss_gram(k, from_vec(v, n, d).as_ref(), g));
+    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx.as_ref()), &fd_x, rtol, atol) {
+        return Err(format!("dX[{}, {}] analytic {a} vs fd {f}", i % n, i / n));
+    }
+    Ok(())
+}
+
+/// As [`check_gram_gradients`] for the cross matrix k(A, B) (dL/dA only).
+pub fn check_cross_gradients(
+    k: &AnyKernel,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    g: MatRef<'_, f64>,
+    h: f64,
+    rtol: f64,
+    atol: f64,
+) -> Result<(), String> {
+    let (n, d) = (a.nrows(), a.ncols());
+    let mut dtheta = vec![0.0; k.n_params()];
+    let mut da = Mat::zeros(n, d);
+    k.backprop_cross(a, b, g, &mut dtheta, da.as_mut())
+        .map_err(|e| e.to_string())?;
+    let theta0 = k.params();
+    let mut kk = k.clone();
+    let fd_theta = central_diff(&theta0, h, |t| {
+        kk.set_params(t).unwrap();
+        loss_cross(&kk, a, b, g)
+    });
+    if let Some((i, x, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
+        return Err(format!(
+            "cross dθ[{i}] ({}) analytic {x} vs fd {f}",
+            k.param_names()[i]
+        ));
+    }
+    let a0 = to_vec(a);
+    let fd_a = central_diff(&a0, h, |v| loss_cross(k, from_vec(v, n, d).as_ref(), b, g));
+    if let Some((i, x, f)) = worst_mismatch(&to_vec(da.as_ref()), &fd_a, rtol, atol) {
+        return Err(format!(
+            "cross dA[{}, {}] analytic {x} vs fd {f}",
+            i % n,
+            i / n
+        ));
+    }
+    Ok(())
+}

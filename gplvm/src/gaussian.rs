@@ -1,0 +1,400 @@
+//! The shared Gaussian term: negative log density of a matrix whose columns are
+//! independent draws from N(0, K), optionally with per-column scales.
+//!
+//! For Y (N×D), K (N×N, symmetric positive definite) and scales w = (w_1..w_D)
+//! (W = diag(w), all ones when absent) this module computes
+//!
+//! ```text
+//! L     = D/2 ln|K| + 1/2 tr(K⁻¹ Y W² Yᵀ) − N Σ_d ln w_d + N D/2 ln 2π
+//! dL/dK = 1/2 (D K⁻¹ − K⁻¹ Y W² Yᵀ K⁻¹)                    (full, symmetric)
+//! dL/dw_d = w_d y_dᵀ K⁻¹ y_d − N / w_d
+//! ```
+//!
+//! This is the observation term of the GPLVM (paper eqn. 2, with Wang's W) and,
+//! with Y = X_out and K = K_X, the dynamics term of the GPDM (eqn. 4); the CGPDM
+//! uses it for every part. One Cholesky factorisation K = L Lᵀ serves everything:
+//! ln|K| = 2 Σ ln L_ii, and K⁻¹ is formed once from L (the gradient needs it
+//! whole), then A = K⁻¹ Y W by one matrix product, tr(K⁻¹ Y W² Yᵀ) = Σ (Y W) ∘ A
+//! and dL/dK = 1/2 (D K⁻¹ − A Aᵀ).
+//!
+//! **Jitter.** When the Cholesky factorisation fails, the factorisation is
+//! retried with `1e-10 · mean(diag K) · 10^k` added to the diagonal, for
+//! k = 0, 1, …, 8 (so at most 1e-2 · mean(diag K)); the jitter that was used is
+//! reported in [`GaussianEval::jitter`] (0 when none was needed) and the value
+//! and gradients are those of the jittered matrix. If all fail,
+//! [`GaussianError::NotPositiveDefinite`] is returned: never a NaN.
+//!
+//! All workspace (the factor, K⁻¹, A and faer's scratch) is owned by the term and
+//! allocated once in [`GaussianTerm::new`], so [`GaussianTerm::evaluate`] does not
+//! allocate.
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt;
+use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self as tri, BlockStructure};
+use faer::reborrow::ReborrowMut;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+
+use crate::GaussianError;
+
+/// ln 2π.
+pub const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// Number of jitter steps after the first, un-jittered, attempt.
+pub const JITTER_STEPS: i32 = 9;
+
+/// Relative size of the first jitter (times the mean of diag K).
+pub const JITTER_START: f64 = 1e-10;
+
+/// Result of one evaluation of the Gaussian term.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaussianEval {
+    /// L, the negative log density.
+    pub value: f64,
+    /// Jitter that was added to the diagonal of K (0 if none).
+    pub jitter: f64,
+}
+
+/// Negative log density of Y (N×D) with columns i.i.d. N(0, K), scaled by W.
+///
+/// See the [module documentation](self) for the equations and the jitter schedule.
+pub struct GaussianTerm {
+    n: usize,
+    d: usize,
+    /// Lower Cholesky factor L of K + jitter·I (upper triangle zero).
+    chol: Mat<f64>,
+    /// K⁻¹ (full, symmetric) after `evaluate` or `inverse`.
+    kinv: Mat<f64>,
+    /// Y W.
+    yw: Mat<f64>,
+    /// A = K⁻¹ Y W.
+    alpha: Mat<f64>,
+    stack: MemBuffer,
+    jitter: f64,
+    log_det: f64,
+    factored: bool,
+}
+
+impl std::fmt::Debug for GaussianTerm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GaussianTerm")
+            .field("n", &self.n)
+            .field("d", &self.d)
+            .field("jitter", &self.jitter)
+            .field("factored", &self.factored)
+            .finish_non_exhaustive()
+    }
+}
+
+impl GaussianTerm {
+    /// A term for K of size n×n and Y of size n×d, with its workspace allocated.
+    pub fn new(n: usize, d: usize) -> Self {
+        let req = StackReq::any_of(&[
+            llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()),
+            llt::inverse::inverse_scratch::<f64>(n, Par::Seq),
+            llt::solve::solve_in_place_scratch::<f64>(n, d.max(1), Par::Seq),
+        ]);
+        Self {
+            n,
+            d,
+            chol: Mat::zeros(n, n),
+            kinv: Mat::zeros(n, n),
+            yw: Mat::zeros(n, d),
+            alpha: Mat::zeros(n, d),
+            stack: MemBuffer::new(req),
+            jitter: 0.0,
+            log_det: 0.0,
+            factored: false,
+        }
+    }
+
+    /// N, the size of K.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// D, the number of columns of Y.
+    pub fn d(&self) -> usize {
+        self.d
+    }
+
+    /// Factorises K = L Lᵀ (lower triangle of `k` read), with the jitter
+    /// schedule of the [module documentation](self). Returns the jitter used.
+    ///
+    /// # Errors
+    /// [`GaussianError::Shape`] if `k` is not n×n, [`GaussianError::NonFinite`]
+    /// on a NaN/∞ entry, [`GaussianError::NotPositiveDefinite`] when every
+    /// jitter fails.
+    pub fn factor(&mut self, k: MatRef<'_, f64>) -> Result<f64, GaussianError> {
+        let n = self.n;
+        self.factored = false;
+        shape("K", k.nrows(), k.ncols(), n, n)?;
+        let mut mean_diag = 0.0;
+        for j in 0..n {
+            for i in j..n {
+                if !k[(i, j)].is_finite() {
+                    return Err(GaussianError::NonFinite {
+                        what: "K",
+                        row: i,
+                        col: j,
+                    });
+                }
+            }
+            mean_diag += k[(j, j)];
+        }
+        mean_diag /= n.max(1) as f64;
+        let mut jitter = 0.0;
+        for step in 0..=JITTER_STEPS {
+            if step > 0 {
+                if !(mean_diag > 0.0) {
+                    break;
+                }
+                jitter = JITTER_START * mean_diag * 10f64.powi(step - 1);
+            }
+            for j in 0..n {
+                for i in 0..j {
+                    self.chol[(i, j)] = 0.0;
+                }
+                for i in j..n {
+                    self.chol[(i, j)] = k[(i, j)];
+                }
+                self.chol[(j, j)] += jitter;
+            }
+            let ok = llt::factor::cholesky_in_place(
+                self.chol.as_mut(),
+                Default::default(),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+                Default::default(),
+            )
+            .is_ok();
+            if ok {
+                let mut ld = 0.0;
+                for i in 0..n {
+                    ld += self.chol[(i, i)].ln();
+                }
+                self.log_det = 2.0 * ld;
+                self.jitter = jitter;
+                self.factored = true;
+                return Ok(jitter);
+            }
+        }
+        Err(GaussianError::NotPositiveDefinite {
+            n,
+            max_jitter: JITTER_START * mean_diag.max(0.0) * 10f64.powi(JITTER_STEPS - 1),
+        })
+    }
+
+    /// The lower Cholesky factor L of the last factorised K (+ jitter).
+    pub fn chol(&self) -> MatRef<'_, f64> {
+        self.chol.as_ref()
+    }
+
+    /// ln|K + jitter·I| of the last factorisation.
+    pub fn log_det(&self) -> f64 {
+        self.log_det
+    }
+
+    /// Jitter of the last factorisation.
+    pub fn jitter(&self) -> f64 {
+        self.jitter
+    }
+
+    /// Whether a factorisation is held.
+    pub fn is_factored(&self) -> bool {
+        self.factored
+    }
+
+    /// Solves (K + jitter·I) Z = B in place (B has n rows, any number of columns).
+    ///
+    /// # Errors
+    /// [`GaussianError::NotFactored`] before a factorisation,
+    /// [`GaussianError::Shape`] when B does not have n rows.
+    pub fn solve_in_place(&mut self, b: MatMut<'_, f64>) -> Result<(), GaussianError> {
+        if !self.factored {
+            return Err(GaussianError::NotFactored);
+        }
+        shape("B", b.nrows(), b.ncols(), self.n, b.ncols())?;
+        llt::solve::solve_in_place(
+            self.chol.as_ref(),
+            b,
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+        Ok(())
+    }
+
+    /// Forms K⁻¹ (full, symmetric) from the held factorisation; see [`Self::kinv`].
+    ///
+    /// # Errors
+    /// [`GaussianError::NotFactored`] before a factorisation.
+    pub fn inverse(&mut self) -> Result<(), GaussianError> {
+        if !self.factored {
+            return Err(GaussianError::NotFactored);
+        }
+        llt::inverse::inverse(
+            self.kinv.as_mut(),
+            self.chol.as_ref(),
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+        let n = self.n;
+        for j in 0..n {
+            for i in 0..j {
+                self.kinv[(i, j)] = self.kinv[(j, i)];
+            }
+        }
+        Ok(())
+    }
+
+    /// K⁻¹ as formed by the last [`Self::evaluate`] or [`Self::inverse`].
+    pub fn kinv(&self) -> MatRef<'_, f64> {
+        self.kinv.as_ref()
+    }
+
+    /// A = K⁻¹ Y W of the last [`Self::evaluate`] (N×D); for prediction this
+    /// is the weight matrix of the predictive mean k(x*, X)ᵀ A.
+    pub fn alpha(&self) -> MatRef<'_, f64> {
+        self.alpha.as_ref()
+    }
+
+    /// Evaluates L and overwrites `dl_dk` with dL/dK (full symmetric N×N) and,
+    /// when given, `dl_dw` with dL/dw_d (equations in the [module documentation](self)).
+    ///
+    /// `w = None` means W = I (then `dl_dw` is ignored). The jitter used is
+    /// reported in the result.
+    ///
+    /// # Errors
+    /// [`GaussianError::Shape`] on any argument of the wrong size,
+    /// [`GaussianError::NonFinite`] on a NaN/∞ in K, Y or w,
+    /// [`GaussianError::NonPositiveScale`] on w_d ≤ 0,
+    /// [`GaussianError::NotPositiveDefinite`] when the jitter schedule fails.
+    pub fn evaluate(
+        &mut self,
+        k: MatRef<'_, f64>,
+        y: MatRef<'_, f64>,
+        w: Option<&[f64]>,
+        dl_dk: MatMut<'_, f64>,
+        dl_dw: Option<&mut [f64]>,
+    ) -> Result<GaussianEval, GaussianError> {
+        let (n, d) = (self.n, self.d);
+        shape("Y", y.nrows(), y.ncols(), n, d)?;
+        shape("dL/dK", dl_dk.nrows(), dl_dk.ncols(), n, n)?;
+        if let Some(w) = w {
+            shape("w", w.len(), 1, d, 1)?;
+            for (i, &wi) in w.iter().enumerate() {
+                if !wi.is_finite() {
+                    return Err(GaussianError::NonFinite {
+                        what: "w",
+                        row: i,
+                        col: 0,
+                    });
+                }
+                if wi <= 0.0 {
+                    return Err(GaussianError::NonPositiveScale {
+                        index: i,
+                        value: wi,
+                    });
+                }
+            }
+            if let Some(g) = dl_dw.as_deref() {
+                shape("dL/dw", g.len(), 1, d, 1)?;
+            }
+        }
+        for j in 0..d {
+            let s = w.map_or(1.0, |w| w[j]);
+            for i in 0..n {
+                let v = y[(i, j)];
+                if !v.is_finite() {
+                    return Err(GaussianError::NonFinite {
+                        what: "Y",
+                        row: i,
+                        col: j,
+                    });
+                }
+                self.yw[(i, j)] = v * s;
+            }
+        }
+        let jitter = self.factor(k)?;
+        self.inverse()?;
+        matmul(
+            self.alpha.as_mut(),
+            Accum::Replace,
+            self.kinv.as_ref(),
+            self.yw.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let mut quad = 0.0;
+        for j in 0..d {
+            let (a, b) = (self.yw.col(j), self.alpha.col(j));
+            let mut s = 0.0;
+            for i in 0..n {
+                s += a[i] * b[i];
+            }
+            quad += s;
+        }
+        let mut log_w = 0.0;
+        if let Some(w) = w {
+            for &wi in w {
+                log_w += wi.ln();
+            }
+        }
+        let (nf, df) = (n as f64, d as f64);
+        let value = 0.5 * df * self.log_det + 0.5 * quad - nf * log_w + 0.5 * nf * df * LN_2PI;
+
+        // dL/dK = D/2 K⁻¹ − 1/2 A Aᵀ, lower triangle by a triangular product, then mirrored.
+        let mut dl_dk = dl_dk;
+        for j in 0..n {
+            for i in j..n {
+                dl_dk[(i, j)] = 0.5 * df * self.kinv[(i, j)];
+            }
+        }
+        tri::matmul(
+            dl_dk.rb_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            self.alpha.as_ref(),
+            BlockStructure::Rectangular,
+            self.alpha.as_ref().transpose(),
+            BlockStructure::Rectangular,
+            -0.5,
+            Par::Seq,
+        );
+        for j in 0..n {
+            for i in 0..j {
+                dl_dk[(i, j)] = dl_dk[(j, i)];
+            }
+        }
+        if let (Some(w), Some(g)) = (w, dl_dw) {
+            for j in 0..d {
+                let (a, b) = (y.col(j), self.alpha.col(j));
+                let mut s = 0.0;
+                for i in 0..n {
+                    s += a[i] * b[i];
+                }
+                g[j] = s - nf / w[j];
+            }
+        }
+        Ok(GaussianEval { value, jitter })
+    }
+}
+
+fn shape(
+    what: &'static str,
+    got_rows: usize,
+    got_cols: usize,
+    rows: usize,
+    cols: usize,
+) -> Result<(), GaussianError> {
+    if (got_rows, got_cols) != (rows, cols) {
+        return Err(GaussianError::Shape {
+            what,
+            rows,
+            cols,
+            got_rows,
+            got_cols,
+        });
+    }
+    Ok(())
+}

@@ -1,0 +1,257 @@
+//! The Gaussian term against an independent direct formula and finite differences.
+
+use faer::Mat;
+use gplvm::{GaussianError, GaussianTerm, gaussian::LN_2PI};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+fn random(rng: &mut StdRng, r: usize, c: usize) -> Mat<f64> {
+    Mat::from_fn(r, c, |_, _| rng.random::<f64>() * 2.0 - 1.0)
+}
+
+fn spd(rng: &mut StdRng, n: usize) -> Mat<f64> {
+    let a = random(rng, n, n);
+    let mut k = &a * a.transpose();
+    for i in 0..n {
+        k[(i, i)] += 0.5;
+    }
+    k
+}
+
+/// Gauss-Jordan inverse with partial pivoting and ln|det|: independent of Cholesky.
+fn inverse_and_logdet(k: &Mat<f64>) -> (Mat<f64>, f64) {
+    let n = k.nrows();
+    let mut a = k.clone();
+    let mut inv = Mat::<f64>::identity(n, n);
+    let mut logdet = 0.0;
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs()))
+            .unwrap();
+        for j in 0..n {
+            let t = a[(c, j)];
+            a[(c, j)] = a[(p, j)];
+            a[(p, j)] = t;
+            let t = inv[(c, j)];
+            inv[(c, j)] = inv[(p, j)];
+            inv[(p, j)] = t;
+        }
+        let piv = a[(c, c)];
+        logdet += piv.abs().ln();
+        for j in 0..n {
+            a[(c, j)] /= piv;
+            inv[(c, j)] /= piv;
+        }
+        for i in 0..n {
+            if i != c {
+                let f = a[(i, c)];
+                for j in 0..n {
+                    a[(i, j)] -= f * a[(c, j)];
+                    inv[(i, j)] -= f * inv[(c, j)];
+                }
+            }
+        }
+    }
+    (inv, logdet)
+}
+
+fn direct_value(k: &Mat<f64>, y: &Mat<f64>, w: &[f64]) -> f64 {
+    let (n, d) = (y.nrows(), y.ncols());
+    let (kinv, logdet) = inverse_and_logdet(k);
+    let mut quad = 0.0;
+    for c in 0..d {
+        for i in 0..n {
+            for j in 0..n {
+                quad += w[c] * w[c] * y[(i, c)] * kinv[(i, j)] * y[(j, c)];
+            }
+        }
+    }
+    let lw: f64 = w.iter().map(|v| v.ln()).sum();
+    0.5 * d as f64 * logdet + 0.5 * quad - n as f64 * lw + 0.5 * (n * d) as f64 * LN_2PI
+}
+
+#[test]
+fn value_matches_dense_inverse_and_determinant() {
+    let mut rng = StdRng::seed_from_u64(1);
+    let (n, d) = (7, 4);
+    let k = spd(&mut rng, n);
+    let y = random(&mut rng, n, d);
+    let w = [0.5, 1.3, 2.0, 0.9];
+    let mut term = GaussianTerm::new(n, d);
+    let mut g = Mat::zeros(n, n);
+    let mut gw = vec![0.0; d];
+    let e = term
+        .evaluate(k.as_ref(), y.as_ref(), Some(&w), g.as_mut(), Some(&mut gw))
+        .unwrap();
+    assert_eq!(e.jitter, 0.0);
+    let direct = direct_value(&k, &y, &w);
+    assert!(
+        (e.value - direct).abs() < 1e-10 * direct.abs().max(1.0),
+        "{} vs {direct}",
+        e.value
+    );
+    // Without W: the same as W = 1.
+    let e1 = term
+        .evaluate(k.as_ref(), y.as_ref(), None, g.as_mut(), None)
+        .unwrap();
+    let direct1 = direct_value(&k, &y, &[1.0; 4]);
+    assert!((e1.value - direct1).abs() < 1e-10 * direct1.abs().max(1.0));
+    // The analytic dL/dK equals 1/2 (D K⁻¹ − K⁻¹ Y Yᵀ K⁻¹) from the dense inverse.
+    let (kinv, _) = inverse_and_logdet(&k);
+    let a = &kinv * &y;
+    let expect = (&kinv * (d as f64) - &a * a.transpose()) * 0.5;
+    for i in 0..n {
+        for j in 0..n {
+            assert!((g[(i, j)] - expect[(i, j)]).abs() < 1e-9, "dL/dK[{i},{j}]");
+        }
+    }
+}
+
+#[test]
+fn gradients_match_central_differences() {
+    let mut rng = StdRng::seed_from_u64(2);
+    let (n, d) = (6, 3);
+    let k = spd(&mut rng, n);
+    let y = random(&mut rng, n, d);
+    let w = vec![0.7, 1.1, 1.6];
+    let mut term = GaussianTerm::new(n, d);
+    let mut g = Mat::zeros(n, n);
+    let mut gw = vec![0.0; d];
+    term.evaluate(k.as_ref(), y.as_ref(), Some(&w), g.as_mut(), Some(&mut gw))
+        .unwrap();
+    let mut scratch = Mat::zeros(n, n);
+    let mut f = |k: &Mat<f64>, w: &[f64]| {
+        term.evaluate(k.as_ref(), y.as_ref(), Some(w), scratch.as_mut(), None)
+            .unwrap()
+            .value
+    };
+    let h = 1e-6;
+    for i in 0..n {
+        for j in 0..=i {
+            let (mut kp, mut km) = (k.clone(), k.clone());
+            kp[(i, j)] += h;
+            km[(i, j)] -= h;
+            if i != j {
+                kp[(j, i)] += h;
+                km[(j, i)] -= h;
+            }
+            let fd = (f(&kp, &w) - f(&km, &w)) / (2.0 * h);
+            let an = if i == j {
+                g[(i, i)]
+            } else {
+                g[(i, j)] + g[(j, i)]
+            };
+            assert!(
+                (fd - an).abs() < 1e-6 * an.abs().max(1.0),
+                "K[{i},{j}]: fd {fd} vs {an}"
+            );
+        }
+    }
+    for c in 0..d {
+        let (mut wp, mut wm) = (w.clone(), w.clone());
+        wp[c] += h;
+        wm[c] -= h;
+        let fd = (f(&k, &wp) - f(&k, &wm)) / (2.0 * h);
+        assert!(
+            (fd - gw[c]).abs() < 1e-6 * gw[c].abs().max(1.0),
+            "w[{c}]: fd {fd} vs {}",
+            gw[c]
+        );
+    }
+}
+
+#[test]
+fn singular_matrix_gets_jitter_and_indefinite_one_an_error() {
+    let n = 5;
+    // Rank one: v vᵀ with v = (1..=5), positive semi-definite but singular.
+    let k = Mat::from_fn(n, n, |i, j| ((i + 1) * (j + 1)) as f64);
+    let y = Mat::from_fn(n, 2, |i, j| (i + j) as f64 * 0.1);
+    let mut term = GaussianTerm::new(n, 2);
+    let mut g = Mat::zeros(n, n);
+    let e = term
+        .evaluate(k.as_ref(), y.as_ref(), None, g.as_mut(), None)
+        .unwrap();
+    let mean_diag = (1..=5).map(|i| (i * i) as f64).sum::<f64>() / 5.0;
+    assert!(
+        e.jitter >= 1e-10 * mean_diag && e.jitter <= 1e-2 * mean_diag,
+        "jitter {}",
+        e.jitter
+    );
+    assert!(e.value.is_finite());
+    assert_eq!(term.jitter(), e.jitter);
+
+    let neg = Mat::from_fn(n, n, |i, j| if i == j { -1.0 } else { 0.0 });
+    let err = term
+        .evaluate(neg.as_ref(), y.as_ref(), None, g.as_mut(), None)
+        .unwrap_err();
+    assert!(
+        matches!(err, GaussianError::NotPositiveDefinite { n: 5, .. }),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn bad_inputs_are_typed_errors() {
+    let n = 3;
+    let k = Mat::<f64>::identity(n, n);
+    let mut y = Mat::<f64>::zeros(n, 2);
+    let mut term = GaussianTerm::new(n, 2);
+    let mut g = Mat::zeros(n, n);
+    y[(1, 1)] = f64::NAN;
+    let e = term
+        .evaluate(k.as_ref(), y.as_ref(), None, g.as_mut(), None)
+        .unwrap_err();
+    assert_eq!(
+        e,
+        GaussianError::NonFinite {
+            what: "Y",
+            row: 1,
+            col: 1
+        }
+    );
+    y[(1, 1)] = 0.0;
+    let e = term
+        .evaluate(k.as_ref(), y.as_ref(), Some(&[1.0, -2.0]), g.as_mut(), None)
+        .unwrap_err();
+    assert_eq!(
+        e,
+        GaussianError::NonPositiveScale {
+            index: 1,
+            value: -2.0
+        }
+    );
+    let y3 = Mat::<f64>::zeros(n, 3);
+    let e = term
+        .evaluate(k.as_ref(), y3.as_ref(), None, g.as_mut(), None)
+        .unwrap_err();
+    assert!(matches!(e, GaussianError::Shape { what: "Y", .. }));
+    let mut kn = k.clone();
+    kn[(2, 0)] = f64::INFINITY;
+    let e = term
+        .evaluate(kn.as_ref(), y.as_ref(), None, g.as_mut(), None)
+        .unwrap_err();
+    assert!(matches!(e, GaussianError::NonFinite { what: "K", .. }));
+}
+
+#[test]
+fn solve_and_inverse_agree_with_k() {
+    let mut rng = StdRng::seed_from_u64(3);
+    let n = 6;
+    let k = spd(&mut rng, n);
+    let mut term = GaussianTerm::new(n, 1);
+    assert_eq!(
+        term.solve_in_place(Mat::zeros(n, 1).as_mut()),
+        Err(GaussianError::NotFactored)
+    );
+    term.factor(k.as_ref()).unwrap();
+    let b = random(&mut rng, n, 2);
+    let mut z = b.clone();
+    term.solve_in_place(z.as_mut()).unwrap();
+    let r = &k * &z - &b;
+    assert!(r.norm_max() < 1e-10);
+    term.inverse().unwrap();
+    let id = &k * term.kinv();
+    assert!((id - Mat::<f64>::identity(n, n)).norm_max() < 1e-10);
+    let (_, logdet) = inverse_and_logdet(&k);
+    assert!((term.log_det() - logdet).abs() < 1e-10);
+}

@@ -1,0 +1,133 @@
+//! The error type of the crate.
+
+use thiserror::Error;
+
+/// Everything that can go wrong when building, fitting, modulating, running or loading a CGPDM.
+///
+/// Every variant says what was wrong and where (which part, which pair, which field).
+#[derive(Debug, Error)]
+pub enum CgpdmError {
+    /// The model needs at least one part.
+    #[error("a CGPDM needs at least one part")]
+    NoParts,
+    /// A part's specification is unusable (no columns, a column out of range, a latent
+    /// dimension of 0 or larger than the part's data dimension, ...).
+    #[error("part {part} (`{name}`): {reason}")]
+    InvalidPart {
+        /// Index of the part.
+        part: usize,
+        /// Name of the part.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A data column belongs to two parts.
+    #[error("data column {column} is used by part {first} and by part {second}")]
+    OverlappingParts {
+        /// The shared column.
+        column: usize,
+        /// The first part using it.
+        first: usize,
+        /// The second part using it.
+        second: usize,
+    },
+    /// A non-finite value in the observations.
+    #[error("observation row {row}, column {column} is not finite ({value})")]
+    NonFiniteData {
+        /// Row (frame) index.
+        row: usize,
+        /// Column index.
+        column: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The dynamics order is not 1 or 2.
+    #[error("dynamics order must be 1 or 2, got {0}")]
+    InvalidOrder(usize),
+    /// A part index out of range.
+    #[error("part index {index} out of range: the model has {n_parts} parts")]
+    PartIndex {
+        /// The index given.
+        index: usize,
+        /// Number of parts.
+        n_parts: usize,
+    },
+    /// A coupling variance that is not positive (∞ is allowed and cuts the expert).
+    #[error("coupling variance of expert {m} -> part {r} must be positive (or infinite to cut it), got {value}")]
+    InvalidCoupling {
+        /// Driving part (row).
+        m: usize,
+        /// Driven part (column).
+        r: usize,
+        /// The value.
+        value: f64,
+    },
+    /// Every expert of a part would be cut (σ²_{m,r} = ∞ for all m).
+    #[error("every expert of part {r} is cut: at least one coupling into a part must stay finite")]
+    AllExpertsCut {
+        /// The part left without dynamics.
+        r: usize,
+    },
+    /// A relative coupling σ²_{r,r}/σ²_{m,r} was asked for a pair where it is not defined.
+    #[error("relative coupling {m} -> {r}: {reason}")]
+    InvalidRelativeCoupling {
+        /// Driving part.
+        m: usize,
+        /// Driven part.
+        r: usize,
+        /// Why not.
+        reason: String,
+    },
+    /// An initial state for a roll-out that does not fit the model.
+    #[error("initial state of part {part}: {reason}")]
+    InvalidInitialState {
+        /// The part.
+        part: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A parameter vector of the wrong length.
+    #[error("parameter vector has length {got}, expected {expected}")]
+    ParamLength {
+        /// Expected length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// A kernel could not be built or evaluated.
+    #[error("kernel {place}: {source}")]
+    Kernel {
+        /// Which kernel (for example `dynamics 0 -> 1`).
+        place: String,
+        /// The kernel's error.
+        #[source]
+        source: gp_kernels::KernelError,
+    },
+    /// A Gaussian term failed (a matrix not positive definite even with the largest jitter).
+    #[error("{place}: {source}")]
+    Gaussian {
+        /// Which term (for example `observation term of part 1`).
+        place: String,
+        /// The Gaussian term's error.
+        #[source]
+        source: gplvm::GaussianError,
+    },
+    /// Sequence lengths that do not fit the data (from `gpdm`).
+    #[error("sequences: {0}")]
+    Sequences(#[from] gpdm::GpdmError),
+    /// The optimiser refused to start.
+    #[error("optimiser: {0}")]
+    Optim(#[from] optim::OptimError),
+    /// A non-finite objective value or gradient where a finite one is needed.
+    #[error("the objective is not finite at {0}")]
+    NonFiniteObjective(String),
+    /// A saved model that cannot be used.
+    #[error("saved model: {0}")]
+    Format(String),
+    /// A JSON error while saving or loading.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// An I/O error while saving or loading.
+    #[error("I/O: {0}")]
+    Io(#[from] std::io::Error),
+}

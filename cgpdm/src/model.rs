@@ -1,0 +1,490 @@
+//! The [`Cgpdm`] model: data, latents, kernels and couplings, built and validated from a
+//! [`CgpdmConfig`].
+
+use std::ops::Range;
+
+use faer::{Mat, MatRef};
+use gp_kernels::{AnyKernel, Kernel};
+use gpdm::Sequences;
+use gpdm::lagged::LaggedIndex;
+
+use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
+use crate::layout::{Layout, Learn};
+use crate::predict::Predictor;
+use crate::{CgpdmConfig, CgpdmError, Couplings, Priors};
+
+/// One part m of a CGPDM: its observations Y^m, latents X^m and observation kernel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    pub(crate) name: String,
+    pub(crate) columns: Vec<usize>,
+    /// Column means of the part's data (removed before learning, added back on generation).
+    pub(crate) mean: Vec<f64>,
+    /// Centred data Y^m (N×D_m).
+    pub(crate) y: Mat<f64>,
+    /// Latents X^m (N×q_m).
+    pub(crate) latents: Mat<f64>,
+    pub(crate) kernel: AnyKernel,
+    /// Scales w_d of Wang's W (natural units), if learned.
+    pub(crate) scales: Option<Vec<f64>>,
+}
+
+impl Part {
+    /// The part's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The data columns the part observes.
+    pub fn columns(&self) -> &[usize] {
+        &self.columns
+    }
+
+    /// Column means of the part's data.
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
+    /// Centred observations Y^m (N×D_m).
+    pub fn data(&self) -> MatRef<'_, f64> {
+        self.y.as_ref()
+    }
+
+    /// Latents X^m (N×q_m).
+    pub fn latents(&self) -> MatRef<'_, f64> {
+        self.latents.as_ref()
+    }
+
+    /// Latent dimension q_m.
+    pub fn latent_dim(&self) -> usize {
+        self.latents.ncols()
+    }
+
+    /// Data dimension D_m.
+    pub fn data_dim(&self) -> usize {
+        self.y.ncols()
+    }
+
+    /// The observation kernel k_Y^m.
+    pub fn observation_kernel(&self) -> &AnyKernel {
+        &self.kernel
+    }
+
+    /// The scales w_d of W^m, if the part learns them.
+    pub fn scales(&self) -> Option<&[f64]> {
+        self.scales.as_deref()
+    }
+}
+
+/// A coupled Gaussian process dynamical model (Velychko et al. 2014, section 4).
+///
+/// M parts share the frames of one or several sequences. Part m has observations Y^m, latents
+/// X^m and an observation GP (eqns. 1-2). The latent dynamics of part r is a GP whose kernel is
+/// the product-of-experts kernel of eqn. 9 over the lagged latents of *all* parts, with one
+/// expert kernel k_{m,r} and one coupling variance σ²_{m,r} per ordered pair. The negative log
+/// posterior (see [`crate::CgpdmObjective`]) is
+///
+/// ```text
+/// L = Σ_r L_Y^r + Σ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) ] + priors,
+/// K_r = σ_r² I + σ_r⁴ Σ_m K_{m,r}/σ⁴_{m,r}                               (8)
+/// ```
+///
+/// After [`Cgpdm::fit`], the couplings can be changed without re-training
+/// ([`Cgpdm::set_coupling`], [`Cgpdm::apply_preset`]) and the model generates at once
+/// ([`Cgpdm::rollout_mean`], [`Cgpdm::rollout_stochastic`]).
+#[derive(Debug, Clone)]
+pub struct Cgpdm {
+    pub(crate) parts: Vec<Part>,
+    /// k_{m,r} at index m·M + r.
+    pub(crate) dynamics: Vec<AnyKernel>,
+    /// The couplings in use (possibly modulated).
+    pub(crate) couplings: Couplings,
+    /// The couplings as learned (what the presets start from).
+    pub(crate) learned: Couplings,
+    pub(crate) sequences: Sequences,
+    pub(crate) lagged: LaggedIndex,
+    pub(crate) order: usize,
+    pub(crate) priors: Priors,
+    pub(crate) layout: Layout,
+    /// Column blocks of the joint lagged input Z (part m: p·q_m columns).
+    pub(crate) blocks: Vec<Range<usize>>,
+    pub(crate) predictor: Predictor,
+}
+
+fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
+    CgpdmError::InvalidPart { part, name: name.to_string(), reason }
+}
+
+impl Cgpdm {
+    /// Builds a model for the observations `y` (N frames × any number of columns; each part
+    /// takes its columns) stacked from sequences of the given lengths, with the settings
+    /// `config`. Nothing is learned yet: each part's latents are initialised by PCA of its
+    /// centred data, every coupling variance is `config.initial_coupling`.
+    ///
+    /// # Errors
+    /// No parts, a part with no columns, a column out of range or shared by two parts, a
+    /// latent dimension of 0 or above D_m, non-finite data, an order other than 1 or 2,
+    /// sequence lengths that do not add up to N or a sequence shorter than order + 1, a kernel
+    /// that is invalid or does not accept its inputs, a non-positive prior variance.
+    pub fn new(
+        y: MatRef<'_, f64>,
+        sequence_lengths: &[usize],
+        config: CgpdmConfig,
+    ) -> Result<Self, CgpdmError> {
+        let n_parts = config.parts.len();
+        if n_parts == 0 {
+            return Err(CgpdmError::NoParts);
+        }
+        if !(1..=2).contains(&config.order) {
+            return Err(CgpdmError::InvalidOrder(config.order));
+        }
+        let n = y.nrows();
+        let sequences = Sequences::new(sequence_lengths.to_vec(), n, config.order)?;
+        let lagged = LaggedIndex::new(&sequences, config.order)?;
+        check_priors(&config.priors)?;
+        let mut owner = vec![usize::MAX; y.ncols()];
+        let mut parts = Vec::with_capacity(n_parts);
+        for (p, spec) in config.parts.iter().enumerate() {
+            if spec.columns.is_empty() {
+                return Err(invalid_part(p, &spec.name, "no data columns".into()));
+            }
+            for &c in &spec.columns {
+                if c >= y.ncols() {
+                    return Err(invalid_part(
+                        p,
+                        &spec.name,
+                        format!("column {c} out of range: the data has {} columns", y.ncols()),
+                    ));
+                }
+                if owner[c] != usize::MAX {
+                    return Err(CgpdmError::OverlappingParts { column: c, first: owner[c], second: p });
+                }
+                owner[c] = p;
+            }
+            let d = spec.columns.len();
+            if spec.latent_dim == 0 || spec.latent_dim > d {
+                return Err(invalid_part(
+                    p,
+                    &spec.name,
+                    format!("latent dimension {} must be between 1 and the part's {d} columns", spec.latent_dim),
+                ));
+            }
+            let mut data = Mat::zeros(n, d);
+            let mut mean = vec![0.0; d];
+            for (j, &c) in spec.columns.iter().enumerate() {
+                for i in 0..n {
+                    let v = y[(i, c)];
+                    if !v.is_finite() {
+                        return Err(CgpdmError::NonFiniteData { row: i, column: c, value: v });
+                    }
+                    mean[j] += v;
+                }
+                mean[j] /= n as f64;
+                for i in 0..n {
+                    data[(i, j)] = y[(i, c)] - mean[j];
+                }
+            }
+            let latents = crate::init::pca_latents(data.as_ref(), spec.latent_dim);
+            let kernel = spec.observation_kernel.clone().unwrap_or_else(default_observation_kernel);
+            kernel
+                .validate()
+                .map_err(|source| CgpdmError::Kernel { place: format!("observation kernel of part {p}"), source })?;
+            if let Some(w) = kernel.input_dim() {
+                if w > spec.latent_dim {
+                    return Err(invalid_part(
+                        p,
+                        &spec.name,
+                        format!("observation kernel reads {w} columns, latent dimension is {}", spec.latent_dim),
+                    ));
+                }
+            }
+            parts.push(Part {
+                name: spec.name.clone(),
+                columns: spec.columns.clone(),
+                mean,
+                y: data,
+                latents,
+                kernel,
+                scales: spec.scales.then(|| vec![1.0; d]),
+            });
+        }
+        let dynamics = match config.dynamics_kernels {
+            DynamicsKernels::Default => vec![default_dynamics_kernel(); n_parts * n_parts],
+            DynamicsKernels::Same(k) => vec![k; n_parts * n_parts],
+            DynamicsKernels::PerPair(rows) => {
+                if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {
+                    return Err(CgpdmError::Format(format!(
+                        "per-pair dynamics kernels must form a {n_parts}x{n_parts} matrix"
+                    )));
+                }
+                rows.into_iter().flatten().collect()
+            }
+        };
+        let couplings = Couplings::uniform(n_parts, config.initial_coupling)?;
+        Self::assemble(parts, dynamics, couplings.clone(), couplings, sequences, lagged, config.order, config.priors)
+    }
+
+    /// Puts a model together from checked pieces and builds its predictor.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn assemble(
+        parts: Vec<Part>,
+        dynamics: Vec<AnyKernel>,
+        couplings: Couplings,
+        learned: Couplings,
+        sequences: Sequences,
+        lagged: LaggedIndex,
+        order: usize,
+        priors: Priors,
+    ) -> Result<Self, CgpdmError> {
+        let n_parts = parts.len();
+        let n = sequences.n_total();
+        let mut blocks = Vec::with_capacity(n_parts);
+        let mut at = 0;
+        for part in &parts {
+            let w = order * part.latent_dim();
+            blocks.push(at..at + w);
+            at += w;
+        }
+        for m in 0..n_parts {
+            for r in 0..n_parts {
+                let k = &dynamics[m * n_parts + r];
+                let place = || format!("dynamics kernel {m} -> {r}");
+                k.validate().map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+                if let Some(w) = k.input_dim() {
+                    if w > blocks[m].len() {
+                        return Err(CgpdmError::Kernel {
+                            place: place(),
+                            source: gp_kernels::KernelError::InputDim {
+                                kernel: k.name(),
+                                expected: w,
+                                got: blocks[m].len(),
+                            },
+                        });
+                    }
+                }
+            }
+        }
+        let layout = Layout::new(
+            n,
+            &parts.iter().map(Part::latent_dim).collect::<Vec<_>>(),
+            &parts.iter().map(|p| p.kernel.n_params()).collect::<Vec<_>>(),
+            &parts.iter().map(|p| p.scales.as_ref().map_or(0, Vec::len)).collect::<Vec<_>>(),
+            &dynamics.iter().map(Kernel::n_params).collect::<Vec<_>>(),
+        );
+        let mut model = Self {
+            parts,
+            dynamics,
+            couplings,
+            learned,
+            sequences,
+            lagged,
+            order,
+            priors,
+            layout,
+            blocks,
+            predictor: Predictor::default(),
+        };
+        model.predictor = Predictor::build(&model)?;
+        Ok(model)
+    }
+
+    /// Number of parts M.
+    pub fn n_parts(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// Number of frames N.
+    pub fn n_frames(&self) -> usize {
+        self.sequences.n_total()
+    }
+
+    /// The parts.
+    pub fn parts(&self) -> &[Part] {
+        &self.parts
+    }
+
+    /// Part m.
+    ///
+    /// # Errors
+    /// [`CgpdmError::PartIndex`] for m ≥ M.
+    pub fn part(&self, m: usize) -> Result<&Part, CgpdmError> {
+        self.parts.get(m).ok_or(CgpdmError::PartIndex { index: m, n_parts: self.n_parts() })
+    }
+
+    /// The training sequences.
+    pub fn sequences(&self) -> &Sequences {
+        &self.sequences
+    }
+
+    /// The dynamics order p.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+
+    /// The priors.
+    pub fn priors(&self) -> &Priors {
+        &self.priors
+    }
+
+    /// The dynamics kernel k_{m,r} (expert m's kernel for part r).
+    ///
+    /// # Errors
+    /// [`CgpdmError::PartIndex`] on an index ≥ M.
+    pub fn dynamics_kernel(&self, m: usize, r: usize) -> Result<&AnyKernel, CgpdmError> {
+        let n = self.n_parts();
+        for index in [m, r] {
+            if index >= n {
+                return Err(CgpdmError::PartIndex { index, n_parts: n });
+            }
+        }
+        Ok(&self.dynamics[m * n + r])
+    }
+
+    /// The couplings in use (after any modulation).
+    pub fn couplings(&self) -> &Couplings {
+        &self.couplings
+    }
+
+    /// The couplings as learned by the last fit (the presets start from these).
+    pub fn learned_couplings(&self) -> &Couplings {
+        &self.learned
+    }
+
+    /// The relative coupling matrix σ²_{r,r}/σ²_{m,r} of the couplings in use (row m drives
+    /// column r; Fig. 3), see [`Couplings::relative`].
+    pub fn relative_coupling_matrix(&self) -> Vec<Vec<f64>> {
+        self.couplings.relative_matrix()
+    }
+
+    /// The flat parameter layout (see [`crate::layout`]).
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// The full parameter vector in the layout of [`crate::layout`] (cut couplings hold 0).
+    pub fn params(&self) -> Vec<f64> {
+        let mut theta = vec![0.0; self.layout.len()];
+        let n_parts = self.n_parts();
+        for (m, part) in self.parts.iter().enumerate() {
+            let lat = &mut theta[self.layout.latents(m)];
+            let n = self.n_frames();
+            for j in 0..part.latent_dim() {
+                for i in 0..n {
+                    lat[j * n + i] = part.latents[(i, j)];
+                }
+            }
+            part.kernel.params_into(&mut theta[self.layout.observation(m)]);
+            if let Some(w) = &part.scales {
+                for (t, w) in theta[self.layout.scales(m)].iter_mut().zip(w) {
+                    *t = w.ln();
+                }
+            }
+        }
+        for m in 0..n_parts {
+            for r in 0..n_parts {
+                self.dynamics[m * n_parts + r].params_into(&mut theta[self.layout.dynamics_pair(m, r)]);
+                theta[self.layout.coupling_index(m, r)] = self.couplings.ln_variance(m, r).unwrap_or(0.0);
+            }
+        }
+        theta
+    }
+
+    /// Sets every parameter from a full vector (layout of [`crate::layout`]); the couplings in
+    /// use take the new values (cut experts stay cut; the learned couplings are not touched),
+    /// and the predictor is rebuilt.
+    ///
+    /// # Errors
+    /// [`CgpdmError::ParamLength`], a non-finite value, or a factorisation failure.
+    pub fn set_params(&mut self, theta: &[f64]) -> Result<(), CgpdmError> {
+        if theta.len() != self.layout.len() {
+            return Err(CgpdmError::ParamLength { expected: self.layout.len(), got: theta.len() });
+        }
+        if let Some(i) = theta.iter().position(|v| !v.is_finite()) {
+            return Err(CgpdmError::NonFiniteObjective(format!("parameter {i} = {}", theta[i])));
+        }
+        let n = self.n_frames();
+        let n_parts = self.n_parts();
+        for m in 0..n_parts {
+            let lat = &theta[self.layout.latents(m)];
+            let part = &mut self.parts[m];
+            for j in 0..part.latents.ncols() {
+                for i in 0..n {
+                    part.latents[(i, j)] = lat[j * n + i];
+                }
+            }
+            part.kernel
+                .set_params(&theta[self.layout.observation(m)])
+                .map_err(|source| CgpdmError::Kernel { place: format!("observation kernel of part {m}"), source })?;
+            if let Some(w) = &mut part.scales {
+                for (w, t) in w.iter_mut().zip(&theta[self.layout.scales(m)]) {
+                    *w = t.exp();
+                }
+            }
+        }
+        for m in 0..n_parts {
+            for r in 0..n_parts {
+                let range = self.layout.dynamics_pair(m, r);
+                self.dynamics[m * n_parts + r]
+                    .set_params(&theta[range])
+                    .map_err(|source| CgpdmError::Kernel { place: format!("dynamics kernel {m} -> {r}"), source })?;
+                if self.couplings.is_active(m, r) {
+                    let v = theta[self.layout.coupling_index(m, r)];
+                    self.couplings.set_ln_active(m, r, v);
+                }
+            }
+        }
+        self.predictor = Predictor::build(self)?;
+        Ok(())
+    }
+
+    /// The indices of the free parameters (in the full vector) for a fit of kind `learn`:
+    /// latents, scales and every parameter a kernel does not mark fixed, as `learn` selects;
+    /// parameters of cut experts are never free.
+    pub fn free_indices(&self, learn: Learn) -> Vec<usize> {
+        let n_parts = self.n_parts();
+        let others = !matches!(learn, Learn::CouplingsOnly);
+        let couplings = !matches!(learn, Learn::FixedCouplings);
+        let mut free = Vec::new();
+        if others {
+            for m in 0..n_parts {
+                free.extend(self.layout.latents(m));
+            }
+            for (m, part) in self.parts.iter().enumerate() {
+                let mask = part.kernel.fixed_mask();
+                free.extend(self.layout.observation(m).zip(mask).filter(|(_, f)| !f).map(|(i, _)| i));
+            }
+            for m in 0..n_parts {
+                free.extend(self.layout.scales(m));
+            }
+            for m in 0..n_parts {
+                for r in 0..n_parts {
+                    if !self.couplings.is_active(m, r) {
+                        continue;
+                    }
+                    let mask = self.dynamics[m * n_parts + r].fixed_mask();
+                    free.extend(self.layout.dynamics_pair(m, r).zip(mask).filter(|(_, f)| !f).map(|(i, _)| i));
+                }
+            }
+        }
+        if couplings {
+            for m in 0..n_parts {
+                for r in 0..n_parts {
+                    if self.couplings.is_active(m, r) {
+                        free.push(self.layout.coupling_index(m, r));
+                    }
+                }
+            }
+        }
+        free
+    }
+}
+
+pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
+    if !(p.initial_variance > 0.0 && p.initial_variance.is_finite()) {
+        return Err(CgpdmError::Format(format!(
+            "initial-state prior variance must be positive and finite, got {}",
+            p.initial_variance
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,389 @@
+//! The negative log posterior of a CGPDM and its exact gradient.
+//!
+//! ```text
+//! L = Σ_r [ D_r/2 ln|K_Y^r| + ½ tr(K_Y^r⁻¹ Y^r W_r² Y^rᵀ) − N Σ_d ln w^r_d ]          (eqns. 1-2)
+//!   + Σ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) ]                           (eqns. 8-9)
+//!   + Σ_r ½ Σ_{initial rows i} |x^r_i|²/ε²                                          (eqn. 5)
+//!   + Σ_{hyperparameters α} ln α                                       (p(α) ∝ 1/α, optional)
+//!   + constants (N D_r/2 ln 2π and N_out q_r/2 ln 2π)
+//! ```
+//!
+//! K_Y^r = k_Y^r(X^r, X^r) and K_r is the product-of-experts Gram of [`crate::poe`] on the joint
+//! lagged input Z = [Z¹ | … | Z^M]. Both kinds of term go through the shared
+//! [`gplvm::GaussianTerm`] (value, dL/dK, dL/dw with one Cholesky factorisation each); dL/dK is
+//! back-propagated by the kernels into the hyperparameters and the inputs, dL/dZ is scattered
+//! back into the latents of every part, dL/dX^r_out = K_r⁻¹ X^r_out into the outputs, and the
+//! gradients of the PoE kernel's white variance and factors are chain-ruled to the coupling
+//! variances (see [`crate::Couplings::backprop_column`]). Scales are learned as ln w
+//! (∂L/∂ln w = w ∂L/∂w).
+
+use faer::{Mat, MatRef};
+use gp_kernels::{AnyKernel, Kernel};
+use gplvm::GaussianTerm;
+use optim::Objective;
+
+use crate::layout::Learn;
+use crate::poe::PoeKernel;
+use crate::{CgpdmError, Cgpdm, Couplings};
+
+/// Workspace and state of one evaluation of the negative log posterior; allocated once.
+#[derive(Debug)]
+pub(crate) struct Evaluator {
+    obs_kernels: Vec<AnyKernel>,
+    poe: Vec<PoeKernel>,
+    couplings: Couplings,
+    obs_terms: Vec<GaussianTerm>,
+    dyn_terms: Vec<GaussianTerm>,
+    k_obs: Mat<f64>,
+    dl_dk_obs: Mat<f64>,
+    k_dyn: Mat<f64>,
+    dl_dk_dyn: Mat<f64>,
+    x: Vec<Mat<f64>>,
+    dx: Vec<Mat<f64>>,
+    z: Mat<f64>,
+    dz: Mat<f64>,
+    x_out: Vec<Mat<f64>>,
+    w: Vec<Vec<f64>>,
+    dl_dw: Vec<Vec<f64>>,
+    d_poe: Vec<Vec<f64>>,
+    scratch: Vec<f64>,
+    /// Largest jitter added in the last evaluation.
+    pub(crate) jitter: f64,
+}
+
+impl Evaluator {
+    pub(crate) fn new(model: &Cgpdm) -> Result<Self, CgpdmError> {
+        let n = model.n_frames();
+        let n_out = model.lagged.n_out();
+        let n_parts = model.n_parts();
+        let width = model.blocks.last().map_or(0, |b| b.end);
+        let theta = model.params();
+        let dyn_params = &theta[model.layout.dynamics.clone()];
+        let refs: Vec<&AnyKernel> = model.dynamics.iter().collect();
+        let mut poe = Vec::with_capacity(n_parts);
+        for r in 0..n_parts {
+            let experts: Vec<&AnyKernel> = (0..n_parts).map(|m| refs[m * n_parts + r]).collect();
+            poe.push(PoeKernel::build(
+                r,
+                &experts,
+                &model.blocks,
+                &model.couplings,
+                dyn_params,
+                &model.layout.dyn_offsets,
+            )?);
+        }
+        Ok(Self {
+            d_poe: poe.iter().map(|k| vec![0.0; k.n_params()]).collect(),
+            obs_kernels: model.parts.iter().map(|p| p.kernel.clone()).collect(),
+            poe,
+            couplings: model.couplings.clone(),
+            obs_terms: model.parts.iter().map(|p| GaussianTerm::new(n, p.data_dim())).collect(),
+            dyn_terms: model.parts.iter().map(|p| GaussianTerm::new(n_out, p.latent_dim())).collect(),
+            k_obs: Mat::zeros(n, n),
+            dl_dk_obs: Mat::zeros(n, n),
+            k_dyn: Mat::zeros(n_out, n_out),
+            dl_dk_dyn: Mat::zeros(n_out, n_out),
+            x: model.parts.iter().map(|p| Mat::zeros(n, p.latent_dim())).collect(),
+            dx: model.parts.iter().map(|p| Mat::zeros(n, p.latent_dim())).collect(),
+            z: Mat::zeros(n_out, width),
+            dz: Mat::zeros(n_out, width),
+            x_out: model.parts.iter().map(|p| Mat::zeros(n_out, p.latent_dim())).collect(),
+            w: model.parts.iter().map(|p| p.scales.clone().unwrap_or_default()).collect(),
+            dl_dw: model.parts.iter().map(|p| vec![0.0; p.scales.as_ref().map_or(0, Vec::len)]).collect(),
+            scratch: vec![0.0; n_parts],
+            jitter: 0.0,
+        })
+    }
+
+    /// Evaluates L at the full parameter vector `theta`, writing ∂L/∂θ into `grad` (same
+    /// length; every entry written, cut couplings get 0).
+    pub(crate) fn evaluate(
+        &mut self,
+        model: &Cgpdm,
+        theta: &[f64],
+        grad: &mut [f64],
+    ) -> Result<f64, CgpdmError> {
+        let layout = &model.layout;
+        let n = model.n_frames();
+        let n_parts = model.n_parts();
+        grad.fill(0.0);
+        self.jitter = 0.0;
+        let mut value = 0.0;
+
+        // Latents and couplings from θ.
+        for m in 0..n_parts {
+            let src = MatRef::from_column_major_slice(&theta[layout.latents(m)], n, model.parts[m].latent_dim());
+            self.x[m].copy_from(src);
+            self.dx[m].fill(0.0);
+            for r in 0..n_parts {
+                if self.couplings.is_active(m, r) {
+                    let v = theta[layout.coupling_index(m, r)];
+                    if !v.is_finite() {
+                        return Err(CgpdmError::NonFiniteObjective(format!("ln coupling {m} -> {r} = {v}")));
+                    }
+                    self.couplings.set_ln_active(m, r, v);
+                }
+            }
+        }
+
+        // Observation terms.
+        for m in 0..n_parts {
+            let place = || format!("observation kernel of part {m}");
+            let kernel = &mut self.obs_kernels[m];
+            let range = layout.observation(m);
+            kernel
+                .set_params(&theta[range.clone()])
+                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+            kernel
+                .gram_into(self.x[m].as_ref(), self.k_obs.as_mut())
+                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+            let scales = layout.scales(m);
+            let has_w = !scales.is_empty();
+            for (w, t) in self.w[m].iter_mut().zip(&theta[scales.clone()]) {
+                *w = t.exp();
+            }
+            let eval = self.obs_terms[m]
+                .evaluate(
+                    self.k_obs.as_ref(),
+                    model.parts[m].y.as_ref(),
+                    has_w.then_some(self.w[m].as_slice()),
+                    self.dl_dk_obs.as_mut(),
+                    has_w.then_some(self.dl_dw[m].as_mut_slice()),
+                )
+                .map_err(|source| CgpdmError::Gaussian { place: format!("observation term of part {m}"), source })?;
+            value += eval.value;
+            self.jitter = self.jitter.max(eval.jitter);
+            kernel
+                .backprop_gram(self.x[m].as_ref(), self.dl_dk_obs.as_ref(), &mut grad[range], self.dx[m].as_mut())
+                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+            for ((g, d), w) in grad[scales].iter_mut().zip(&self.dl_dw[m]).zip(&self.w[m]) {
+                *g += d * w;
+            }
+        }
+
+        // Dynamics terms: one PoE Gram per part on the joint lagged input.
+        for m in 0..n_parts {
+            model.lagged.inputs_into(self.x[m].as_ref(), self.z.as_mut().subcols_mut(model.blocks[m].start, model.blocks[m].len()));
+            model.lagged.outputs_into(self.x[m].as_ref(), self.x_out[m].as_mut());
+        }
+        self.dz.fill(0.0);
+        let dyn_theta = &theta[layout.dynamics.clone()];
+        let (head, tail) = grad.split_at_mut(layout.coupling.start);
+        let d_dyn = &mut head[layout.dynamics.clone()];
+        let d_coupling = &mut tail[..n_parts * n_parts];
+        for r in 0..n_parts {
+            let place = || format!("product-of-experts dynamics kernel of part {r}");
+            let poe = &mut self.poe[r];
+            poe.refresh(dyn_theta, &layout.dyn_offsets, &self.couplings)?;
+            poe.full()
+                .gram_into(self.z.as_ref(), self.k_dyn.as_mut())
+                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+            let eval = self.dyn_terms[r]
+                .evaluate(self.k_dyn.as_ref(), self.x_out[r].as_ref(), None, self.dl_dk_dyn.as_mut(), None)
+                .map_err(|source| CgpdmError::Gaussian { place: format!("dynamics term of part {r}"), source })?;
+            value += eval.value;
+            self.jitter = self.jitter.max(eval.jitter);
+            let d_full = &mut self.d_poe[r];
+            d_full.fill(0.0);
+            poe.full()
+                .backprop_gram(self.z.as_ref(), self.dl_dk_dyn.as_ref(), d_full, self.dz.as_mut())
+                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+            poe.split_gradient(d_full, &self.couplings, &layout.dyn_offsets, d_dyn, d_coupling, &mut self.scratch);
+            // ∂L/∂X_out = K_r⁻¹ X_out.
+            model.lagged.scatter_outputs_grad(self.dyn_terms[r].alpha(), self.dx[r].as_mut());
+        }
+        for m in 0..n_parts {
+            let b = &model.blocks[m];
+            model.lagged.scatter_inputs_grad(self.dz.as_ref().subcols(b.start, b.len()), self.dx[m].as_mut());
+        }
+
+        // Prior on the initial points of every sequence.
+        let inv_eps = 1.0 / model.priors.initial_variance;
+        for m in 0..n_parts {
+            for &i in model.lagged.initial_rows() {
+                for j in 0..self.x[m].ncols() {
+                    let v = self.x[m][(i, j)];
+                    value += 0.5 * v * v * inv_eps;
+                    self.dx[m][(i, j)] += v * inv_eps;
+                }
+            }
+        }
+
+        // Hyperprior p(α) ∝ 1/α on every kernel hyperparameter and coupling variance.
+        if model.priors.hyperprior {
+            for m in 0..n_parts {
+                for i in layout.observation(m) {
+                    value += theta[i];
+                    grad[i] += 1.0;
+                }
+                for r in 0..n_parts {
+                    if self.couplings.is_active(m, r) {
+                        for i in layout.dynamics_pair(m, r) {
+                            value += theta[i];
+                            grad[i] += 1.0;
+                        }
+                        let i = layout.coupling_index(m, r);
+                        value += theta[i];
+                        grad[i] += 1.0;
+                    }
+                }
+            }
+        }
+
+        for m in 0..n_parts {
+            let q = self.dx[m].ncols();
+            let dst = &mut grad[layout.latents(m)];
+            for j in 0..q {
+                for i in 0..n {
+                    dst[j * n + i] = self.dx[m][(i, j)];
+                }
+            }
+        }
+        if !value.is_finite() {
+            return Err(CgpdmError::NonFiniteObjective("the current parameters".into()));
+        }
+        Ok(value)
+    }
+}
+
+/// The negative log posterior of a model as an [`optim::Objective`] over its free parameters.
+///
+/// Built by [`Cgpdm::objective`]. The free parameters are the entries
+/// [`Cgpdm::free_indices`] picks out of the full vector [`Cgpdm::params`]; the rest are held
+/// at the model's values. An evaluation that fails (a matrix that is not positive definite even
+/// with the largest jitter, a non-finite value) returns NaN, which the optimisers treat as "not
+/// allowed here"; [`CgpdmObjective::last_error`] keeps the reason.
+#[derive(Debug)]
+pub struct CgpdmObjective<'m> {
+    model: &'m Cgpdm,
+    evaluator: Evaluator,
+    free: Vec<usize>,
+    theta: Vec<f64>,
+    grad: Vec<f64>,
+    last_error: Option<CgpdmError>,
+}
+
+impl<'m> CgpdmObjective<'m> {
+    pub(crate) fn new(model: &'m Cgpdm, learn: Learn) -> Result<Self, CgpdmError> {
+        let theta = model.params();
+        Ok(Self {
+            evaluator: Evaluator::new(model)?,
+            free: model.free_indices(learn),
+            grad: vec![0.0; theta.len()],
+            theta,
+            model,
+            last_error: None,
+        })
+    }
+
+    /// Number of free parameters.
+    pub fn n_free(&self) -> usize {
+        self.free.len()
+    }
+
+    /// The indices of the free parameters in the full vector.
+    pub fn free_indices(&self) -> &[usize] {
+        &self.free
+    }
+
+    /// The free parameters at the model's current values (the optimiser's start).
+    pub fn initial(&self) -> Vec<f64> {
+        let theta = self.model.params();
+        self.free.iter().map(|&i| theta[i]).collect()
+    }
+
+    /// The full parameter vector with the free entries taken from `x`.
+    ///
+    /// # Errors
+    /// [`CgpdmError::ParamLength`] when `x` does not have [`CgpdmObjective::n_free`] entries.
+    pub fn full_params(&self, x: &[f64]) -> Result<Vec<f64>, CgpdmError> {
+        if x.len() != self.free.len() {
+            return Err(CgpdmError::ParamLength { expected: self.free.len(), got: x.len() });
+        }
+        let mut theta = self.theta.clone();
+        for (&i, &v) in self.free.iter().zip(x) {
+            theta[i] = v;
+        }
+        Ok(theta)
+    }
+
+    /// L and ∂L/∂x at the free parameters `x`.
+    ///
+    /// # Errors
+    /// A wrong length, or any failure of the evaluation (see [`CgpdmError`]).
+    pub fn evaluate(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
+        if x.len() != self.free.len() || grad.len() != self.free.len() {
+            return Err(CgpdmError::ParamLength { expected: self.free.len(), got: x.len().min(grad.len()) });
+        }
+        for (&i, &v) in self.free.iter().zip(x) {
+            self.theta[i] = v;
+        }
+        let value = self.evaluator.evaluate(self.model, &self.theta, &mut self.grad)?;
+        for (g, &i) in grad.iter_mut().zip(&self.free) {
+            *g = self.grad[i];
+        }
+        Ok(value)
+    }
+
+    /// L and ∂L/∂θ at a full parameter vector (layout of [`crate::layout`]); `grad` gets the
+    /// gradient with respect to every entry (0 for cut couplings).
+    ///
+    /// # Errors
+    /// A wrong length, or any failure of the evaluation.
+    pub fn evaluate_full(&mut self, theta: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
+        let len = self.theta.len();
+        if theta.len() != len || grad.len() != len {
+            return Err(CgpdmError::ParamLength { expected: len, got: theta.len().min(grad.len()) });
+        }
+        self.evaluator.evaluate(self.model, theta, grad)
+    }
+
+    /// The largest jitter added to a diagonal in the last evaluation (0 if none).
+    pub fn last_jitter(&self) -> f64 {
+        self.evaluator.jitter
+    }
+
+    /// Why the last evaluation failed, if it did.
+    pub fn last_error(&self) -> Option<&CgpdmError> {
+        self.last_error.as_ref()
+    }
+}
+
+impl Objective for CgpdmObjective<'_> {
+    fn value_and_gradient(&mut self, x: &[f64], grad: &mut [f64]) -> f64 {
+        match self.evaluate(x, grad) {
+            Ok(v) => {
+                self.last_error = None;
+                v
+            }
+            Err(e) => {
+                self.last_error = Some(e);
+                grad.fill(0.0);
+                f64::NAN
+            }
+        }
+    }
+}
+
+impl Cgpdm {
+    /// The negative log posterior over the free parameters of a fit of kind `learn`, for
+    /// evaluating it or handing it to an optimiser.
+    ///
+    /// # Errors
+    /// A kernel that cannot be built.
+    pub fn objective(&self, learn: Learn) -> Result<CgpdmObjective<'_>, CgpdmError> {
+        CgpdmObjective::new(self, learn)
+    }
+
+    /// The value of the negative log posterior at the model's current parameters (with the
+    /// couplings in use).
+    ///
+    /// # Errors
+    /// A factorisation failure.
+    pub fn objective_value(&self) -> Result<f64, CgpdmError> {
+        let mut f = self.objective(Learn::All)?;
+        let theta = self.params();
+        let mut g = vec![0.0; theta.len()];
+        f.evaluate_full(&theta, &mut g)
+    }
+}

@@ -1,0 +1,232 @@
+//! Generation: roll-outs of all parts jointly, each part from its own initial lagged state.
+//!
+//! At every step t ≥ p the joint lagged state z_t = [z¹_t | … | z^M_t] with
+//! z^m_t = [x^m_{t-1}, …, x^m_{t-p}] is formed from the frames generated so far, and every part r
+//! gets its next latent point from the PoE dynamics GP of part r (see [`crate::predict`]):
+//! the mean (mean-prediction roll-out) or a draw from N(mean, var·I) (stochastic roll-out).
+//! Then the observations of every part are the observation GP's mean at the generated latents.
+//!
+//! Because each part starts from its own state, parts can start out of phase: for example
+//! part 0 from frame 0 of a training sequence and part 1 from frame 20 (the paper's phase shift).
+
+use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+use faer::{Mat, MatRef, Par};
+use gp_kernels::Kernel;
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+
+use crate::{CgpdmError, Cgpdm};
+
+/// Where a part's roll-out starts: its first `order` latent points.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InitialState {
+    /// The learned latents of frames `frame, …, frame + order − 1` of training sequence
+    /// `sequence` (frames counted from 0 within the sequence).
+    FromTraining {
+        /// Training sequence index.
+        sequence: usize,
+        /// First frame of the initial window within the sequence.
+        frame: usize,
+    },
+    /// Given latent points: an `order × q_m` matrix whose rows are in time order (oldest first).
+    Latent(Mat<f64>),
+}
+
+impl InitialState {
+    /// The start of training sequence `sequence`.
+    pub fn training_start(sequence: usize) -> Self {
+        Self::FromTraining { sequence, frame: 0 }
+    }
+}
+
+/// A generated motion: latents and observations of every part, frame by frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rollout {
+    /// Latents of each part (T × q_m); the first `order` rows are the initial state.
+    pub latents: Vec<Mat<f64>>,
+    /// Observation means of each part (T × D_m, data mean added back), columns in the order of
+    /// the part's data columns.
+    pub observations: Vec<Mat<f64>>,
+}
+
+impl Rollout {
+    /// Number of frames T.
+    pub fn n_frames(&self) -> usize {
+        self.latents.first().map_or(0, Mat::nrows)
+    }
+}
+
+enum Mode<'a, R: Rng + ?Sized> {
+    Mean,
+    Sample(&'a mut R),
+}
+
+impl Cgpdm {
+    /// The initial lagged state of one part as an `order × q` matrix (oldest row first).
+    ///
+    /// # Errors
+    /// [`CgpdmError::InvalidInitialState`] for an unknown sequence, a window that runs past the
+    /// end of the sequence, or a matrix of the wrong shape or with non-finite entries.
+    pub fn initial_latents(&self, part: usize, state: &InitialState) -> Result<Mat<f64>, CgpdmError> {
+        let p = self.order;
+        let q = self.part(part)?.latent_dim();
+        let bad = |reason: String| CgpdmError::InvalidInitialState { part, reason };
+        match state {
+            InitialState::FromTraining { sequence, frame } => {
+                let range = self.sequences.range(*sequence).ok_or_else(|| {
+                    bad(format!("sequence {sequence} does not exist ({} sequences)", self.sequences.count()))
+                })?;
+                if frame.saturating_add(p) > range.len() {
+                    return Err(bad(format!(
+                        "frames {frame}..{} run past the end of sequence {sequence} ({} frames)",
+                        frame.saturating_add(p),
+                        range.len()
+                    )));
+                }
+                let x = &self.parts[part].latents;
+                Ok(Mat::from_fn(p, q, |i, j| x[(range.start + frame + i, j)]))
+            }
+            InitialState::Latent(m) => {
+                if m.nrows() != p || m.ncols() != q {
+                    return Err(bad(format!("latent state is {}x{}, expected {p}x{q}", m.nrows(), m.ncols())));
+                }
+                for j in 0..q {
+                    for i in 0..p {
+                        if !m[(i, j)].is_finite() {
+                            return Err(bad(format!("latent state entry ({i}, {j}) is not finite")));
+                        }
+                    }
+                }
+                Ok(m.clone())
+            }
+        }
+    }
+
+    /// Mean-prediction roll-out of `n_frames` frames (the first `order` are the initial states,
+    /// one per part), every part's next point being its PoE dynamics GP's predictive mean.
+    ///
+    /// # Errors
+    /// Not one initial state per part, an invalid initial state, `n_frames < order`, or a
+    /// kernel failure (a generated point that is not finite).
+    pub fn rollout_mean(&self, initial: &[InitialState], n_frames: usize) -> Result<Rollout, CgpdmError> {
+        self.rollout::<rand::rngs::StdRng>(initial, n_frames, Mode::Mean)
+    }
+
+    /// Stochastic roll-out: like [`Cgpdm::rollout_mean`], but every part's next point is drawn
+    /// from its predictive Gaussian N(mean, var·I) with the caller's (seeded) random number
+    /// generator; var = k_r(z, z) − k_r(z, Z) K_r⁻¹ k_r(Z, z) includes the PoE noise σ_r².
+    ///
+    /// # Errors
+    /// As [`Cgpdm::rollout_mean`].
+    pub fn rollout_stochastic<R: Rng + ?Sized>(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+        rng: &mut R,
+    ) -> Result<Rollout, CgpdmError> {
+        self.rollout(initial, n_frames, Mode::Sample(rng))
+    }
+
+    fn rollout<R: Rng + ?Sized>(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+        mut mode: Mode<'_, R>,
+    ) -> Result<Rollout, CgpdmError> {
+        let n_parts = self.n_parts();
+        let p = self.order;
+        if initial.len() != n_parts {
+            return Err(CgpdmError::InvalidInitialState {
+                part: initial.len().min(n_parts),
+                reason: format!("{} initial states given for {n_parts} parts", initial.len()),
+            });
+        }
+        if n_frames < p {
+            return Err(CgpdmError::InvalidInitialState {
+                part: 0,
+                reason: format!("{n_frames} frames asked, but the initial state alone has {p}"),
+            });
+        }
+        let mut latents = Vec::with_capacity(n_parts);
+        for (m, state) in initial.iter().enumerate() {
+            let x0 = self.initial_latents(m, state)?;
+            let mut x = Mat::zeros(n_frames, x0.ncols());
+            x.as_mut().subrows_mut(0, p).copy_from(x0.as_ref());
+            latents.push(x);
+        }
+        let pred = &self.predictor;
+        let n_out = pred.z.nrows();
+        let width = pred.z.ncols();
+        let mut z = Mat::<f64>::zeros(1, width);
+        let mut kz = Mat::<f64>::zeros(1, n_out);
+        let mut v = Mat::<f64>::zeros(n_out, 1);
+        let mut diag = [0.0];
+        let kernel_err = |r: usize| {
+            move |source| CgpdmError::Kernel { place: format!("product-of-experts dynamics kernel of part {r}"), source }
+        };
+        for t in p..n_frames {
+            for (m, x) in latents.iter().enumerate() {
+                let b = &self.blocks[m];
+                let q = x.ncols();
+                for j in 0..p {
+                    for c in 0..q {
+                        z[(0, b.start + j * q + c)] = x[(t - 1 - j, c)];
+                    }
+                }
+            }
+            for r in 0..n_parts {
+                let d = &pred.dynamics[r];
+                d.poe.signal().cross_into(z.as_ref(), pred.z.as_ref(), kz.as_mut()).map_err(kernel_err(r))?;
+                let std = match &mode {
+                    Mode::Mean => 0.0,
+                    Mode::Sample(_) => {
+                        d.poe.full().diag_into(z.as_ref(), &mut diag).map_err(kernel_err(r))?;
+                        for i in 0..n_out {
+                            v[(i, 0)] = kz[(0, i)];
+                        }
+                        solve_lower_triangular_in_place(d.chol.as_ref(), v.as_mut(), Par::Seq);
+                        let explained: f64 = (0..n_out).map(|i| v[(i, 0)] * v[(i, 0)]).sum();
+                        (diag[0] - explained).max(0.0).sqrt()
+                    }
+                };
+                let q = d.alpha.ncols();
+                for c in 0..q {
+                    let mut mean = 0.0;
+                    for i in 0..n_out {
+                        mean += kz[(0, i)] * d.alpha[(i, c)];
+                    }
+                    let value = match &mut mode {
+                        Mode::Mean => mean,
+                        Mode::Sample(rng) => {
+                            let e: f64 = rng.sample(StandardNormal);
+                            mean + std * e
+                        }
+                    };
+                    if !value.is_finite() {
+                        return Err(CgpdmError::NonFiniteObjective(format!(
+                            "generated latent of part {r} at frame {t}"
+                        )));
+                    }
+                    latents[r][(t, c)] = value;
+                }
+            }
+        }
+        let observations = latents
+            .iter()
+            .enumerate()
+            .map(|(m, x)| pred.observe(self, m, x.as_ref()))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Rollout { latents, observations })
+    }
+
+    /// The one-step predictive mean of every part at a joint lagged state given per part as an
+    /// `order × q_m` matrix (oldest row first): `out[r]` has q_r entries.
+    ///
+    /// # Errors
+    /// States of the wrong shape, or a kernel failure.
+    pub fn predict_next(&self, states: &[MatRef<'_, f64>]) -> Result<Vec<Vec<f64>>, CgpdmError> {
+        let initial: Vec<InitialState> = states.iter().map(|s| InitialState::Latent(s.to_owned())).collect();
+        let r = self.rollout_mean(&initial, self.order + 1)?;
+        Ok(r.latents.iter().map(|x| (0..x.ncols()).map(|c| x[(self.order, c)]).collect()).collect())
+    }
+}

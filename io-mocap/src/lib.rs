@@ -3,4 +3,5 @@
 
 pub mod bvh;
 pub mod c3d;
+pub mod motion;
 pub mod rotation;

@@ -1,4 +1,5 @@
 //! Reader errors: line, column and what was expected.
+#![allow(clippy::needless_range_loop)] // index loops over 3-vectors read best here
 
 use io_mocap::bvh::{BvhError, Channel, read_bvh};
 use io_mocap::rotation::{Axis, EulerOrder};

@@ -1,5 +1,6 @@
 //! Property tests of the rotation conversions: every pair round-trips to 1e-12, including
 //! angles within 1e-8 of 0 and π and Euler angles at (and within 1e-8 of) gimbal lock.
+#![allow(clippy::needless_range_loop)] // index loops over 3-vectors read best here
 
 use std::f64::consts::{FRAC_PI_2, PI};
 

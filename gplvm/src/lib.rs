@@ -1,8 +1,52 @@
 //! Gaussian process latent variable model (Lawrence 2003) with exact gradients.
+//!
+//! The negative log posterior of the paper's eqns. 1-2,
+//!
+//! ```text
+//! L = D/2 ln|K| + 1/2 tr(K⁻¹ Y W² Yᵀ) − N ln|W| + 1/2 Σ_i |x_i|² + const,   K = k_Y(X, X)
+//! ```
+//!
+//! is minimised jointly over the latents X, the observation kernel's free
+//! hyperparameters and optionally Wang's per-dimension scales W, starting from PCA.
+//!
+//! Modules: [`gaussian`] (the shared Gaussian term, also used by the GPDM and the
+//! CGPDM), [`obs`] (observation term through a kernel), [`pca`], [`prior`]
+//! (hyperpriors), [`params`] (flat parameter layout), [`model`] (the GPLVM),
+//! [`predict`] (Y at new latents), [`infer`] (latents for new Y).
+//!
+//! ```
+//! use faer::Mat;
+//! use gplvm::{Gplvm, GplvmSettings};
+//! use optim::{Optimizer, ScgOptions};
+//!
+//! // 30 points on a circle, embedded in 4-D.
+//! let y = Mat::from_fn(30, 4, |i, j| {
+//!     let t = i as f64 * 0.2;
+//!     [t.cos(), t.sin(), 0.5 * t.cos(), 0.3 * t.sin()][j]
+//! });
+//! let mut model = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+//! let before = model.objective().unwrap();
+//! let opt = Optimizer::Scg(ScgOptions { max_iterations: 30, ..Default::default() });
+//! model.fit(&opt, &mut ()).unwrap();
+//! assert!(model.objective().unwrap() < before);
+//! let pred = model.predict(model.latents()).unwrap();
+//! assert!((pred.mean[(0, 0)] - y[(0, 0)]).abs() < 0.2);
+//! ```
 #![warn(missing_docs)]
 
 mod error;
 pub mod gaussian;
+pub mod infer;
+pub mod model;
+pub mod obs;
+pub mod params;
+pub mod pca;
+pub mod predict;
+pub mod prior;
 
 pub use error::{GaussianError, GplvmError};
 pub use gaussian::{GaussianEval, GaussianTerm};
+pub use model::{Gplvm, GplvmObjective, GplvmSettings};
+pub use obs::ObservationTerm;
+pub use predict::{ObservationPredictor, YPrediction};
+pub use prior::Hyperprior;

@@ -1,0 +1,309 @@
+//! The GPLVM objective: direct formula, finite differences, fitting, prediction, inference, errors.
+
+use faer::Mat;
+use gp_kernels::{AnyKernel, Kernel};
+use gplvm::gaussian::LN_2PI;
+use gplvm::pca::pca_init;
+use gplvm::{Gplvm, GplvmError, GplvmSettings, Hyperprior};
+use optim::{Optimizer, ScgOptions};
+
+fn data(n: usize, d: usize) -> Mat<f64> {
+    Mat::from_fn(n, d, |i, j| {
+        let t = i as f64 * 0.37;
+        (t * (1.0 + 0.3 * j as f64)).sin() + 0.2 * (j as f64) + 0.05 * ((i * 13 + j * 7) % 5) as f64
+    })
+}
+
+/// Gauss-Jordan inverse and ln|det| (independent of Cholesky).
+fn inverse_and_logdet(k: &Mat<f64>) -> (Mat<f64>, f64) {
+    let n = k.nrows();
+    let mut a = k.clone();
+    let mut inv = Mat::<f64>::identity(n, n);
+    let mut logdet = 0.0;
+    for c in 0..n {
+        let p = (c..n)
+            .max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs()))
+            .unwrap();
+        for j in 0..n {
+            let t = a[(c, j)];
+            a[(c, j)] = a[(p, j)];
+            a[(p, j)] = t;
+            let t = inv[(c, j)];
+            inv[(c, j)] = inv[(p, j)];
+            inv[(p, j)] = t;
+        }
+        let piv = a[(c, c)];
+        logdet += piv.abs().ln();
+        for j in 0..n {
+            a[(c, j)] /= piv;
+            inv[(c, j)] /= piv;
+        }
+        for i in 0..n {
+            if i != c {
+                let f = a[(i, c)];
+                for j in 0..n {
+                    a[(i, j)] -= f * a[(c, j)];
+                    inv[(i, j)] -= f * inv[(c, j)];
+                }
+            }
+        }
+    }
+    (inv, logdet)
+}
+
+fn fd_check(model: &Gplvm) {
+    let mut obj = model.objective_fn();
+    let p = model.params();
+    let mut g = vec![0.0; p.len()];
+    obj.evaluate(&p, &mut g).unwrap();
+    let mut scratch = vec![0.0; p.len()];
+    let h = 1e-5;
+    for k in 0..p.len() {
+        let (mut pp, mut pm) = (p.clone(), p.clone());
+        pp[k] += h;
+        pm[k] -= h;
+        let fd = (obj.evaluate(&pp, &mut scratch).unwrap()
+            - obj.evaluate(&pm, &mut scratch).unwrap())
+            / (2.0 * h);
+        assert!(
+            (fd - g[k]).abs() < 1e-5 * g[k].abs().max(1.0),
+            "param {k}: fd {fd} vs analytic {}",
+            g[k]
+        );
+    }
+}
+
+#[test]
+fn gradient_matches_finite_differences_with_and_without_w() {
+    let y = data(12, 4);
+    for learn_w in [false, true] {
+        for hyperprior in [Hyperprior::Wang, Hyperprior::Flat] {
+            let settings = GplvmSettings {
+                learn_w,
+                hyperprior,
+                ..Default::default()
+            };
+            let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
+            // Move off the PCA start and W = 1 so every term is exercised.
+            let mut p = m.params();
+            for (i, v) in p.iter_mut().enumerate() {
+                *v += 0.05 * ((i * 7 % 5) as f64 - 2.0);
+            }
+            m.set_params(&p).unwrap();
+            fd_check(&m);
+        }
+    }
+}
+
+#[test]
+fn gradient_respects_fixed_parameters() {
+    let y = data(10, 3);
+    let mut k = AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.05);
+    k.set_fixed(1, true).unwrap(); // length-scale fixed
+    let m = Gplvm::new(
+        y.as_ref(),
+        2,
+        GplvmSettings {
+            kernel: Some(k.clone()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(m.params().len(), 10 * 2 + 3);
+    fd_check(&m);
+    let mut m2 = m.clone();
+    let mut p = m.params();
+    for v in p.iter_mut().skip(20) {
+        *v += 0.3;
+    }
+    m2.set_params(&p).unwrap();
+    assert_eq!(
+        m2.kernel().params()[1],
+        k.params()[1],
+        "fixed length-scale unchanged"
+    );
+}
+
+#[test]
+fn objective_matches_direct_formula() {
+    let y = data(9, 3);
+    let (var, ell, bias, noise) = (1.3, 0.8, 0.2, 0.07);
+    let kernel = AnyKernel::rbf(var, ell) + AnyKernel::bias(bias) + AnyKernel::white(noise);
+    let settings = GplvmSettings {
+        kernel: Some(kernel),
+        learn_w: true,
+        hyperprior: Hyperprior::Wang,
+        latent_prior_variance: 1.0,
+    };
+    let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
+    let mut p = m.params();
+    let nq = 18;
+    let w = [0.6, 1.4, 0.9];
+    for (k, wk) in w.iter().enumerate() {
+        p[nq + 4 + k] = f64::ln(*wk);
+    }
+    m.set_params(&p).unwrap();
+    let x = m.latents();
+    let (n, d) = (9usize, 3usize);
+    // Data centred by hand.
+    let yc = Mat::from_fn(n, d, |i, j| {
+        y[(i, j)] - (0..n).map(|r| y[(r, j)]).sum::<f64>() / n as f64
+    });
+    let k = Mat::from_fn(n, n, |i, j| {
+        let r2: f64 = (0..2).map(|c| (x[(i, c)] - x[(j, c)]).powi(2)).sum();
+        var * (-0.5 * r2 / (ell * ell)).exp() + bias + if i == j { noise } else { 0.0 }
+    });
+    let (kinv, logdet) = inverse_and_logdet(&k);
+    let mut quad = 0.0;
+    for c in 0..d {
+        for i in 0..n {
+            for j in 0..n {
+                quad += w[c] * w[c] * yc[(i, c)] * kinv[(i, j)] * yc[(j, c)];
+            }
+        }
+    }
+    let xsq: f64 = (0..n)
+        .flat_map(|i| (0..2).map(move |c| (i, c)))
+        .map(|(i, c)| x[(i, c)].powi(2))
+        .sum();
+    let lw: f64 = w.iter().map(|v| v.ln()).sum();
+    // Wang's hyperprior: ln σ² − 2 ln ℓ + ln b − ln σ²_noise.
+    let hyper = var.ln() - 2.0 * ell.ln() + bias.ln() - noise.ln();
+    let direct = 0.5 * d as f64 * logdet + 0.5 * quad - n as f64 * lw
+        + 0.5 * (n * d) as f64 * LN_2PI
+        + 0.5 * xsq
+        + 0.5 * (n * 2) as f64 * LN_2PI
+        + hyper;
+    let v = m.objective().unwrap();
+    assert!(
+        (v - direct).abs() < 1e-9 * direct.abs().max(1.0),
+        "{v} vs {direct}"
+    );
+}
+
+#[test]
+fn pca_scores_have_unit_mean_variance_and_span_the_data() {
+    let y = data(20, 5);
+    let m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+    let x = pca_init(m.y_centered(), 2);
+    let var: f64 = (0..20)
+        .flat_map(|i| (0..2).map(move |c| (i, c)))
+        .map(|(i, c)| x[(i, c)].powi(2))
+        .sum::<f64>()
+        / 40.0;
+    assert!((var - 1.0).abs() < 1e-12);
+    // Column 0 carries at least as much variance as column 1, and they are orthogonal.
+    let c0: f64 = (0..20).map(|i| x[(i, 0)].powi(2)).sum();
+    let c1: f64 = (0..20).map(|i| x[(i, 1)].powi(2)).sum();
+    let dot: f64 = (0..20).map(|i| x[(i, 0)] * x[(i, 1)]).sum();
+    assert!(c0 >= c1 && dot.abs() < 1e-9);
+}
+
+#[test]
+fn fitting_lowers_the_objective_and_predicts_training_data() {
+    let y = data(25, 4);
+    let mut m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+    let before = m.objective().unwrap();
+    let mut calls = 0;
+    let mut observer = |_: &optim::Progress<'_>| {
+        calls += 1;
+        optim::Control::Continue
+    };
+    let report = m
+        .fit(
+            &Optimizer::Scg(ScgOptions {
+                max_iterations: 40,
+                ..Default::default()
+            }),
+            &mut observer,
+        )
+        .unwrap();
+    assert!(calls > 0 && report.iterations <= 40);
+    let after = m.objective().unwrap();
+    assert!(after < before - 1.0, "{before} -> {after}");
+    assert_eq!(after, report.value);
+    let pred = m.predict(m.latents()).unwrap();
+    let mut err = 0.0;
+    for i in 0..25 {
+        for j in 0..4 {
+            err += (pred.mean[(i, j)] - y[(i, j)]).powi(2);
+        }
+    }
+    assert!(
+        (err / 100.0).sqrt() < 0.1,
+        "training RMSE {}",
+        (err / 100.0).sqrt()
+    );
+    // Variances are positive and grow far from the data.
+    let far = Mat::from_fn(1, 2, |_, _| 50.0);
+    let pf = m.predict(far.as_ref()).unwrap();
+    assert!(pf.variance[(0, 0)] > pred.variance[(0, 0)] && pred.variance[(0, 0)] > 0.0);
+    // Far away the mean reverts to the data mean (plus the bias part, which is small).
+    let col0_mean = (0..25).map(|i| y[(i, 0)]).sum::<f64>() / 25.0;
+    assert!((pf.mean[(0, 0)] - col0_mean).abs() < 0.5);
+}
+
+#[test]
+fn inferred_latents_reproduce_their_observations() {
+    let y = data(25, 4);
+    let mut m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+    m.fit(
+        &Optimizer::Scg(ScgOptions {
+            max_iterations: 40,
+            ..Default::default()
+        }),
+        &mut (),
+    )
+    .unwrap();
+    // A new observation: halfway between two training observations.
+    let ynew = Mat::from_fn(1, 4, |_, j| 0.5 * (y[(3, j)] + y[(4, j)]));
+    let inf = m
+        .infer_latents(ynew.as_ref(), &Optimizer::default())
+        .unwrap();
+    let pred = m.predict(inf.x.as_ref()).unwrap();
+    let err: f64 = (0..4)
+        .map(|j| (pred.mean[(0, j)] - ynew[(0, j)]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let err_start: f64 = (0..4)
+        .map(|j| (y[(3, j)] - ynew[(0, j)]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(
+        err < 0.5 * err_start,
+        "reconstruction {err} vs nearest training point {err_start}"
+    );
+}
+
+#[test]
+fn bad_input_is_a_typed_error() {
+    let mut y = data(6, 3);
+    assert_eq!(
+        Gplvm::new(y.as_ref(), 0, GplvmSettings::default()).unwrap_err(),
+        GplvmError::LatentDim { q: 0, d: 3 }
+    );
+    assert_eq!(
+        Gplvm::new(y.as_ref(), 4, GplvmSettings::default()).unwrap_err(),
+        GplvmError::LatentDim { q: 4, d: 3 }
+    );
+    y[(2, 1)] = f64::NAN;
+    assert_eq!(
+        Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap_err(),
+        GplvmError::NonFiniteData {
+            what: "Y",
+            row: 2,
+            col: 1
+        }
+    );
+    let y = data(6, 3);
+    let m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+    assert!(matches!(
+        m.clone().set_params(&[0.0; 3]),
+        Err(GplvmError::Shape { .. })
+    ));
+    let bad = Mat::from_fn(1, 2, |_, _| f64::INFINITY);
+    assert!(matches!(
+        m.predict(bad.as_ref()),
+        Err(GplvmError::NonFiniteData { .. })
+    ));
+}

@@ -4,4 +4,5 @@
 pub mod bvh;
 pub mod c3d;
 pub mod motion;
+pub mod parts;
 pub mod rotation;

@@ -21,7 +21,7 @@
 //! # Ok::<(), io_mocap::c3d::C3dError>(())
 //! ```
 
-// pub mod angles;
+pub mod angles;
 mod data;
 mod error;
 mod header;

@@ -12,7 +12,10 @@ use std::cell::Cell;
 /// 10 000 line searches / 6 000 SCG steps); the other problems stop far earlier.
 fn optimisers() -> [(&'static str, Optimizer); 2] {
     [
-        ("minimize", Optimizer::Minimize(MinimizeOptions::from_length(20_000))),
+        (
+            "minimize",
+            Optimizer::Minimize(MinimizeOptions::from_length(20_000)),
+        ),
         (
             "scg",
             Optimizer::Scg(ScgOptions {
@@ -68,7 +71,12 @@ fn ill_conditioned_quadratic_reaches_the_linear_systems_solution() {
         // The returned point solves A x = b: small residual and close to x*.
         let mut ax = vec![0.0; n];
         q.apply_a(&r.x, &mut ax);
-        let res: f64 = ax.iter().zip(&q.b).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let res: f64 = ax
+            .iter()
+            .zip(&q.b)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
         let bn: f64 = q.b.iter().map(|b| b * b).sum::<f64>().sqrt();
         assert!(res / bn < 1e-8, "{name}: relative residual {}", res / bn);
         for (xi, si) in r.x.iter().zip(&x_star) {
@@ -112,7 +120,10 @@ fn nan_region_is_avoided_and_the_minimum_still_reached() {
             v
         };
         let r = run(&opt, &mut f, &x0);
-        assert!(nan_hits.get() > 0, "{name}: the NaN region was never probed");
+        assert!(
+            nan_hits.get() > 0,
+            "{name}: the NaN region was never probed"
+        );
         assert!(r.value - 1.0 < 1e-8, "{name}: {r:?}");
         assert!(r.x[0] <= 2.0);
     }
@@ -131,7 +142,10 @@ fn returned_value_is_the_best_value_evaluated() {
         // Stop early, mid-descent, so the property is not just "both reached 0".
         let opt = match opt {
             Optimizer::Minimize(_) => Optimizer::Minimize(MinimizeOptions::from_length(7)),
-            Optimizer::Scg(o) => Optimizer::Scg(optim::ScgOptions { max_iterations: 9, ..o }),
+            Optimizer::Scg(o) => Optimizer::Scg(optim::ScgOptions {
+                max_iterations: 9,
+                ..o
+            }),
         };
         let r = run(&opt, &mut f, &x0);
         assert!(r.value > 1e-3, "{name}: stopped too late to be a test");

@@ -19,7 +19,9 @@ pub fn rosenbrock(x: &[f64], g: &mut [f64]) -> f64 {
 
 /// The standard start (−1.2, 1, −1.2, 1, ...).
 pub fn rosenbrock_start(n: usize) -> Vec<f64> {
-    (0..n).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect()
+    (0..n)
+        .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
+        .collect()
 }
 
 /// Applies the Householder reflection I − 2vvᵀ/(vᵀv) to `y` in place.

@@ -68,6 +68,9 @@ pub enum GpdmError {
     /// A saved model that cannot be read or whose contents disagree.
     #[error("bad saved model: {0}")]
     BadSavedModel(String),
+    /// A file could not be read or written (path and reason).
+    #[error("i/o: {0}")]
+    Io(String),
     /// A saved model of an unknown format version.
     #[error("saved model has format version {found}, this library reads version {supported}")]
     UnknownFormatVersion {

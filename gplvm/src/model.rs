@@ -37,6 +37,19 @@ pub fn default_observation_kernel(v: f64) -> AnyKernel {
     AnyKernel::rbf(v, 1.0) + AnyKernel::bias(0.1 * v) + AnyKernel::white(0.01 * v)
 }
 
+/// The default observation kernel when W is learned (Wang's choice): the
+/// signal variance is **fixed** at 1 (W carries the scale; with both free they
+/// would trade against each other), RBF(1 fixed, 1) + bias(0.1) + white(0.01),
+/// with every w_d initialised to 1/√v (so Y W has unit variance). Returns the
+/// kernel and the initial w.
+pub fn default_scaled_observation_kernel(v: f64) -> (AnyKernel, f64) {
+    let v = if v.is_finite() && v > 0.0 { v } else { 1.0 };
+    let mut k = AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.01);
+    // Flat parameter 0 (the RBF variance) always exists, so this cannot fail.
+    let _ = k.set_fixed(0, true);
+    (k, 1.0 / v.sqrt())
+}
+
 /// Mean of the column variances of a centred matrix.
 pub fn mean_column_variance(y_centered: MatRef<'_, f64>) -> f64 {
     let (n, d) = (y_centered.nrows(), y_centered.ncols());
@@ -70,7 +83,8 @@ pub fn center(y: MatRef<'_, f64>) -> Result<(Mat<f64>, Vec<f64>), GplvmError> {
 /// Settings of a [`Gplvm`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct GplvmSettings {
-    /// Observation kernel; `None` = [`default_observation_kernel`] of the data's variance.
+    /// Observation kernel; `None` = [`default_observation_kernel`] of the data's
+    /// variance, or [`default_scaled_observation_kernel`] when W is learned.
     pub kernel: Option<AnyKernel>,
     /// Learn Wang's per-dimension scales W (else W = I).
     pub learn_w: bool,
@@ -130,10 +144,16 @@ impl Gplvm {
             });
         }
         let x = pca_init(yc.as_ref(), q);
-        let kernel = settings
-            .kernel
-            .unwrap_or_else(|| default_observation_kernel(mean_column_variance(yc.as_ref())));
-        let w = settings.learn_w.then(|| vec![1.0; y.ncols()]);
+        let v = mean_column_variance(yc.as_ref());
+        let (kernel, w) = match (settings.kernel, settings.learn_w) {
+            (Some(k), true) => (k, Some(vec![1.0; y.ncols()])),
+            (Some(k), false) => (k, None),
+            (None, false) => (default_observation_kernel(v), None),
+            (None, true) => {
+                let (k, w0) = default_scaled_observation_kernel(v);
+                (k, Some(vec![w0; y.ncols()]))
+            }
+        };
         Self::from_parts(
             yc,
             mean,

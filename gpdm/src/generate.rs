@@ -1,0 +1,259 @@
+//! Generation: roll-outs of the learned latent dynamics (paper eqn. 5) and Y from them.
+//!
+//! With the training inputs Z, outputs X_out, K_X = k_X(Z, Z) = L Lᵀ and
+//! A = K_X⁻¹ X_out, the next state given the input z_t = [x_{t-1}, …, x_{t-p}] is
+//! Gaussian,
+//!
+//! ```text
+//! x_t | z_t ~ N( μ(z_t), s(z_t) I_q ),   μ(z) = k_X(z, Z) A,
+//! s(z) = k_X(z, z) − k_X(z, Z) K_X⁻¹ k_X(Z, z)
+//! ```
+//!
+//! (k_X(z, z) includes the white-noise variance). A **mean roll-out** iterates
+//! x_t = μ(z_t); a **stochastic roll-out** draws x_t = μ(z_t) + √s(z_t) ε_t with
+//! ε_t ~ N(0, I_q) from a caller-given RNG (so a seeded RNG gives a reproducible
+//! path). Generated latents map to Y with [`crate::Gpdm::predict_y`].
+
+use faer::{Mat, MatRef, Par};
+use gp_kernels::{AnyKernel, Kernel};
+use gplvm::GaussianTerm;
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::{Gpdm, GpdmError};
+
+/// The fitted dynamics GP, factorised once, predicting the next latent state.
+#[derive(Debug)]
+pub struct DynamicsPredictor {
+    kernel: AnyKernel,
+    z: Mat<f64>,
+    alpha: Mat<f64>,
+    gauss: GaussianTerm,
+    order: usize,
+    q: usize,
+}
+
+impl DynamicsPredictor {
+    /// Factorises K_X of a fitted model.
+    ///
+    /// # Errors
+    /// Kernel errors, and K_X not positive definite after the jitter schedule.
+    pub fn new(model: &Gpdm) -> Result<Self, GpdmError> {
+        let index = model.lagged_index()?;
+        let q = model.q();
+        let m = index.n_out();
+        let mut z = Mat::zeros(m, index.order() * q);
+        let mut xout = Mat::zeros(m, q);
+        index.inputs_into(model.latents(), z.as_mut());
+        index.outputs_into(model.latents(), xout.as_mut());
+        let k = model.dynamics_kernel().gram(z.as_ref())?;
+        let mut gauss = GaussianTerm::new(m, q);
+        gauss.factor(k.as_ref())?;
+        gauss.solve_in_place(xout.as_mut())?;
+        Ok(Self {
+            kernel: model.dynamics_kernel().clone(),
+            z,
+            alpha: xout,
+            gauss,
+            order: index.order(),
+            q,
+        })
+    }
+
+    /// Jitter used in the factorisation of K_X.
+    pub fn jitter(&self) -> f64 {
+        self.gauss.jitter()
+    }
+
+    /// Mean μ(z) (written into `mean`, length q) and variance s(z) of the next state
+    /// for one lagged input z (1 × p·q).
+    ///
+    /// # Errors
+    /// Kernel errors.
+    pub fn next(&self, z: MatRef<'_, f64>, mean: &mut [f64]) -> Result<f64, GpdmError> {
+        let ks = self.kernel.cross(z, self.z.as_ref())?;
+        for (c, m) in mean.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for i in 0..ks.ncols() {
+                s += ks[(0, i)] * self.alpha[(i, c)];
+            }
+            *m = s;
+        }
+        let mut v = ks.transpose().to_owned();
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            self.gauss.chol(),
+            v.as_mut(),
+            Par::Seq,
+        );
+        let kzz = self.kernel.diag(z)?;
+        let mut vv = 0.0;
+        for i in 0..v.nrows() {
+            vv += v[(i, 0)] * v[(i, 0)];
+        }
+        Ok((kzz[0] - vv).max(0.0))
+    }
+
+    fn rollout<F: FnMut(&mut [f64], f64)>(
+        &self,
+        init: MatRef<'_, f64>,
+        steps: usize,
+        mut perturb: F,
+    ) -> Result<Rollout, GpdmError> {
+        let (p, q) = (self.order, self.q);
+        if init.nrows() != p || init.ncols() != q {
+            return Err(GpdmError::Shape {
+                what: "initial states",
+                rows: p,
+                cols: q,
+                got_rows: init.nrows(),
+                got_cols: init.ncols(),
+            });
+        }
+        for i in 0..p {
+            for c in 0..q {
+                if !init[(i, c)].is_finite() {
+                    return Err(GpdmError::Gplvm(gplvm::GplvmError::NonFiniteData {
+                        what: "initial states",
+                        row: i,
+                        col: c,
+                    }));
+                }
+            }
+        }
+        let mut x = Mat::zeros(p + steps, q);
+        for i in 0..p {
+            for c in 0..q {
+                x[(i, c)] = init[(i, c)];
+            }
+        }
+        let mut variance = vec![0.0; steps];
+        let mut z = Mat::zeros(1, p * q);
+        let mut mean = vec![0.0; q];
+        for t in p..p + steps {
+            for j in 0..p {
+                for c in 0..q {
+                    z[(0, j * q + c)] = x[(t - 1 - j, c)];
+                }
+            }
+            let s = self.next(z.as_ref(), &mut mean)?;
+            perturb(&mut mean, s);
+            for c in 0..q {
+                x[(t, c)] = mean[c];
+            }
+            variance[t - p] = s;
+        }
+        Ok(Rollout { x, variance })
+    }
+
+    /// Mean roll-out of `steps` states after the `order` initial states `init`
+    /// (rows in time order, oldest first).
+    ///
+    /// # Errors
+    /// Wrong shape or non-finite initial states, kernel errors.
+    pub fn mean_rollout(&self, init: MatRef<'_, f64>, steps: usize) -> Result<Rollout, GpdmError> {
+        self.rollout(init, steps, |_, _| {})
+    }
+
+    /// Stochastic roll-out: each state drawn from the predictive Gaussian with `rng`.
+    ///
+    /// # Errors
+    /// As [`Self::mean_rollout`].
+    pub fn sample_rollout<R: Rng + ?Sized>(
+        &self,
+        init: MatRef<'_, f64>,
+        steps: usize,
+        rng: &mut R,
+    ) -> Result<Rollout, GpdmError> {
+        self.rollout(init, steps, |mean, s| {
+            let sd = s.sqrt();
+            for m in mean.iter_mut() {
+                let e: f64 = StandardNormal.sample(rng);
+                *m += sd * e;
+            }
+        })
+    }
+}
+
+/// A generated latent path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rollout {
+    /// The states: the `order` initial ones, then the generated ones ((p + T) × q).
+    pub x: Mat<f64>,
+    /// Predictive variance s(z_t) of each generated step (T).
+    pub variance: Vec<f64>,
+}
+
+impl Rollout {
+    /// The generated states only (T × q), without the initial ones.
+    pub fn generated(&self) -> MatRef<'_, f64> {
+        let p = self.x.nrows() - self.variance.len();
+        self.x.as_ref().subrows(p, self.variance.len())
+    }
+}
+
+impl Gpdm {
+    /// The first `order` latent states of training sequence `seq` (the default start
+    /// of a roll-out).
+    ///
+    /// # Errors
+    /// [`GpdmError::InvalidSetting`] when there is no sequence `seq`.
+    pub fn initial_states(&self, seq: usize) -> Result<Mat<f64>, GpdmError> {
+        let r = self
+            .sequences()
+            .range(seq)
+            .ok_or_else(|| GpdmError::InvalidSetting {
+                name: "sequence",
+                reason: format!(
+                    "no sequence {seq} (the model has {})",
+                    self.sequences().count()
+                ),
+            })?;
+        let q = self.q();
+        Ok(Mat::from_fn(self.order(), q, |i, c| {
+            self.latents()[(r.start + i, c)]
+        }))
+    }
+
+    /// The dynamics predictor of this model.
+    ///
+    /// # Errors
+    /// As [`DynamicsPredictor::new`].
+    pub fn dynamics_predictor(&self) -> Result<DynamicsPredictor, GpdmError> {
+        DynamicsPredictor::new(self)
+    }
+
+    /// Mean roll-out of `steps` states from `init` (`None` = the first states of
+    /// training sequence 0).
+    ///
+    /// # Errors
+    /// As [`DynamicsPredictor::mean_rollout`].
+    pub fn mean_rollout(
+        &self,
+        init: Option<MatRef<'_, f64>>,
+        steps: usize,
+    ) -> Result<Rollout, GpdmError> {
+        let pred = self.dynamics_predictor()?;
+        match init {
+            Some(i) => pred.mean_rollout(i, steps),
+            None => pred.mean_rollout(self.initial_states(0)?.as_ref(), steps),
+        }
+    }
+
+    /// Stochastic roll-out of `steps` states from `init` (`None` = the first states of
+    /// training sequence 0), sampling with `rng`.
+    ///
+    /// # Errors
+    /// As [`DynamicsPredictor::sample_rollout`].
+    pub fn sample_rollout<R: Rng + ?Sized>(
+        &self,
+        init: Option<MatRef<'_, f64>>,
+        steps: usize,
+        rng: &mut R,
+    ) -> Result<Rollout, GpdmError> {
+        let pred = self.dynamics_predictor()?;
+        match init {
+            Some(i) => pred.sample_rollout(i, steps, rng),
+            None => pred.sample_rollout(self.initial_states(0)?.as_ref(), steps, rng),
+        }
+    }
+}

@@ -1,0 +1,610 @@
+//! The [`Gpdm`] model: joint MAP of latents, both kernels and W (paper eqns. 1-5).
+//!
+//! For centred data Y_c (N×D, mean m kept), latents X (N×q) over the sequences of
+//! [`Sequences`], dynamics of order p ∈ {1, 2}, the negative log posterior is
+//!
+//! ```text
+//! L = L_Y(X, θ_Y, w)                                   observation term, eqn. 2 ([`gplvm::obs`])
+//!   + λ L_X(X, θ_X)                                    dynamics term, eqns. 3-4 ([`crate::dynamics`])
+//!   + Σ_{i ∈ first p frames of each sequence} ( |x_i|² / (2ε²) + q/2 ln 2πε² )   prior on initial states
+//!   + Σ_i c_i θ_Y,i + Σ_i c_i θ_X,i                     hyperpriors ([`gplvm::prior`], Wang's by default)
+//! ```
+//!
+//! **Balancing.** λ is [`DynamicsWeight`]: 1 for the plain GPDM, or D/q for the
+//! *balanced GPDM* (Wang et al. 2008, §4.1), which makes the dynamics term as
+//! strong as the observation term although it models only q instead of D dimensions.
+//! The initial-state prior and the hyperpriors are not weighted.
+//!
+//! Everything free is learned jointly (SCG by default, minimize.m selectable):
+//! all latents, the free parameters of both kernels (each kernel's fixed mask is
+//! respected) and ln w_d when W is learned. Parameter layout: X column by
+//! column, free θ_Y, free θ_X, then ln w.
+
+use faer::{Mat, MatRef};
+use gp_kernels::{AnyKernel, Kernel};
+use gplvm::gaussian::LN_2PI;
+use gplvm::model::{
+    center, check_latent_dim, default_observation_kernel, default_scaled_observation_kernel,
+    mean_column_variance,
+};
+use gplvm::params::{FreeParams, pack_matrix, unpack_matrix};
+use gplvm::pca::pca_init;
+use gplvm::{GplvmError, Hyperprior, ObservationPredictor, ObservationTerm, YPrediction};
+use optim::{Objective, Observer, Optimizer, Report};
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::DynamicsTerm;
+use crate::lagged::LaggedIndex;
+use crate::{GpdmError, Sequences};
+
+/// Weight λ of the dynamics term.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub enum DynamicsWeight {
+    /// λ = 1 (the plain GPDM).
+    #[default]
+    Unit,
+    /// λ = D/q (the balanced GPDM).
+    Balanced,
+    /// A given λ > 0.
+    Custom(f64),
+}
+
+impl DynamicsWeight {
+    /// λ for data dimension D and latent dimension q.
+    pub fn value(&self, d: usize, q: usize) -> f64 {
+        match *self {
+            DynamicsWeight::Unit => 1.0,
+            DynamicsWeight::Balanced => d as f64 / q as f64,
+            DynamicsWeight::Custom(l) => l,
+        }
+    }
+}
+
+/// The default dynamics kernel: RBF(1, 1) + linear(1) + white(0.01), as in the paper
+/// (RBF + linear + white on the lagged latents).
+pub fn default_dynamics_kernel() -> AnyKernel {
+    AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(1.0) + AnyKernel::white(0.01)
+}
+
+/// Settings of a [`Gpdm`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpdmSettings {
+    /// Dynamics order p (1 or 2).
+    pub order: usize,
+    /// Observation kernel; `None` = the GPLVM's default (RBF + bias + white).
+    pub observation_kernel: Option<AnyKernel>,
+    /// Dynamics kernel; `None` = [`default_dynamics_kernel`].
+    pub dynamics_kernel: Option<AnyKernel>,
+    /// Learn Wang's per-dimension scales W.
+    pub learn_w: bool,
+    /// Hyperprior on both kernels' parameters.
+    pub hyperprior: Hyperprior,
+    /// Weight λ of the dynamics term.
+    pub dynamics_weight: DynamicsWeight,
+    /// ε², variance of the Gaussian prior on the first `order` points of each sequence.
+    pub initial_prior_variance: f64,
+}
+
+impl Default for GpdmSettings {
+    /// Order 2, default kernels, no W, Wang's hyperprior, λ = 1, ε² = 1.
+    fn default() -> Self {
+        Self {
+            order: 2,
+            observation_kernel: None,
+            dynamics_kernel: None,
+            learn_w: false,
+            hyperprior: Hyperprior::Wang,
+            dynamics_weight: DynamicsWeight::Unit,
+            initial_prior_variance: 1.0,
+        }
+    }
+}
+
+/// A GPDM: data, latents, both kernels, W, sequences and settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gpdm {
+    pub(crate) y: Mat<f64>,
+    pub(crate) mean: Vec<f64>,
+    pub(crate) x: Mat<f64>,
+    pub(crate) obs_kernel: AnyKernel,
+    pub(crate) dyn_kernel: AnyKernel,
+    pub(crate) w: Option<Vec<f64>>,
+    pub(crate) sequences: Sequences,
+    pub(crate) order: usize,
+    pub(crate) hyperprior: Hyperprior,
+    pub(crate) dynamics_weight: DynamicsWeight,
+    pub(crate) initial_prior_variance: f64,
+}
+
+impl Gpdm {
+    /// A model of `y` (N×D, rows = frames of the sequences stacked in order) with
+    /// q latent dimensions, latents initialised by PCA ([`gplvm::pca::pca_init`]).
+    ///
+    /// # Errors
+    /// Non-finite Y, q = 0 or q > D, bad order, sequences that do not add up to N
+    /// or are shorter than order + 1, invalid kernels or settings.
+    pub fn new(
+        y: MatRef<'_, f64>,
+        q: usize,
+        sequences: Sequences,
+        settings: GpdmSettings,
+    ) -> Result<Self, GpdmError> {
+        let (yc, mean) = center(y)?;
+        check_latent_dim(q, y.ncols())?;
+        let x = pca_init(yc.as_ref(), q);
+        let v = mean_column_variance(yc.as_ref());
+        let (obs_kernel, w) = match (settings.observation_kernel, settings.learn_w) {
+            (Some(k), true) => (k, Some(vec![1.0; y.ncols()])),
+            (Some(k), false) => (k, None),
+            (None, false) => (default_observation_kernel(v), None),
+            (None, true) => {
+                let (k, w0) = default_scaled_observation_kernel(v);
+                (k, Some(vec![w0; y.ncols()]))
+            }
+        };
+        let dyn_kernel = settings
+            .dynamics_kernel
+            .unwrap_or_else(default_dynamics_kernel);
+        Self::from_parts(GpdmParts {
+            y_centered: yc,
+            mean,
+            x,
+            observation_kernel: obs_kernel,
+            dynamics_kernel: dyn_kernel,
+            w,
+            sequences,
+            order: settings.order,
+            hyperprior: settings.hyperprior,
+            dynamics_weight: settings.dynamics_weight,
+            initial_prior_variance: settings.initial_prior_variance,
+        })
+    }
+
+    /// A model from all its parts, checked.
+    ///
+    /// # Errors
+    /// As [`Gpdm::new`], and shape mismatches between the parts.
+    pub fn from_parts(p: GpdmParts) -> Result<Self, GpdmError> {
+        let (n, d) = (p.y_centered.nrows(), p.y_centered.ncols());
+        let q = p.x.ncols();
+        if !(1..=2).contains(&p.order) {
+            return Err(GpdmError::BadOrder { order: p.order });
+        }
+        p.sequences.check(n, p.order)?;
+        if p.x.nrows() != n {
+            return Err(GpdmError::Shape {
+                what: "X",
+                rows: n,
+                cols: q,
+                got_rows: p.x.nrows(),
+                got_cols: q,
+            });
+        }
+        if !(p.initial_prior_variance.is_finite() && p.initial_prior_variance > 0.0) {
+            return Err(GpdmError::InvalidSetting {
+                name: "initial_prior_variance",
+                reason: format!("{} is not a positive number", p.initial_prior_variance),
+            });
+        }
+        let lambda = p.dynamics_weight.value(d, q.max(1));
+        if !(lambda.is_finite() && lambda > 0.0) {
+            return Err(GpdmError::InvalidSetting {
+                name: "dynamics_weight",
+                reason: format!("λ = {lambda} is not a positive number"),
+            });
+        }
+        // The GPLVM checks the observation part (finite data, q, W, kernel).
+        gplvm::Gplvm::from_parts(
+            p.y_centered.clone(),
+            p.mean.clone(),
+            p.x.clone(),
+            p.observation_kernel.clone(),
+            p.w.clone(),
+            p.hyperprior,
+            1.0,
+        )?;
+        p.dynamics_kernel.validate()?;
+        if let Some(need) = p.dynamics_kernel.input_dim() {
+            if need > p.order * q {
+                return Err(GpdmError::InvalidSetting {
+                    name: "dynamics_kernel",
+                    reason: format!(
+                        "reads {need} input columns, the lagged inputs have {}",
+                        p.order * q
+                    ),
+                });
+            }
+        }
+        Ok(Self {
+            y: p.y_centered,
+            mean: p.mean,
+            x: p.x,
+            obs_kernel: p.observation_kernel,
+            dyn_kernel: p.dynamics_kernel,
+            w: p.w,
+            sequences: p.sequences,
+            order: p.order,
+            hyperprior: p.hyperprior,
+            dynamics_weight: p.dynamics_weight,
+            initial_prior_variance: p.initial_prior_variance,
+        })
+    }
+
+    /// Frames N.
+    pub fn n(&self) -> usize {
+        self.y.nrows()
+    }
+    /// Data dimension D.
+    pub fn d(&self) -> usize {
+        self.y.ncols()
+    }
+    /// Latent dimension q.
+    pub fn q(&self) -> usize {
+        self.x.ncols()
+    }
+    /// Dynamics order p.
+    pub fn order(&self) -> usize {
+        self.order
+    }
+    /// The latents X (N×q).
+    pub fn latents(&self) -> MatRef<'_, f64> {
+        self.x.as_ref()
+    }
+    /// The centred data (N×D).
+    pub fn y_centered(&self) -> MatRef<'_, f64> {
+        self.y.as_ref()
+    }
+    /// The data mean (D).
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+    /// The observation kernel k_Y.
+    pub fn observation_kernel(&self) -> &AnyKernel {
+        &self.obs_kernel
+    }
+    /// The dynamics kernel k_X.
+    pub fn dynamics_kernel(&self) -> &AnyKernel {
+        &self.dyn_kernel
+    }
+    /// W, if learned.
+    pub fn w(&self) -> Option<&[f64]> {
+        self.w.as_deref()
+    }
+    /// The sequences.
+    pub fn sequences(&self) -> &Sequences {
+        &self.sequences
+    }
+    /// The hyperprior.
+    pub fn hyperprior(&self) -> Hyperprior {
+        self.hyperprior
+    }
+    /// The dynamics weight setting.
+    pub fn dynamics_weight(&self) -> DynamicsWeight {
+        self.dynamics_weight
+    }
+    /// ε².
+    pub fn initial_prior_variance(&self) -> f64 {
+        self.initial_prior_variance
+    }
+    /// The lagged index of this model's sequences and order.
+    ///
+    /// # Errors
+    /// Never for a checked model (kept for type uniformity).
+    pub fn lagged_index(&self) -> Result<LaggedIndex, GpdmError> {
+        LaggedIndex::new(&self.sequences, self.order)
+    }
+
+    /// An objective over the flat parameters, with its workspace.
+    ///
+    /// # Errors
+    /// As [`Gpdm::lagged_index`].
+    pub fn objective_fn(&self) -> Result<GpdmObjective, GpdmError> {
+        GpdmObjective::new(self)
+    }
+
+    /// The flat parameter vector (layout in the [module documentation](self)).
+    pub fn params(&self) -> Vec<f64> {
+        let nq = self.n() * self.q();
+        let f_y = FreeParams::new(&self.obs_kernel);
+        let f_x = FreeParams::new(&self.dyn_kernel);
+        let (ny, nx) = (f_y.len(), f_x.len());
+        let nw = self.w.as_ref().map_or(0, Vec::len);
+        let mut p = vec![0.0; nq + ny + nx + nw];
+        pack_matrix(self.x.as_ref(), &mut p[..nq]);
+        let mut f_y = f_y;
+        let mut f_x = f_x;
+        f_y.get(&self.obs_kernel, &mut p[nq..nq + ny]);
+        f_x.get(&self.dyn_kernel, &mut p[nq + ny..nq + ny + nx]);
+        if let Some(w) = &self.w {
+            for (o, v) in p[nq + ny + nx..].iter_mut().zip(w) {
+                *o = v.ln();
+            }
+        }
+        p
+    }
+
+    /// Sets the parameters from a flat vector.
+    ///
+    /// # Errors
+    /// Wrong length, non-finite values.
+    pub fn set_params(&mut self, p: &[f64]) -> Result<(), GpdmError> {
+        let mut obj = self.objective_fn()?;
+        obj.load(p)?;
+        self.x = obj.x.clone();
+        self.obs_kernel = obj.obs_kernel.clone();
+        self.dyn_kernel = obj.dyn_kernel.clone();
+        if self.w.is_some() {
+            self.w = Some(obj.w.clone());
+        }
+        Ok(())
+    }
+
+    /// The negative log posterior L at the current parameters.
+    ///
+    /// # Errors
+    /// As [`GpdmObjective::evaluate`].
+    pub fn objective(&self) -> Result<f64, GpdmError> {
+        let mut obj = self.objective_fn()?;
+        let p = self.params();
+        let mut g = vec![0.0; p.len()];
+        obj.evaluate(&p, &mut g)
+    }
+
+    /// Joint MAP fit with `optimizer` (its options carry the iteration limit),
+    /// reporting every iteration to `observer`.
+    ///
+    /// # Errors
+    /// A start point where the objective fails, or an optimiser refusal.
+    pub fn fit<O: Observer>(
+        &mut self,
+        optimizer: &Optimizer,
+        observer: &mut O,
+    ) -> Result<Report, GpdmError> {
+        let mut obj = self.objective_fn()?;
+        let p0 = self.params();
+        let mut g = vec![0.0; p0.len()];
+        obj.evaluate(&p0, &mut g)?;
+        let report = optimizer
+            .run(&mut obj, &p0, observer)
+            .map_err(|e| GpdmError::Gplvm(GplvmError::Optim(e.to_string())))?;
+        self.set_params(&report.x)?;
+        Ok(report)
+    }
+
+    /// The observation GP as a predictor of Y from latents.
+    ///
+    /// # Errors
+    /// As [`ObservationPredictor::new`].
+    pub fn observation_predictor(&self) -> Result<ObservationPredictor, GpdmError> {
+        Ok(ObservationPredictor::new(
+            &self.obs_kernel,
+            self.x.as_ref(),
+            self.y.as_ref(),
+            &self.mean,
+            self.w.as_deref(),
+        )?)
+    }
+
+    /// Y (mean and variance) at latent points (M×q), for example generated ones.
+    ///
+    /// # Errors
+    /// As [`ObservationPredictor::predict`].
+    pub fn predict_y(&self, x: MatRef<'_, f64>) -> Result<YPrediction, GpdmError> {
+        if x.ncols() != self.q() {
+            return Err(GpdmError::Shape {
+                what: "latents",
+                rows: x.nrows(),
+                cols: self.q(),
+                got_rows: x.nrows(),
+                got_cols: x.ncols(),
+            });
+        }
+        Ok(self.observation_predictor()?.predict(x)?)
+    }
+}
+
+/// All parts of a [`Gpdm`], for [`Gpdm::from_parts`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpdmParts {
+    /// Centred data (N×D).
+    pub y_centered: Mat<f64>,
+    /// Data mean (D).
+    pub mean: Vec<f64>,
+    /// Latents (N×q).
+    pub x: Mat<f64>,
+    /// k_Y.
+    pub observation_kernel: AnyKernel,
+    /// k_X.
+    pub dynamics_kernel: AnyKernel,
+    /// W (D), if learned.
+    pub w: Option<Vec<f64>>,
+    /// The sequences.
+    pub sequences: Sequences,
+    /// Dynamics order.
+    pub order: usize,
+    /// Hyperprior.
+    pub hyperprior: Hyperprior,
+    /// Dynamics weight.
+    pub dynamics_weight: DynamicsWeight,
+    /// ε².
+    pub initial_prior_variance: f64,
+}
+
+/// The GPDM negative log posterior over the flat parameters, with its workspace.
+#[derive(Debug)]
+pub struct GpdmObjective {
+    y: Mat<f64>,
+    x: Mat<f64>,
+    dx: Mat<f64>,
+    obs_kernel: AnyKernel,
+    dyn_kernel: AnyKernel,
+    free_y: FreeParams,
+    free_x: FreeParams,
+    hyper_y: Vec<f64>,
+    hyper_x: Vec<f64>,
+    dtheta_y: Vec<f64>,
+    dtheta_x: Vec<f64>,
+    learn_w: bool,
+    w: Vec<f64>,
+    dw: Vec<f64>,
+    obs: ObservationTerm,
+    dynamics: DynamicsTerm,
+    lambda: f64,
+    eps2: f64,
+    /// Jitter of the observation and the dynamics factorisations at the last evaluation.
+    pub last_jitter: (f64, f64),
+}
+
+impl GpdmObjective {
+    fn new(m: &Gpdm) -> Result<Self, GpdmError> {
+        let (n, d, q) = (m.n(), m.d(), m.q());
+        let index = m.lagged_index()?;
+        let free_y = FreeParams::new(&m.obs_kernel);
+        let free_x = FreeParams::new(&m.dyn_kernel);
+        let cy = m.hyperprior.coefficients(&m.obs_kernel);
+        let cx = m.hyperprior.coefficients(&m.dyn_kernel);
+        Ok(Self {
+            y: m.y.clone(),
+            x: m.x.clone(),
+            dx: Mat::zeros(n, q),
+            hyper_y: free_y.indices().iter().map(|&i| cy[i]).collect(),
+            hyper_x: free_x.indices().iter().map(|&i| cx[i]).collect(),
+            dtheta_y: vec![0.0; m.obs_kernel.n_params()],
+            dtheta_x: vec![0.0; m.dyn_kernel.n_params()],
+            obs_kernel: m.obs_kernel.clone(),
+            dyn_kernel: m.dyn_kernel.clone(),
+            free_y,
+            free_x,
+            learn_w: m.w.is_some(),
+            w: m.w.clone().unwrap_or_else(|| vec![1.0; d]),
+            dw: vec![0.0; d],
+            obs: ObservationTerm::new(n, d),
+            dynamics: DynamicsTerm::new(index, q),
+            lambda: m.dynamics_weight.value(d, q),
+            eps2: m.initial_prior_variance,
+            last_jitter: (0.0, 0.0),
+        })
+    }
+
+    /// Length of the flat parameter vector.
+    pub fn n_params(&self) -> usize {
+        self.x.nrows() * self.x.ncols()
+            + self.free_y.len()
+            + self.free_x.len()
+            + if self.learn_w { self.w.len() } else { 0 }
+    }
+
+    fn load(&mut self, p: &[f64]) -> Result<(), GpdmError> {
+        let np = self.n_params();
+        if p.len() != np {
+            return Err(GpdmError::Shape {
+                what: "parameter vector",
+                rows: np,
+                cols: 1,
+                got_rows: p.len(),
+                got_cols: 1,
+            });
+        }
+        let n = self.x.nrows();
+        let nq = n * self.x.ncols();
+        let (ny, nx) = (self.free_y.len(), self.free_x.len());
+        if let Some(i) = p[..nq].iter().position(|v| !v.is_finite()) {
+            return Err(GplvmError::NonFiniteData {
+                what: "X",
+                row: i % n,
+                col: i / n,
+            }
+            .into());
+        }
+        unpack_matrix(&p[..nq], self.x.as_mut());
+        self.free_y.set(&mut self.obs_kernel, &p[nq..nq + ny])?;
+        self.free_x
+            .set(&mut self.dyn_kernel, &p[nq + ny..nq + ny + nx])?;
+        if self.learn_w {
+            for (w, lw) in self.w.iter_mut().zip(&p[nq + ny + nx..]) {
+                *w = lw.exp();
+            }
+        }
+        Ok(())
+    }
+
+    /// L(p) and its gradient into `grad` (equations in the [module documentation](self)).
+    ///
+    /// # Errors
+    /// Wrong length, non-finite parameters, kernel errors, a covariance that is not
+    /// positive definite after the jitter schedule.
+    pub fn evaluate(&mut self, p: &[f64], grad: &mut [f64]) -> Result<f64, GpdmError> {
+        self.load(p)?;
+        if grad.len() != p.len() {
+            return Err(GpdmError::Shape {
+                what: "gradient",
+                rows: p.len(),
+                cols: 1,
+                got_rows: grad.len(),
+                got_cols: 1,
+            });
+        }
+        let (n, q) = (self.x.nrows(), self.x.ncols());
+        let nq = n * q;
+        let (ny, nx) = (self.free_y.len(), self.free_x.len());
+        self.dx.fill(0.0);
+        self.dtheta_y.fill(0.0);
+        self.dtheta_x.fill(0.0);
+        self.dw.fill(0.0);
+        let ey = self.obs.evaluate(
+            &self.obs_kernel,
+            self.x.as_ref(),
+            self.y.as_ref(),
+            self.learn_w.then_some(self.w.as_slice()),
+            self.dx.as_mut(),
+            &mut self.dtheta_y,
+            self.learn_w.then_some(self.dw.as_mut_slice()),
+        )?;
+        let ex = self.dynamics.evaluate(
+            &self.dyn_kernel,
+            self.x.as_ref(),
+            self.lambda,
+            self.dx.as_mut(),
+            &mut self.dtheta_x,
+        )?;
+        self.last_jitter = (ey.jitter, ex.jitter);
+        let mut value = ey.value + ex.value;
+        let init = self.dynamics.index().initial_rows();
+        for &i in init {
+            for c in 0..q {
+                let v = self.x[(i, c)];
+                value += 0.5 * v * v / self.eps2;
+                self.dx[(i, c)] += v / self.eps2;
+            }
+        }
+        value += 0.5 * (init.len() * q) as f64 * (LN_2PI + self.eps2.ln());
+        pack_matrix(self.dx.as_ref(), &mut grad[..nq]);
+        self.free_y.gather(&self.dtheta_y, &mut grad[nq..nq + ny]);
+        self.free_x
+            .gather(&self.dtheta_x, &mut grad[nq + ny..nq + ny + nx]);
+        for (k, &c) in self.hyper_y.iter().enumerate() {
+            value += c * p[nq + k];
+            grad[nq + k] += c;
+        }
+        for (k, &c) in self.hyper_x.iter().enumerate() {
+            value += c * p[nq + ny + k];
+            grad[nq + ny + k] += c;
+        }
+        if self.learn_w {
+            for (k, (w, dw)) in self.w.iter().zip(&self.dw).enumerate() {
+                grad[nq + ny + nx + k] = w * dw;
+            }
+        }
+        Ok(value)
+    }
+}
+
+impl Objective for GpdmObjective {
+    /// [`GpdmObjective::evaluate`], any failure reported as +∞ (the optimiser backs off).
+    fn value_and_gradient(&mut self, x: &[f64], grad: &mut [f64]) -> f64 {
+        match self.evaluate(x, grad) {
+            Ok(v) if v.is_finite() => v,
+            _ => f64::INFINITY,
+        }
+    }
+}

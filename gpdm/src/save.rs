@@ -1,0 +1,200 @@
+//! Saving and loading a fitted [`Gpdm`] as JSON.
+//!
+//! The file holds a format tag and version ([`FORMAT`], [`FORMAT_VERSION`]), the
+//! shapes (N, D, q), the centred data and its mean, the latents, both kernels
+//! (with their fixed masks), W, the sequence lengths and every setting. Matrices
+//! are stored row by row. Numbers are written with serde_json's `float_roundtrip`,
+//! so a loaded model has bit-identical parameters and objective.
+//!
+//! Loading checks, before building anything, that the version is known and that
+//! every array has the length its declared shape implies (with overflow-checked
+//! products); mismatches are [`GpdmError::BadSavedModel`] or
+//! [`GpdmError::UnknownFormatVersion`]; the assembled model then goes through the
+//! same validation as a new one.
+
+use faer::Mat;
+use gp_kernels::AnyKernel;
+use gplvm::Hyperprior;
+use serde::{Deserialize, Serialize};
+
+use crate::model::{DynamicsWeight, GpdmParts};
+use crate::{Gpdm, GpdmError, Sequences};
+
+/// Format tag of a saved GPDM.
+pub const FORMAT: &str = "gpdm";
+/// Format version written and read by this library.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The serialised form of a [`Gpdm`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedGpdm {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`FORMAT_VERSION`] when written by this library.
+    pub format_version: u32,
+    /// Frames N.
+    pub n: usize,
+    /// Data dimension D.
+    pub d: usize,
+    /// Latent dimension q.
+    pub q: usize,
+    /// Dynamics order.
+    pub order: usize,
+    /// Centred data, N×D row by row.
+    pub y_centered: Vec<f64>,
+    /// Data mean (D).
+    pub mean: Vec<f64>,
+    /// Latents, N×q row by row.
+    pub x: Vec<f64>,
+    /// Observation kernel.
+    pub observation_kernel: AnyKernel,
+    /// Dynamics kernel.
+    pub dynamics_kernel: AnyKernel,
+    /// W (D), if learned.
+    pub w: Option<Vec<f64>>,
+    /// Sequence lengths.
+    pub sequence_lengths: Vec<usize>,
+    /// Hyperprior.
+    pub hyperprior: Hyperprior,
+    /// Dynamics weight.
+    pub dynamics_weight: DynamicsWeight,
+    /// ε².
+    pub initial_prior_variance: f64,
+}
+
+fn rows_of(m: faer::MatRef<'_, f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
+}
+
+fn matrix(what: &str, v: &[f64], r: usize, c: usize) -> Result<Mat<f64>, GpdmError> {
+    let len = r
+        .checked_mul(c)
+        .ok_or_else(|| GpdmError::BadSavedModel(format!("{what}: {r}x{c} overflows")))?;
+    if v.len() != len {
+        return Err(GpdmError::BadSavedModel(format!(
+            "{what} has {} numbers, its shape {r}x{c} needs {len}",
+            v.len()
+        )));
+    }
+    Ok(Mat::from_fn(r, c, |i, j| v[i * c + j]))
+}
+
+impl Gpdm {
+    /// The serialisable form of this model.
+    pub fn to_saved(&self) -> SavedGpdm {
+        SavedGpdm {
+            format: FORMAT.to_string(),
+            format_version: FORMAT_VERSION,
+            n: self.n(),
+            d: self.d(),
+            q: self.q(),
+            order: self.order(),
+            y_centered: rows_of(self.y_centered()),
+            mean: self.mean().to_vec(),
+            x: rows_of(self.latents()),
+            observation_kernel: self.observation_kernel().clone(),
+            dynamics_kernel: self.dynamics_kernel().clone(),
+            w: self.w().map(<[f64]>::to_vec),
+            sequence_lengths: self.sequences().lengths().to_vec(),
+            hyperprior: self.hyperprior(),
+            dynamics_weight: self.dynamics_weight(),
+            initial_prior_variance: self.initial_prior_variance(),
+        }
+    }
+
+    /// A model from its saved form, with every shape checked.
+    ///
+    /// # Errors
+    /// [`GpdmError::UnknownFormatVersion`], [`GpdmError::BadSavedModel`] on a wrong
+    /// tag or a shape mismatch, and every error of [`Gpdm::from_parts`].
+    pub fn from_saved(s: SavedGpdm) -> Result<Self, GpdmError> {
+        if s.format != FORMAT {
+            return Err(GpdmError::BadSavedModel(format!(
+                "format tag is {:?}, expected {FORMAT:?}",
+                s.format
+            )));
+        }
+        if s.format_version != FORMAT_VERSION {
+            return Err(GpdmError::UnknownFormatVersion {
+                found: s.format_version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        let y = matrix("y_centered", &s.y_centered, s.n, s.d)?;
+        let x = matrix("x", &s.x, s.n, s.q)?;
+        if s.mean.len() != s.d {
+            return Err(GpdmError::BadSavedModel(format!(
+                "mean has {} entries, D = {}",
+                s.mean.len(),
+                s.d
+            )));
+        }
+        if let Some(w) = &s.w {
+            if w.len() != s.d {
+                return Err(GpdmError::BadSavedModel(format!(
+                    "w has {} entries, D = {}",
+                    w.len(),
+                    s.d
+                )));
+            }
+        }
+        let sequences = Sequences::new(s.sequence_lengths, s.n, s.order)?;
+        Gpdm::from_parts(GpdmParts {
+            y_centered: y,
+            mean: s.mean,
+            x,
+            observation_kernel: s.observation_kernel,
+            dynamics_kernel: s.dynamics_kernel,
+            w: s.w,
+            sequences,
+            order: s.order,
+            hyperprior: s.hyperprior,
+            dynamics_weight: s.dynamics_weight,
+            initial_prior_variance: s.initial_prior_variance,
+        })
+    }
+
+    /// The model as a JSON string.
+    ///
+    /// # Errors
+    /// [`GpdmError::BadSavedModel`] if serialisation fails (non-finite numbers cannot occur in a checked model).
+    pub fn to_json(&self) -> Result<String, GpdmError> {
+        serde_json::to_string(&self.to_saved()).map_err(|e| GpdmError::BadSavedModel(e.to_string()))
+    }
+
+    /// A model from a JSON string.
+    ///
+    /// # Errors
+    /// [`GpdmError::BadSavedModel`] on malformed JSON (with serde's line and
+    /// column), and the errors of [`Gpdm::from_saved`].
+    pub fn from_json(json: &str) -> Result<Self, GpdmError> {
+        let s: SavedGpdm =
+            serde_json::from_str(json).map_err(|e| GpdmError::BadSavedModel(e.to_string()))?;
+        Self::from_saved(s)
+    }
+
+    /// Writes the model as JSON to `path`.
+    ///
+    /// # Errors
+    /// [`GpdmError::Io`] on a write failure.
+    pub fn save(&self, path: &std::path::Path) -> Result<(), GpdmError> {
+        std::fs::write(path, self.to_json()?)
+            .map_err(|e| GpdmError::Io(format!("{}: {e}", path.display())))
+    }
+
+    /// Reads a model from a JSON file.
+    ///
+    /// # Errors
+    /// [`GpdmError::Io`] on a read failure, and the errors of [`Gpdm::from_json`].
+    pub fn load(path: &std::path::Path) -> Result<Self, GpdmError> {
+        let s = std::fs::read_to_string(path)
+            .map_err(|e| GpdmError::Io(format!("{}: {e}", path.display())))?;
+        Self::from_json(&s)
+    }
+}

@@ -24,7 +24,8 @@
 //! "anti-clockwise". Measured on the treadmill test file (test `c3d_angles`), the stored hip
 //! and knee angles equal the YXZ Cardan angles of `R_proximalᵀ R_distal` of Vicon's own segment
 //! frames (the exported `PELO/PELA/PELL`, `LFEO/…`, `LTIO/…` origin/anterior/lateral markers)
-//! with sign +1 for "anti-clockwise" and −1 for "clockwise" components, to 1e-4°.
+//! with sign +1 for "anti-clockwise" and −1 for "clockwise" components, to 1e-5 rad (the f32
+//! precision of the stored values).
 //! [`plug_in_gait_geometric_convention`] applies that sign table (hips and knees verified;
 //! pelvis, spine, thorax, head, neck and shoulders taken from the same Vicon tables, not
 //! verified on data) so the exponential maps are the geometric rotations between the segment

@@ -14,6 +14,7 @@ mod objective;
 pub mod poe;
 pub mod predict;
 pub mod rollout;
+pub mod toy;
 
 pub use config::{
     CgpdmConfig, DynamicsKernels, PartSpec, Priors, default_dynamics_kernel, default_observation_kernel,

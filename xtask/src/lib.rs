@@ -8,6 +8,7 @@ pub mod csv;
 pub mod page;
 pub mod plot;
 pub mod report;
+pub mod sync;
 pub mod timer;
 
 use std::path::PathBuf;

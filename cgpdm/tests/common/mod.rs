@@ -1,0 +1,51 @@
+//! Small random models shared by the integration tests.
+#![allow(dead_code)]
+
+use cgpdm::{Cgpdm, CgpdmConfig, Couplings, PartSpec};
+use faer::Mat;
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// Smooth random data: part m, column d is a sum of two sines with random phases plus noise.
+pub fn random_data(n: usize, dims: &[usize], seed: u64) -> Mat<f64> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let total: usize = dims.iter().sum();
+    let phases: Vec<(f64, f64)> = (0..total).map(|_| (rng.random::<f64>() * 6.0, rng.random::<f64>() * 6.0)).collect();
+    Mat::from_fn(n, total, |i, j| {
+        let t = i as f64 * 0.4;
+        let (a, b) = phases[j];
+        (t + a).sin() + 0.5 * (2.0 * t + b).sin() + 0.05 * ((i * 31 + j * 17) % 7) as f64
+    })
+}
+
+/// A model with `dims[m]` data columns and latent dimension `q` per part, built from random
+/// data, then latents perturbed and couplings set to distinct values so no symmetry hides a
+/// wrong gradient.
+pub fn random_model(dims: &[usize], q: usize, lengths: &[usize], order: usize, seed: u64) -> Cgpdm {
+    let n: usize = lengths.iter().sum();
+    let y = random_data(n, dims, seed);
+    let mut at = 0;
+    let parts = dims
+        .iter()
+        .enumerate()
+        .map(|(m, &d)| {
+            let cols = (at..at + d).collect();
+            at += d;
+            let spec = PartSpec::new(format!("part{m}"), cols, q);
+            if m == 0 { spec.with_scales() } else { spec }
+        })
+        .collect();
+    let config = CgpdmConfig::new(parts).with_order(order);
+    let mut model = Cgpdm::new(y.as_ref(), lengths, config).expect("model");
+    let mut rng = StdRng::seed_from_u64(seed + 1);
+    let mut theta = model.params();
+    for v in theta.iter_mut() {
+        *v += 0.1 * (rng.random::<f64>() - 0.5);
+    }
+    model.set_params(&theta).expect("perturbed parameters");
+    let m = dims.len();
+    let variances: Vec<Vec<f64>> =
+        (0..m).map(|a| (0..m).map(|b| 0.5 + 0.3 * a as f64 + 0.7 * b as f64 + 0.2 * ((a * b) % 3) as f64).collect()).collect();
+    model.set_couplings(Couplings::from_variances(&variances).expect("couplings")).expect("set couplings");
+    model
+}

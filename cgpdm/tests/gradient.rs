@@ -1,0 +1,68 @@
+//! The analytic gradient of the whole negative log posterior against central finite differences.
+
+mod common;
+
+use cgpdm::{Cgpdm, Learn};
+
+/// Checks every free parameter's derivative; returns the worst relative error.
+fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
+    let mut f = model.objective(learn).expect("objective");
+    let x = f.initial();
+    let mut g = vec![0.0; x.len()];
+    f.evaluate(&x, &mut g).expect("evaluate");
+    let mut scratch = vec![0.0; x.len()];
+    let mut worst: f64 = 0.0;
+    for i in 0..x.len() {
+        let h = 1e-5;
+        let mut xp = x.clone();
+        xp[i] += h;
+        let fp = f.evaluate(&xp, &mut scratch).unwrap();
+        xp[i] -= 2.0 * h;
+        let fm = f.evaluate(&xp, &mut scratch).unwrap();
+        let fd = (fp - fm) / (2.0 * h);
+        let err = (fd - g[i]).abs() / (1.0 + g[i].abs());
+        assert!(err < 1e-5, "parameter {i} (full index {}): analytic {} vs FD {fd}", f.free_indices()[i], g[i]);
+        worst = worst.max(err);
+    }
+    worst
+}
+
+#[test]
+fn gradient_two_parts_order_two_two_sequences() {
+    let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 11);
+    let worst = check_gradient(&model, Learn::All);
+    assert!(worst < 1e-5);
+}
+
+#[test]
+fn gradient_three_parts_order_two() {
+    let model = common::random_model(&[3, 2, 3], 2, &[10], 2, 5);
+    check_gradient(&model, Learn::All);
+}
+
+#[test]
+fn gradient_with_a_cut_expert_and_order_one() {
+    let mut model = common::random_model(&[2, 3], 1, &[9], 1, 3);
+    model.set_coupling(1, 0, f64::INFINITY).unwrap();
+    let f = model.objective(Learn::All).unwrap();
+    // The cut coupling and the cut expert's kernel parameters are not free.
+    let cut = model.layout().coupling_index(1, 0);
+    assert!(!f.free_indices().contains(&cut));
+    for i in model.layout().dynamics_pair(1, 0) {
+        assert!(!f.free_indices().contains(&i));
+    }
+    drop(f);
+    check_gradient(&model, Learn::All);
+}
+
+#[test]
+fn couplings_only_and_fixed_couplings_select_complementary_parameters() {
+    let model = common::random_model(&[2, 2], 1, &[8], 2, 9);
+    let all = model.free_indices(Learn::All);
+    let c = model.free_indices(Learn::CouplingsOnly);
+    let rest = model.free_indices(Learn::FixedCouplings);
+    assert_eq!(c.len(), 4);
+    assert_eq!(c.len() + rest.len(), all.len());
+    assert!(c.iter().all(|i| !rest.contains(i)));
+    check_gradient(&model, Learn::CouplingsOnly);
+}

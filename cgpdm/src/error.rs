@@ -53,7 +53,9 @@ pub enum CgpdmError {
         n_parts: usize,
     },
     /// A coupling variance that is not positive (∞ is allowed and cuts the expert).
-    #[error("coupling variance of expert {m} -> part {r} must be positive (or infinite to cut it), got {value}")]
+    #[error(
+        "coupling variance of expert {m} -> part {r} must be positive (or infinite to cut it), got {value}"
+    )]
     InvalidCoupling {
         /// Driving part (row).
         m: usize,
@@ -121,9 +123,29 @@ pub enum CgpdmError {
     /// A non-finite objective value or gradient where a finite one is needed.
     #[error("the objective is not finite at {0}")]
     NonFiniteObjective(String),
-    /// A saved model that cannot be used.
-    #[error("saved model: {0}")]
+    /// Settings whose shapes do not fit together (a coupling or kernel matrix that is not M×M).
+    #[error("invalid settings: {0}")]
     Format(String),
+    /// A saved model whose shapes or values do not fit together (see [`crate::save`]).
+    #[error("saved model: {0}")]
+    BadSavedModel(String),
+    /// A saved model of a format version this library does not read.
+    #[error("saved model has format version {found}; this library reads version {supported}")]
+    UnknownFormatVersion {
+        /// Version in the file.
+        found: u32,
+        /// Version this library reads.
+        supported: u32,
+    },
+    /// A file could not be read or written.
+    #[error("{path}: {source}")]
+    File {
+        /// The file.
+        path: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
     /// A JSON error while saving or loading.
     #[error("JSON: {0}")]
     Json(#[from] serde_json::Error),

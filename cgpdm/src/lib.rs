@@ -14,10 +14,12 @@ mod objective;
 pub mod poe;
 pub mod predict;
 pub mod rollout;
+pub mod save;
 pub mod toy;
 
 pub use config::{
-    CgpdmConfig, DynamicsKernels, PartSpec, Priors, default_dynamics_kernel, default_observation_kernel,
+    CgpdmConfig, DynamicsKernels, PartSpec, Priors, default_dynamics_kernel,
+    default_observation_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
@@ -27,3 +29,4 @@ pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
 pub use rollout::{InitialState, Rollout};
+pub use save::{SavedCgpdm, SavedPart};

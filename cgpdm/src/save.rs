@@ -1,0 +1,317 @@
+//! Saving and loading a fitted [`Cgpdm`] as JSON.
+//!
+//! The file ([`SavedCgpdm`]) holds a format tag and version ([`FORMAT`], [`FORMAT_VERSION`]),
+//! the shapes, every part's columns, data mean, centred data, latents, observation kernel and
+//! scales, the M×M dynamics kernels k_{m,r}, both the learned couplings and the couplings in
+//! use (as ln σ²_{m,r}, `null` for a cut expert), the sequence lengths, the order and the
+//! priors. Matrices are stored row by row. Numbers are written with serde_json's
+//! `float_roundtrip`, so a loaded model has bit-identical parameters and objective.
+//!
+//! Loading checks, before building anything, the tag, the version and that every array has the
+//! length its declared shape implies (overflow-checked); mismatches are
+//! [`CgpdmError::BadSavedModel`] or [`CgpdmError::UnknownFormatVersion`]. The assembled model
+//! then goes through the same validation as a new one (kernels accept their inputs, couplings
+//! positive with at least one expert per part, sequences fit the frames) and its predictor is
+//! factorised.
+
+use std::path::Path;
+
+use faer::{Mat, MatRef};
+use gp_kernels::AnyKernel;
+use gpdm::Sequences;
+use gpdm::lagged::LaggedIndex;
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Part, check_priors};
+use crate::{Cgpdm, CgpdmError, Couplings, Priors};
+
+/// Format tag of a saved CGPDM.
+pub const FORMAT: &str = "cgpdm";
+/// Format version written and read by this library.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The serialised form of one part.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedPart {
+    /// The part's name.
+    pub name: String,
+    /// The data columns it observes (D_m of them).
+    pub columns: Vec<usize>,
+    /// Latent dimension q_m.
+    pub latent_dim: usize,
+    /// Column means (D_m).
+    pub mean: Vec<f64>,
+    /// Centred data Y^m, N×D_m row by row.
+    pub data: Vec<f64>,
+    /// Latents X^m, N×q_m row by row.
+    pub latents: Vec<f64>,
+    /// Observation kernel (with its fixed mask).
+    pub observation_kernel: AnyKernel,
+    /// Scales w_d of W^m (natural units), if learned.
+    pub scales: Option<Vec<f64>>,
+}
+
+/// The serialised form of a [`Cgpdm`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedCgpdm {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`FORMAT_VERSION`] when written by this library.
+    pub format_version: u32,
+    /// Frames N.
+    pub n_frames: usize,
+    /// Dynamics order p.
+    pub order: usize,
+    /// Sequence lengths (adding up to N).
+    pub sequence_lengths: Vec<usize>,
+    /// Priors.
+    pub priors: Priors,
+    /// The M parts.
+    pub parts: Vec<SavedPart>,
+    /// `dynamics_kernels[m][r]` = k_{m,r} (M×M).
+    pub dynamics_kernels: Vec<Vec<AnyKernel>>,
+    /// The learned couplings: `[m][r]` = ln σ²_{m,r}, `None` (JSON `null`) where cut.
+    pub learned_couplings: Vec<Vec<Option<f64>>>,
+    /// The couplings in use (after any modulation), same form.
+    pub couplings: Vec<Vec<Option<f64>>>,
+}
+
+fn rows_of(m: MatRef<'_, f64>) -> Vec<f64> {
+    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            v.push(m[(i, j)]);
+        }
+    }
+    v
+}
+
+fn bad(msg: String) -> CgpdmError {
+    CgpdmError::BadSavedModel(msg)
+}
+
+fn matrix(what: &str, v: &[f64], r: usize, c: usize) -> Result<Mat<f64>, CgpdmError> {
+    let len = r
+        .checked_mul(c)
+        .ok_or_else(|| bad(format!("{what}: {r}x{c} overflows")))?;
+    if v.len() != len {
+        return Err(bad(format!(
+            "{what} has {} numbers, its shape {r}x{c} needs {len}",
+            v.len()
+        )));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(bad(format!(
+            "{what}: entry ({}, {}) is not finite",
+            i / c.max(1),
+            i % c.max(1)
+        )));
+    }
+    Ok(Mat::from_fn(r, c, |i, j| v[i * c + j]))
+}
+
+fn coupling_rows(c: &Couplings) -> Vec<Vec<Option<f64>>> {
+    let n = c.n_parts();
+    (0..n)
+        .map(|m| (0..n).map(|r| c.ln_variance(m, r)).collect())
+        .collect()
+}
+
+fn couplings_from(
+    what: &str,
+    rows: Vec<Vec<Option<f64>>>,
+    n_parts: usize,
+) -> Result<Couplings, CgpdmError> {
+    if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {
+        return Err(bad(format!("{what} must be a {n_parts}x{n_parts} matrix")));
+    }
+    Couplings::from_ln(n_parts, rows.into_iter().flatten().collect())
+}
+
+impl Cgpdm {
+    /// The serialisable form of this model.
+    pub fn to_saved(&self) -> SavedCgpdm {
+        let n_parts = self.n_parts();
+        SavedCgpdm {
+            format: FORMAT.to_string(),
+            format_version: FORMAT_VERSION,
+            n_frames: self.n_frames(),
+            order: self.order,
+            sequence_lengths: self.sequences.lengths().to_vec(),
+            priors: self.priors,
+            parts: self
+                .parts
+                .iter()
+                .map(|p| SavedPart {
+                    name: p.name.clone(),
+                    columns: p.columns.clone(),
+                    latent_dim: p.latent_dim(),
+                    mean: p.mean.clone(),
+                    data: rows_of(p.y.as_ref()),
+                    latents: rows_of(p.latents.as_ref()),
+                    observation_kernel: p.kernel.clone(),
+                    scales: p.scales.clone(),
+                })
+                .collect(),
+            dynamics_kernels: (0..n_parts)
+                .map(|m| {
+                    (0..n_parts)
+                        .map(|r| self.dynamics[m * n_parts + r].clone())
+                        .collect()
+                })
+                .collect(),
+            learned_couplings: coupling_rows(&self.learned),
+            couplings: coupling_rows(&self.couplings),
+        }
+    }
+
+    /// A model from its saved form, with every shape checked.
+    ///
+    /// # Errors
+    /// [`CgpdmError::UnknownFormatVersion`]; [`CgpdmError::BadSavedModel`] on a wrong tag, a
+    /// shape mismatch or a non-finite number; and every error of building a model (invalid
+    /// kernels, couplings, sequences, a factorisation failure).
+    pub fn from_saved(s: SavedCgpdm) -> Result<Self, CgpdmError> {
+        if s.format != FORMAT {
+            return Err(bad(format!(
+                "format tag is {:?}, expected {FORMAT:?}",
+                s.format
+            )));
+        }
+        if s.format_version != FORMAT_VERSION {
+            return Err(CgpdmError::UnknownFormatVersion {
+                found: s.format_version,
+                supported: FORMAT_VERSION,
+            });
+        }
+        let n_parts = s.parts.len();
+        if n_parts == 0 {
+            return Err(CgpdmError::NoParts);
+        }
+        if !(1..=2).contains(&s.order) {
+            return Err(CgpdmError::InvalidOrder(s.order));
+        }
+        check_priors(&s.priors)?;
+        let n = s.n_frames;
+        let sequences = Sequences::new(s.sequence_lengths, n, s.order)?;
+        let lagged = LaggedIndex::new(&sequences, s.order)?;
+        let mut seen = std::collections::HashMap::new();
+        let mut parts = Vec::with_capacity(n_parts);
+        for (m, p) in s.parts.into_iter().enumerate() {
+            let d = p.columns.len();
+            let what = |f: &str| format!("part {m} ({}) {f}", p.name);
+            if d == 0 {
+                return Err(bad(what("has no data columns")));
+            }
+            for &c in &p.columns {
+                if let Some(first) = seen.insert(c, m) {
+                    return Err(CgpdmError::OverlappingParts {
+                        column: c,
+                        first,
+                        second: m,
+                    });
+                }
+            }
+            if p.latent_dim == 0 || p.latent_dim > d {
+                return Err(bad(what(&format!(
+                    "latent dimension {} with {d} columns",
+                    p.latent_dim
+                ))));
+            }
+            if p.mean.len() != d {
+                return Err(bad(what(&format!(
+                    "mean has {} entries, D = {d}",
+                    p.mean.len()
+                ))));
+            }
+            if p.mean.iter().any(|v| !v.is_finite()) {
+                return Err(bad(what("mean is not finite")));
+            }
+            if let Some(w) = &p.scales {
+                if w.len() != d {
+                    return Err(bad(what(&format!(
+                        "scales have {} entries, D = {d}",
+                        w.len()
+                    ))));
+                }
+                if w.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(bad(what("scales must be positive and finite")));
+                }
+            }
+            let y = matrix(&what("data"), &p.data, n, d)?;
+            let latents = matrix(&what("latents"), &p.latents, n, p.latent_dim)?;
+            p.observation_kernel
+                .validate()
+                .map_err(|source| CgpdmError::Kernel {
+                    place: format!("observation kernel of part {m}"),
+                    source,
+                })?;
+            parts.push(Part {
+                name: p.name,
+                columns: p.columns,
+                mean: p.mean,
+                y,
+                latents,
+                kernel: p.observation_kernel,
+                scales: p.scales,
+            });
+        }
+        if s.dynamics_kernels.len() != n_parts
+            || s.dynamics_kernels.iter().any(|r| r.len() != n_parts)
+        {
+            return Err(bad(format!(
+                "dynamics_kernels must be a {n_parts}x{n_parts} matrix"
+            )));
+        }
+        let dynamics: Vec<AnyKernel> = s.dynamics_kernels.into_iter().flatten().collect();
+        let learned = couplings_from("learned_couplings", s.learned_couplings, n_parts)?;
+        let couplings = couplings_from("couplings", s.couplings, n_parts)?;
+        Self::assemble(
+            parts, dynamics, couplings, learned, sequences, lagged, s.order, s.priors,
+        )
+    }
+
+    /// The model as a JSON string.
+    ///
+    /// # Errors
+    /// [`CgpdmError::Json`] if serialisation fails (cannot happen for a checked model, whose
+    /// numbers are finite).
+    pub fn to_json(&self) -> Result<String, CgpdmError> {
+        Ok(serde_json::to_string(&self.to_saved())?)
+    }
+
+    /// A model from a JSON string.
+    ///
+    /// # Errors
+    /// [`CgpdmError::Json`] on malformed JSON (serde's message has line and column), and the
+    /// errors of [`Cgpdm::from_saved`].
+    pub fn from_json(json: &str) -> Result<Self, CgpdmError> {
+        let s: SavedCgpdm = serde_json::from_str(json)?;
+        Self::from_saved(s)
+    }
+
+    /// Writes the model as JSON to `path`.
+    ///
+    /// # Errors
+    /// [`CgpdmError::File`] on a write failure (with the path).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), CgpdmError> {
+        let path = path.as_ref();
+        std::fs::write(path, self.to_json()?).map_err(|source| CgpdmError::File {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// Reads a model from a JSON file written by [`Cgpdm::save`].
+    ///
+    /// # Errors
+    /// [`CgpdmError::File`] on a read failure, and the errors of [`Cgpdm::from_json`].
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, CgpdmError> {
+        let path = path.as_ref();
+        let s = std::fs::read_to_string(path).map_err(|source| CgpdmError::File {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_json(&s)
+    }
+}

@@ -1,7 +1,7 @@
 //! The toy experiment of Fig. 3: prints both learned relative coupling matrices and the
 //! reproduction errors. Run with `cargo run --release -p cgpdm --example toy`.
 
-use cgpdm::toy::{ToyRow, TOY_ITERATIONS, run_toy};
+use cgpdm::toy::{TOY_ITERATIONS, ToyRow, run_toy};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     for row in [ToyRow::ALL_DIFFERENT, ToyRow::TWO_SAME] {
@@ -19,13 +19,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         println!("  relative coupling σ²_rr/σ²_mr (row m drives column r):");
         for r in res.relative_coupling() {
-            println!("    {}", r.iter().map(|v| format!("{v:8.4}")).collect::<Vec<_>>().join(" "));
+            println!(
+                "    {}",
+                r.iter()
+                    .map(|v| format!("{v:8.4}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
         }
         println!("  coupling variances σ²_mr:");
         for r in res.model.learned_couplings().variance_matrix() {
-            println!("    {}", r.iter().map(|v| format!("{v:10.4e}")).collect::<Vec<_>>().join(" "));
+            println!(
+                "    {}",
+                r.iter()
+                    .map(|v| format!("{v:10.4e}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
         }
-        println!("  reproduction RMSE per part (50 frames): {:?}", res.reproduction_rmse);
+        println!(
+            "  reproduction RMSE per part (50 frames): {:?}",
+            res.reproduction_rmse
+        );
         let amp = |a: usize, b: usize, m: usize| {
             let mut mx: f64 = 0.0;
             for t in a..b {
@@ -34,7 +49,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             mx
         };
         for m in 0..3 {
-            println!("  part {m}: peak |y| of the 3-amplitude wave, frames 0-49: {:.3}, 50-99: {:.3}", amp(0, 50, m), amp(50, 100, m));
+            println!(
+                "  part {m}: peak |y| of the 3-amplitude wave, frames 0-49: {:.3}, 50-99: {:.3}",
+                amp(0, 50, m),
+                amp(50, 100, m)
+            );
         }
     }
     Ok(())

@@ -82,7 +82,10 @@ pub struct Priors {
 
 impl Default for Priors {
     fn default() -> Self {
-        Self { initial_variance: 1.0, hyperprior: true }
+        Self {
+            initial_variance: 1.0,
+            hyperprior: true,
+        }
     }
 }
 

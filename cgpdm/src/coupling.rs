@@ -36,9 +36,16 @@ impl Couplings {
             return Err(CgpdmError::NoParts);
         }
         if !(variance > 0.0 && variance.is_finite()) {
-            return Err(CgpdmError::InvalidCoupling { m: 0, r: 0, value: variance });
+            return Err(CgpdmError::InvalidCoupling {
+                m: 0,
+                r: 0,
+                value: variance,
+            });
         }
-        Ok(Self { n_parts, ln_variance: vec![Some(variance.ln()); n_parts * n_parts] })
+        Ok(Self {
+            n_parts,
+            ln_variance: vec![Some(variance.ln()); n_parts * n_parts],
+        })
     }
 
     /// Couplings from an M×M matrix of variances (`variances[m][r]` = σ²_{m,r}; `f64::INFINITY`
@@ -69,7 +76,10 @@ impl Couplings {
     }
 
     /// Rebuilds couplings from stored ln σ² values (`None` = cut), checking them.
-    pub(crate) fn from_ln(n_parts: usize, ln_variance: Vec<Option<f64>>) -> Result<Self, CgpdmError> {
+    pub(crate) fn from_ln(
+        n_parts: usize,
+        ln_variance: Vec<Option<f64>>,
+    ) -> Result<Self, CgpdmError> {
         if n_parts == 0 {
             return Err(CgpdmError::NoParts);
         }
@@ -91,7 +101,10 @@ impl Couplings {
                 }
             }
         }
-        let c = Self { n_parts, ln_variance };
+        let c = Self {
+            n_parts,
+            ln_variance,
+        };
         c.check_columns()?;
         Ok(c)
     }
@@ -118,7 +131,10 @@ impl Couplings {
     fn check_pair(&self, m: usize, r: usize) -> Result<(), CgpdmError> {
         for index in [m, r] {
             if index >= self.n_parts {
-                return Err(CgpdmError::PartIndex { index, n_parts: self.n_parts });
+                return Err(CgpdmError::PartIndex {
+                    index,
+                    n_parts: self.n_parts,
+                });
             }
         }
         Ok(())
@@ -201,7 +217,8 @@ impl Couplings {
     /// The expert weight ρ_{m,r} = σ_r²/σ²_{m,r} ∈ [0, 1] (0 for a cut expert; Σ_m ρ_{m,r} = 1).
     /// It is the weight of expert m's prediction in the PoE mean of eqn. 7.
     pub fn weight(&self, m: usize, r: usize) -> f64 {
-        self.ln_variance(m, r).map_or(0.0, |l| (self.ln_poe_variance(r) - l).exp())
+        self.ln_variance(m, r)
+            .map_or(0.0, |l| (self.ln_poe_variance(r) - l).exp())
     }
 
     /// ln c_{m,r} = 2 ln σ_r² − 2 ln σ²_{m,r}, the log of the factor σ_r⁴/σ⁴_{m,r} that scales
@@ -264,7 +281,10 @@ impl Couplings {
     pub fn backprop_column(&self, r: usize, d_ln_poe: f64, d_ln_factor: &[f64], out: &mut [f64]) {
         let n = self.n_parts;
         let lr = self.ln_poe_variance(r);
-        let g_sum: f64 = (0..n).filter(|&m| self.is_active(m, r)).map(|m| d_ln_factor[m]).sum();
+        let g_sum: f64 = (0..n)
+            .filter(|&m| self.is_active(m, r))
+            .map(|m| d_ln_factor[m])
+            .sum();
         for k in 0..n {
             if let Some(lk) = self.ln_variance(k, r) {
                 let rho = (lr - lk).exp();
@@ -332,7 +352,9 @@ mod tests {
             c.backprop_column(r, a, &b, &mut g9);
             let g: Vec<f64> = (0..3).map(|k| g9[k * 3 + r]).collect();
             for k in 0..3 {
-                let Some(l0) = c.ln_variance(k, r) else { continue };
+                let Some(l0) = c.ln_variance(k, r) else {
+                    continue;
+                };
                 let h = 1e-6;
                 c.set_ln_active(k, r, l0 + h);
                 let fp = f(&c);

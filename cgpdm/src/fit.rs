@@ -3,7 +3,7 @@
 use optim::{Observer, Optimizer, Report, ScgOptions};
 
 use crate::layout::Learn;
-use crate::{CgpdmError, Cgpdm};
+use crate::{Cgpdm, CgpdmError};
 
 /// How to fit.
 #[derive(Debug, Clone)]
@@ -16,7 +16,10 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        Self { optimizer: Optimizer::Scg(ScgOptions::default()), learn: Learn::All }
+        Self {
+            optimizer: Optimizer::Scg(ScgOptions::default()),
+            learn: Learn::All,
+        }
     }
 }
 
@@ -24,7 +27,10 @@ impl FitOptions {
     /// SCG with at most `iterations` iterations, learning everything.
     pub fn scg(iterations: usize) -> Self {
         Self {
-            optimizer: Optimizer::Scg(ScgOptions { max_iterations: iterations, ..ScgOptions::default() }),
+            optimizer: Optimizer::Scg(ScgOptions {
+                max_iterations: iterations,
+                ..ScgOptions::default()
+            }),
             learn: Learn::All,
         }
     }
@@ -61,14 +67,20 @@ impl Cgpdm {
     /// # Errors
     /// An objective that fails at the start (for example a matrix that is not positive definite
     /// even with the largest jitter), or an optimiser error.
-    pub fn fit(&mut self, options: &FitOptions, observer: &mut impl Observer) -> Result<FitReport, CgpdmError> {
+    pub fn fit(
+        &mut self,
+        options: &FitOptions,
+        observer: &mut impl Observer,
+    ) -> Result<FitReport, CgpdmError> {
         let (report, theta, initial_value, n_free) = {
             let mut objective = self.objective(options.learn)?;
             let x0 = objective.initial();
             let mut g = vec![0.0; x0.len()];
             let initial_value = objective.evaluate(&x0, &mut g)?;
             if let Some(i) = g.iter().position(|v| !v.is_finite()) {
-                return Err(CgpdmError::NonFiniteObjective(format!("the start (gradient entry {i})")));
+                return Err(CgpdmError::NonFiniteObjective(format!(
+                    "the start (gradient entry {i})"
+                )));
             }
             let n_free = x0.len();
             let report = if n_free == 0 {
@@ -94,6 +106,12 @@ impl Cgpdm {
             self.learned = self.couplings.clone();
         }
         let final_value = self.objective_value()?;
-        Ok(FitReport { optim: report, initial_value, final_value, n_free, jitter: self.predictor_jitter() })
+        Ok(FitReport {
+            optim: report,
+            initial_value,
+            final_value,
+            n_free,
+            jitter: self.predictor_jitter(),
+        })
     }
 }

@@ -67,7 +67,16 @@ impl Layout {
         }
         let dynamics = take(*dyn_offsets.last().unwrap_or(&0));
         let coupling = take(n_parts * n_parts);
-        Self { n, n_parts, latent, observation, scales, dynamics, dyn_offsets, coupling }
+        Self {
+            n,
+            n_parts,
+            latent,
+            observation,
+            scales,
+            dynamics,
+            dyn_offsets,
+            coupling,
+        }
     }
 
     /// Length of the full parameter vector.

@@ -112,7 +112,11 @@ pub struct Cgpdm {
 }
 
 fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
-    CgpdmError::InvalidPart { part, name: name.to_string(), reason }
+    CgpdmError::InvalidPart {
+        part,
+        name: name.to_string(),
+        reason,
+    }
 }
 
 impl Cgpdm {
@@ -153,11 +157,18 @@ impl Cgpdm {
                     return Err(invalid_part(
                         p,
                         &spec.name,
-                        format!("column {c} out of range: the data has {} columns", y.ncols()),
+                        format!(
+                            "column {c} out of range: the data has {} columns",
+                            y.ncols()
+                        ),
                     ));
                 }
                 if owner[c] != usize::MAX {
-                    return Err(CgpdmError::OverlappingParts { column: c, first: owner[c], second: p });
+                    return Err(CgpdmError::OverlappingParts {
+                        column: c,
+                        first: owner[c],
+                        second: p,
+                    });
                 }
                 owner[c] = p;
             }
@@ -166,7 +177,10 @@ impl Cgpdm {
                 return Err(invalid_part(
                     p,
                     &spec.name,
-                    format!("latent dimension {} must be between 1 and the part's {d} columns", spec.latent_dim),
+                    format!(
+                        "latent dimension {} must be between 1 and the part's {d} columns",
+                        spec.latent_dim
+                    ),
                 ));
             }
             let mut data = Mat::zeros(n, d);
@@ -175,7 +189,11 @@ impl Cgpdm {
                 for i in 0..n {
                     let v = y[(i, c)];
                     if !v.is_finite() {
-                        return Err(CgpdmError::NonFiniteData { row: i, column: c, value: v });
+                        return Err(CgpdmError::NonFiniteData {
+                            row: i,
+                            column: c,
+                            value: v,
+                        });
                     }
                     mean[j] += v;
                 }
@@ -185,16 +203,23 @@ impl Cgpdm {
                 }
             }
             let latents = crate::init::pca_latents(data.as_ref(), spec.latent_dim);
-            let kernel = spec.observation_kernel.clone().unwrap_or_else(default_observation_kernel);
-            kernel
-                .validate()
-                .map_err(|source| CgpdmError::Kernel { place: format!("observation kernel of part {p}"), source })?;
+            let kernel = spec
+                .observation_kernel
+                .clone()
+                .unwrap_or_else(default_observation_kernel);
+            kernel.validate().map_err(|source| CgpdmError::Kernel {
+                place: format!("observation kernel of part {p}"),
+                source,
+            })?;
             if let Some(w) = kernel.input_dim() {
                 if w > spec.latent_dim {
                     return Err(invalid_part(
                         p,
                         &spec.name,
-                        format!("observation kernel reads {w} columns, latent dimension is {}", spec.latent_dim),
+                        format!(
+                            "observation kernel reads {w} columns, latent dimension is {}",
+                            spec.latent_dim
+                        ),
                     ));
                 }
             }
@@ -221,7 +246,16 @@ impl Cgpdm {
             }
         };
         let couplings = Couplings::uniform(n_parts, config.initial_coupling)?;
-        Self::assemble(parts, dynamics, couplings.clone(), couplings, sequences, lagged, config.order, config.priors)
+        Self::assemble(
+            parts,
+            dynamics,
+            couplings.clone(),
+            couplings,
+            sequences,
+            lagged,
+            config.order,
+            config.priors,
+        )
     }
 
     /// Puts a model together from checked pieces and builds its predictor.
@@ -249,7 +283,10 @@ impl Cgpdm {
             for r in 0..n_parts {
                 let k = &dynamics[m * n_parts + r];
                 let place = || format!("dynamics kernel {m} -> {r}");
-                k.validate().map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+                k.validate().map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
                 if let Some(w) = k.input_dim() {
                     if w > blocks[m].len() {
                         return Err(CgpdmError::Kernel {
@@ -267,8 +304,14 @@ impl Cgpdm {
         let layout = Layout::new(
             n,
             &parts.iter().map(Part::latent_dim).collect::<Vec<_>>(),
-            &parts.iter().map(|p| p.kernel.n_params()).collect::<Vec<_>>(),
-            &parts.iter().map(|p| p.scales.as_ref().map_or(0, Vec::len)).collect::<Vec<_>>(),
+            &parts
+                .iter()
+                .map(|p| p.kernel.n_params())
+                .collect::<Vec<_>>(),
+            &parts
+                .iter()
+                .map(|p| p.scales.as_ref().map_or(0, Vec::len))
+                .collect::<Vec<_>>(),
             &dynamics.iter().map(Kernel::n_params).collect::<Vec<_>>(),
         );
         let mut model = Self {
@@ -308,7 +351,10 @@ impl Cgpdm {
     /// # Errors
     /// [`CgpdmError::PartIndex`] for m ≥ M.
     pub fn part(&self, m: usize) -> Result<&Part, CgpdmError> {
-        self.parts.get(m).ok_or(CgpdmError::PartIndex { index: m, n_parts: self.n_parts() })
+        self.parts.get(m).ok_or(CgpdmError::PartIndex {
+            index: m,
+            n_parts: self.n_parts(),
+        })
     }
 
     /// The training sequences.
@@ -373,7 +419,8 @@ impl Cgpdm {
                     lat[j * n + i] = part.latents[(i, j)];
                 }
             }
-            part.kernel.params_into(&mut theta[self.layout.observation(m)]);
+            part.kernel
+                .params_into(&mut theta[self.layout.observation(m)]);
             if let Some(w) = &part.scales {
                 for (t, w) in theta[self.layout.scales(m)].iter_mut().zip(w) {
                     *t = w.ln();
@@ -382,8 +429,10 @@ impl Cgpdm {
         }
         for m in 0..n_parts {
             for r in 0..n_parts {
-                self.dynamics[m * n_parts + r].params_into(&mut theta[self.layout.dynamics_pair(m, r)]);
-                theta[self.layout.coupling_index(m, r)] = self.couplings.ln_variance(m, r).unwrap_or(0.0);
+                self.dynamics[m * n_parts + r]
+                    .params_into(&mut theta[self.layout.dynamics_pair(m, r)]);
+                theta[self.layout.coupling_index(m, r)] =
+                    self.couplings.ln_variance(m, r).unwrap_or(0.0);
             }
         }
         theta
@@ -397,10 +446,16 @@ impl Cgpdm {
     /// [`CgpdmError::ParamLength`], a non-finite value, or a factorisation failure.
     pub fn set_params(&mut self, theta: &[f64]) -> Result<(), CgpdmError> {
         if theta.len() != self.layout.len() {
-            return Err(CgpdmError::ParamLength { expected: self.layout.len(), got: theta.len() });
+            return Err(CgpdmError::ParamLength {
+                expected: self.layout.len(),
+                got: theta.len(),
+            });
         }
         if let Some(i) = theta.iter().position(|v| !v.is_finite()) {
-            return Err(CgpdmError::NonFiniteObjective(format!("parameter {i} = {}", theta[i])));
+            return Err(CgpdmError::NonFiniteObjective(format!(
+                "parameter {i} = {}",
+                theta[i]
+            )));
         }
         let n = self.n_frames();
         let n_parts = self.n_parts();
@@ -414,7 +469,10 @@ impl Cgpdm {
             }
             part.kernel
                 .set_params(&theta[self.layout.observation(m)])
-                .map_err(|source| CgpdmError::Kernel { place: format!("observation kernel of part {m}"), source })?;
+                .map_err(|source| CgpdmError::Kernel {
+                    place: format!("observation kernel of part {m}"),
+                    source,
+                })?;
             if let Some(w) = &mut part.scales {
                 for (w, t) in w.iter_mut().zip(&theta[self.layout.scales(m)]) {
                     *w = t.exp();
@@ -426,7 +484,10 @@ impl Cgpdm {
                 let range = self.layout.dynamics_pair(m, r);
                 self.dynamics[m * n_parts + r]
                     .set_params(&theta[range])
-                    .map_err(|source| CgpdmError::Kernel { place: format!("dynamics kernel {m} -> {r}"), source })?;
+                    .map_err(|source| CgpdmError::Kernel {
+                        place: format!("dynamics kernel {m} -> {r}"),
+                        source,
+                    })?;
                 if self.couplings.is_active(m, r) {
                     let v = theta[self.layout.coupling_index(m, r)];
                     self.couplings.set_ln_active(m, r, v);
@@ -451,7 +512,13 @@ impl Cgpdm {
             }
             for (m, part) in self.parts.iter().enumerate() {
                 let mask = part.kernel.fixed_mask();
-                free.extend(self.layout.observation(m).zip(mask).filter(|(_, f)| !f).map(|(i, _)| i));
+                free.extend(
+                    self.layout
+                        .observation(m)
+                        .zip(mask)
+                        .filter(|(_, f)| !f)
+                        .map(|(i, _)| i),
+                );
             }
             for m in 0..n_parts {
                 free.extend(self.layout.scales(m));
@@ -462,7 +529,13 @@ impl Cgpdm {
                         continue;
                     }
                     let mask = self.dynamics[m * n_parts + r].fixed_mask();
-                    free.extend(self.layout.dynamics_pair(m, r).zip(mask).filter(|(_, f)| !f).map(|(i, _)| i));
+                    free.extend(
+                        self.layout
+                            .dynamics_pair(m, r)
+                            .zip(mask)
+                            .filter(|(_, f)| !f)
+                            .map(|(i, _)| i),
+                    );
                 }
             }
         }

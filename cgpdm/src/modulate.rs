@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::{CgpdmError, Cgpdm, Couplings};
+use crate::{Cgpdm, CgpdmError, Couplings};
 
 /// Named coupling settings, each computed from the *learned* couplings (presets do not
 /// compound: applying two in a row gives the second alone).
@@ -84,7 +84,11 @@ impl CouplingPreset {
                             continue;
                         }
                         if let Some(l) = learned.ln_variance(m, r) {
-                            let v = if s == 0.0 { f64::INFINITY } else { (l - s.ln()).exp() };
+                            let v = if s == 0.0 {
+                                f64::INFINITY
+                            } else {
+                                (l - s.ln()).exp()
+                            };
                             c.set_variance(m, r, v)?;
                         }
                     }
@@ -111,7 +115,9 @@ impl Cgpdm {
             )));
         }
         let changed: Vec<usize> = (0..n)
-            .filter(|&r| (0..n).any(|m| couplings.ln_variance(m, r) != self.couplings.ln_variance(m, r)))
+            .filter(|&r| {
+                (0..n).any(|m| couplings.ln_variance(m, r) != self.couplings.ln_variance(m, r))
+            })
             .collect();
         let old = std::mem::replace(&mut self.couplings, couplings);
         let mut predictor = std::mem::take(&mut self.predictor);
@@ -152,20 +158,37 @@ impl Cgpdm {
     /// # Errors
     /// m = r (the diagonal is 1 by definition), σ²_{r,r} = ∞ (undefined), a negative or
     /// non-finite weight, or any error of [`Cgpdm::set_coupling`].
-    pub fn set_relative_coupling(&mut self, m: usize, r: usize, weight: f64) -> Result<(), CgpdmError> {
-        let bad = |reason: &str| CgpdmError::InvalidRelativeCoupling { m, r, reason: reason.into() };
+    pub fn set_relative_coupling(
+        &mut self,
+        m: usize,
+        r: usize,
+        weight: f64,
+    ) -> Result<(), CgpdmError> {
+        let bad = |reason: &str| CgpdmError::InvalidRelativeCoupling {
+            m,
+            r,
+            reason: reason.into(),
+        };
         if m == r {
-            return Err(bad("the diagonal relative coupling is 1 by definition; set the variance instead"));
+            return Err(bad(
+                "the diagonal relative coupling is 1 by definition; set the variance instead",
+            ));
         }
         let own = self.couplings.variance(r, r)?;
         self.couplings.variance(m, r)?;
         if own == f64::INFINITY {
-            return Err(bad("part r's own expert is cut, so relative couplings into r are undefined"));
+            return Err(bad(
+                "part r's own expert is cut, so relative couplings into r are undefined",
+            ));
         }
         if !(weight >= 0.0 && weight.is_finite()) {
             return Err(bad("the weight must be finite and ≥ 0"));
         }
-        let variance = if weight == 0.0 { f64::INFINITY } else { own / weight };
+        let variance = if weight == 0.0 {
+            f64::INFINITY
+        } else {
+            own / weight
+        };
         self.set_coupling(m, r, variance)
     }
 

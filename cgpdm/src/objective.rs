@@ -24,7 +24,7 @@ use optim::Objective;
 
 use crate::layout::Learn;
 use crate::poe::PoeKernel;
-use crate::{CgpdmError, Cgpdm, Couplings};
+use crate::{Cgpdm, CgpdmError, Couplings};
 
 /// Workspace and state of one evaluation of the negative log posterior; allocated once.
 #[derive(Debug)]
@@ -77,19 +77,47 @@ impl Evaluator {
             obs_kernels: model.parts.iter().map(|p| p.kernel.clone()).collect(),
             poe,
             couplings: model.couplings.clone(),
-            obs_terms: model.parts.iter().map(|p| GaussianTerm::new(n, p.data_dim())).collect(),
-            dyn_terms: model.parts.iter().map(|p| GaussianTerm::new(n_out, p.latent_dim())).collect(),
+            obs_terms: model
+                .parts
+                .iter()
+                .map(|p| GaussianTerm::new(n, p.data_dim()))
+                .collect(),
+            dyn_terms: model
+                .parts
+                .iter()
+                .map(|p| GaussianTerm::new(n_out, p.latent_dim()))
+                .collect(),
             k_obs: Mat::zeros(n, n),
             dl_dk_obs: Mat::zeros(n, n),
             k_dyn: Mat::zeros(n_out, n_out),
             dl_dk_dyn: Mat::zeros(n_out, n_out),
-            x: model.parts.iter().map(|p| Mat::zeros(n, p.latent_dim())).collect(),
-            dx: model.parts.iter().map(|p| Mat::zeros(n, p.latent_dim())).collect(),
+            x: model
+                .parts
+                .iter()
+                .map(|p| Mat::zeros(n, p.latent_dim()))
+                .collect(),
+            dx: model
+                .parts
+                .iter()
+                .map(|p| Mat::zeros(n, p.latent_dim()))
+                .collect(),
             z: Mat::zeros(n_out, width),
             dz: Mat::zeros(n_out, width),
-            x_out: model.parts.iter().map(|p| Mat::zeros(n_out, p.latent_dim())).collect(),
-            w: model.parts.iter().map(|p| p.scales.clone().unwrap_or_default()).collect(),
-            dl_dw: model.parts.iter().map(|p| vec![0.0; p.scales.as_ref().map_or(0, Vec::len)]).collect(),
+            x_out: model
+                .parts
+                .iter()
+                .map(|p| Mat::zeros(n_out, p.latent_dim()))
+                .collect(),
+            w: model
+                .parts
+                .iter()
+                .map(|p| p.scales.clone().unwrap_or_default())
+                .collect(),
+            dl_dw: model
+                .parts
+                .iter()
+                .map(|p| vec![0.0; p.scales.as_ref().map_or(0, Vec::len)])
+                .collect(),
             scratch: vec![0.0; n_parts],
             jitter: 0.0,
         })
@@ -112,14 +140,20 @@ impl Evaluator {
 
         // Latents and couplings from θ.
         for m in 0..n_parts {
-            let src = MatRef::from_column_major_slice(&theta[layout.latents(m)], n, model.parts[m].latent_dim());
+            let src = MatRef::from_column_major_slice(
+                &theta[layout.latents(m)],
+                n,
+                model.parts[m].latent_dim(),
+            );
             self.x[m].copy_from(src);
             self.dx[m].fill(0.0);
             for r in 0..n_parts {
                 if self.couplings.is_active(m, r) {
                     let v = theta[layout.coupling_index(m, r)];
                     if !v.is_finite() {
-                        return Err(CgpdmError::NonFiniteObjective(format!("ln coupling {m} -> {r} = {v}")));
+                        return Err(CgpdmError::NonFiniteObjective(format!(
+                            "ln coupling {m} -> {r} = {v}"
+                        )));
                     }
                     self.couplings.set_ln_active(m, r, v);
                 }
@@ -133,10 +167,16 @@ impl Evaluator {
             let range = layout.observation(m);
             kernel
                 .set_params(&theta[range.clone()])
-                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
             kernel
                 .gram_into(self.x[m].as_ref(), self.k_obs.as_mut())
-                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
             let scales = layout.scales(m);
             let has_w = !scales.is_empty();
             for (w, t) in self.w[m].iter_mut().zip(&theta[scales.clone()]) {
@@ -150,12 +190,23 @@ impl Evaluator {
                     self.dl_dk_obs.as_mut(),
                     has_w.then_some(self.dl_dw[m].as_mut_slice()),
                 )
-                .map_err(|source| CgpdmError::Gaussian { place: format!("observation term of part {m}"), source })?;
+                .map_err(|source| CgpdmError::Gaussian {
+                    place: format!("observation term of part {m}"),
+                    source,
+                })?;
             value += eval.value;
             self.jitter = self.jitter.max(eval.jitter);
             kernel
-                .backprop_gram(self.x[m].as_ref(), self.dl_dk_obs.as_ref(), &mut grad[range], self.dx[m].as_mut())
-                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+                .backprop_gram(
+                    self.x[m].as_ref(),
+                    self.dl_dk_obs.as_ref(),
+                    &mut grad[range],
+                    self.dx[m].as_mut(),
+                )
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
             for ((g, d), w) in grad[scales].iter_mut().zip(&self.dl_dw[m]).zip(&self.w[m]) {
                 *g += d * w;
             }
@@ -163,8 +214,15 @@ impl Evaluator {
 
         // Dynamics terms: one PoE Gram per part on the joint lagged input.
         for m in 0..n_parts {
-            model.lagged.inputs_into(self.x[m].as_ref(), self.z.as_mut().subcols_mut(model.blocks[m].start, model.blocks[m].len()));
-            model.lagged.outputs_into(self.x[m].as_ref(), self.x_out[m].as_mut());
+            model.lagged.inputs_into(
+                self.x[m].as_ref(),
+                self.z
+                    .as_mut()
+                    .subcols_mut(model.blocks[m].start, model.blocks[m].len()),
+            );
+            model
+                .lagged
+                .outputs_into(self.x[m].as_ref(), self.x_out[m].as_mut());
         }
         self.dz.fill(0.0);
         let dyn_theta = &theta[layout.dynamics.clone()];
@@ -177,24 +235,56 @@ impl Evaluator {
             poe.refresh(dyn_theta, &layout.dyn_offsets, &self.couplings)?;
             poe.full()
                 .gram_into(self.z.as_ref(), self.k_dyn.as_mut())
-                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
             let eval = self.dyn_terms[r]
-                .evaluate(self.k_dyn.as_ref(), self.x_out[r].as_ref(), None, self.dl_dk_dyn.as_mut(), None)
-                .map_err(|source| CgpdmError::Gaussian { place: format!("dynamics term of part {r}"), source })?;
+                .evaluate(
+                    self.k_dyn.as_ref(),
+                    self.x_out[r].as_ref(),
+                    None,
+                    self.dl_dk_dyn.as_mut(),
+                    None,
+                )
+                .map_err(|source| CgpdmError::Gaussian {
+                    place: format!("dynamics term of part {r}"),
+                    source,
+                })?;
             value += eval.value;
             self.jitter = self.jitter.max(eval.jitter);
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
             poe.full()
-                .backprop_gram(self.z.as_ref(), self.dl_dk_dyn.as_ref(), d_full, self.dz.as_mut())
-                .map_err(|source| CgpdmError::Kernel { place: place(), source })?;
-            poe.split_gradient(d_full, &self.couplings, &layout.dyn_offsets, d_dyn, d_coupling, &mut self.scratch);
+                .backprop_gram(
+                    self.z.as_ref(),
+                    self.dl_dk_dyn.as_ref(),
+                    d_full,
+                    self.dz.as_mut(),
+                )
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
+            poe.split_gradient(
+                d_full,
+                &self.couplings,
+                &layout.dyn_offsets,
+                d_dyn,
+                d_coupling,
+                &mut self.scratch,
+            );
             // ∂L/∂X_out = K_r⁻¹ X_out.
-            model.lagged.scatter_outputs_grad(self.dyn_terms[r].alpha(), self.dx[r].as_mut());
+            model
+                .lagged
+                .scatter_outputs_grad(self.dyn_terms[r].alpha(), self.dx[r].as_mut());
         }
         for m in 0..n_parts {
             let b = &model.blocks[m];
-            model.lagged.scatter_inputs_grad(self.dz.as_ref().subcols(b.start, b.len()), self.dx[m].as_mut());
+            model.lagged.scatter_inputs_grad(
+                self.dz.as_ref().subcols(b.start, b.len()),
+                self.dx[m].as_mut(),
+            );
         }
 
         // Prior on the initial points of every sequence.
@@ -240,7 +330,9 @@ impl Evaluator {
             }
         }
         if !value.is_finite() {
-            return Err(CgpdmError::NonFiniteObjective("the current parameters".into()));
+            return Err(CgpdmError::NonFiniteObjective(
+                "the current parameters".into(),
+            ));
         }
         Ok(value)
     }
@@ -298,7 +390,10 @@ impl<'m> CgpdmObjective<'m> {
     /// [`CgpdmError::ParamLength`] when `x` does not have [`CgpdmObjective::n_free`] entries.
     pub fn full_params(&self, x: &[f64]) -> Result<Vec<f64>, CgpdmError> {
         if x.len() != self.free.len() {
-            return Err(CgpdmError::ParamLength { expected: self.free.len(), got: x.len() });
+            return Err(CgpdmError::ParamLength {
+                expected: self.free.len(),
+                got: x.len(),
+            });
         }
         let mut theta = self.theta.clone();
         for (&i, &v) in self.free.iter().zip(x) {
@@ -313,12 +408,17 @@ impl<'m> CgpdmObjective<'m> {
     /// A wrong length, or any failure of the evaluation (see [`CgpdmError`]).
     pub fn evaluate(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
         if x.len() != self.free.len() || grad.len() != self.free.len() {
-            return Err(CgpdmError::ParamLength { expected: self.free.len(), got: x.len().min(grad.len()) });
+            return Err(CgpdmError::ParamLength {
+                expected: self.free.len(),
+                got: x.len().min(grad.len()),
+            });
         }
         for (&i, &v) in self.free.iter().zip(x) {
             self.theta[i] = v;
         }
-        let value = self.evaluator.evaluate(self.model, &self.theta, &mut self.grad)?;
+        let value = self
+            .evaluator
+            .evaluate(self.model, &self.theta, &mut self.grad)?;
         for (g, &i) in grad.iter_mut().zip(&self.free) {
             *g = self.grad[i];
         }
@@ -333,7 +433,10 @@ impl<'m> CgpdmObjective<'m> {
     pub fn evaluate_full(&mut self, theta: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
         let len = self.theta.len();
         if theta.len() != len || grad.len() != len {
-            return Err(CgpdmError::ParamLength { expected: len, got: theta.len().min(grad.len()) });
+            return Err(CgpdmError::ParamLength {
+                expected: len,
+                got: theta.len().min(grad.len()),
+            });
         }
         self.evaluator.evaluate(self.model, theta, grad)
     }

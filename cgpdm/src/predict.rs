@@ -19,7 +19,7 @@ use gp_kernels::{AnyKernel, Kernel};
 use gplvm::GaussianTerm;
 
 use crate::poe::PoeKernel;
-use crate::{CgpdmError, Cgpdm};
+use crate::{Cgpdm, CgpdmError};
 
 /// Factorised dynamics GP of one part.
 #[derive(Debug, Clone)]
@@ -53,7 +53,11 @@ pub(crate) struct Predictor {
 
 impl Default for Predictor {
     fn default() -> Self {
-        Self { z: Mat::zeros(0, 0), dynamics: Vec::new(), observation: Vec::new() }
+        Self {
+            z: Mat::zeros(0, 0),
+            dynamics: Vec::new(),
+            observation: Vec::new(),
+        }
     }
 }
 
@@ -66,25 +70,40 @@ impl Predictor {
         let mut z = Mat::zeros(n_out, width);
         for (m, part) in model.parts.iter().enumerate() {
             let b = &model.blocks[m];
-            model.lagged.inputs_into(part.latents.as_ref(), z.as_mut().subcols_mut(b.start, b.len()));
+            model.lagged.inputs_into(
+                part.latents.as_ref(),
+                z.as_mut().subcols_mut(b.start, b.len()),
+            );
         }
         let mut observation = Vec::with_capacity(model.n_parts());
         let mut k = Mat::zeros(n, n);
         for (m, part) in model.parts.iter().enumerate() {
-            part.kernel.gram_into(part.latents.as_ref(), k.as_mut()).map_err(|source| CgpdmError::Kernel {
-                place: format!("observation kernel of part {m}"),
-                source,
-            })?;
+            part.kernel
+                .gram_into(part.latents.as_ref(), k.as_mut())
+                .map_err(|source| CgpdmError::Kernel {
+                    place: format!("observation kernel of part {m}"),
+                    source,
+                })?;
             let mut term = GaussianTerm::new(n, part.data_dim());
             let jitter = term
                 .factor(k.as_ref())
-                .map_err(|source| CgpdmError::Gaussian { place: format!("observation GP of part {m}"), source })?;
+                .map_err(|source| CgpdmError::Gaussian {
+                    place: format!("observation GP of part {m}"),
+                    source,
+                })?;
             let mut alpha = part.y.clone();
             term.solve_in_place(alpha.as_mut())
-                .map_err(|source| CgpdmError::Gaussian { place: format!("observation GP of part {m}"), source })?;
+                .map_err(|source| CgpdmError::Gaussian {
+                    place: format!("observation GP of part {m}"),
+                    source,
+                })?;
             observation.push(ObservationCache { alpha, jitter });
         }
-        let mut p = Self { z, dynamics: Vec::new(), observation };
+        let mut p = Self {
+            z,
+            dynamics: Vec::new(),
+            observation,
+        };
         for r in 0..model.n_parts() {
             let d = p.build_dynamics(model, r)?;
             p.dynamics.push(d);
@@ -102,21 +121,48 @@ impl Predictor {
             }
             t
         };
-        let experts: Vec<&AnyKernel> = (0..n_parts).map(|m| &model.dynamics[m * n_parts + r]).collect();
-        let poe = PoeKernel::build(r, &experts, &model.blocks, &model.couplings, &theta, &model.layout.dyn_offsets)?;
+        let experts: Vec<&AnyKernel> = (0..n_parts)
+            .map(|m| &model.dynamics[m * n_parts + r])
+            .collect();
+        let poe = PoeKernel::build(
+            r,
+            &experts,
+            &model.blocks,
+            &model.couplings,
+            &theta,
+            &model.layout.dyn_offsets,
+        )?;
         let mut k = Mat::zeros(n_out, n_out);
-        poe.full().gram_into(self.z.as_ref(), k.as_mut()).map_err(|source| CgpdmError::Kernel {
-            place: format!("product-of-experts dynamics kernel of part {r}"),
-            source,
-        })?;
+        poe.full()
+            .gram_into(self.z.as_ref(), k.as_mut())
+            .map_err(|source| CgpdmError::Kernel {
+                place: format!("product-of-experts dynamics kernel of part {r}"),
+                source,
+            })?;
         let q = model.parts[r].latent_dim();
         let mut term = GaussianTerm::new(n_out, q);
         let place = || format!("dynamics GP of part {r}");
-        let jitter = term.factor(k.as_ref()).map_err(|source| CgpdmError::Gaussian { place: place(), source })?;
+        let jitter = term
+            .factor(k.as_ref())
+            .map_err(|source| CgpdmError::Gaussian {
+                place: place(),
+                source,
+            })?;
         let mut alpha = Mat::zeros(n_out, q);
-        model.lagged.outputs_into(model.parts[r].latents.as_ref(), alpha.as_mut());
-        term.solve_in_place(alpha.as_mut()).map_err(|source| CgpdmError::Gaussian { place: place(), source })?;
-        Ok(DynamicsCache { poe, chol: term.chol().to_owned(), alpha, jitter })
+        model
+            .lagged
+            .outputs_into(model.parts[r].latents.as_ref(), alpha.as_mut());
+        term.solve_in_place(alpha.as_mut())
+            .map_err(|source| CgpdmError::Gaussian {
+                place: place(),
+                source,
+            })?;
+        Ok(DynamicsCache {
+            poe,
+            chol: term.chol().to_owned(),
+            alpha,
+            jitter,
+        })
     }
 
     /// Rebuilds part r's PoE kernel, refactorises K_r and recomputes its weights (after a change
@@ -137,14 +183,29 @@ impl Predictor {
     }
 
     /// Observation mean of part m at the latent points `x` (T×q_m), data mean added back.
-    pub(crate) fn observe(&self, model: &Cgpdm, m: usize, x: faer::MatRef<'_, f64>) -> Result<Mat<f64>, CgpdmError> {
+    pub(crate) fn observe(
+        &self,
+        model: &Cgpdm,
+        m: usize,
+        x: faer::MatRef<'_, f64>,
+    ) -> Result<Mat<f64>, CgpdmError> {
         let part = &model.parts[m];
-        let kx = part.kernel.cross(x, part.latents.as_ref()).map_err(|source| CgpdmError::Kernel {
-            place: format!("observation kernel of part {m}"),
-            source,
-        })?;
+        let kx = part
+            .kernel
+            .cross(x, part.latents.as_ref())
+            .map_err(|source| CgpdmError::Kernel {
+                place: format!("observation kernel of part {m}"),
+                source,
+            })?;
         let mut y = Mat::zeros(x.nrows(), part.data_dim());
-        matmul(y.as_mut(), Accum::Replace, kx.as_ref(), self.observation[m].alpha.as_ref(), 1.0, Par::Seq);
+        matmul(
+            y.as_mut(),
+            Accum::Replace,
+            kx.as_ref(),
+            self.observation[m].alpha.as_ref(),
+            1.0,
+            Par::Seq,
+        );
         for j in 0..part.data_dim() {
             for i in 0..x.nrows() {
                 y[(i, j)] += part.mean[j];
@@ -171,7 +232,11 @@ impl Cgpdm {
         if x.ncols() != part.latent_dim() {
             return Err(CgpdmError::InvalidInitialState {
                 part: m,
-                reason: format!("latent points have {} columns, the part has {}", x.ncols(), part.latent_dim()),
+                reason: format!(
+                    "latent points have {} columns, the part has {}",
+                    x.ncols(),
+                    part.latent_dim()
+                ),
             });
         }
         self.predictor.observe(self, m, x)

@@ -15,7 +15,7 @@ use gp_kernels::Kernel;
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
-use crate::{CgpdmError, Cgpdm};
+use crate::{Cgpdm, CgpdmError};
 
 /// Where a part's roll-out starts: its first `order` latent points.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,14 +67,21 @@ impl Cgpdm {
     /// # Errors
     /// [`CgpdmError::InvalidInitialState`] for an unknown sequence, a window that runs past the
     /// end of the sequence, or a matrix of the wrong shape or with non-finite entries.
-    pub fn initial_latents(&self, part: usize, state: &InitialState) -> Result<Mat<f64>, CgpdmError> {
+    pub fn initial_latents(
+        &self,
+        part: usize,
+        state: &InitialState,
+    ) -> Result<Mat<f64>, CgpdmError> {
         let p = self.order;
         let q = self.part(part)?.latent_dim();
         let bad = |reason: String| CgpdmError::InvalidInitialState { part, reason };
         match state {
             InitialState::FromTraining { sequence, frame } => {
                 let range = self.sequences.range(*sequence).ok_or_else(|| {
-                    bad(format!("sequence {sequence} does not exist ({} sequences)", self.sequences.count()))
+                    bad(format!(
+                        "sequence {sequence} does not exist ({} sequences)",
+                        self.sequences.count()
+                    ))
                 })?;
                 if frame.saturating_add(p) > range.len() {
                     return Err(bad(format!(
@@ -88,12 +95,18 @@ impl Cgpdm {
             }
             InitialState::Latent(m) => {
                 if m.nrows() != p || m.ncols() != q {
-                    return Err(bad(format!("latent state is {}x{}, expected {p}x{q}", m.nrows(), m.ncols())));
+                    return Err(bad(format!(
+                        "latent state is {}x{}, expected {p}x{q}",
+                        m.nrows(),
+                        m.ncols()
+                    )));
                 }
                 for j in 0..q {
                     for i in 0..p {
                         if !m[(i, j)].is_finite() {
-                            return Err(bad(format!("latent state entry ({i}, {j}) is not finite")));
+                            return Err(bad(format!(
+                                "latent state entry ({i}, {j}) is not finite"
+                            )));
                         }
                     }
                 }
@@ -108,7 +121,11 @@ impl Cgpdm {
     /// # Errors
     /// Not one initial state per part, an invalid initial state, `n_frames < order`, or a
     /// kernel failure (a generated point that is not finite).
-    pub fn rollout_mean(&self, initial: &[InitialState], n_frames: usize) -> Result<Rollout, CgpdmError> {
+    pub fn rollout_mean(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+    ) -> Result<Rollout, CgpdmError> {
         self.rollout::<rand::rngs::StdRng>(initial, n_frames, Mode::Mean)
     }
 
@@ -162,7 +179,10 @@ impl Cgpdm {
         let mut v = Mat::<f64>::zeros(n_out, 1);
         let mut diag = [0.0];
         let kernel_err = |r: usize| {
-            move |source| CgpdmError::Kernel { place: format!("product-of-experts dynamics kernel of part {r}"), source }
+            move |source| CgpdmError::Kernel {
+                place: format!("product-of-experts dynamics kernel of part {r}"),
+                source,
+            }
         };
         for t in p..n_frames {
             for (m, x) in latents.iter().enumerate() {
@@ -176,11 +196,17 @@ impl Cgpdm {
             }
             for r in 0..n_parts {
                 let d = &pred.dynamics[r];
-                d.poe.signal().cross_into(z.as_ref(), pred.z.as_ref(), kz.as_mut()).map_err(kernel_err(r))?;
+                d.poe
+                    .signal()
+                    .cross_into(z.as_ref(), pred.z.as_ref(), kz.as_mut())
+                    .map_err(kernel_err(r))?;
                 let std = match &mode {
                     Mode::Mean => 0.0,
                     Mode::Sample(_) => {
-                        d.poe.full().diag_into(z.as_ref(), &mut diag).map_err(kernel_err(r))?;
+                        d.poe
+                            .full()
+                            .diag_into(z.as_ref(), &mut diag)
+                            .map_err(kernel_err(r))?;
                         for i in 0..n_out {
                             v[(i, 0)] = kz[(0, i)];
                         }
@@ -216,7 +242,10 @@ impl Cgpdm {
             .enumerate()
             .map(|(m, x)| pred.observe(self, m, x.as_ref()))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(Rollout { latents, observations })
+        Ok(Rollout {
+            latents,
+            observations,
+        })
     }
 
     /// The one-step predictive mean of every part at a joint lagged state given per part as an
@@ -225,8 +254,14 @@ impl Cgpdm {
     /// # Errors
     /// States of the wrong shape, or a kernel failure.
     pub fn predict_next(&self, states: &[MatRef<'_, f64>]) -> Result<Vec<Vec<f64>>, CgpdmError> {
-        let initial: Vec<InitialState> = states.iter().map(|s| InitialState::Latent(s.to_owned())).collect();
+        let initial: Vec<InitialState> = states
+            .iter()
+            .map(|s| InitialState::Latent(s.to_owned()))
+            .collect();
         let r = self.rollout_mean(&initial, self.order + 1)?;
-        Ok(r.latents.iter().map(|x| (0..x.ncols()).map(|c| x[(self.order, c)]).collect()).collect())
+        Ok(r.latents
+            .iter()
+            .map(|x| (0..x.ncols()).map(|c| x[(self.order, c)]).collect())
+            .collect())
     }
 }

@@ -14,7 +14,9 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 
-use crate::{CgpdmConfig, CgpdmError, Cgpdm, DynamicsKernels, FitOptions, FitReport, InitialState, PartSpec};
+use crate::{
+    Cgpdm, CgpdmConfig, CgpdmError, DynamicsKernels, FitOptions, FitReport, InitialState, PartSpec,
+};
 
 /// Number of time steps of the toy data.
 pub const TOY_STEPS: usize = 50;
@@ -37,10 +39,18 @@ pub struct ToyRow {
 impl ToyRow {
     /// Fig. 3 left (panels A-C): all three parts of different frequencies (2, 3 and 5 cycles:
     /// no part's phase is a function of another's over the training window).
-    pub const ALL_DIFFERENT: ToyRow = ToyRow { name: "a", frequencies: [2.0, 3.0, 5.0], phases: [0.0, 0.0, 0.0] };
+    pub const ALL_DIFFERENT: ToyRow = ToyRow {
+        name: "a",
+        frequencies: [2.0, 3.0, 5.0],
+        phases: [0.0, 0.0, 0.0],
+    };
     /// Fig. 3 right (panels D-F): parts 2 and 3 (E, F) of the same frequency with phases shifted
     /// by 1 rad, part 1 (D) of a different frequency.
-    pub const TWO_SAME: ToyRow = ToyRow { name: "b", frequencies: [2.0, 3.0, 3.0], phases: [0.0, 0.0, 1.0] };
+    pub const TWO_SAME: ToyRow = ToyRow {
+        name: "b",
+        frequencies: [2.0, 3.0, 3.0],
+        phases: [0.0, 0.0, 1.0],
+    };
 }
 
 /// The observations of one row (`steps` × 9: part m has columns 3m, 3m+1, 3m+2), with noise
@@ -52,9 +62,10 @@ pub fn toy_data(row: &ToyRow, steps: usize, seed: u64) -> Mat<f64> {
     for t in 0..steps {
         for m in 0..3 {
             for j in 0..3 {
-                let phase = 2.0 * std::f64::consts::PI * (row.frequencies[m] * t as f64 / TOY_STEPS as f64)
-                    + row.phases[m]
-                    + 2.0 * std::f64::consts::PI * j as f64 / 3.0;
+                let phase =
+                    2.0 * std::f64::consts::PI * (row.frequencies[m] * t as f64 / TOY_STEPS as f64)
+                        + row.phases[m]
+                        + 2.0 * std::f64::consts::PI * j as f64 / 3.0;
                 let e: f64 = rng.sample(StandardNormal);
                 y[(t, 3 * m + j)] = TOY_AMPLITUDES[j] * phase.sin() + TOY_NOISE_SD * e;
             }
@@ -123,7 +134,12 @@ impl ToyResult {
 ///
 /// # Errors
 /// Any error of fitting or generating.
-pub fn run_toy(row: &ToyRow, seed: u64, iterations: usize, observer: &mut impl Observer) -> Result<ToyResult, CgpdmError> {
+pub fn run_toy(
+    row: &ToyRow,
+    seed: u64,
+    iterations: usize,
+    observer: &mut impl Observer,
+) -> Result<ToyResult, CgpdmError> {
     let data = toy_data(row, TOY_STEPS, seed);
     let mut model = Cgpdm::new(data.as_ref(), &[TOY_STEPS], toy_config())?;
     let report = model.fit(&FitOptions::scg(iterations), observer)?;
@@ -145,5 +161,12 @@ pub fn run_toy(row: &ToyRow, seed: u64, iterations: usize, observer: &mut impl O
         }
         reproduction_rmse[m] = (ss / (3 * TOY_STEPS) as f64).sqrt();
     }
-    Ok(ToyResult { row: *row, data, model, report, rollout, reproduction_rmse })
+    Ok(ToyResult {
+        row: *row,
+        data,
+        model,
+        report,
+        rollout,
+        reproduction_rmse,
+    })
 }

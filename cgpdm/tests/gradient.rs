@@ -21,7 +21,12 @@ fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
         let fm = f.evaluate(&xp, &mut scratch).unwrap();
         let fd = (fp - fm) / (2.0 * h);
         let err = (fd - g[i]).abs() / (1.0 + g[i].abs());
-        assert!(err < 1e-5, "parameter {i} (full index {}): analytic {} vs FD {fd}", f.free_indices()[i], g[i]);
+        assert!(
+            err < 1e-5,
+            "parameter {i} (full index {}): analytic {} vs FD {fd}",
+            f.free_indices()[i],
+            g[i]
+        );
         worst = worst.max(err);
     }
     worst

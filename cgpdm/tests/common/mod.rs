@@ -10,7 +10,9 @@ use rand::{RngExt, SeedableRng};
 pub fn random_data(n: usize, dims: &[usize], seed: u64) -> Mat<f64> {
     let mut rng = StdRng::seed_from_u64(seed);
     let total: usize = dims.iter().sum();
-    let phases: Vec<(f64, f64)> = (0..total).map(|_| (rng.random::<f64>() * 6.0, rng.random::<f64>() * 6.0)).collect();
+    let phases: Vec<(f64, f64)> = (0..total)
+        .map(|_| (rng.random::<f64>() * 6.0, rng.random::<f64>() * 6.0))
+        .collect();
     Mat::from_fn(n, total, |i, j| {
         let t = i as f64 * 0.4;
         let (a, b) = phases[j];
@@ -44,8 +46,15 @@ pub fn random_model(dims: &[usize], q: usize, lengths: &[usize], order: usize, s
     }
     model.set_params(&theta).expect("perturbed parameters");
     let m = dims.len();
-    let variances: Vec<Vec<f64>> =
-        (0..m).map(|a| (0..m).map(|b| 0.5 + 0.3 * a as f64 + 0.7 * b as f64 + 0.2 * ((a * b) % 3) as f64).collect()).collect();
-    model.set_couplings(Couplings::from_variances(&variances).expect("couplings")).expect("set couplings");
+    let variances: Vec<Vec<f64>> = (0..m)
+        .map(|a| {
+            (0..m)
+                .map(|b| 0.5 + 0.3 * a as f64 + 0.7 * b as f64 + 0.2 * ((a * b) % 3) as f64)
+                .collect()
+        })
+        .collect();
+    model
+        .set_couplings(Couplings::from_variances(&variances).expect("couplings"))
+        .expect("set couplings");
     model
 }

@@ -15,7 +15,9 @@ fn kernel() -> AnyKernel {
 }
 
 fn inputs(n: usize) -> Mat<f64> {
-    Mat::from_fn(n, DIM, |i, j| ((i * DIM + j) as f64 * 0.618_033_988_7).fract() * 4.0 - 2.0)
+    Mat::from_fn(n, DIM, |i, j| {
+        ((i * DIM + j) as f64 * 0.618_033_988_7).fract() * 4.0 - 2.0
+    })
 }
 
 fn bench_gram(c: &mut Criterion) {

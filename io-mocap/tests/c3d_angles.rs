@@ -6,7 +6,7 @@ use io_mocap::c3d::angles::{
 };
 use io_mocap::c3d::{C3d, C3dError, read_c3d_file};
 use io_mocap::rotation::{
-    euler_to_matrix, expmap_to_matrix, mat3_angle_between, mat3_mul, mat3_transpose, Mat3,
+    Mat3, euler_to_matrix, expmap_to_matrix, mat3_angle_between, mat3_mul, mat3_transpose,
 };
 use proptest::prelude::*;
 
@@ -19,7 +19,9 @@ fn treadmill() -> C3d {
 }
 
 fn joint<'a>(all: &'a [JointRotations], name: &str) -> &'a JointRotations {
-    all.iter().find(|j| j.joint == name).unwrap_or_else(|| panic!("no joint {name}"))
+    all.iter()
+        .find(|j| j.joint == name)
+        .unwrap_or_else(|| panic!("no joint {name}"))
 }
 
 #[test]
@@ -30,8 +32,20 @@ fn plug_in_gait_outputs_become_expmaps_that_reproduce_the_angles() {
     // POINT:ANGLES lists 16 outputs; the two single angles (…AbsAnkleAngle) are not rotations.
     assert_eq!(model_angle_labels(&c).len(), 14);
     for want in [
-        "LHip", "LKnee", "LAnkle", "RHip", "RKnee", "RAnkle", "LPelvis", "RPelvis",
-        "LFootProgress", "RFootProgress", "LSpine", "RSpine", "LThorax", "RThorax",
+        "LHip",
+        "LKnee",
+        "LAnkle",
+        "RHip",
+        "RKnee",
+        "RAnkle",
+        "LPelvis",
+        "RPelvis",
+        "LFootProgress",
+        "RFootProgress",
+        "LSpine",
+        "RSpine",
+        "LThorax",
+        "RThorax",
     ] {
         assert!(names.contains(&want), "{want} not in {names:?}");
     }
@@ -48,10 +62,14 @@ fn plug_in_gait_outputs_become_expmaps_that_reproduce_the_angles() {
             // Round trip: the exponential map gives back the rotation of the stored angles.
             let angles = conv.components.map(|k| (a[k] as f64).to_radians());
             let r = euler_to_matrix(angles, conv.order);
-            assert!(mat3_angle_between(&expmap_to_matrix(*v), &r) < 1e-9, "{label}");
+            assert!(
+                mat3_angle_between(&expmap_to_matrix(*v), &r) < 1e-9,
+                "{label}"
+            );
             // Unwrapped: no jumps between consecutive frames at 100 Hz.
             if let Some(p) = prev {
-                let step = ((v[0] - p[0]).powi(2) + (v[1] - p[1]).powi(2) + (v[2] - p[2]).powi(2)).sqrt();
+                let step =
+                    ((v[0] - p[0]).powi(2) + (v[1] - p[1]).powi(2) + (v[2] - p[2]).powi(2)).sqrt();
                 assert!(step < 0.5, "{label}: jump {step}");
             }
             prev = Some(*v);
@@ -59,8 +77,15 @@ fn plug_in_gait_outputs_become_expmaps_that_reproduce_the_angles() {
     }
     // The knee flexes by tens of degrees during gait: the exp-map angle varies accordingly.
     let knee = joint(&joints, "LKnee");
-    let norms: Vec<f64> = knee.expmaps.iter().flatten().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).collect();
-    let (lo, hi) = norms.iter().fold((f64::MAX, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
+    let norms: Vec<f64> = knee
+        .expmaps
+        .iter()
+        .flatten()
+        .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+        .collect();
+    let (lo, hi) = norms
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(hi - lo > 30f64.to_radians(), "{lo} {hi}");
 }
 
@@ -101,7 +126,9 @@ fn marker_segments_agree_with_vicon_hip_and_knee_angles() {
     let o = c.points.trajectory("PELO").unwrap();
     let p = c.points.trajectory("PELP").unwrap();
     for f in (0..c.points.n_frames).step_by(50) {
-        let (Some(r), Some(o), Some(p)) = (frames[f], o[f], p[f]) else { continue };
+        let (Some(r), Some(o), Some(p)) = (frames[f], o[f], p[f]) else {
+            continue;
+        };
         let z: Vec<f64> = (0..3).map(|k| (p[k] - o[k]) as f64).collect();
         let n = z.iter().map(|x| x * x).sum::<f64>().sqrt();
         let cos = (0..3).map(|k| r[k][2] * z[k]).sum::<f64>() / n;
@@ -128,10 +155,30 @@ fn missing_markers_give_missing_rotations() {
 #[test]
 fn unknown_markers_and_parents_are_errors() {
     let c = treadmill();
-    let e = segment_expmaps(&c.points, &[SegmentDef::new("X", None, "PELO", "NOPE", "PELL")]).unwrap_err();
-    assert_eq!(e, C3dError::MissingLabel { kind: "point", label: "NOPE".into() });
-    let e = segment_expmaps(&c.points, &[SegmentDef::new("X", Some("Y"), "PELO", "PELA", "PELL")]).unwrap_err();
-    assert!(matches!(e, C3dError::MissingLabel { kind: "parent segment", .. }));
+    let e = segment_expmaps(
+        &c.points,
+        &[SegmentDef::new("X", None, "PELO", "NOPE", "PELL")],
+    )
+    .unwrap_err();
+    assert_eq!(
+        e,
+        C3dError::MissingLabel {
+            kind: "point",
+            label: "NOPE".into()
+        }
+    );
+    let e = segment_expmaps(
+        &c.points,
+        &[SegmentDef::new("X", Some("Y"), "PELO", "PELA", "PELL")],
+    )
+    .unwrap_err();
+    assert!(matches!(
+        e,
+        C3dError::MissingLabel {
+            kind: "parent segment",
+            ..
+        }
+    ));
 }
 
 #[test]
@@ -167,9 +214,11 @@ proptest! {
         prop_assert!(mat3_angle_between(&f, &r) < 1e-9);
         // Orthonormal and right-handed.
         let ftf = mat3_mul(&mat3_transpose(&f), &f);
-        for i in 0..3 { for j in 0..3 {
-            let id = if i == j { 1.0 } else { 0.0 };
-            prop_assert!((ftf[i][j] - id).abs() < 1e-12);
-        }}
+        for (i, row) in ftf.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                let id = if i == j { 1.0 } else { 0.0 };
+                prop_assert!((v - id).abs() < 1e-12);
+            }
+        }
     }
 }

@@ -3,7 +3,7 @@
 
 use std::sync::OnceLock;
 
-use io_mocap::c3d::{C3d, Processor, Storage, read_c3d, read_c3d_file, write_c3d};
+use io_mocap::c3d::{C3d, Processor, Storage, read_c3d, write_c3d};
 use proptest::prelude::*;
 
 fn data(name: &str) -> Vec<u8> {
@@ -19,7 +19,9 @@ fn seeds() -> &'static [Vec<u8>] {
         let mut c = read_c3d(&data("gaitalytics_treadmill_walk_events.c3d")).unwrap();
         let frames = 40;
         c.points.samples.truncate(frames * c.points.n_points);
-        c.analog.values.truncate(frames * c.analog.n_channels * c.analog.samples_per_frame);
+        c.analog
+            .values
+            .truncate(frames * c.analog.n_channels * c.analog.samples_per_frame);
         c.points.n_frames = frames;
         c.analog.n_samples = frames * c.analog.samples_per_frame;
         c.parameters.remove("TRIAL", "ACTUAL_END_FIELD");

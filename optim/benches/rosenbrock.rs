@@ -18,9 +18,14 @@ fn rosenbrock(x: &[f64], g: &mut [f64]) -> f64 {
 }
 
 fn bench(c: &mut Criterion) {
-    let x0: Vec<f64> = (0..20).map(|i| if i % 2 == 0 { -1.2 } else { 1.0 }).collect();
+    let x0: Vec<f64> = (0..20)
+        .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
+        .collect();
     let optimisers = [
-        ("minimize", Optimizer::Minimize(MinimizeOptions::from_length(1000))),
+        (
+            "minimize",
+            Optimizer::Minimize(MinimizeOptions::from_length(1000)),
+        ),
         ("scg", Optimizer::Scg(ScgOptions::default())),
     ];
     let mut group = c.benchmark_group("rosenbrock20");
@@ -32,7 +37,10 @@ fn bench(c: &mut Criterion) {
             r.evaluations, r.iterations, r.value, r.stop
         );
         group.bench_function(name, |b| {
-            b.iter(|| opt.run(&mut rosenbrock, black_box(&x0), &mut ()).expect("valid start"))
+            b.iter(|| {
+                opt.run(&mut rosenbrock, black_box(&x0), &mut ())
+                    .expect("valid start")
+            })
         });
     }
     group.finish();

@@ -8,6 +8,7 @@ pub mod lagged;
 pub mod model;
 pub mod save;
 mod sequences;
+pub mod synthetic;
 
 pub use error::GpdmError;
 pub use model::{DynamicsWeight, Gpdm, GpdmObjective, GpdmParts, GpdmSettings};

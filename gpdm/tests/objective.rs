@@ -34,8 +34,14 @@ fn fd_check(m: &Gpdm) {
         let (mut pp, mut pm) = (p.clone(), p.clone());
         pp[k] += h;
         pm[k] -= h;
-        let fd = (obj.evaluate(&pp, &mut s).unwrap() - obj.evaluate(&pm, &mut s).unwrap()) / (2.0 * h);
-        assert!((fd - g[k]).abs() < 2e-5 * g[k].abs().max(1.0), "param {k} of {}: fd {fd} vs {}", p.len(), g[k]);
+        let fd =
+            (obj.evaluate(&pp, &mut s).unwrap() - obj.evaluate(&pm, &mut s).unwrap()) / (2.0 * h);
+        assert!(
+            (fd - g[k]).abs() < 2e-5 * g[k].abs().max(1.0),
+            "param {k} of {}: fd {fd} vs {}",
+            p.len(),
+            g[k]
+        );
     }
 }
 
@@ -44,9 +50,17 @@ fn gradient_matches_finite_differences_for_orders_sequences_and_w() {
     let y = data(14, 4);
     for order in [1, 2] {
         for lengths in [vec![14], vec![6, 8]] {
-            for (learn_w, weight) in [(false, DynamicsWeight::Unit), (true, DynamicsWeight::Balanced)] {
+            for (learn_w, weight) in [
+                (false, DynamicsWeight::Unit),
+                (true, DynamicsWeight::Balanced),
+            ] {
                 let seqs = Sequences::new(lengths.clone(), 14, order).unwrap();
-                let settings = GpdmSettings { order, learn_w, dynamics_weight: weight, ..Default::default() };
+                let settings = GpdmSettings {
+                    order,
+                    learn_w,
+                    dynamics_weight: weight,
+                    ..Default::default()
+                };
                 let m = perturbed(Gpdm::new(y.as_ref(), 2, seqs, settings).unwrap());
                 fd_check(&m);
             }
@@ -59,7 +73,11 @@ fn gradient_with_flat_prior_and_fixed_dynamics_parameter() {
     let y = data(10, 3);
     let mut k = AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(0.5) + AnyKernel::white(0.05);
     k.set_fixed(3, true).unwrap();
-    let settings = GpdmSettings { dynamics_kernel: Some(k), hyperprior: Hyperprior::Flat, ..Default::default() };
+    let settings = GpdmSettings {
+        dynamics_kernel: Some(k),
+        hyperprior: Hyperprior::Flat,
+        ..Default::default()
+    };
     let m = Gpdm::new(y.as_ref(), 2, Sequences::single(10), settings).unwrap();
     // 20 latents + 4 observation + 3 free dynamics parameters.
     assert_eq!(m.params().len(), 27);
@@ -72,7 +90,9 @@ fn inverse_and_logdet(k: &Mat<f64>) -> (Mat<f64>, f64) {
     let mut inv = Mat::<f64>::identity(n, n);
     let mut logdet = 0.0;
     for c in 0..n {
-        let p = (c..n).max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs())).unwrap();
+        let p = (c..n)
+            .max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs()))
+            .unwrap();
         for j in 0..n {
             let t = a[(c, j)];
             a[(c, j)] = a[(p, j)];
@@ -124,14 +144,24 @@ fn objective_matches_direct_formula_on_two_sequences() {
     let (vx, lx, ax, nx) = (0.8, 1.4, 0.3, 0.02);
     let settings = GpdmSettings {
         order: 2,
-        observation_kernel: Some(AnyKernel::rbf(vy, ly) + AnyKernel::bias(by) + AnyKernel::white(ny)),
-        dynamics_kernel: Some(AnyKernel::rbf(vx, lx) + AnyKernel::linear(ax) + AnyKernel::white(nx)),
+        observation_kernel: Some(
+            AnyKernel::rbf(vy, ly) + AnyKernel::bias(by) + AnyKernel::white(ny),
+        ),
+        dynamics_kernel: Some(
+            AnyKernel::rbf(vx, lx) + AnyKernel::linear(ax) + AnyKernel::white(nx),
+        ),
         learn_w: true,
         hyperprior: Hyperprior::Wang,
         dynamics_weight: DynamicsWeight::Custom(1.7),
         initial_prior_variance: 0.6,
     };
-    let mut m = Gpdm::new(y.as_ref(), q, Sequences::new(vec![4, 5], n, 2).unwrap(), settings).unwrap();
+    let mut m = Gpdm::new(
+        y.as_ref(),
+        q,
+        Sequences::new(vec![4, 5], n, 2).unwrap(),
+        settings,
+    )
+    .unwrap();
     let w = [0.7, 1.3, 1.1];
     let mut p = m.params();
     let off = n * q + 4 + 4;
@@ -140,14 +170,17 @@ fn objective_matches_direct_formula_on_two_sequences() {
     }
     m.set_params(&p).unwrap();
     let x = m.latents().to_owned();
-    let yc = Mat::from_fn(n, d, |i, j| y[(i, j)] - (0..n).map(|r| y[(r, j)]).sum::<f64>() / n as f64);
+    let yc = Mat::from_fn(n, d, |i, j| {
+        y[(i, j)] - (0..n).map(|r| y[(r, j)]).sum::<f64>() / n as f64
+    });
     let ky = Mat::from_fn(n, n, |i, j| {
         let r2: f64 = (0..q).map(|c| (x[(i, c)] - x[(j, c)]).powi(2)).sum();
         vy * (-0.5 * r2 / (ly * ly)).exp() + by + if i == j { ny } else { 0.0 }
     });
     // Dynamics pairs: sequence 0 rows 0..4, sequence 1 rows 4..9; order 2.
     let outs: Vec<usize> = vec![2, 3, 6, 7, 8];
-    let z = |t: usize| -> Vec<f64> { vec![x[(t - 1, 0)], x[(t - 1, 1)], x[(t - 2, 0)], x[(t - 2, 1)]] };
+    let z =
+        |t: usize| -> Vec<f64> { vec![x[(t - 1, 0)], x[(t - 1, 1)], x[(t - 2, 0)], x[(t - 2, 1)]] };
     let m_out = outs.len();
     let kx = Mat::from_fn(m_out, m_out, |a, b| {
         let (za, zb) = (z(outs[a]), z(outs[b]));
@@ -158,12 +191,23 @@ fn objective_matches_direct_formula_on_two_sequences() {
     let xout = Mat::from_fn(m_out, q, |a, c| x[(outs[a], c)]);
     let init = [0usize, 1, 4, 5];
     let eps2 = 0.6;
-    let prior: f64 = init.iter().map(|&i| (0..q).map(|c| x[(i, c)].powi(2)).sum::<f64>()).sum::<f64>() / (2.0 * eps2)
+    let prior: f64 = init
+        .iter()
+        .map(|&i| (0..q).map(|c| x[(i, c)].powi(2)).sum::<f64>())
+        .sum::<f64>()
+        / (2.0 * eps2)
         + 0.5 * (init.len() * q) as f64 * (LN_2PI + f64::ln(eps2));
-    let hyper = (vy.ln() - 2.0 * ly.ln() + by.ln() - ny.ln()) + (vx.ln() - 2.0 * lx.ln() + ax.ln() - nx.ln());
-    let direct = gaussian_direct(&ky, &yc, &w) + 1.7 * gaussian_direct(&kx, &xout, &[1.0; 2]) + prior + hyper;
+    let hyper = (vy.ln() - 2.0 * ly.ln() + by.ln() - ny.ln())
+        + (vx.ln() - 2.0 * lx.ln() + ax.ln() - nx.ln());
+    let direct = gaussian_direct(&ky, &yc, &w)
+        + 1.7 * gaussian_direct(&kx, &xout, &[1.0; 2])
+        + prior
+        + hyper;
     let v = m.objective().unwrap();
-    assert!((v - direct).abs() < 1e-9 * direct.abs().max(1.0), "{v} vs {direct}");
+    assert!(
+        (v - direct).abs() < 1e-9 * direct.abs().max(1.0),
+        "{v} vs {direct}"
+    );
 }
 
 #[test]
@@ -182,19 +226,40 @@ fn bad_input_is_a_typed_error() {
         Gpdm::new(y.as_ref(), 2, Sequences::single(9), s()).unwrap_err(),
         GpdmError::LengthsMismatch { sum: 9, n: 10 }
     );
-    assert!(matches!(Sequences::new(vec![8, 2], 10, 2), Err(GpdmError::SequenceTooShort { index: 1, length: 2, order: 2 })));
+    assert!(matches!(
+        Sequences::new(vec![8, 2], 10, 2),
+        Err(GpdmError::SequenceTooShort {
+            index: 1,
+            length: 2,
+            order: 2
+        })
+    ));
     let short = Sequences::new(vec![8, 2], 10, 1).unwrap();
     assert_eq!(
         Gpdm::new(y.as_ref(), 2, short, s()).unwrap_err(),
-        GpdmError::SequenceTooShort { index: 1, length: 2, order: 2 }
+        GpdmError::SequenceTooShort {
+            index: 1,
+            length: 2,
+            order: 2
+        }
     );
     assert_eq!(
-        Gpdm::new(y.as_ref(), 2, Sequences::single(10), GpdmSettings { order: 3, ..s() }).unwrap_err(),
+        Gpdm::new(
+            y.as_ref(),
+            2,
+            Sequences::single(10),
+            GpdmSettings { order: 3, ..s() }
+        )
+        .unwrap_err(),
         GpdmError::BadOrder { order: 3 }
     );
     y[(4, 2)] = f64::NEG_INFINITY;
     assert!(matches!(
         Gpdm::new(y.as_ref(), 2, Sequences::single(10), s()),
-        Err(GpdmError::Gplvm(GplvmError::NonFiniteData { what: "Y", row: 4, col: 2 }))
+        Err(GpdmError::Gplvm(GplvmError::NonFiniteData {
+            what: "Y",
+            row: 4,
+            col: 2
+        }))
     ));
 }

@@ -1,6 +1,6 @@
-//! Gram matrix and back-propagation (dL/dθ and dL/dX together, one call) of
-//! RBF + linear + white, the default dynamics kernel, for N = 100, 400, 1600
-//! inputs of dimension 6. Single-threaded (faer `Par::Seq`).
+//! Gram matrix and the back-propagations through a Gram and a cross matrix
+//! (dL/dθ and dL/dX together, one call each) of RBF + linear + white, the
+//! default dynamics kernel, for N = 100, 400, 1600 inputs of dimension 6.
 
 use std::hint::black_box;
 
@@ -37,6 +37,20 @@ fn bench_gram(c: &mut Criterion) {
             bch.iter(|| {
                 k.backprop_gram(black_box(x.as_ref()), g.as_ref(), &mut dtheta, dx.as_mut())
                     .unwrap()
+            })
+        });
+        // The cross back-propagation K(X, B) → dL/dθ, dL/dX (B: X shifted, held fixed).
+        let b = Mat::from_fn(n, DIM, |i, j| x[(i, j)] + 0.1);
+        group.bench_with_input(BenchmarkId::new("backprop_cross", n), &n, |bch, _| {
+            bch.iter(|| {
+                k.backprop_cross(
+                    black_box(x.as_ref()),
+                    b.as_ref(),
+                    g.as_ref(),
+                    &mut dtheta,
+                    dx.as_mut(),
+                )
+                .unwrap()
             })
         });
     }

@@ -1,0 +1,135 @@
+//! `cgpdm inspect`.
+
+use crate::input::{self, Kind};
+use crate::modelfile;
+use crate::{CliError, InspectArgs};
+
+/// Formats a square matrix with row and column labels.
+pub fn matrix_table(names: &[&str], m: &[Vec<f64>]) -> String {
+    let w = names
+        .iter()
+        .map(|n| n.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(9);
+    let mut out = format!("{:w$}", "");
+    for n in names {
+        out.push_str(&format!("  {n:>w$}"));
+    }
+    out.push('\n');
+    for (name, row) in names.iter().zip(m) {
+        out.push_str(&format!("{name:w$}"));
+        for v in row {
+            let s = if v.is_finite() {
+                format!("{v:.4}")
+            } else if *v == 0.0 {
+                "0".into()
+            } else {
+                format!("{v}")
+            };
+            out.push_str(&format!("  {s:>w$}"));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// Runs `cgpdm inspect`.
+pub fn run(args: &InspectArgs) -> Result<(), CliError> {
+    let loaded = modelfile::load(&args.model)?;
+    let (file, model) = (&loaded.file, &loaded.model);
+    let mut out = String::new();
+    let src = &file.source;
+    out.push_str(&format!(
+        "model {}: CGPDM of {} {} recording(s) ({})",
+        args.model.display(),
+        src.files.len(),
+        src.kind.name(),
+        src.files.join(", ")
+    ));
+    if src.downsample > 1 {
+        out.push_str(&format!(", down-sampled by {}", src.downsample));
+    }
+    out.push_str(&format!(", {:.2} frames/s\n", 1.0 / src.frame_time));
+    let lengths = &file.model.sequence_lengths;
+    out.push_str(&format!(
+        "frames: {} in {} sequence(s): {}\n",
+        model.n_frames(),
+        lengths.len(),
+        src.sequence_names
+            .iter()
+            .zip(lengths)
+            .enumerate()
+            .map(|(i, (n, l))| format!("{i} = {n} ({l})"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
+    out.push_str(&format!("dynamics order: {}\n", model.order()));
+    out.push_str(&format!("parts: {}\n", model.n_parts()));
+    for part in model.parts() {
+        let cols: Vec<&str> = part
+            .columns()
+            .iter()
+            .map(|&c| file.columns[c].as_str())
+            .collect();
+        let (what, mut items): (&str, Vec<&str>) = if src.kind == Kind::Csv {
+            ("columns", cols.clone())
+        } else {
+            ("joints", cols.iter().map(|c| input::joint_of(c)).collect())
+        };
+        items.dedup();
+        out.push_str(&format!(
+            "  {}: {} data dimensions, latent dimension {}, {} {what}: {}\n",
+            part.name(),
+            part.data_dim(),
+            part.latent_dim(),
+            items.len(),
+            items.join(", ")
+        ));
+    }
+    if !file.fixed_columns.is_empty() {
+        out.push_str(&format!(
+            "columns in no part (held at their mean): {}\n",
+            file.fixed_columns
+                .iter()
+                .map(|f| file.columns[f.column].as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    let objective = model
+        .objective_value()
+        .map_err(|e| CliError::new(format!("objective of the loaded model: {e}")))?;
+    out.push_str(&format!(
+        "objective (negative log posterior): {objective:.4}\n"
+    ));
+    if let Some(fit) = &file.fit {
+        out.push_str(&format!(
+            "fit: {} of at most {} SCG iterations in {:.1} s ({}), objective {:.4} -> {:.4}, {} free parameters\n",
+            fit.iterations,
+            fit.max_iterations,
+            fit.seconds,
+            fit.stop,
+            fit.initial_objective,
+            fit.final_objective,
+            fit.free_parameters
+        ));
+    }
+    let names: Vec<&str> = model.parts().iter().map(|p| p.name()).collect();
+    out.push_str("relative coupling σ²_rr/σ²_mr (learned; row m drives column r, 0 = cut):\n");
+    out.push_str(&matrix_table(
+        &names,
+        &model.learned_couplings().relative_matrix(),
+    ));
+    if model.couplings() != model.learned_couplings() {
+        out.push_str("relative coupling in use (modulated):\n");
+        out.push_str(&matrix_table(&names, &model.couplings().relative_matrix()));
+    }
+    out.push_str("coupling variances σ²_mr (learned):\n");
+    out.push_str(&matrix_table(
+        &names,
+        &model.learned_couplings().variance_matrix(),
+    ));
+    print!("{out}");
+    Ok(())
+}

@@ -1,0 +1,206 @@
+//! `cgpdm`: fit a coupled Gaussian process dynamical model to a recording, inspect it, and
+//! generate motion from it with modulated couplings.
+//!
+//! ```text
+//! cgpdm fit walk.bvh [--part upper=JOINTS… --part lower=JOINTS…] [--latent 3] [--order 2]
+//!     [--iterations N] [--downsample K] -o model.json
+//! cgpdm inspect model.json
+//! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
+//!     [--seed S] [--stochastic] -o out.bvh|out.csv
+//! ```
+//!
+//! Every error is one line on stderr and a non-zero exit status (1 for bad input, 2 for bad
+//! arguments).
+
+mod fit;
+mod generate;
+mod input;
+mod inspect;
+mod modelfile;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+/// An error for the user: one line, printed as `cgpdm: error: …`.
+#[derive(Debug)]
+pub struct CliError(String);
+
+impl CliError {
+    /// An error with this message.
+    pub fn new(msg: impl Into<String>) -> Self {
+        CliError(msg.into())
+    }
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // One line, whatever the source said.
+        let one: Vec<&str> = self
+            .0
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .collect();
+        f.write_str(&one.join(" "))
+    }
+}
+
+#[derive(Parser)]
+#[command(
+    name = "cgpdm",
+    version,
+    about = "Coupled Gaussian process dynamical models (Velychko et al. 2014): fit a model to a \
+             recording, inspect it, generate motion with modulated couplings"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Fit a CGPDM to one or more recordings (BVH, C3D or CSV) and save it as JSON.
+    Fit(FitArgs),
+    /// Print a model's parts, sizes, objective and relative coupling matrix.
+    Inspect(InspectArgs),
+    /// Generate frames from a model (BVH for BVH-trained models, CSV for any).
+    Generate(GenerateArgs),
+}
+
+/// Arguments of `cgpdm fit`.
+#[derive(Args)]
+pub struct FitArgs {
+    /// Recordings: .bvh, .c3d or .csv files, all of one kind; each file (and each value of the
+    /// CSV sequence column) is one training sequence.
+    #[arg(required = true, value_name = "RECORDING")]
+    pub recordings: Vec<PathBuf>,
+    /// A part of the model: NAME=J1,J2,… with joint names (BVH, C3D) or column names (CSV); a
+    /// trailing `*` matches a prefix (`upper=Left*`). Repeat for each part. Without --part,
+    /// BVH and C3D recordings are split into upper and lower body by joint name.
+    #[arg(long = "part", value_name = "NAME=JOINTS")]
+    pub parts: Vec<String>,
+    /// Latent dimension of every part.
+    #[arg(long, default_value_t = 3)]
+    pub latent: usize,
+    /// Dynamics order (1 or 2).
+    #[arg(long, default_value_t = 2)]
+    pub order: usize,
+    /// Maximum number of optimiser (SCG) iterations.
+    #[arg(long, default_value_t = 200)]
+    pub iterations: usize,
+    /// Keep every K-th frame (120 fps motion capture: 4 gives 30 fps).
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub downsample: usize,
+    /// Drop the first N frames of every recording (or CSV sequence) before down-sampling; CMU
+    /// BVH files of the cgspeed conversion start with a T-pose frame: use --skip 1.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub skip: usize,
+    /// CSV: the column that names the sequence of each row (rows of a sequence contiguous).
+    #[arg(long, value_name = "NAME")]
+    pub sequence_column: Option<String>,
+    /// CSV: seconds per input frame (before down-sampling).
+    #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
+    pub frame_time: f64,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Where to write the model (JSON).
+    #[arg(short, long, value_name = "MODEL.json")]
+    pub output: PathBuf,
+}
+
+/// Arguments of `cgpdm inspect`.
+#[derive(Args)]
+pub struct InspectArgs {
+    /// A model written by `cgpdm fit`.
+    #[arg(value_name = "MODEL.json")]
+    pub model: PathBuf,
+}
+
+/// Arguments of `cgpdm generate`.
+#[derive(Args)]
+pub struct GenerateArgs {
+    /// A model written by `cgpdm fit`.
+    #[arg(value_name = "MODEL.json")]
+    pub model: PathBuf,
+    /// Number of frames to write (including the initial `order` frames).
+    #[arg(long, default_value_t = 600)]
+    pub frames: usize,
+    /// Couplings: a preset (`learned`, `decoupled`, `A-drives-B`, `scale=X`) or relative
+    /// couplings `M,R=W` (σ²_RR/σ²_MR of expert M into part R; 0 cuts it), several separated
+    /// by `;` or by repeating the option; applied in order.
+    #[arg(long, value_name = "PRESET|M,R=W", allow_hyphen_values = true)]
+    pub coupling: Vec<String>,
+    /// Start part PART FRAMES frames later in the training sequence than the others
+    /// (`upper=20`); repeat for several parts.
+    #[arg(long, value_name = "PART=FRAMES")]
+    pub phase_shift: Vec<String>,
+    /// Training sequence to start from (index, or name as shown by `inspect`).
+    #[arg(long, default_value = "0")]
+    pub sequence: String,
+    /// Draw each step from the predictive distribution instead of taking its mean.
+    #[arg(long)]
+    pub stochastic: bool,
+    /// Seed of the random numbers (--stochastic).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also write the latent trajectories of every part as CSV.
+    #[arg(long, value_name = "LATENTS.csv")]
+    pub latents: Option<PathBuf>,
+    /// Where to write the motion: .bvh (models fitted on BVH) or .csv.
+    #[arg(short, long, value_name = "OUT.bvh|OUT.csv")]
+    pub output: PathBuf,
+}
+
+fn main() -> ExitCode {
+    // A safety net: a bug must still end in one line, not a backtrace.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| (*s).to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let place = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!(
+            "cgpdm: internal error (please report): {}{place}",
+            msg.replace('\n', " ")
+        );
+    }));
+    let cli = Cli::parse();
+    let result = std::panic::catch_unwind(|| match cli.command {
+        Command::Fit(a) => fit::run(&a),
+        Command::Inspect(a) => inspect::run(&a),
+        Command::Generate(a) => generate::run(&a),
+    });
+    match result {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
+            eprintln!("cgpdm: error: {e}");
+            ExitCode::FAILURE
+        }
+        Err(_) => ExitCode::from(101),
+    }
+}
+
+/// Resolves a part given by name or index.
+pub fn part_index(names: &[&str], s: &str) -> Result<usize, CliError> {
+    let s = s.trim();
+    if let Some(i) = names.iter().position(|n| *n == s) {
+        return Ok(i);
+    }
+    if let Ok(i) = s.parse::<usize>() {
+        if i < names.len() {
+            return Ok(i);
+        }
+    }
+    Err(CliError::new(format!(
+        "unknown part `{s}` (the model's parts: {})",
+        names.join(", ")
+    )))
+}

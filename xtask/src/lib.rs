@@ -6,6 +6,7 @@
 pub mod check;
 pub mod csv;
 pub mod page;
+pub mod paper;
 pub mod plot;
 pub mod report;
 pub mod sync;

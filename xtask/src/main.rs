@@ -7,7 +7,7 @@
 
 use std::process::ExitCode;
 
-use xtask::check;
+use xtask::{check, paper};
 
 const USAGE: &str = "usage: cargo xtask <command>
   check                               fmt --check, clippy -D warnings, tests (stops at first failure)
@@ -18,6 +18,7 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("check") if args.len() == 1 => check::run(),
+        Some("paper") => paper::run(&args[1..]),
         Some("help" | "--help" | "-h") | None => {
             println!("{USAGE}");
             Ok(())

@@ -126,6 +126,178 @@ fn escape_html(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// Where the tests and `cargo xtask paper page` look for Chromium (Debian's package).
+pub const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// Runs Chromium headless on `file` with a fresh profile in `profile` (created), lets the page
+/// play for 1.5 s of virtual time and returns (the DOM after it, Chromium's stderr log).
+/// Flags: no sandbox, no GPU, no background networking, component updates, sync or first-run
+/// tasks, so that it runs in a container without network.
+pub fn run_chromium(
+    chromium: &Path,
+    file: &Path,
+    profile: &Path,
+) -> Result<(String, String), String> {
+    use std::process::{Command, Stdio};
+    use std::time::{Duration, Instant};
+    std::fs::create_dir_all(profile).map_err(|e| format!("creating {}: {e}", profile.display()))?;
+    let mut child = Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--enable-logging=stderr",
+            "--v=0",
+            "--virtual-time-budget=1500",
+            "--dump-dom",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("file://{}", file.display()))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("starting {}: {e}", chromium.display()))?;
+    let stdout = child.stdout.take().ok_or("no stdout of chromium")?;
+    let stderr = child.stderr.take().ok_or("no stderr of chromium")?;
+    let out = std::thread::spawn(move || std::io::read_to_string(stdout).unwrap_or_default());
+    let err = std::thread::spawn(move || std::io::read_to_string(stderr).unwrap_or_default());
+    let t0 = Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(_)) => break,
+            Ok(None) => {}
+            Err(e) => return Err(format!("waiting for chromium: {e}")),
+        }
+        if t0.elapsed() > Duration::from_secs(90) {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err("chromium did not finish within 90 s".into());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let dom = out.join().map_err(|_| "reading chromium's output failed")?;
+    let log = err.join().map_err(|_| "reading chromium's log failed")?;
+    Ok((dom, log))
+}
+
+/// The page's self-check result (see the module docs), read from the DOM Chromium dumped.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SelfTest {
+    /// Console lines in Chromium's log (the page logs nothing itself).
+    pub console: Vec<String>,
+    /// Errors the page caught (window errors, console.error).
+    pub errors: Vec<String>,
+    /// Number of canvases.
+    pub canvases: u64,
+    /// Bone-coloured pixels of every canvas.
+    pub inked: Vec<u64>,
+    /// Pixels of every canvas that changed during playback.
+    pub changed: Vec<u64>,
+    /// Animation frames played.
+    pub ticks: u64,
+}
+
+impl SelfTest {
+    /// Reads the `SELFTEST {json}` line from the DOM and the console lines from the log.
+    pub fn parse(dom: &str, log: &str) -> Result<SelfTest, String> {
+        let line = dom
+            .lines()
+            .find_map(|l| l.split("SELFTEST ").nth(1))
+            .ok_or("no self-test result in the page")?;
+        let json = line.split("</pre>").next().unwrap_or_default();
+        if json.starts_with("pending") {
+            return Err("the self-test did not run".into());
+        }
+        let v: serde_json::Value =
+            serde_json::from_str(json).map_err(|e| format!("self-test result: {e}"))?;
+        let nums = |k: &str| -> Vec<u64> {
+            v[k].as_array()
+                .map(|a| a.iter().filter_map(serde_json::Value::as_u64).collect())
+                .unwrap_or_default()
+        };
+        Ok(SelfTest {
+            console: log
+                .lines()
+                .filter(|l| l.contains(":CONSOLE"))
+                .map(String::from)
+                .collect(),
+            errors: v["errors"]
+                .as_array()
+                .map(|a| a.iter().map(|e| e.to_string()).collect())
+                .unwrap_or_default(),
+            canvases: v["canvases"].as_u64().unwrap_or(0),
+            inked: nums("inked"),
+            changed: nums("changed"),
+            ticks: v["ticks"].as_u64().unwrap_or(0),
+        })
+    }
+
+    /// What is wrong, for a page that should show `canvases` moving figures (empty: all well):
+    /// console output, page errors, a wrong canvas count, a canvas with at most 200 bone
+    /// pixels (blank) or at most 50 changed pixels (not moving), fewer than 10 ticks.
+    pub fn problems(&self, canvases: u64) -> Vec<String> {
+        let mut p = Vec::new();
+        if !self.console.is_empty() {
+            p.push(format!("console output: {:?}", self.console));
+        }
+        if !self.errors.is_empty() {
+            p.push(format!("page errors: {:?}", self.errors));
+        }
+        if self.canvases != canvases {
+            p.push(format!("{} canvases, expected {canvases}", self.canvases));
+        }
+        for (i, n) in self.inked.iter().enumerate() {
+            if *n <= 200 {
+                p.push(format!("canvas {i} is blank ({n} pixels)"));
+            }
+        }
+        for (i, n) in self.changed.iter().enumerate() {
+            if *n <= 50 {
+                p.push(format!("canvas {i} did not move ({n} pixels changed)"));
+            }
+        }
+        if self.ticks < 10 {
+            p.push(format!("playback did not advance ({} ticks)", self.ticks));
+        }
+        p
+    }
+}
+
+/// Checks a written page in headless Chromium ([`CHROMIUM`]); `Ok` with a one-line summary if
+/// it shows its canvases moving without errors, `Err` naming the problems (or that Chromium
+/// is not installed).
+pub fn check_in_chromium(file: &Path) -> Result<String, String> {
+    let chromium = Path::new(CHROMIUM);
+    if !chromium.exists() {
+        return Err(format!("{CHROMIUM} is not installed"));
+    }
+    let html = std::fs::read_to_string(file).map_err(|e| format!("{}: {e}", file.display()))?;
+    let expected = html.matches("\"frames\":").count() as u64;
+    let profile = std::env::temp_dir().join(format!("xtask-chromium-{}", std::process::id()));
+    let file = file
+        .canonicalize()
+        .map_err(|e| format!("{}: {e}", file.display()))?;
+    let result = run_chromium(chromium, &file, &profile);
+    std::fs::remove_dir_all(&profile).ok();
+    let (dom, log) = result?;
+    let st = SelfTest::parse(&dom, &log)?;
+    let problems = st.problems(expected);
+    if problems.is_empty() {
+        Ok(format!(
+            "passed: {} canvases, no console output or page errors, {} animation ticks in 1.5 s, \
+             bone pixels per canvas {:?}, changed during playback {:?}",
+            st.canvases, st.ticks, st.inked, st.changed
+        ))
+    } else {
+        Err(format!("FAILED: {}", problems.join("; ")))
+    }
+}
+
 /// The page template (`assets/page.html`): `__TITLE__`, `__DESCRIPTION__` and `__DATA__` are
 /// replaced.
 const TEMPLATE: &str = include_str!("../assets/page.html");
@@ -133,10 +305,6 @@ const TEMPLATE: &str = include_str!("../assets/page.html");
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::process::{Command, Stdio};
-    use std::time::{Duration, Instant};
-
-    const CHROMIUM: &str = "/usr/bin/chromium";
 
     /// A small walking-like stick figure: pelvis root moving along x, two legs and two arms
     /// swinging in anti-phase, with a phase offset `shift` (radians) between arms and legs.
@@ -228,48 +396,6 @@ mod tests {
         assert!(p.validate().is_err());
     }
 
-    /// Runs Chromium headless on `file`, returns (DOM, stderr).
-    fn run_chromium(file: &Path, profile: &Path) -> (String, String) {
-        let mut child = Command::new(CHROMIUM)
-            .args([
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--disable-quic",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--enable-logging=stderr",
-                "--v=0",
-                "--virtual-time-budget=1500",
-                "--dump-dom",
-            ])
-            .arg(format!("--user-data-dir={}", profile.display()))
-            .arg(format!("file://{}", file.display()))
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("start chromium");
-        let stdout = child.stdout.take().unwrap();
-        let stderr = child.stderr.take().unwrap();
-        let out = std::thread::spawn(move || std::io::read_to_string(stdout).unwrap_or_default());
-        let err = std::thread::spawn(move || std::io::read_to_string(stderr).unwrap_or_default());
-        let t0 = Instant::now();
-        loop {
-            if child.try_wait().expect("wait for chromium").is_some() {
-                break;
-            }
-            if t0.elapsed() > Duration::from_secs(90) {
-                let _ = child.kill();
-                let _ = child.wait();
-                panic!("chromium did not finish within 90 s");
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        (out.join().unwrap(), err.join().unwrap())
-    }
-
     #[test]
     fn page_plays_in_headless_chromium_without_errors() {
         if !Path::new(CHROMIUM).exists() {
@@ -282,44 +408,38 @@ mod tests {
             return;
         }
         let dir = std::env::temp_dir().join(format!("xtask-page-{}", std::process::id()));
-        let profile = dir.join("profile");
-        std::fs::create_dir_all(&profile).unwrap();
+        std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("motions.html");
         page().write(&file).unwrap();
-        let (dom, log) = run_chromium(&file, &profile);
+        let (dom, log) = run_chromium(Path::new(CHROMIUM), &file, &dir.join("profile")).unwrap();
         std::fs::remove_dir_all(&dir).ok();
-
+        let st = SelfTest::parse(&dom, &log).unwrap();
         // The page logs nothing itself, so any console line is an error or a warning.
-        let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
-        assert!(console.is_empty(), "console output: {console:#?}");
-        let line = dom
-            .lines()
-            .find_map(|l| l.split("SELFTEST ").nth(1))
-            .unwrap_or_else(|| panic!("no self-test result in the DOM:\n{dom}"));
-        let json = line.split("</pre>").next().unwrap();
-        assert!(!json.starts_with("pending"), "self-test did not run");
-        let v: serde_json::Value = serde_json::from_str(json).unwrap();
-        assert_eq!(
-            v["errors"].as_array().unwrap().len(),
-            0,
-            "page errors: {}",
-            v["errors"]
-        );
-        assert_eq!(v["canvases"], 6);
-        for (i, n) in v["inked"].as_array().unwrap().iter().enumerate() {
+        assert!(st.console.is_empty(), "console output: {:#?}", st.console);
+        assert!(st.errors.is_empty(), "page errors: {:?}", st.errors);
+        assert_eq!(st.canvases, 6);
+        for (i, n) in st.inked.iter().enumerate() {
             // A stick figure of 8 bones 3 px wide covers well over 200 pixels.
-            assert!(n.as_u64().unwrap() > 200, "canvas {i} is blank: {n} pixels");
+            assert!(*n > 200, "canvas {i} is blank: {n} pixels");
         }
-        for (i, n) in v["changed"].as_array().unwrap().iter().enumerate() {
-            assert!(
-                n.as_u64().unwrap() > 50,
-                "canvas {i} did not move: {n} pixels changed"
-            );
+        for (i, n) in st.changed.iter().enumerate() {
+            assert!(*n > 50, "canvas {i} did not move: {n} pixels changed");
         }
-        assert!(
-            v["ticks"].as_u64().unwrap() >= 10,
-            "playback did not advance: {}",
-            v["ticks"]
-        );
+        assert!(st.ticks >= 10, "playback did not advance: {}", st.ticks);
+        assert!(st.problems(6).is_empty());
+    }
+
+    #[test]
+    fn self_test_results_are_parsed_and_judged() {
+        let dom = "<html><pre id=\"selftest\">SELFTEST {\"errors\":[],\"canvases\":2,\
+                   \"inked\":[900,0],\"changed\":[300,0],\"ticks\":30}</pre></html>";
+        let st = SelfTest::parse(dom, "[1:2:INFO:CONSOLE(3)] \"x\"\nother").unwrap();
+        assert_eq!(st.inked, vec![900, 0]);
+        assert_eq!(st.console.len(), 1);
+        let p = st.problems(2);
+        assert!(p.iter().any(|m| m.contains("canvas 1 is blank")), "{p:?}");
+        assert!(p.iter().any(|m| m.contains("console")), "{p:?}");
+        assert!(SelfTest::parse("<pre>SELFTEST pending</pre>", "").is_err());
+        assert!(SelfTest::parse("<html></html>", "").is_err());
     }
 }

@@ -1,0 +1,254 @@
+//! The pipeline shared by the walking (BVH) and treadmill (C3D) experiments: a data matrix of
+//! exponential maps with named columns, split into an upper and a lower part, a two-part CGPDM
+//! (3-D latents per part, RBF + linear + white dynamics, order 2) fitted jointly, its coupling
+//! matrix and its latent trajectories.
+
+use std::time::Instant;
+
+use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, FitReport, PartSpec};
+use faer::Mat;
+use optim::{Control, Progress};
+
+use crate::plot::{HeatMap, LinePlot, PALETTE, Panel, Series};
+
+/// Training data: frames × columns, stacked from one or more sequences.
+#[derive(Clone, Debug)]
+pub struct Dataset {
+    /// Column names (`Joint.component`).
+    pub names: Vec<String>,
+    /// Values (frames × columns).
+    pub y: Mat<f64>,
+    /// Frames of each sequence, in order.
+    pub lengths: Vec<usize>,
+    /// Seconds per frame (after down-sampling).
+    pub frame_time: f64,
+    /// Part names (`upper`, `lower`).
+    pub part_names: Vec<String>,
+    /// Columns each part observes.
+    pub part_columns: Vec<Vec<usize>>,
+    /// Columns left out of the model, with the reason (they are held at their mean when a
+    /// motion is generated).
+    pub excluded: Vec<(String, String)>,
+}
+
+impl Dataset {
+    /// Column means over all frames.
+    pub fn means(&self) -> Vec<f64> {
+        let n = self.y.nrows().max(1) as f64;
+        (0..self.y.ncols())
+            .map(|j| (0..self.y.nrows()).map(|i| self.y[(i, j)]).sum::<f64>() / n)
+            .collect()
+    }
+
+    /// Standard deviation of every column over all frames.
+    pub fn stds(&self) -> Vec<f64> {
+        let means = self.means();
+        let n = self.y.nrows().max(1) as f64;
+        (0..self.y.ncols())
+            .map(|j| {
+                ((0..self.y.nrows())
+                    .map(|i| (self.y[(i, j)] - means[j]).powi(2))
+                    .sum::<f64>()
+                    / n)
+                    .sqrt()
+            })
+            .collect()
+    }
+
+    /// Removes from every part the columns whose standard deviation is below `min_std`
+    /// (constant channels carry nothing a GP can learn and only add to the observation noise).
+    pub fn drop_constant_columns(&mut self, min_std: f64) {
+        let stds = self.stds();
+        for cols in &mut self.part_columns {
+            cols.retain(|&j| {
+                let keep = stds[j] >= min_std;
+                if !keep {
+                    self.excluded.push((
+                        self.names[j].clone(),
+                        format!("constant (s.d. {:.1e} < {min_std:.0e})", stds[j]),
+                    ));
+                }
+                keep
+            });
+        }
+    }
+
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        self.y.nrows()
+    }
+}
+
+/// The model settings of both mocap experiments.
+pub fn config(ds: &Dataset, latent_dim: usize) -> CgpdmConfig {
+    let parts = ds
+        .part_names
+        .iter()
+        .zip(&ds.part_columns)
+        .map(|(n, c)| PartSpec::new(n.clone(), c.clone(), latent_dim))
+        .collect();
+    // Default dynamics kernels: RBF + linear + white for every pair (the paper's choice).
+    CgpdmConfig::new(parts).with_order(2)
+}
+
+/// A fitted model and what the fit did.
+#[derive(Debug)]
+pub struct Learned {
+    /// The model.
+    pub model: Cgpdm,
+    /// The fit's report.
+    pub report: FitReport,
+    /// Seconds the fit took.
+    pub seconds: f64,
+}
+
+/// Builds and fits the model with SCG for at most `iterations` iterations, printing a
+/// progress line every `every` iterations.
+pub fn fit(ds: &Dataset, latent_dim: usize, iterations: usize) -> Result<Learned, String> {
+    let mut model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, config(ds, latent_dim))
+        .map_err(|e| format!("building the model: {e}"))?;
+    let t0 = Instant::now();
+    let every = (iterations / 10).max(1);
+    let mut observer = |p: &Progress<'_>| {
+        if p.iteration % every == 0 {
+            eprintln!(
+                "        iteration {:>4}/{iterations}: objective {:.3}, {:.2} s/iteration",
+                p.iteration,
+                p.value,
+                t0.elapsed().as_secs_f64() / p.iteration.max(1) as f64
+            );
+        }
+        Control::Continue
+    };
+    let report = model
+        .fit(&FitOptions::scg(iterations), &mut observer)
+        .map_err(|e| format!("fitting the model: {e}"))?;
+    Ok(Learned {
+        model,
+        report,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// The coupling matrix as a heat-map panel.
+pub fn coupling_panel(title: &str, names: &[String], matrix: &[Vec<f64>]) -> Panel {
+    Panel::Heat(HeatMap {
+        title: title.into(),
+        rows: names.to_vec(),
+        cols: names.to_vec(),
+        values: matrix.concat(),
+        x_label: "to part r".into(),
+        y_label: "from part m".into(),
+    })
+}
+
+/// Column `j` of `x` over rows `range`.
+pub fn column(x: faer::MatRef<'_, f64>, j: usize, range: std::ops::Range<usize>) -> Vec<f64> {
+    range.map(|i| x[(i, j)]).collect()
+}
+
+/// Panels of one part's latents: the (x1, x2) and (x1, x3) planes of every training sequence
+/// (blue shades) and of the given roll-outs (red and further colours), and x1..x3 over time.
+pub fn latent_panels(
+    part: &str,
+    training: faer::MatRef<'_, f64>,
+    lengths: &[usize],
+    generated: &[(&str, faer::MatRef<'_, f64>)],
+) -> Vec<Panel> {
+    let q = training.ncols();
+    let mut panels = Vec::new();
+    let planes: Vec<(usize, usize)> = if q >= 3 {
+        vec![(0, 1), (0, 2)]
+    } else {
+        vec![(0, 1.min(q - 1))]
+    };
+    let train_colours = [
+        PALETTE[0],
+        plotters::style::RGBColor(100, 160, 240),
+        plotters::style::RGBColor(20, 40, 120),
+    ];
+    let gen_colours = [PALETTE[1], PALETTE[2], PALETTE[3], PALETTE[4]];
+    for (a, b) in planes {
+        let mut series = Vec::new();
+        let mut start = 0;
+        for (s, &len) in lengths.iter().enumerate() {
+            series.push(Series::xy(
+                format!("training seq. {}", s + 1),
+                column(training, a, start..start + len),
+                column(training, b, start..start + len),
+                train_colours[s % train_colours.len()],
+            ));
+            start += len;
+        }
+        for (k, (name, x)) in generated.iter().enumerate() {
+            let mut s = Series::xy(
+                name.to_string(),
+                column(*x, a, 0..x.nrows()),
+                column(*x, b, 0..x.nrows()),
+                gen_colours[k % gen_colours.len()],
+            );
+            s.width = 1;
+            series.push(s);
+        }
+        panels.push(Panel::Lines(LinePlot {
+            title: format!("{part}: latent x{} vs x{}", a + 1, b + 1),
+            x_label: format!("x{}", a + 1),
+            y_label: format!("x{}", b + 1),
+            series,
+            ..Default::default()
+        }));
+    }
+    let mut series = Vec::new();
+    for j in 0..q {
+        series.push(Series::indexed(
+            format!("x{} training", j + 1),
+            column(training, j, 0..training.nrows()),
+            PALETTE[j % PALETTE.len()],
+        ));
+    }
+    panels.push(Panel::Lines(LinePlot {
+        title: format!("{part}: latents over the training frames (sequences stacked)"),
+        x_label: "frame".into(),
+        y_label: "latent".into(),
+        series,
+        vlines: lengths
+            .iter()
+            .scan(0, |acc, &l| {
+                *acc += l;
+                Some(*acc as f64)
+            })
+            .take(lengths.len().saturating_sub(1))
+            .collect(),
+        ..Default::default()
+    }));
+    panels
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn constant_columns_are_dropped_and_named() {
+        let y = Mat::from_fn(10, 3, |i, j| match j {
+            0 => i as f64,
+            1 => 2.5,
+            _ => (i as f64).sin(),
+        });
+        let mut ds = Dataset {
+            names: vec!["A.ex".into(), "B.ex".into(), "C.ex".into()],
+            y,
+            lengths: vec![10],
+            frame_time: 0.1,
+            part_names: vec!["upper".into(), "lower".into()],
+            part_columns: vec![vec![0, 1], vec![2]],
+            excluded: Vec::new(),
+        };
+        // s.d. of 0..9 is sqrt(8.25).
+        assert!((ds.stds()[0] - 8.25_f64.sqrt()).abs() < 1e-12);
+        ds.drop_constant_columns(1e-6);
+        assert_eq!(ds.part_columns, vec![vec![0], vec![2]]);
+        assert_eq!(ds.excluded.len(), 1);
+        assert_eq!(ds.excluded[0].0, "B.ex");
+    }
+}

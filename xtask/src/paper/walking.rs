@@ -1,0 +1,700 @@
+//! The walking experiment: a two-part CGPDM (upper body: spine, thorax, arms, head; lower
+//! body: pelvis and legs) learned from CMU subject-35 walking, the six generated motions of the
+//! paper's supplemental movie as BVH, their synchronisation, and the page that plays them.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use cgpdm::{CouplingPreset, InitialState, Rollout};
+use faer::Mat;
+use io_mocap::bvh::{Bvh, Pose, Skeleton, WriteOptions};
+use io_mocap::motion::{MotionData, MotionOptions, RootStart};
+use io_mocap::parts::{PartSplit, joint_of_column};
+use io_mocap::rotation::Axis;
+
+use super::data_file;
+use super::mocap::{self, Dataset, Learned};
+use crate::csv::{Table, matrix_table};
+use crate::page::{StickMotion, StickPage};
+use crate::plot::{Figure, LinePlot, PALETTE, Panel, Series, format_number};
+use crate::report::Report;
+use crate::sync::{self, PhasePlane, SyncResult, TOLERANCE_FRACTION};
+use crate::timer::Stages;
+
+/// The walking trials (CMU subject 35, 120 fps), one training sequence each.
+pub const TRIALS: [&str; 2] = ["cmu_35_01_walk.bvh", "cmu_35_02_walk.bvh"];
+/// Keep every 4th frame: 120 fps → 30 fps.
+pub const DOWNSAMPLE: usize = 4;
+/// Latent dimension of each part (the paper's 3).
+pub const LATENT_DIM: usize = 3;
+/// SCG iterations of the joint fit.
+pub const ITERATIONS: usize = 200;
+/// Frames of every generated motion (10 s at 30 fps).
+pub const GENERATED_FRAMES: usize = 300;
+/// Phase shift of b), c), f): the upper body starts this many (down-sampled) frames later in
+/// the training sequence than the lower body.
+pub const SHIFT: usize = 20;
+/// b) strong coupling: every off-diagonal relative coupling multiplied by this.
+pub const STRONG: f64 = 10.0;
+/// c) weak coupling: every off-diagonal relative coupling multiplied by this.
+pub const WEAK: f64 = 0.1;
+/// Finger and thumb joints are left out of the model (noisy in these recordings) and held at
+/// their mean in the generated motions.
+pub const LEFT_OUT_JOINTS: [&str; 6] = [
+    "LeftFingerBase",
+    "LeftHandIndex1",
+    "LThumb",
+    "RightFingerBase",
+    "RightHandIndex1",
+    "RThumb",
+];
+
+/// One of the six generated motions.
+#[derive(Debug)]
+pub struct Generated {
+    /// Panel letter of the supplemental movie (`a`..`f`).
+    pub key: &'static str,
+    /// What it shows.
+    pub title: String,
+    /// The coupling setting.
+    pub preset: CouplingPreset,
+    /// Upper-body start frame (lower body starts at frame 0).
+    pub shift: usize,
+    /// The roll-out (latents and observations of both parts).
+    pub rollout: Rollout,
+    /// The motion as BVH.
+    pub bvh: Bvh,
+    /// File name of the BVH in the output folder.
+    pub file: String,
+    /// The relative coupling matrix used.
+    pub relative: Vec<Vec<f64>>,
+}
+
+/// Everything the walking stage made (used by `sync` and `page`).
+#[derive(Debug)]
+pub struct Walking {
+    /// The report section.
+    pub report: Report,
+    /// The training data.
+    pub data: Dataset,
+    /// The fitted model.
+    pub learned: Learned,
+    /// Index of the upper and lower part.
+    pub upper: usize,
+    /// Index of the lower part.
+    pub lower: usize,
+    /// The skeleton of the first trial (for writing BVH).
+    pub skeleton: Skeleton,
+    /// a)–f).
+    pub motions: Vec<Generated>,
+}
+
+/// Reads the trials, converts them to exponential maps and splits the columns into parts.
+pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
+    let mut names: Option<Vec<String>> = None;
+    let mut values = Vec::new();
+    let mut lengths = Vec::new();
+    let mut skeleton = None;
+    let mut start = RootStart::default();
+    let mut frame_time = 0.0;
+    for trial in TRIALS {
+        let path = data_file(trial);
+        let raw = Bvh::from_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        // Frame 0 of the cgspeed conversions is the rest pose (zero joint angles), not walking.
+        let c = raw.channels();
+        let bvh = Bvh::new(
+            raw.skeleton().clone(),
+            raw.frame_time(),
+            raw.values()[c.min(raw.values().len())..].to_vec(),
+        )
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+        let md = MotionData::from_bvh(
+            &bvh,
+            &MotionOptions {
+                up: Axis::Y,
+                downsample: DOWNSAMPLE,
+            },
+        )
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+        match &names {
+            None => {
+                names = Some(md.names().to_vec());
+                skeleton = Some(bvh.skeleton().clone());
+                start = md.start();
+                frame_time = md.frame_time();
+            }
+            Some(n) if n.as_slice() != md.names() => {
+                return Err(format!(
+                    "{trial}: its channels differ from those of {}",
+                    TRIALS[0]
+                ));
+            }
+            Some(_) => {}
+        }
+        values.extend_from_slice(md.values());
+        lengths.push(md.frames());
+    }
+    let names = names.ok_or("no trials")?;
+    let skeleton = skeleton.ok_or("no trials")?;
+    let c = names.len();
+    let n: usize = lengths.iter().sum();
+    let y = Mat::from_fn(n, c, |i, j| values[i * c + j]);
+    let parts = PartSplit::cmu()
+        .assign(&names)
+        .map_err(|e| format!("splitting the body: {e}"))?;
+    let mut excluded = Vec::new();
+    let part_columns: Vec<Vec<usize>> = parts
+        .columns
+        .iter()
+        .map(|cols| {
+            cols.iter()
+                .copied()
+                .filter(|&j| {
+                    let joint = joint_of_column(&names[j]);
+                    let keep = !LEFT_OUT_JOINTS.contains(&joint);
+                    if !keep {
+                        excluded.push((names[j].clone(), "finger/thumb (noisy)".to_string()));
+                    }
+                    keep
+                })
+                .collect()
+        })
+        .collect();
+    let mut ds = Dataset {
+        names,
+        y,
+        lengths,
+        frame_time,
+        part_names: parts.names,
+        part_columns,
+        excluded,
+    };
+    ds.drop_constant_columns(1e-6);
+    Ok((ds, skeleton, start))
+}
+
+/// Puts a roll-out's observations back into the full column set (left-out columns at their
+/// training mean) as motion data.
+pub fn to_motion(ds: &Dataset, rollout: &Rollout, start: RootStart) -> Result<MotionData, String> {
+    let c = ds.names.len();
+    let t_max = rollout.n_frames();
+    let means = ds.means();
+    let mut values = Vec::with_capacity(t_max * c);
+    for _ in 0..t_max {
+        values.extend_from_slice(&means);
+    }
+    for (m, cols) in ds.part_columns.iter().enumerate() {
+        let obs = &rollout.observations[m];
+        for t in 0..t_max {
+            for (k, &j) in cols.iter().enumerate() {
+                values[t * c + j] = obs[(t, k)];
+            }
+        }
+    }
+    MotionData::new(ds.names.clone(), ds.frame_time, values, start)
+        .map_err(|e| format!("generated motion: {e}"))
+}
+
+fn settings(upper: usize, lower: usize) -> Vec<(&'static str, String, CouplingPreset, usize)> {
+    vec![
+        ("a", "as learned".to_string(), CouplingPreset::AsLearned, 0),
+        (
+            "b",
+            format!("{SHIFT} frames out of phase, strong coupling (off-diagonal ×{STRONG})"),
+            CouplingPreset::ScaleOffDiagonal(STRONG),
+            SHIFT,
+        ),
+        (
+            "c",
+            format!("{SHIFT} frames out of phase, weak coupling (off-diagonal ×{WEAK})"),
+            CouplingPreset::ScaleOffDiagonal(WEAK),
+            SHIFT,
+        ),
+        (
+            "d",
+            "lower body drives the upper".to_string(),
+            CouplingPreset::DrivenBy {
+                driven: upper,
+                driver: lower,
+            },
+            0,
+        ),
+        (
+            "e",
+            "upper body drives the lower".to_string(),
+            CouplingPreset::DrivenBy {
+                driven: lower,
+                driver: upper,
+            },
+            0,
+        ),
+        (
+            "f",
+            format!("{SHIFT} frames out of phase, fully decoupled"),
+            CouplingPreset::Decoupled,
+            SHIFT,
+        ),
+    ]
+}
+
+fn slug(title: &str) -> String {
+    let s: String = title
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let mut out = String::new();
+    for part in s.split('_').filter(|p| !p.is_empty()).take(4) {
+        if !out.is_empty() {
+            out.push('_');
+        }
+        out.push_str(part);
+    }
+    out
+}
+
+fn fmt_matrix(m: &[Vec<f64>], names: &[String]) -> Vec<Vec<String>> {
+    m.iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let mut cells = vec![format!("**{}**", names[i])];
+            cells.extend(row.iter().map(|v| format_number(*v)));
+            cells
+        })
+        .collect()
+}
+
+/// Fits the walking model and writes the coupling matrix, the latent plot and a)–f) as BVH.
+pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
+    let (ds, skeleton, start) = timer.step("read and convert BVH trials", load)?;
+    let upper = ds
+        .part_names
+        .iter()
+        .position(|n| n == "upper")
+        .ok_or("no upper part")?;
+    let lower = ds
+        .part_names
+        .iter()
+        .position(|n| n == "lower")
+        .ok_or("no lower part")?;
+    let mut learned = timer.step(
+        &format!(
+            "fit two-part CGPDM ({} frames, {ITERATIONS} SCG iterations)",
+            ds.frames()
+        ),
+        || mocap::fit(&ds, LATENT_DIM, ITERATIONS),
+    )?;
+    let relative = learned.model.learned_couplings().relative_matrix();
+    let variances = learned.model.learned_couplings().variance_matrix();
+    matrix_table("from\\to", &ds.part_names, &relative.concat())
+        .write(&out.join("walking_coupling.csv"))?;
+    matrix_table("from\\to", &ds.part_names, &variances.concat())
+        .write(&out.join("walking_coupling_variances.csv"))?;
+
+    let mut motions = Vec::new();
+    timer.step("generate a)-f) and write BVH", || -> Result<(), String> {
+        for (key, title, preset, shift) in settings(upper, lower) {
+            learned
+                .model
+                .apply_preset(preset)
+                .map_err(|e| format!("motion {key}: {e}"))?;
+            let mut initial = vec![InitialState::training_start(0); 2];
+            initial[upper] = InitialState::FromTraining {
+                sequence: 0,
+                frame: shift,
+            };
+            let rollout = learned
+                .model
+                .rollout_mean(&initial, GENERATED_FRAMES)
+                .map_err(|e| format!("motion {key}: {e}"))?;
+            let md = to_motion(&ds, &rollout, start)?;
+            let bvh = md
+                .to_bvh(&skeleton, &start)
+                .map_err(|e| format!("motion {key}: {e}"))?;
+            let file = format!("walk_{key}_{}.bvh", slug(&title));
+            let path = out.join(&file);
+            bvh.write_file(&path, &WriteOptions { decimals: Some(4) })
+                .map_err(|e| format!("writing {}: {e}", path.display()))?;
+            // Read it back: what we wrote must parse and hold every frame.
+            let back = Bvh::from_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            if back.frames() != GENERATED_FRAMES {
+                return Err(format!(
+                    "{}: {} frames read back, {GENERATED_FRAMES} written",
+                    path.display(),
+                    back.frames()
+                ));
+            }
+            motions.push(Generated {
+                key,
+                title,
+                preset,
+                shift,
+                rollout,
+                bvh,
+                file,
+                relative: learned.model.relative_coupling_matrix(),
+            });
+        }
+        learned
+            .model
+            .apply_preset(CouplingPreset::AsLearned)
+            .map_err(|e| e.to_string())
+    })?;
+
+    // Latent trajectories of both parts, training and a).
+    let a = &motions[0].rollout;
+    let mut panels = Vec::new();
+    for (m, name) in ds.part_names.iter().enumerate() {
+        panels.extend(mocap::latent_panels(
+            name,
+            learned.model.parts()[m].latents(),
+            &ds.lengths,
+            &[("generated a)", a.latents[m].as_ref())],
+        ));
+    }
+    let fig = Figure {
+        title: format!(
+            "Walking (CMU 35_01, 35_02 at {} fps): learned latents of both parts and roll-out a)",
+            (1.0 / ds.frame_time).round()
+        ),
+        columns: 3,
+        panel_size: (380, 300),
+        panels,
+    };
+    timer.step("draw walking_latents", || {
+        fig.save(&out.join("walking_latents"))
+    })?;
+    let fig = Figure {
+        title: "Walking: learned relative coupling".into(),
+        columns: 1,
+        panel_size: (380, 300),
+        panels: vec![mocap::coupling_panel(
+            "σ²_rr / σ²_mr",
+            &ds.part_names,
+            &relative,
+        )],
+    };
+    fig.save(&out.join("walking_coupling"))?;
+
+    let mut rep = Report::new();
+    rep.heading(2, "Walking: two-part CGPDM of CMU subject 35");
+    let dims: Vec<String> = ds
+        .part_names
+        .iter()
+        .zip(&ds.part_columns)
+        .map(|(n, c)| format!("{n}: {} columns", c.len()))
+        .collect();
+    rep.paragraph(&format!(
+        "Data: CMU motion capture, subject 35, walking trials 01 and 02 (`data/{}`, `data/{}`), \
+         cgspeed BVH at 120 fps without their first frame (the rest pose), **down-sampled by \
+         {DOWNSAMPLE} to {} fps** ({} and {} frames, two training sequences). Each frame becomes exponential maps of every joint's local \
+         rotation plus the root's height, heading-frame velocity and heading rate (io-mocap \
+         `MotionData`). Parts by joint name (io-mocap `PartSplit::cmu`): upper = lower back, \
+         spine, neck, head, shoulders, arms, hands; lower = hips (root) and legs. {}. Left out \
+         of the model and held at their mean when generating: {} columns (finger and thumb \
+         joints, noisy in these recordings, and constant channels).",
+        TRIALS[0],
+        TRIALS[1],
+        (1.0 / ds.frame_time).round(),
+        ds.lengths[0],
+        ds.lengths[1],
+        dims.join(", "),
+        ds.excluded.len()
+    ));
+    rep.paragraph(&format!(
+        "Model: 3-D latents per part (PCA initialisation), order 2, RBF + linear + white \
+         dynamics kernel for each of the four pairs, RBF + bias + white observation kernels, \
+         joint MAP fit of all latents, kernel parameters and coupling variances with SCG, \
+         {ITERATIONS} iterations: objective {:.1} → {:.1} ({} iterations, {:?}, {:.0} s).",
+        learned.report.initial_value,
+        learned.report.final_value,
+        learned.report.optim.iterations,
+        learned.report.optim.stop,
+        learned.seconds
+    ));
+    let mut header = vec!["from \\ to".to_string()];
+    header.extend(ds.part_names.iter().cloned());
+    rep.paragraph(
+        "Learned relative coupling σ²_rr/σ²_mr (row m drives column r; `walking_coupling.csv`); \
+         **the paper reports ≈ 1 for both upper→lower and lower→upper**:",
+    );
+    rep.table(&header, &fmt_matrix(&relative, &ds.part_names));
+    rep.paragraph("Coupling variances σ²_mr (`walking_coupling_variances.csv`):");
+    rep.table(&header, &fmt_matrix(&variances, &ds.part_names));
+    rep.image("walking coupling", "walking_coupling.png");
+    rep.image("walking latents", "walking_latents.png");
+    rep.paragraph(&format!(
+        "Generated motions ({GENERATED_FRAMES} frames = {:.0} s each, mean-prediction \
+         roll-outs; coupling changed after learning without re-training; \"out of phase\": the \
+         upper body starts from frame {SHIFT} of training sequence 1, the lower body from frame \
+         0). BVH files with the skeleton of trial 01 (open in Blender: File → Import → Motion \
+         Capture (.bvh)):",
+        GENERATED_FRAMES as f64 * ds.frame_time
+    ));
+    let rows: Vec<Vec<String>> = motions
+        .iter()
+        .map(|g| {
+            vec![
+                format!("{})", g.key),
+                g.title.clone(),
+                format!("`{}`", g.file),
+                format!(
+                    "upper→lower {}, lower→upper {}",
+                    format_number(g.relative[upper][lower]),
+                    format_number(g.relative[lower][upper])
+                ),
+            ]
+        })
+        .collect();
+    rep.table(
+        &["panel", "setting", "file", "relative couplings used"],
+        &rows,
+    );
+    Ok(Walking {
+        report: rep,
+        data: ds,
+        learned,
+        upper,
+        lower,
+        skeleton,
+        motions,
+    })
+}
+
+/// Phase planes of both parts and the learned phase relation Δ*.
+fn planes(w: &Walking) -> Result<(PhasePlane, PhasePlane, f64), String> {
+    let xu = w.learned.model.parts()[w.upper].latents();
+    let xl = w.learned.model.parts()[w.lower].latents();
+    let pu = PhasePlane::from_training(xu).map_err(|e| format!("upper: {e}"))?;
+    let pl = PhasePlane::from_training(xl).map_err(|e| format!("lower: {e}"))?;
+    let rel = sync::learned_relation(&pu, &pl, xu, xl);
+    Ok((pu, pl, rel))
+}
+
+/// Measures the synchronisation of every motion (figure for b, c, f).
+pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, String> {
+    let (pu, pl, rel) = planes(w)?;
+    let results: Vec<(&Generated, SyncResult)> = timer.step("phase analysis", || {
+        w.motions
+            .iter()
+            .map(|g| {
+                let r = sync::analyse(
+                    &pu,
+                    &pl,
+                    g.rollout.latents[w.upper].as_ref(),
+                    g.rollout.latents[w.lower].as_ref(),
+                    rel,
+                );
+                (g, r)
+            })
+            .collect()
+    });
+    let deg = |v: f64| v * 180.0 / PI;
+    let tol = deg(TOLERANCE_FRACTION * PI);
+    let curve = |keys: &[&str]| -> Vec<Series> {
+        results
+            .iter()
+            .filter(|(g, _)| keys.contains(&g.key))
+            .enumerate()
+            .map(|(k, (g, r))| {
+                Series::indexed(
+                    format!("{}) {}", g.key, g.title),
+                    r.error.iter().map(|e| deg(*e)).collect(),
+                    PALETTE[k % PALETTE.len()],
+                )
+            })
+            .collect()
+    };
+    let fig = Figure {
+        title: format!(
+            "Synchronisation: phase error of upper vs lower body (latent phase planes; \
+             tolerance ±{tol:.0}°)"
+        ),
+        columns: 1,
+        panel_size: (900, 380),
+        panels: vec![
+            Panel::Lines(LinePlot {
+                title: "b), c), f): started 20 frames out of phase".into(),
+                x_label: "frame (30 fps)".into(),
+                y_label: "phase error (degrees)".into(),
+                series: curve(&["b", "c", "f"]),
+                hlines: vec![-tol, tol],
+                vlines: Vec::new(),
+            }),
+            Panel::Lines(LinePlot {
+                title: "a), d), e): started in phase".into(),
+                x_label: "frame (30 fps)".into(),
+                y_label: "phase error (degrees)".into(),
+                series: curve(&["a", "d", "e"]),
+                hlines: vec![-tol, tol],
+                vlines: Vec::new(),
+            }),
+        ],
+    };
+    timer.step("draw sync_phase", || fig.save(&out.join("sync_phase")))?;
+    let mut names = vec!["frame".to_string()];
+    let mut cols: Vec<Vec<f64>> = vec![(0..GENERATED_FRAMES).map(|t| t as f64).collect()];
+    for (g, r) in &results {
+        names.push(format!("{}_phase_error_rad", g.key));
+        cols.push(r.error.clone());
+    }
+    let nr: Vec<&str> = names.iter().map(String::as_str).collect();
+    let cr: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
+    Table::from_columns(&nr, &cr).write(&out.join("sync_phase_error.csv"))?;
+    let mut t = Table::new(&[
+        "motion",
+        "setting",
+        "initial_error_deg",
+        "frames_to_sync",
+        "seconds_to_sync",
+        "final_mean_abs_error_deg",
+        "upper_period_frames",
+        "lower_period_frames",
+    ]);
+    let mut rows = Vec::new();
+    for (g, r) in &results {
+        let e0 = r
+            .error
+            .iter()
+            .copied()
+            .find(|e| e.is_finite())
+            .unwrap_or(f64::NAN);
+        let pu_period = sync::period(&pu.phases(g.rollout.latents[w.upper].as_ref()));
+        let pl_period = sync::period(&pl.phases(g.rollout.latents[w.lower].as_ref()));
+        let frames = r
+            .frames_to_sync
+            .map_or("never".to_string(), |f| f.to_string());
+        let secs = r.frames_to_sync.map_or("never".to_string(), |f| {
+            format!("{:.2}", f as f64 * w.data.frame_time)
+        });
+        t.row(&[
+            g.key.to_string(),
+            g.title.clone(),
+            format!("{:.2}", deg(e0)),
+            frames.clone(),
+            secs.clone(),
+            format!("{:.2}", deg(r.final_error)),
+            format!("{pu_period:.2}"),
+            format!("{pl_period:.2}"),
+        ]);
+        rows.push(vec![
+            format!("{})", g.key),
+            g.title.clone(),
+            format!("{:.0}°", deg(e0)),
+            frames,
+            secs,
+            format!("{:.1}°", deg(r.final_error)),
+            format!("{pu_period:.1} / {pl_period:.1}"),
+        ]);
+    }
+    t.write(&out.join("sync_frames.csv"))?;
+
+    let mut rep = Report::new();
+    rep.heading(2, "Synchronisation, measured");
+    rep.paragraph(&format!(
+        "Measured from the **latent trajectories**. For each part, the phase plane is spanned \
+         by the first two principal components of its learned training latents (they hold \
+         {:.0}% (upper) and {:.0}% (lower) of the latent variance); the phase of a frame is the \
+         angle of its latent point in that plane, unwrapped over time, oriented so that it \
+         increases along the training data. The learned phase relation Δ* is the circular mean \
+         of φ_upper − φ_lower over the training frames ({:.1}°). The phase error of a roll-out \
+         is e(t) = wrap(φ_upper(t) − φ_lower(t) − Δ*); a motion counts as synchronised from the \
+         first frame after which |e| stays within 10% of the largest possible error (π, i.e. \
+         ±{tol:.0}°) to the end of the {GENERATED_FRAMES}-frame roll-out; \"never\" if the last \
+         frame is outside. Frame 0 is the first frame of the roll-out (30 fps).",
+        100.0 * pu.explained,
+        100.0 * pl.explained,
+        deg(rel)
+    ));
+    rep.image("synchronisation", "sync_phase.png");
+    rep.table(
+        &[
+            "panel",
+            "setting",
+            "e(0)",
+            "frames to sync",
+            "seconds",
+            "mean |e|, last quarter",
+            "period upper / lower (frames)",
+        ],
+        &rows,
+    );
+    rep.paragraph(
+        "Paper: \"In panels b) & c), the upper and lower body were started with a phase-shift \
+         of 20 frames, and coupled strongly (b) or weakly (c) … The difference in \
+         synchronization speed is clearly visible. … panel f) demonstrates that the body parts \
+         will not synchronize when completely decoupled.\" The table turns this into numbers \
+         (`sync_frames.csv`, curves in `sync_phase_error.csv`).",
+    );
+    Ok(rep)
+}
+
+/// Part index (0 upper, 1 lower, as in `PartSplit::cmu`) of every joint, for the bone colour.
+fn joint_parts(skeleton: &Skeleton) -> Vec<usize> {
+    let split = PartSplit::cmu();
+    skeleton
+        .joints
+        .iter()
+        .map(|j| split.part_of(&j.name).unwrap_or(1))
+        .collect()
+}
+
+/// World positions of every joint in every frame of a BVH.
+pub fn stick_frames(bvh: &Bvh) -> Vec<Vec<[f64; 3]>> {
+    let mut pose = Pose::default();
+    (0..bvh.frames())
+        .map(|f| {
+            bvh.pose(f, &mut pose);
+            pose.positions.clone()
+        })
+        .collect()
+}
+
+/// Writes `motions.html`, playing a)–f) side by side, and checks it in headless Chromium when
+/// one is installed.
+pub fn page(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, String> {
+    let parents: Vec<Option<usize>> = w.skeleton.joints.iter().map(|j| j.parent).collect();
+    let part = joint_parts(&w.skeleton);
+    let page = StickPage {
+        title: "CGPDM walking: the six motions of the supplemental movie".into(),
+        description: format!(
+            "Generated by cargo xtask paper from a two-part CGPDM learned on CMU subject 35 \
+             walking (upper body red, lower body blue). a) as learned; b) upper and lower body \
+             started {SHIFT} frames out of phase, strong coupling; c) the same, weak coupling; \
+             d) lower body drives the upper; e) upper body drives the lower; f) fully \
+             decoupled, started out of phase."
+        ),
+        fps: 1.0 / w.data.frame_time,
+        part_names: vec!["upper".into(), "lower".into()],
+        motions: w
+            .motions
+            .iter()
+            .map(|g| StickMotion {
+                name: format!("{})", g.key),
+                title: g.title.clone(),
+                parents: parents.clone(),
+                part: part.clone(),
+                frames: stick_frames(&g.bvh),
+            })
+            .collect(),
+    };
+    let path = out.join("motions.html");
+    timer.step("write motions.html", || page.write(&path))?;
+    let check = timer.step("headless Chromium check", || {
+        crate::page::check_in_chromium(&path)
+    });
+    let mut rep = Report::new();
+    rep.heading(2, "The six motions, side by side");
+    rep.paragraph(&format!(
+        "`motions.html`: one self-contained page (no network, no external script; {} kB) that \
+         plays a)–f) as stick figures with play/pause and a frame slider — the supplemental \
+         movie, reproduced. Check in headless Chromium: {}.",
+        std::fs::metadata(&path)
+            .map(|m| m.len() / 1024)
+            .unwrap_or(0),
+        match &check {
+            Ok(s) => s.clone(),
+            Err(e) => format!("not run ({e})"),
+        }
+    ));
+    Ok(rep)
+}

@@ -120,7 +120,8 @@ pub fn apply_couplings(model: &mut Cgpdm, values: &[String]) -> Result<(), CliEr
         for step in parse_coupling(v, &names)? {
             let r = match step {
                 CouplingStep::Preset(p) => model.apply_preset(p),
-                CouplingStep::Relative { m, r, .. } if m == r => {
+                // Weight 0 cuts the expert, whatever the other couplings into r are.
+                CouplingStep::Relative { m, r, weight } if m == r || weight == 0.0 => {
                     model.set_coupling(m, r, f64::INFINITY)
                 }
                 CouplingStep::Relative { m, r, weight } => {

@@ -84,7 +84,11 @@ impl DynamicsTerm {
         }
         self.index.inputs_into(x, self.z.as_mut());
         self.index.outputs_into(x, self.xout.as_mut());
+        // The linear part of the kernel leaves the SIMD state dirty (faer matmul);
+        // see [`gplvm::simd`]. Clean it around each kernel call.
+        gplvm::clear_upper_simd_state();
         kernel.gram_into(self.z.as_ref(), self.k.as_mut())?;
+        gplvm::clear_upper_simd_state();
         let eval = self.gauss.evaluate(
             self.k.as_ref(),
             self.xout.as_ref(),
@@ -105,6 +109,7 @@ impl DynamicsTerm {
             dtheta,
             self.dz.as_mut(),
         )?;
+        gplvm::clear_upper_simd_state();
         let alpha = self.gauss.alpha();
         for j in 0..q {
             for i in 0..m {

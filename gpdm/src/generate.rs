@@ -71,7 +71,9 @@ impl DynamicsPredictor {
     /// # Errors
     /// Kernel errors.
     pub fn next(&self, z: MatRef<'_, f64>, mean: &mut [f64]) -> Result<f64, GpdmError> {
+        gplvm::clear_upper_simd_state();
         let ks = self.kernel.cross(z, self.z.as_ref())?;
+        gplvm::clear_upper_simd_state();
         for (c, m) in mean.iter_mut().enumerate() {
             let mut s = 0.0;
             for i in 0..ks.ncols() {
@@ -85,6 +87,7 @@ impl DynamicsPredictor {
             v.as_mut(),
             Par::Seq,
         );
+        gplvm::clear_upper_simd_state();
         let kzz = self.kernel.diag(z)?;
         let mut vv = 0.0;
         for i in 0..v.nrows() {

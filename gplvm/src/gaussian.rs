@@ -174,6 +174,7 @@ impl GaussianTerm {
                     ld += self.chol[(i, i)].ln();
                 }
                 self.log_det = 2.0 * ld;
+                crate::simd::clear_upper_simd_state();
                 self.jitter = jitter;
                 self.factored = true;
                 return Ok(jitter);
@@ -221,6 +222,7 @@ impl GaussianTerm {
             Par::Seq,
             MemStack::new(&mut self.stack),
         );
+        crate::simd::clear_upper_simd_state();
         Ok(())
     }
 
@@ -244,6 +246,7 @@ impl GaussianTerm {
                 self.kinv[(i, j)] = self.kinv[(j, i)];
             }
         }
+        crate::simd::clear_upper_simd_state();
         Ok(())
     }
 
@@ -376,6 +379,7 @@ impl GaussianTerm {
                 g[j] = s - nf / w[j];
             }
         }
+        crate::simd::clear_upper_simd_state();
         Ok(GaussianEval { value, jitter })
     }
 }

@@ -95,6 +95,7 @@ impl Gplvm {
                     v.as_mut(),
                     faer::Par::Seq,
                 );
+                crate::simd::clear_upper_simd_state();
                 let mut kv = 0.0;
                 for i in 0..n {
                     kv += ks[(0, i)] * v[(i, 0)];

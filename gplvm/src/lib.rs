@@ -43,6 +43,7 @@ pub mod params;
 pub mod pca;
 pub mod predict;
 pub mod prior;
+pub mod simd;
 
 pub use error::{GaussianError, GplvmError};
 pub use gaussian::{GaussianEval, GaussianTerm};
@@ -50,3 +51,4 @@ pub use model::{Gplvm, GplvmObjective, GplvmSettings};
 pub use obs::ObservationTerm;
 pub use predict::{ObservationPredictor, YPrediction};
 pub use prior::Hyperprior;
+pub use simd::clear_upper_simd_state;

@@ -66,7 +66,11 @@ impl ObservationTerm {
         dtheta: &mut [f64],
         dw: Option<&mut [f64]>,
     ) -> Result<GaussianEval, GplvmError> {
+        // A kernel with a linear part leaves the SIMD state dirty (faer matmul); see
+        // [`crate::simd`]. Clean it before and after each kernel call.
+        crate::simd::clear_upper_simd_state();
         kernel.gram_into(x, self.k.as_mut())?;
+        crate::simd::clear_upper_simd_state();
         let want_dw = w.is_some() && dw.is_some();
         let eval = self.gauss.evaluate(
             self.k.as_ref(),
@@ -76,6 +80,7 @@ impl ObservationTerm {
             if want_dw { Some(&mut self.dw) } else { None },
         )?;
         kernel.backprop_gram(x, self.dl_dk.as_ref(), dtheta, dx)?;
+        crate::simd::clear_upper_simd_state();
         if let (true, Some(dw)) = (want_dw, dw) {
             if dw.len() != self.dw.len() {
                 return Err(GplvmError::Shape {

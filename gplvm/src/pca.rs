@@ -42,6 +42,7 @@ pub fn pca_init(y_centered: MatRef<'_, f64>, q: usize) -> Mat<f64> {
             }
         }
     }
+    crate::simd::clear_upper_simd_state();
     let mut var = 0.0;
     for j in 0..q {
         let mut big = 0.0f64;

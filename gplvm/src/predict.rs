@@ -111,7 +111,9 @@ impl ObservationPredictor {
     /// Kernel errors (input width) and non-finite inputs.
     pub fn predict_mean(&self, x_new: MatRef<'_, f64>) -> Result<Mat<f64>, GplvmError> {
         check_finite("new latents", x_new)?;
+        crate::simd::clear_upper_simd_state();
         let ks = self.kernel.cross(x_new, self.x.as_ref())?;
+        crate::simd::clear_upper_simd_state();
         let mut mean = Mat::zeros(x_new.nrows(), self.d());
         matmul(
             mean.as_mut(),
@@ -121,6 +123,7 @@ impl ObservationPredictor {
             1.0,
             Par::Seq,
         );
+        crate::simd::clear_upper_simd_state();
         for j in 0..self.d() {
             for i in 0..x_new.nrows() {
                 mean[(i, j)] += self.mean[j];
@@ -136,12 +139,15 @@ impl ObservationPredictor {
     /// Kernel errors and non-finite inputs.
     pub fn predict_base_variance(&self, x_new: MatRef<'_, f64>) -> Result<Vec<f64>, GplvmError> {
         check_finite("new latents", x_new)?;
+        crate::simd::clear_upper_simd_state();
         let mut v = self.kernel.cross(self.x.as_ref(), x_new)?;
+        crate::simd::clear_upper_simd_state();
         faer::linalg::triangular_solve::solve_lower_triangular_in_place(
             self.gauss.chol(),
             v.as_mut(),
             Par::Seq,
         );
+        crate::simd::clear_upper_simd_state();
         let mut s = self.kernel.diag(x_new)?;
         for (j, sj) in s.iter_mut().enumerate() {
             let c = v.col(j);

@@ -410,6 +410,40 @@ fn bvh_fit_writes_bvh_with_the_recording_skeleton() {
         }
     }
     assert!(generated.values().iter().all(|v| v.is_finite()));
+    // The trajectory starts where the recording's first kept frame (frame 1) is.
+    for k in [0, 2] {
+        assert!(
+            (generated.frame(0)[k] - original.frame(1)[k]).abs() < 1e-5,
+            "root channel {k}"
+        );
+    }
+
+    // Writing BVH is the inverse of reading it: the generated BVH read back as motion data gives
+    // the columns `generate -o .csv` writes for the same roll-out (to the 6 decimals of the file).
+    let csv_out = dir.join("walk.csv");
+    ok(&[
+        "generate",
+        s(&model),
+        "--frames",
+        "25",
+        "--phase-shift",
+        "upper=3",
+        "-o",
+        s(&csv_out),
+    ]);
+    let (header, rows) = read_csv(&csv_out);
+    let back = io_mocap::motion::MotionData::from_bvh(&generated, &Default::default()).unwrap();
+    assert_eq!(back.names(), header.as_slice());
+    let mut worst: f64 = 0.0;
+    for (t, row) in rows.iter().enumerate().take(24) {
+        for (j, v) in row.iter().enumerate() {
+            worst = worst.max((back.row(t)[j] - v).abs());
+        }
+    }
+    assert!(
+        worst < 1e-3,
+        "BVH read back differs from the CSV by {worst}"
+    );
 }
 
 #[test]

@@ -92,9 +92,11 @@ impl SavedSkeleton {
         }
     }
 
-    /// Back to an io-mocap skeleton (`first_channel` is recomputed by `Bvh::new`).
+    /// Back to an io-mocap skeleton, with each joint's `first_channel` (the channels of the
+    /// joints before it; `MotionData::to_bvh` reads it).
     pub fn to_skeleton(&self) -> Result<Skeleton, CliError> {
         let mut joints = Vec::with_capacity(self.joints.len());
+        let mut first_channel = 0;
         for (i, j) in self.joints.iter().enumerate() {
             if let Some(p) = j.parent {
                 if p >= i {
@@ -116,14 +118,16 @@ impl SavedSkeleton {
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?;
+            let n_channels = channels.len();
             joints.push(Joint {
                 name: j.name.clone(),
                 parent: j.parent,
                 offset: j.offset,
+                first_channel,
                 channels,
-                first_channel: 0,
                 end_site: j.end_site,
             });
+            first_channel += n_channels;
         }
         Ok(Skeleton { joints })
     }

@@ -20,12 +20,14 @@ pub fn matrix_table(names: &[&str], m: &[Vec<f64>]) -> String {
     for (name, row) in names.iter().zip(m) {
         out.push_str(&format!("{name:w$}"));
         for v in row {
-            let s = if v.is_finite() {
+            let s = if *v == 0.0 {
+                "0".to_string()
+            } else if !v.is_finite() {
+                "inf".to_string()
+            } else if (1e-3..1e5).contains(&v.abs()) {
                 format!("{v:.4}")
-            } else if *v == 0.0 {
-                "0".into()
             } else {
-                format!("{v}")
+                format!("{v:.3e}")
             };
             out.push_str(&format!("  {s:>w$}"));
         }

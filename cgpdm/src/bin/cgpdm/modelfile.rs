@@ -92,7 +92,7 @@ pub struct Loaded {
 }
 
 impl ModelFile {
-    /// Writes the file as pretty JSON.
+    /// Writes the file as compact JSON (bit-exact numbers).
     pub fn save(&self, path: &Path) -> Result<(), CliError> {
         let text = serde_json::to_string(self)
             .map_err(|e| CliError::new(format!("cannot encode the model as JSON: {e}")))?;

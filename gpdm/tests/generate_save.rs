@@ -1,6 +1,8 @@
 //! Generation (mean and stochastic roll-outs, Y from latents) against independent dense
 //! formulas and sampling statistics; saving and loading; bad saved models.
 
+#![allow(clippy::needless_range_loop)] // index arithmetic mirrors the formulas
+
 use faer::Mat;
 use gp_kernels::Kernel;
 use gpdm::save::{FORMAT_VERSION, SavedGpdm};

@@ -146,7 +146,8 @@ impl GaussianTerm {
         let mut jitter = 0.0;
         for step in 0..=JITTER_STEPS {
             if step > 0 {
-                if !(mean_diag > 0.0) {
+                // Also stops on a NaN mean (no jitter can be sized from it).
+                if mean_diag.is_nan() || mean_diag <= 0.0 {
                     break;
                 }
                 jitter = JITTER_START * mean_diag * 10f64.powi(step - 1);

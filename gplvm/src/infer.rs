@@ -101,7 +101,7 @@ impl Gplvm {
                     kv += ks[(0, i)] * v[(i, 0)];
                 }
                 let s = kss[0] - kv;
-                if !(s > 0.0) {
+                if s.is_nan() || s <= 0.0 {
                     return f64::INFINITY;
                 }
                 let a = pred.alpha();

@@ -294,7 +294,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         );
         b.set_style(
             ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {bar:30.cyan/blue} iteration {pos}/{len}  {per_sec}  {msg}",
+                "{spinner} {elapsed_precise} {bar:20.cyan/blue} iteration {pos}/{len}  {msg}",
             )
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
@@ -310,7 +310,9 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         let it = p.iteration;
         if fancy {
             bar.set_position(it as u64);
-            bar.set_message(format!("objective {:.4}", p.value));
+            let secs = started.elapsed().as_secs_f64();
+            let rate = if secs > 0.0 { it as f64 / secs } else { 0.0 };
+            bar.set_message(format!("objective {:.4}  {rate:.1} it/s", p.value));
         } else if !quiet && (it >= last_line + every || it == max_it) {
             last_line = it;
             let secs = started.elapsed().as_secs_f64();

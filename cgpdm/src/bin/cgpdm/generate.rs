@@ -304,7 +304,15 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
                 .filter(move |&r| r != m)
                 .map(move |r| (m, r))
         })
-        .map(|(m, r)| format!("{}->{} {:.3}", names[m], names[r], rel[m][r]))
+        .map(|(m, r)| {
+            let v = rel[m][r];
+            let v = if v.is_finite() {
+                format!("{v:.3}")
+            } else {
+                "inf (own expert cut)".into()
+            };
+            format!("{}->{} {v}", names[m], names[r])
+        })
         .collect();
     println!(
         "wrote {} {kind} to {} ({}, sequence {sequence}{}; relative coupling {})",

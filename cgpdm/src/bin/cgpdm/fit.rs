@@ -196,6 +196,15 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
             )));
         }
     }
+    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(CliError::new(format!(
+                "-o {}: directory {} does not exist",
+                args.output.display(),
+                dir.display()
+            )));
+        }
+    }
     if args.sequence_column.is_some() {
         if let Some(f) = args
             .recordings

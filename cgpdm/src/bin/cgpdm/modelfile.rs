@@ -159,6 +159,19 @@ pub fn load(path: &Path) -> Result<Loaded, CliError> {
             f.column
         )));
     }
+    if file.source.sequence_names.len() != file.model.sequence_lengths.len() {
+        return Err(corrupt(format!(
+            "{} sequence names for {} sequences",
+            file.source.sequence_names.len(),
+            file.model.sequence_lengths.len()
+        )));
+    }
+    if !(file.source.frame_time.is_finite() && file.source.frame_time > 0.0) {
+        return Err(corrupt(format!(
+            "frame time {} is not a positive number",
+            file.source.frame_time
+        )));
+    }
     if file.skeleton.is_some() != file.root_start.is_some() {
         return Err(corrupt(
             "a skeleton needs a root start and the other way round".into(),

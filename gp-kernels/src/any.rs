@@ -391,6 +391,7 @@ impl Kernel for AnyKernel {
     }
 
     fn gram_into(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
         self.check_inputs(x, None)?;
         let n = x.nrows();
         check_shape(
@@ -409,6 +410,7 @@ impl Kernel for AnyKernel {
         b: MatRef<'_, f64>,
         mut out: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
         self.check_inputs(a, Some(b))?;
         let want = (a.nrows(), b.nrows());
         check_shape(
@@ -422,6 +424,7 @@ impl Kernel for AnyKernel {
     }
 
     fn diag_into(&self, x: MatRef<'_, f64>, out: &mut [f64]) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
         self.check_inputs(x, None)?;
         check_shape(
             Eval::name(self),
@@ -440,6 +443,7 @@ impl Kernel for AnyKernel {
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
         self.check_inputs(x, None)?;
         let name = Eval::name(self);
         let n = x.nrows();
@@ -457,6 +461,7 @@ impl Kernel for AnyKernel {
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
         self.check_inputs(a, Some(b))?;
         let name = Eval::name(self);
         check_shape(

@@ -53,6 +53,7 @@ mod linear;
 mod on_columns;
 mod product;
 mod scale;
+mod simd;
 mod stationary;
 mod sum;
 mod white;
@@ -65,6 +66,7 @@ pub use linear::Linear;
 pub use on_columns::OnColumns;
 pub use product::Product;
 pub use scale::Scale;
+pub use simd::clear_upper_simd_state;
 pub use stationary::{
     Matern32, Matern32Profile, Matern52, Matern52Profile, Profile, Rbf, RbfProfile, Stationary,
 };

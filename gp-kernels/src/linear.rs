@@ -7,8 +7,8 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::KernelError;
 use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::{KernelError, clear_upper_simd_state};
 
 /// Linear kernel Σ_d v_d x_d x'_d, with one variance for all columns or one per column (ARD).
 ///
@@ -180,6 +180,7 @@ impl Eval for Linear {
         same_width(NAME, a, b)?;
         let av = self.scaled(a);
         matmul(out, Accum::Add, av.as_ref(), b.transpose(), alpha, Par::Seq);
+        clear_upper_simd_state();
         Ok(())
     }
 
@@ -216,6 +217,7 @@ impl Eval for Linear {
             alpha,
             Par::Seq,
         );
+        clear_upper_simd_state();
         for c in 0..x.ncols() {
             for i in 0..x.nrows() {
                 dx[(i, c)] += m[(i, c)];
@@ -239,6 +241,7 @@ impl Eval for Linear {
         let bv = self.scaled(b);
         let mut m = Mat::<f64>::zeros(a.nrows(), a.ncols());
         matmul(m.as_mut(), Accum::Add, g, bv.as_ref(), alpha, Par::Seq);
+        clear_upper_simd_state();
         for c in 0..a.ncols() {
             for i in 0..a.nrows() {
                 da[(i, c)] += m[(i, c)];

@@ -672,3 +672,90 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
     ]);
     assert!(e.contains("cannot write"), "{e}");
 }
+
+/// Every scalar of a small model file replaced by hostile values (negative, zero, huge, wrong
+/// type) and every object key removed: `inspect` either works or fails with one error line;
+/// it never panics (exit status 101) or aborts.
+#[test]
+fn mutated_model_files_never_panic() {
+    let (dir, model, _) = fit_toy("mutate");
+    let original = json(&model);
+    // Paths to leaves and keys, taking at most the first two entries of each array.
+    fn walk(v: &Value, path: &mut Vec<Value>, out: &mut Vec<Vec<Value>>) {
+        match v {
+            Value::Object(m) => {
+                for (k, x) in m {
+                    path.push(Value::String(k.clone()));
+                    out.push(path.clone());
+                    walk(x, path, out);
+                    path.pop();
+                }
+            }
+            Value::Array(a) => {
+                for (i, x) in a.iter().enumerate().take(2) {
+                    path.push(Value::from(i));
+                    walk(x, path, out);
+                    path.pop();
+                }
+            }
+            _ => out.push(path.clone()),
+        }
+    }
+    let mut paths = Vec::new();
+    walk(&original, &mut Vec::new(), &mut paths);
+    paths.dedup();
+    fn slot<'a>(v: &'a mut Value, path: &[Value]) -> &'a mut Value {
+        path.iter().fold(v, |v, p| match p {
+            Value::String(k) => &mut v[k.as_str()],
+            Value::Number(i) => &mut v[i.as_u64().unwrap() as usize],
+            _ => unreachable!(),
+        })
+    }
+    let hostile = [
+        serde_json::json!(-1),
+        serde_json::json!(0),
+        serde_json::json!(1e300),
+        serde_json::json!(4_000_000_000u64),
+        serde_json::json!("x"),
+        Value::Null,
+    ];
+    let file = dir.join("mutated.json");
+    let mut runs = 0;
+    for path in &paths {
+        let mut variants = Vec::new();
+        if slot(&mut original.clone(), path).is_number() {
+            variants.extend(hostile.iter().cloned().map(Some));
+        }
+        if let Some((Value::String(_), parent)) = path.split_last() {
+            if slot(&mut original.clone(), parent).is_object() {
+                variants.push(None); // remove the key
+            }
+        }
+        for h in variants {
+            let mut v = original.clone();
+            match h {
+                Some(h) => *slot(&mut v, path) = h,
+                None => {
+                    let (Value::String(k), parent) = path.split_last().unwrap() else {
+                        unreachable!()
+                    };
+                    slot(&mut v, parent).as_object_mut().unwrap().remove(k);
+                }
+            }
+            std::fs::write(&file, v.to_string()).unwrap();
+            let o = run(&["inspect", s(&file)]);
+            let err = stderr(&o);
+            assert!(
+                matches!(o.status.code(), Some(0) | Some(1)) && !err.contains("internal error"),
+                "path {path:?}: status {:?}, stderr {err}",
+                o.status.code()
+            );
+            if o.status.code() == Some(1) {
+                assert_eq!(err.lines().count(), 1, "path {path:?}: {err}");
+            }
+            runs += 1;
+        }
+    }
+    eprintln!("{runs} mutated model files");
+    assert!(runs > 50, "{runs} mutations");
+}

@@ -57,6 +57,48 @@ fn rosenbrock_20d_reaches_zero_at_ones() {
     }
 }
 
+/// The chained Rosenbrock function Σ_i 100 (x_{i+1} − x_i²)² + (1 − x_i)² couples every
+/// coordinate to its neighbours (the extended one above is ten independent pairs that move
+/// alike from the standard start); its minimum is 0 at (1, ..., 1).
+fn chained_rosenbrock(x: &[f64], g: &mut [f64]) -> f64 {
+    g.iter_mut().for_each(|v| *v = 0.0);
+    let mut f = 0.0;
+    for i in 0..x.len() - 1 {
+        let (a, b) = (1.0 - x[i], x[i + 1] - x[i] * x[i]);
+        g[i] += -2.0 * a - 400.0 * x[i] * b;
+        g[i + 1] += 200.0 * b;
+        f += a * a + 100.0 * b * b;
+    }
+    f
+}
+
+#[test]
+fn chained_rosenbrock_20d_reaches_zero_at_ones() {
+    let x0 = rosenbrock_start(20);
+    // The gradient is right (central differences).
+    let (h, mut g, mut gp, mut gm) = (1e-6, vec![0.0; 20], vec![0.0; 20], vec![0.0; 20]);
+    chained_rosenbrock(&x0, &mut g);
+    for i in 0..20 {
+        let (mut xp, mut xm) = (x0.clone(), x0.clone());
+        xp[i] += h;
+        xm[i] -= h;
+        let fd = (chained_rosenbrock(&xp, &mut gp) - chained_rosenbrock(&xm, &mut gm)) / (2.0 * h);
+        assert!(
+            (fd - g[i]).abs() < 1e-6 * (1.0 + g[i].abs()),
+            "{i}: {fd} vs {}",
+            g[i]
+        );
+    }
+    for (name, opt) in optimisers() {
+        let mut f = chained_rosenbrock;
+        let r = run(&opt, &mut f, &x0);
+        assert!(r.value < 1e-8, "{name}: {r:?}");
+        for xi in &r.x {
+            assert!((xi - 1.0).abs() < 1e-3, "{name}: {:?}", r.x);
+        }
+    }
+}
+
 #[test]
 fn ill_conditioned_quadratic_reaches_the_linear_systems_solution() {
     let n = 20;

@@ -10,9 +10,13 @@
 //! 3. The *learned phase relation* Δ* is the circular mean of φ_upper − φ_lower over the
 //!    training frames.
 //! 4. For a generated roll-out the phase error is e(t) = wrap(φ_upper(t) − φ_lower(t) − Δ*)
-//!    in (−π, π]. A roll-out is *synchronised* from the first frame after which |e(t)| stays
-//!    within the tolerance (10% of the largest possible error π, i.e. 18°) until the end of
-//!    the roll-out; if the last frame is outside the tolerance it never synchronises.
+//!    in (−π, π]. The angle of a point in its plane does not advance uniformly within a gait
+//!    cycle, so e(t) ripples within each cycle even when the parts keep their learned relation;
+//!    the *cycle-mean error* ē(t) is the circular mean of e over a centred window of one period
+//!    (`window` frames; 1 = no averaging, [`circular_smooth`]).
+//! 5. A roll-out is *synchronised* from the first frame after which |ē(t)| stays within the
+//!    tolerance (10% of the largest possible error π, i.e. 18°) until the end of the roll-out;
+//!    if the last frame is outside the tolerance it never synchronises.
 //!
 //! Frames where a trajectory is closer to its plane's centre than 10% of the training radius
 //! have no defined phase; they count as "not synchronised".
@@ -142,8 +146,8 @@ impl PhasePlane {
     pub fn project(&self, x: &[f64]) -> (f64, f64) {
         let mut a = 0.0;
         let mut b = 0.0;
-        for k in 0..self.mean.len() {
-            let d = x[k] - self.mean[k];
+        for (k, (xk, mk)) in x.iter().zip(&self.mean).enumerate() {
+            let d = xk - mk;
             a += d * self.e1[k];
             b += d * self.e2[k];
         }
@@ -201,27 +205,60 @@ pub fn frames_to_sync(errors: &[f64], tol: f64) -> Option<usize> {
     first
 }
 
+/// Circular mean of the finite angles in a centred window of `window` frames around every
+/// frame; near the ends the window is shifted inwards (kept at full length, so it still spans
+/// a whole cycle); NaN where the window holds no finite angle. `window ≤ 1` returns the angles
+/// unchanged.
+pub fn circular_smooth(angles: &[f64], window: usize) -> Vec<f64> {
+    if window <= 1 {
+        return angles.to_vec();
+    }
+    let n = angles.len();
+    let half = (window - 1) / 2;
+    (0..n)
+        .map(|t| {
+            let lo = t.saturating_sub(half).min(n.saturating_sub(window));
+            let hi = (lo + window).min(n);
+            circular_mean(&angles[lo..hi])
+        })
+        .collect()
+}
+
 /// The synchronisation analysis of one roll-out.
 #[derive(Clone, Debug)]
 pub struct SyncResult {
     /// Phase error e(t) = wrap(φ_a − φ_b − Δ*) per frame (radians).
+    pub raw_error: Vec<f64>,
+    /// Cycle-mean phase error ē(t) (radians): [`circular_smooth`] of `raw_error`.
     pub error: Vec<f64>,
-    /// Frames until synchronised (`None`: never within the roll-out).
+    /// Frames until |ē| stays within the tolerance (`None`: never within the roll-out).
     pub frames_to_sync: Option<usize>,
     /// Mean |e| over the last quarter of the roll-out (radians).
     pub final_error: f64,
 }
 
-/// Analyses a roll-out of two parts against the learned relation `reference` (Δ*).
+/// Analyses a roll-out of two parts against the learned relation `reference` (Δ*), averaging
+/// the phase error over `window` frames (one period; 1 = none).
 pub fn analyse(
     plane_a: &PhasePlane,
     plane_b: &PhasePlane,
     xa: MatRef<'_, f64>,
     xb: MatRef<'_, f64>,
     reference: f64,
+    window: usize,
 ) -> SyncResult {
-    let diff = phase_difference(&plane_a.phases(xa), &plane_b.phases(xb));
-    let error: Vec<f64> = diff
+    analyse_phases(&plane_a.phases(xa), &plane_b.phases(xb), reference, window)
+}
+
+/// [`analyse`] for given phases φ_a(t), φ_b(t) (radians, NaN where undefined).
+pub fn analyse_phases(
+    phase_a: &[f64],
+    phase_b: &[f64],
+    reference: f64,
+    window: usize,
+) -> SyncResult {
+    let diff = phase_difference(phase_a, phase_b);
+    let raw_error: Vec<f64> = diff
         .iter()
         .map(|d| {
             if d.is_finite() {
@@ -231,6 +268,7 @@ pub fn analyse(
             }
         })
         .collect();
+    let error = circular_smooth(&raw_error, window);
     let tail = &error[error.len() - error.len().div_ceil(4)..];
     let finite: Vec<f64> = tail
         .iter()
@@ -244,8 +282,71 @@ pub fn analyse(
     };
     SyncResult {
         frames_to_sync: frames_to_sync(&error, TOLERANCE_FRACTION * PI),
+        raw_error,
         error,
         final_error,
+    }
+}
+
+/// The phase of a single quasi-periodic signal (e.g. a joint angle) from its phase plane
+/// (x − μ, −ẋ/ω): φ = atan2(−ẋ/ω, x − μ), so that x = μ + A cos θ has phase θ. ẋ by central
+/// differences (one-sided at the ends), ω = 2π/period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignalPhase {
+    /// Mean of the training signal.
+    pub mean: f64,
+    /// Amplitude √2·s.d. of the training signal (a sinusoid's amplitude).
+    pub amplitude: f64,
+    /// Angular frequency ω (radians per frame).
+    pub omega: f64,
+}
+
+impl SignalPhase {
+    /// From a training signal and its period in frames.
+    pub fn from_training(x: &[f64], period: f64) -> Result<Self, String> {
+        let n = x.len();
+        if n < 3 || !(period.is_finite() && period > 0.0) {
+            return Err(format!(
+                "signal phase needs ≥ 3 frames and a positive period, got {n} and {period}"
+            ));
+        }
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+        let amplitude = (2.0 * var).sqrt();
+        if !(amplitude.is_finite() && amplitude > 0.0) {
+            return Err("the training signal is constant".into());
+        }
+        Ok(SignalPhase {
+            mean,
+            amplitude,
+            omega: 2.0 * PI / period,
+        })
+    }
+
+    /// Unwrapped phase of every frame of `x` (NaN where the point is nearer the centre than
+    /// [`MIN_RADIUS_FRACTION`] of the amplitude).
+    pub fn phases(&self, x: &[f64]) -> Vec<f64> {
+        let n = x.len();
+        let raw: Vec<f64> = (0..n)
+            .map(|t| {
+                let v = match (t.checked_sub(1), (t + 1 < n).then_some(t + 1)) {
+                    (Some(a), Some(b)) => (x[b] - x[a]) / 2.0,
+                    (None, Some(b)) => x[b] - x[t],
+                    (Some(a), None) => x[t] - x[a],
+                    (None, None) => 0.0,
+                };
+                let (c, s) = (
+                    (x[t] - self.mean) / self.amplitude,
+                    -v / self.omega / self.amplitude,
+                );
+                if (c * c + s * s).sqrt() < MIN_RADIUS_FRACTION {
+                    f64::NAN
+                } else {
+                    s.atan2(c)
+                }
+            })
+            .collect();
+        unwrap(&raw)
     }
 }
 
@@ -312,7 +413,9 @@ mod tests {
         assert!(plane.explained > 0.99);
         // Oriented so that the phase increases although the circle turns the other way.
         let p = plane.phases(x.as_ref());
-        assert!((period(&p) - 30.0).abs() < 1e-6, "period {}", period(&p));
+        // The tilt makes the projected circle an ellipse whose angle does not advance
+        // uniformly, so 119 steps (not whole cycles) give the period to about 0.1%.
+        assert!((period(&p) - 30.0).abs() < 0.05, "period {}", period(&p));
     }
 
     #[test]
@@ -324,8 +427,9 @@ mod tests {
             PhasePlane::from_training(b.as_ref()).unwrap(),
         );
         let rel = learned_relation(&pa, &pb, a.as_ref(), b.as_ref());
-        assert!((rel - 0.7).abs() < 1e-9, "relation {rel}");
-        let r = analyse(&pa, &pb, a.as_ref(), b.as_ref(), rel);
+        // Non-uniform angular speed on the tilted circle: the difference ripples slightly.
+        assert!((rel - 0.7).abs() < 1e-3, "relation {rel}");
+        let r = analyse(&pa, &pb, a.as_ref(), b.as_ref(), rel, 1);
         assert_eq!(r.frames_to_sync, Some(0));
     }
 
@@ -338,11 +442,12 @@ mod tests {
             PhasePlane::from_training(a.as_ref()).unwrap(),
             PhasePlane::from_training(a.as_ref()).unwrap(),
         );
-        let r = analyse(&pa, &pb, a.as_ref(), b.as_ref(), 0.0);
+        let r = analyse(&pa, &pb, a.as_ref(), b.as_ref(), 0.0, 1);
         let expected = ((2.0 / (0.1 * PI)).ln() / 0.05).ceil() as usize;
         let got = r.frames_to_sync.unwrap();
+        // Within a few frames: the plane's angle runs non-uniformly on the tilted circle.
         assert!(
-            got.abs_diff(expected) <= 1,
+            got.abs_diff(expected) <= 4,
             "got {got}, expected {expected}"
         );
     }
@@ -352,13 +457,78 @@ mod tests {
         let a = circle(100, 30.0, |_| 0.0, false);
         let b = circle(100, 27.0, |_| 1.0, false);
         let plane = PhasePlane::from_training(a.as_ref()).unwrap();
-        let r = analyse(&plane, &plane, a.as_ref(), b.as_ref(), 0.0);
+        let r = analyse(&plane, &plane, a.as_ref(), b.as_ref(), 0.0, 1);
         assert_eq!(r.frames_to_sync, None);
         // A trajectory collapsed to the centre has no phase: never synchronised either.
         let still = Mat::from_fn(100, 3, |_, j| plane.mean[j]);
         assert_eq!(
-            analyse(&plane, &plane, a.as_ref(), still.as_ref(), 0.0).frames_to_sync,
+            analyse(&plane, &plane, a.as_ref(), still.as_ref(), 0.0, 30).frames_to_sync,
             None
         );
+    }
+
+    #[test]
+    fn a_within_cycle_ripple_is_averaged_out_but_a_decaying_offset_is_not() {
+        // b runs ahead of a by a ripple of amplitude 0.6 rad (34°) with the cycle's period,
+        // plus an offset 2 exp(−0.05 t): the raw error never stays within 18°, the cycle mean
+        // does once the offset has decayed.
+        let period = 30.0;
+        let ripple = |t: usize| 0.6 * (2.0 * PI * t as f64 / period).sin();
+        let a = circle(300, period, |_| 0.0, false);
+        let b = circle(
+            300,
+            period,
+            |t| ripple(t) + 2.0 * (-0.05 * t as f64).exp(),
+            false,
+        );
+        let pa = PhasePlane::from_training(a.as_ref()).unwrap();
+        let raw = analyse(&pa, &pa, a.as_ref(), b.as_ref(), 0.0, 1);
+        // The raw error crosses zero twice a cycle, so at most the last few frames are inside.
+        assert!(
+            raw.frames_to_sync.is_none_or(|f| f > 280),
+            "raw {:?}",
+            raw.frames_to_sync
+        );
+        let r = analyse(&pa, &pa, a.as_ref(), b.as_ref(), 0.0, 30);
+        let expected = ((2.0 / (0.1 * PI)).ln() / 0.05).ceil() as usize;
+        let got = r.frames_to_sync.unwrap();
+        // The centred window sees the decaying offset half a window early or late.
+        assert!(
+            got.abs_diff(expected) <= 8,
+            "got {got}, expected about {expected}"
+        );
+        assert!(r.final_error < 0.02, "final error {}", r.final_error);
+    }
+
+    #[test]
+    fn circular_smoothing_handles_the_wrap_and_short_windows() {
+        let x = [PI - 0.05, -PI + 0.05, PI - 0.05, -PI + 0.05];
+        for v in circular_smooth(&x, 3) {
+            assert!((v.abs() - PI).abs() < 0.06, "{v}");
+        }
+        assert_eq!(circular_smooth(&[0.1, 0.2], 1), vec![0.1, 0.2]);
+        assert!(circular_smooth(&[f64::NAN, f64::NAN], 2)[0].is_nan());
+    }
+
+    #[test]
+    fn the_signal_phase_of_a_cosine_is_its_argument() {
+        let period = 30.0;
+        let w = 2.0 * PI / period;
+        let a: Vec<f64> = (0..120).map(|t| 3.0 + 2.0 * (w * t as f64).cos()).collect();
+        let b: Vec<f64> = (0..120)
+            .map(|t| 3.0 + 2.0 * (w * t as f64 - 0.7).cos())
+            .collect();
+        let sp = SignalPhase::from_training(&a, period).unwrap();
+        let pa = sp.phases(&a);
+        // Interior frames: central differences shrink the velocity by sinc(ω) only.
+        for (t, p) in pa.iter().enumerate().take(119).skip(1) {
+            assert!((p - w * t as f64).abs() < 0.02, "frame {t}: {p}");
+        }
+        let pb = sp.phases(&b);
+        let rel = circular_mean(&phase_difference(&pa, &pb));
+        assert!((rel - 0.7).abs() < 0.02, "relation {rel}");
+        let r = analyse_phases(&pa, &pb, rel, 30);
+        assert_eq!(r.frames_to_sync, Some(0));
+        assert!(SignalPhase::from_training(&[1.0; 10], 30.0).is_err());
     }
 }

@@ -207,7 +207,7 @@ pub fn latent_panels(
         ));
     }
     panels.push(Panel::Lines(LinePlot {
-        title: format!("{part}: latents over the training frames (sequences stacked)"),
+        title: format!("{part}: latents over training frames"),
         x_label: "frame".into(),
         y_label: "latent".into(),
         series,

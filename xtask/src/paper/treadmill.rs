@@ -35,7 +35,7 @@ pub const DOWNSAMPLE: usize = 4;
 /// At most this many (down-sampled) frames are learned.
 pub const MAX_FRAMES: usize = 200;
 /// SCG iterations.
-pub const ITERATIONS: usize = 150;
+pub const ITERATIONS: usize = 300;
 /// Latent dimension per part.
 pub const LATENT_DIM: usize = 3;
 

@@ -28,7 +28,7 @@ pub const DOWNSAMPLE: usize = 4;
 /// Latent dimension of each part (the paper's 3).
 pub const LATENT_DIM: usize = 3;
 /// SCG iterations of the joint fit.
-pub const ITERATIONS: usize = 200;
+pub const ITERATIONS: usize = 600;
 /// Frames of every generated motion (10 s at 30 fps).
 pub const GENERATED_FRAMES: usize = 300;
 /// Phase shift of b), c), f): the upper body starts this many (down-sampled) frames later in
@@ -470,72 +470,150 @@ fn planes(w: &Walking) -> Result<(PhasePlane, PhasePlane, f64), String> {
     Ok((pu, pl, rel))
 }
 
-/// Measures the synchronisation of every motion (figure for b, c, f).
+/// The model column (index into the part's columns) of joint `joint` with the largest
+/// training variance, and its name.
+fn angle_column(w: &Walking, part: usize, joint: &str) -> Result<(usize, String), String> {
+    let stds = w.data.stds();
+    w.data.part_columns[part]
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| joint_of_column(&w.data.names[**j]) == joint)
+        .max_by(|a, b| stds[*a.1].total_cmp(&stds[*b.1]))
+        .map(|(k, &j)| (k, w.data.names[j].clone()))
+        .ok_or_else(|| format!("no modelled column of joint {joint}"))
+}
+
+/// Phases of one joint-angle column over the training sequences (each sequence on its own).
+fn training_signal_phases(w: &Walking, column: &str, sp: &sync::SignalPhase) -> Vec<f64> {
+    let j = w.data.names.iter().position(|n| n == column).unwrap_or(0);
+    let mut out = Vec::new();
+    let mut start = 0;
+    for &len in &w.data.lengths {
+        let x: Vec<f64> = (start..start + len).map(|i| w.data.y[(i, j)]).collect();
+        out.extend(sp.phases(&x));
+        start += len;
+    }
+    out
+}
+
+/// Measures the synchronisation of every motion (figure for b, c, f), from a joint angle of
+/// each part and, for comparison, from the latent trajectories.
 pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, String> {
     let (pu, pl, rel) = planes(w)?;
-    let results: Vec<(&Generated, SyncResult)> = timer.step("phase analysis", || {
+    // One gait cycle: the period of the lower body's latent phase over training sequence 1.
+    let xl = w.learned.model.parts()[w.lower].latents();
+    let cycle = sync::period(&pl.phases(xl.subrows(0, w.data.lengths[0])));
+    if !(cycle.is_finite() && cycle > 2.0) {
+        return Err(format!(
+            "no gait period in the lower-body latents ({cycle})"
+        ));
+    }
+    let window = cycle.round() as usize;
+    let (ku, col_u) = angle_column(w, w.upper, "LeftArm")?;
+    let (kl, col_l) = angle_column(w, w.lower, "LeftUpLeg")?;
+    let train = |c: &str| -> Result<Vec<f64>, String> {
+        let j = w.data.names.iter().position(|n| n == c).ok_or("column")?;
+        Ok((0..w.data.frames()).map(|i| w.data.y[(i, j)]).collect())
+    };
+    let spu = sync::SignalPhase::from_training(&train(&col_u)?, cycle)?;
+    let spl = sync::SignalPhase::from_training(&train(&col_l)?, cycle)?;
+    let rel_angle = sync::circular_mean(&sync::phase_difference(
+        &training_signal_phases(w, &col_u, &spu),
+        &training_signal_phases(w, &col_l, &spl),
+    ));
+    struct Row<'a> {
+        g: &'a Generated,
+        angle: SyncResult,
+        latent: SyncResult,
+    }
+    let results: Vec<Row<'_>> = timer.step("phase analysis", || {
         w.motions
             .iter()
             .map(|g| {
-                let r = sync::analyse(
+                let obs = |p: usize, k: usize| -> Vec<f64> {
+                    let o = &g.rollout.observations[p];
+                    (0..o.nrows()).map(|t| o[(t, k)]).collect()
+                };
+                let angle = sync::analyse_phases(
+                    &spu.phases(&obs(w.upper, ku)),
+                    &spl.phases(&obs(w.lower, kl)),
+                    rel_angle,
+                    window,
+                );
+                let latent = sync::analyse(
                     &pu,
                     &pl,
                     g.rollout.latents[w.upper].as_ref(),
                     g.rollout.latents[w.lower].as_ref(),
                     rel,
+                    window,
                 );
-                (g, r)
+                Row { g, angle, latent }
             })
             .collect()
     });
     let deg = |v: f64| v * 180.0 / PI;
     let tol = deg(TOLERANCE_FRACTION * PI);
-    let curve = |keys: &[&str]| -> Vec<Series> {
+    let curve = |keys: &[&str], latent: bool| -> Vec<Series> {
         results
             .iter()
-            .filter(|(g, _)| keys.contains(&g.key))
+            .filter(|r| keys.contains(&r.g.key))
             .enumerate()
-            .map(|(k, (g, r))| {
+            .map(|(k, r)| {
+                let e = if latent {
+                    &r.latent.error
+                } else {
+                    &r.angle.error
+                };
                 Series::indexed(
-                    format!("{}) {}", g.key, g.title),
-                    r.error.iter().map(|e| deg(*e)).collect(),
+                    format!("{}) {}", r.g.key, r.g.title),
+                    e.iter().map(|e| deg(*e)).collect(),
                     PALETTE[k % PALETTE.len()],
                 )
             })
             .collect()
     };
+    let panel = |title: String, series: Vec<Series>| {
+        Panel::Lines(LinePlot {
+            title,
+            x_label: "frame (30 fps)".into(),
+            y_label: "cycle-mean phase error (degrees)".into(),
+            series,
+            hlines: vec![-tol, tol],
+            vlines: Vec::new(),
+        })
+    };
     let fig = Figure {
         title: format!(
-            "Synchronisation: phase error of upper vs lower body (latent phase planes; \
-             tolerance ±{tol:.0}°)"
+            "Upper vs lower body: cycle-mean phase error ({window}-frame window, ±{tol:.0}°)"
         ),
         columns: 1,
-        panel_size: (900, 380),
+        panel_size: (900, 340),
         panels: vec![
-            Panel::Lines(LinePlot {
-                title: "b), c), f): started 20 frames out of phase".into(),
-                x_label: "frame (30 fps)".into(),
-                y_label: "phase error (degrees)".into(),
-                series: curve(&["b", "c", "f"]),
-                hlines: vec![-tol, tol],
-                vlines: Vec::new(),
-            }),
-            Panel::Lines(LinePlot {
-                title: "a), d), e): started in phase".into(),
-                x_label: "frame (30 fps)".into(),
-                y_label: "phase error (degrees)".into(),
-                series: curve(&["a", "d", "e"]),
-                hlines: vec![-tol, tol],
-                vlines: Vec::new(),
-            }),
+            panel(
+                format!("b), c), f): started {SHIFT} frames out of phase; from {col_u} vs {col_l}"),
+                curve(&["b", "c", "f"], false),
+            ),
+            panel(
+                format!("a), d), e): started in phase; from {col_u} vs {col_l}"),
+                curve(&["a", "d", "e"], false),
+            ),
+            panel(
+                "b), c), f) from the latent phase planes".to_string(),
+                curve(&["b", "c", "f"], true),
+            ),
         ],
     };
     timer.step("draw sync_phase", || fig.save(&out.join("sync_phase")))?;
     let mut names = vec!["frame".to_string()];
     let mut cols: Vec<Vec<f64>> = vec![(0..GENERATED_FRAMES).map(|t| t as f64).collect()];
-    for (g, r) in &results {
-        names.push(format!("{}_phase_error_rad", g.key));
-        cols.push(r.error.clone());
+    for r in &results {
+        for (what, res) in [("angle", &r.angle), ("latent", &r.latent)] {
+            names.push(format!("{}_{what}_phase_error_rad", r.g.key));
+            cols.push(res.raw_error.clone());
+            names.push(format!("{}_{what}_cycle_mean_phase_error_rad", r.g.key));
+            cols.push(res.error.clone());
+        }
     }
     let nr: Vec<&str> = names.iter().map(String::as_str).collect();
     let cr: Vec<&[f64]> = cols.iter().map(Vec::as_slice).collect();
@@ -547,43 +625,43 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         "frames_to_sync",
         "seconds_to_sync",
         "final_mean_abs_error_deg",
-        "upper_period_frames",
-        "lower_period_frames",
+        "latent_frames_to_sync",
+        "latent_final_mean_abs_error_deg",
     ]);
     let mut rows = Vec::new();
-    for (g, r) in &results {
+    let frames = |r: &SyncResult| {
+        r.frames_to_sync
+            .map_or("never".to_string(), |f| f.to_string())
+    };
+    for r in &results {
         let e0 = r
-            .error
+            .angle
+            .raw_error
             .iter()
             .copied()
             .find(|e| e.is_finite())
             .unwrap_or(f64::NAN);
-        let pu_period = sync::period(&pu.phases(g.rollout.latents[w.upper].as_ref()));
-        let pl_period = sync::period(&pl.phases(g.rollout.latents[w.lower].as_ref()));
-        let frames = r
-            .frames_to_sync
-            .map_or("never".to_string(), |f| f.to_string());
-        let secs = r.frames_to_sync.map_or("never".to_string(), |f| {
+        let secs = r.angle.frames_to_sync.map_or("never".to_string(), |f| {
             format!("{:.2}", f as f64 * w.data.frame_time)
         });
         t.row(&[
-            g.key.to_string(),
-            g.title.clone(),
+            r.g.key.to_string(),
+            r.g.title.clone(),
             format!("{:.2}", deg(e0)),
-            frames.clone(),
+            frames(&r.angle),
             secs.clone(),
-            format!("{:.2}", deg(r.final_error)),
-            format!("{pu_period:.2}"),
-            format!("{pl_period:.2}"),
+            format!("{:.2}", deg(r.angle.final_error)),
+            frames(&r.latent),
+            format!("{:.2}", deg(r.latent.final_error)),
         ]);
         rows.push(vec![
-            format!("{})", g.key),
-            g.title.clone(),
+            format!("{})", r.g.key),
+            r.g.title.clone(),
             format!("{:.0}°", deg(e0)),
-            frames,
+            format!("**{}**", frames(&r.angle)),
             secs,
-            format!("{:.1}°", deg(r.final_error)),
-            format!("{pu_period:.1} / {pl_period:.1}"),
+            format!("{:.1}°", deg(r.angle.final_error)),
+            format!("{} ({:.0}°)", frames(&r.latent), deg(r.latent.final_error)),
         ]);
     }
     t.write(&out.join("sync_frames.csv"))?;
@@ -591,16 +669,31 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
     let mut rep = Report::new();
     rep.heading(2, "Synchronisation, measured");
     rep.paragraph(&format!(
-        "Measured from the **latent trajectories**. For each part, the phase plane is spanned \
-         by the first two principal components of its learned training latents (they hold \
-         {:.0}% (upper) and {:.0}% (lower) of the latent variance); the phase of a frame is the \
-         angle of its latent point in that plane, unwrapped over time, oriented so that it \
-         increases along the training data. The learned phase relation Δ* is the circular mean \
-         of φ_upper − φ_lower over the training frames ({:.1}°). The phase error of a roll-out \
-         is e(t) = wrap(φ_upper(t) − φ_lower(t) − Δ*); a motion counts as synchronised from the \
-         first frame after which |e| stays within 10% of the largest possible error (π, i.e. \
-         ±{tol:.0}°) to the end of the {GENERATED_FRAMES}-frame roll-out; \"never\" if the last \
-         frame is outside. Frame 0 is the first frame of the roll-out (30 fps).",
+        "**Primary measure: one joint angle per part** — upper body `{col_u}`, lower body \
+         `{col_l}` (the exponential-map component of the left shoulder and the left hip with \
+         the largest training variance: arm swing and hip flexion). The phase of a signal x(t) \
+         is the angle of (x − μ, −ẋ/ω) (μ, amplitude from the training data, ω = 2π/period, ẋ \
+         by central differences), unwrapped. The learned phase relation Δ* is the circular \
+         mean of φ_upper − φ_lower over the training frames ({:.1}°). The phase error of a \
+         roll-out is e(t) = wrap(φ_upper(t) − φ_lower(t) − Δ*). Because a joint angle is not a \
+         pure sinusoid, e(t) ripples within each step even at the learned relation, so the \
+         criterion uses the **cycle-mean error** ē(t), the circular mean of e over a centred \
+         window of one gait cycle ({window} frames: the lower body's latent period in training \
+         sequence 1, {cycle:.1} frames = {:.2} s). A motion counts as synchronised from the \
+         first frame after which |ē| stays within 10% of the largest possible error (π, i.e. \
+         ±{tol:.0}°) to the end of the {GENERATED_FRAMES}-frame roll-out; \"never\" if the \
+         last frame is outside. Frame 0 is the first frame of the roll-out (30 fps); the \
+         centred window resolves the moment of synchronisation to about ±{} frames. e(0) is the \
+         raw error of the first frame.",
+        deg(rel_angle),
+        window / 2,
+        cycle * w.data.frame_time
+    ));
+    rep.paragraph(&format!(
+        "Secondary measure, from the **latent trajectories**: each part's phase plane is \
+         spanned by the first two principal components of its training latents ({:.0}% (upper) \
+         and {:.0}% (lower) of the latent variance), phase = angle in that plane, Δ* = {:.1}°, \
+         same cycle mean and criterion (last column).",
         100.0 * pu.explained,
         100.0 * pl.explained,
         deg(rel)
@@ -611,10 +704,10 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
             "panel",
             "setting",
             "e(0)",
-            "frames to sync",
+            "frames to sync (joint angles)",
             "seconds",
-            "mean |e|, last quarter",
-            "period upper / lower (frames)",
+            "mean |ē|, last quarter",
+            "latents: frames (mean |ē|, last quarter)",
         ],
         &rows,
     );
@@ -623,7 +716,8 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
          of 20 frames, and coupled strongly (b) or weakly (c) … The difference in \
          synchronization speed is clearly visible. … panel f) demonstrates that the body parts \
          will not synchronize when completely decoupled.\" The table turns this into numbers \
-         (`sync_frames.csv`, curves in `sync_phase_error.csv`).",
+         (`sync_frames.csv`; raw and cycle-mean curves of both measures in \
+         `sync_phase_error.csv`).",
     );
     Ok(rep)
 }

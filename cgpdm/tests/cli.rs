@@ -470,8 +470,49 @@ fn bvh_explicit_parts_keep_other_joints_at_their_mean() {
         s(&model),
     ]);
     let text = ok(&["inspect", s(&model)]);
-    assert!(text.contains("left: 6 data dimensions"), "{text}");
-    assert!(text.contains("right: 6 data dimensions"), "{text}");
+    // Each part has 6 columns (two joints × 3 exp-map components) less those that are constant
+    // (s.d. < 1e-6, the default --min-std) in the data, counted here from io-mocap directly.
+    let raw = io_mocap::bvh::Bvh::from_file(data("cmu_35_02_walk.bvh")).unwrap();
+    let c = raw.channels();
+    let skipped = io_mocap::bvh::Bvh::new(
+        raw.skeleton().clone(),
+        raw.frame_time(),
+        raw.values()[c..].to_vec(),
+    )
+    .unwrap();
+    let md = io_mocap::motion::MotionData::from_bvh(
+        &skipped,
+        &io_mocap::motion::MotionOptions {
+            downsample: 12,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let varying = |joints: &[&str]| {
+        let mut n = 0;
+        for j in joints {
+            for comp in ["ex", "ey", "ez"] {
+                let col = md.column(md.column_index(&format!("{j}.{comp}")).unwrap());
+                let mean = col.iter().sum::<f64>() / col.len() as f64;
+                let var = col.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / col.len() as f64;
+                n += usize::from(var.sqrt() >= 1e-6);
+            }
+        }
+        n
+    };
+    let (nl, nr) = (
+        varying(&["LeftUpLeg", "LeftLeg"]),
+        varying(&["RightUpLeg", "RightLeg"]),
+    );
+    assert!(nl >= 4 && nr >= 4, "{nl} {nr}");
+    assert!(
+        text.contains(&format!("left: {nl} data dimensions")),
+        "{text}"
+    );
+    assert!(
+        text.contains(&format!("right: {nr} data dimensions")),
+        "{text}"
+    );
     assert!(
         text.contains("columns in no part (held at their mean): Hips.py"),
         "{text}"
@@ -758,4 +799,69 @@ fn mutated_model_files_never_panic() {
     }
     eprintln!("{runs} mutated model files");
     assert!(runs > 50, "{runs} mutations");
+}
+
+/// A constant column is left out of its part (and generated at its value); a part of constant
+/// columns only is an error.
+#[test]
+fn constant_csv_columns_are_left_out() {
+    let dir = workdir("constant");
+    let csv = dir.join("c.csv");
+    let mut text = String::from("x,y,k,z\n");
+    for t in 0..30 {
+        let p = t as f64 * 0.4;
+        text.push_str(&format!(
+            "{},{},2.5,{}\n",
+            p.sin(),
+            p.cos(),
+            (2.0 * p).sin()
+        ));
+    }
+    std::fs::write(&csv, text).unwrap();
+    let model = dir.join("c.json");
+    let o = run(&[
+        "fit",
+        s(&csv),
+        "--part",
+        "a=x,y,k",
+        "--part",
+        "b=z",
+        "--latent",
+        "1",
+        "--iterations",
+        "5",
+        "-o",
+        s(&model),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("1 constant column(s) left out"),
+        "{}",
+        stderr(&o)
+    );
+    let text = ok(&["inspect", s(&model)]);
+    assert!(
+        text.contains("a: 2 data dimensions, latent dimension 1, 2 columns: x, y"),
+        "{text}"
+    );
+    assert!(
+        text.contains("columns in no part (held at their mean): k"),
+        "{text}"
+    );
+    let out = dir.join("g.csv");
+    ok(&["generate", s(&model), "--frames", "12", "-o", s(&out)]);
+    let (header, rows) = read_csv(&out);
+    assert_eq!(header, ["x", "y", "k", "z"]);
+    assert!(rows.iter().all(|r| r[2] == 2.5));
+    let e = fails(&[
+        "fit",
+        s(&csv),
+        "--part",
+        "a=x,y",
+        "--part",
+        "b=k",
+        "-o",
+        s(&model),
+    ]);
+    assert!(e.contains("part `b`: every column is constant"), "{e}");
 }

@@ -159,6 +159,51 @@ pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<Str
     Ok((split, notes))
 }
 
+/// Removes from every part the columns whose standard deviation is below `min_std`.
+fn drop_constant(
+    rec: &Recording,
+    split: &mut Split,
+    notes: &mut Vec<String>,
+    min_std: f64,
+) -> Result<(), CliError> {
+    if !(min_std.is_finite() && min_std >= 0.0) {
+        return Err(CliError::new("--min-std must be a number ≥ 0"));
+    }
+    let n = rec.frames();
+    let c = rec.names.len();
+    let std = |j: usize| {
+        let mean = (0..n).map(|i| rec.values[i * c + j]).sum::<f64>() / n.max(1) as f64;
+        let var = (0..n)
+            .map(|i| (rec.values[i * c + j] - mean).powi(2))
+            .sum::<f64>()
+            / n.max(1) as f64;
+        var.sqrt()
+    };
+    let mut dropped = Vec::new();
+    for (name, cols) in split.names.iter().zip(split.columns.iter_mut()) {
+        cols.retain(|&j| {
+            let keep = std(j) >= min_std;
+            if !keep {
+                dropped.push(rec.names[j].clone());
+            }
+            keep
+        });
+        if cols.is_empty() {
+            return Err(CliError::new(format!(
+                "part `{name}`: every column is constant (standard deviation below --min-std {min_std})"
+            )));
+        }
+    }
+    if !dropped.is_empty() {
+        notes.push(format!(
+            "{} constant column(s) left out (s.d. < {min_std:e}; held at their value): {}",
+            dropped.len(),
+            dropped.join(", ")
+        ));
+    }
+    Ok(())
+}
+
 fn stop_name(s: optim::StopReason) -> &'static str {
     use optim::StopReason::*;
     match s {
@@ -224,7 +269,8 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         frame_time: args.frame_time,
     };
     let rec = input::read_recordings(&args.recordings, &opts)?;
-    let (split, notes) = choose_parts(&rec, &args.parts)?;
+    let (mut split, mut notes) = choose_parts(&rec, &args.parts)?;
+    drop_constant(&rec, &mut split, &mut notes, args.min_std)?;
     let quiet = args.quiet;
     let say = |s: &str| {
         if !quiet {

@@ -103,6 +103,10 @@ pub struct FitArgs {
     /// CSV: seconds per input frame (before down-sampling).
     #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
     pub frame_time: f64,
+    /// Leave out (hold at their mean) columns whose standard deviation over the training frames
+    /// is below this; constant channels (joints that never move) make the likelihood degenerate.
+    #[arg(long, default_value_t = 1e-6, value_name = "S")]
+    pub min_std: f64,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,

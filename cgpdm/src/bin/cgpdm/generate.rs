@@ -306,10 +306,12 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         })
         .map(|(m, r)| {
             let v = rel[m][r];
-            let v = if v.is_finite() {
+            let v = if !v.is_finite() {
+                "inf (own expert cut)".to_string()
+            } else if v == 0.0 || v >= 1e-3 {
                 format!("{v:.3}")
             } else {
-                "inf (own expert cut)".into()
+                format!("{v:.2e}")
             };
             format!("{}->{} {v}", names[m], names[r])
         })

@@ -1,12 +1,19 @@
 //! The toy experiment of Fig. 3: prints both learned relative coupling matrices and the
-//! reproduction errors. Run with `cargo run --release -p cgpdm --example toy`.
+//! reproduction errors. Run with `cargo run --release -p cgpdm --example toy [-- SEED]`.
 
 use cgpdm::toy::{TOY_ITERATIONS, ToyRow, run_toy};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // Optional first argument: the noise seed (default 1, the seed of the tests).
+    let seed: u64 = std::env::args()
+        .nth(1)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(1);
+    println!("noise seed {seed}, {TOY_ITERATIONS} SCG iterations");
     for row in [ToyRow::ALL_DIFFERENT, ToyRow::TWO_SAME] {
         let t0 = std::time::Instant::now();
-        let res = run_toy(&row, 1, TOY_ITERATIONS, &mut ())?;
+        let res = run_toy(&row, seed, TOY_ITERATIONS, &mut ())?;
         println!(
             "row {} (frequencies {:?} cycles per 50 steps): objective {:.3} -> {:.3} in {} iterations ({:?}), {:.1}s",
             row.name,
@@ -41,20 +48,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "  reproduction RMSE per part (50 frames): {:?}",
             res.reproduction_rmse
         );
-        let amp = |a: usize, b: usize, m: usize| {
-            let mut mx: f64 = 0.0;
-            for t in a..b {
-                mx = mx.max(res.rollout[(t, 3 * m + 2)].abs());
-            }
-            mx
-        };
-        for m in 0..3 {
-            println!(
-                "  part {m}: peak |y| of the 3-amplitude wave, frames 0-49: {:.3}, 50-99: {:.3}",
-                amp(0, 50, m),
-                amp(50, 100, m)
-            );
-        }
+        println!(
+            "  reproduction RMSE, all parts: {:.4}; continuation (frames 50-99) RMS / reproduction RMS per part: {:.3?}; continuation RMSE against the noise-free waves: {:.4}",
+            res.reproduction_rmse_all, res.continuation_rms_ratio, res.continuation_rmse_clean
+        );
     }
     Ok(())
 }

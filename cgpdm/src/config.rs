@@ -64,19 +64,21 @@ pub enum DynamicsKernels {
 /// Priors of the negative log posterior besides the Gaussian process terms.
 ///
 /// ```text
-/// L_prior = Σ_m ½ Σ_{initial rows i} |x^m_i|² / ε²  +  Σ_{hyperparameters α} ln α   (if `hyperprior`)
+/// L_prior = Σ_m Σ_{initial rows i} ( ½|x^m_i|²/ε² + q_m/2 ln 2πε² )  +  Σ_i c_i θ_i   (if `hyperprior`)
 /// ```
 ///
 /// The first term is the Gaussian prior N(0, ε² I) on the first `order` latent points of every
-/// sequence of every part (eqn. 5); the second is Wang et al.'s improper hyperprior
-/// p(α) ∝ 1/α on every positive hyperparameter — every kernel hyperparameter of the observation
-/// and dynamics kernels and every coupling variance σ²_{m,r} — taken as a density over α, so
-/// with the parameters stored as θ = ln α it adds θ itself (no Jacobian term).
+/// sequence of every part (eqn. 5). The second is Wang et al.'s improper hyperprior
+/// p(α) ∝ 1/α, applied as the `gpdm` crate applies it ([`gplvm::Hyperprior::Wang`]): θ = ln φ
+/// are the stored log parameters, c_i = +1 for a variance or factor, −2 for a length-scale
+/// (α = ℓ⁻²), −1 for a white-noise variance (α = σ⁻²), and −1 for every coupling variance
+/// σ²_{m,r} (the noise variance of a Gaussian expert, eqn. 7). It is the MAP in Wang's α,
+/// without the Jacobian of the log parameterisation (see [`gplvm::prior`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Priors {
     /// ε², the variance of the Gaussian prior on the initial latent points.
     pub initial_variance: f64,
-    /// Add Σ ln α over the hyperparameters (p(α) ∝ 1/α).
+    /// Add Wang's hyperprior Σ_i c_i θ_i over the free hyperparameters and coupling variances.
     pub hyperprior: bool,
 }
 

@@ -151,10 +151,6 @@ impl Couplings {
         self.ln_variance[m * self.n_parts + r]
     }
 
-    pub(crate) fn ln_values(&self) -> &[Option<f64>] {
-        &self.ln_variance
-    }
-
     /// Sets ln σ²_{m,r} of an active expert (used by the optimiser; the value must be finite).
     pub(crate) fn set_ln_active(&mut self, m: usize, r: usize, ln_var: f64) {
         let slot = &mut self.ln_variance[m * self.n_parts + r];

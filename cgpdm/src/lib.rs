@@ -1,5 +1,46 @@
 //! Coupled Gaussian process dynamical models (CGPDM) with product-of-experts kernels
 //! (Velychko, Endres, Taubert, Giese, ICANN 2014).
+//!
+//! M parts, each with its own observations Y^m, latents X^m and observation GP; for every ordered
+//! pair (m, r) an expert kernel k_{m,r} on part m's lagged latents and a coupling variance
+//! σ²_{m,r}. The dynamics GP of part r has the product-of-experts kernel ([`poe`])
+//!
+//! ```text
+//! σ_r² = (Σ_m σ_{m,r}⁻²)⁻¹                                                 (6)
+//! k_r(z, z') = σ_r² δ(z, z') + σ_r⁴ Σ_m k_{m,r}(z^m, z'^m)/σ⁴_{m,r}          (9)
+//! ```
+//!
+//! whose Gram matrix is eqn. 8. [`Cgpdm::fit`] learns everything jointly (MAP, SCG); the
+//! relative coupling matrix σ²_{r,r}/σ²_{m,r} is Fig. 3's ([`Cgpdm::relative_coupling_matrix`]).
+//! After learning, couplings are changed without re-training ([`Cgpdm::set_coupling`],
+//! [`Cgpdm::apply_preset`]) and the model generates at once ([`Cgpdm::rollout_mean`]).
+//! Fitted models are saved as versioned JSON ([`save`]).
+//!
+//! ```
+//! use cgpdm::{Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, InitialState, PartSpec};
+//! use faer::Mat;
+//!
+//! // 40 frames of two parts, two channels each.
+//! let y = Mat::from_fn(40, 4, |t, c| ((t as f64) * 0.3 + c as f64).sin());
+//! let parts = vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
+//! let mut model = Cgpdm::new(y.as_ref(), &[40], CgpdmConfig::new(parts))?;
+//! let report = model.fit(&FitOptions::scg(20), &mut ())?;
+//! assert!(report.final_value < report.initial_value);
+//! let relative = model.relative_coupling_matrix();
+//! assert_eq!(relative[0][0], 1.0);
+//!
+//! // Decouple the parts without re-training, start them 10 frames out of phase, generate.
+//! model.apply_preset(CouplingPreset::Decoupled)?;
+//! assert!(!model.couplings().is_active(0, 1));
+//! let start = [InitialState::training_start(0), InitialState::FromTraining { sequence: 0, frame: 10 }];
+//! let motion = model.rollout_mean(&start, 100)?;
+//! assert_eq!(motion.observations[1].nrows(), 100);
+//!
+//! // Save and load: the same model, bit for bit.
+//! let back = Cgpdm::from_json(&model.to_json()?)?;
+//! assert_eq!(back.objective_value()?.to_bits(), model.objective_value()?.to_bits());
+//! # Ok::<(), cgpdm::CgpdmError>(())
+//! ```
 #![warn(missing_docs)]
 
 mod config;

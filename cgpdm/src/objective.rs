@@ -3,8 +3,8 @@
 //! ```text
 //! L = Σ_r [ D_r/2 ln|K_Y^r| + ½ tr(K_Y^r⁻¹ Y^r W_r² Y^rᵀ) − N Σ_d ln w^r_d ]          (eqns. 1-2)
 //!   + Σ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) ]                           (eqns. 8-9)
-//!   + Σ_r ½ Σ_{initial rows i} |x^r_i|²/ε²                                          (eqn. 5)
-//!   + Σ_{hyperparameters α} ln α                                       (p(α) ∝ 1/α, optional)
+//!   + Σ_r Σ_{initial rows i} ( ½|x^r_i|²/ε² + q_r/2 ln 2πε² )                       (eqn. 5)
+//!   + Σ_i c_i θ_i                          (Wang's p(α) ∝ 1/α, optional; see [`crate::Priors`])
 //!   + constants (N D_r/2 ln 2π and N_out q_r/2 ln 2π)
 //! ```
 //!
@@ -47,6 +47,8 @@ pub(crate) struct Evaluator {
     dl_dw: Vec<Vec<f64>>,
     d_poe: Vec<Vec<f64>>,
     scratch: Vec<f64>,
+    /// (full index, c_i) of every non-zero hyperprior coefficient.
+    hyper: Vec<(usize, f64)>,
     /// Largest jitter added in the last evaluation.
     pub(crate) jitter: f64,
 }
@@ -119,6 +121,7 @@ impl Evaluator {
                 .map(|p| vec![0.0; p.scales.as_ref().map_or(0, Vec::len)])
                 .collect(),
             scratch: vec![0.0; n_parts],
+            hyper: hyperprior_coefficients(model),
             jitter: 0.0,
         })
     }
@@ -287,9 +290,11 @@ impl Evaluator {
             );
         }
 
-        // Prior on the initial points of every sequence.
+        // Prior N(0, ε² I) on the initial points of every sequence (with its normalising constant).
         let inv_eps = 1.0 / model.priors.initial_variance;
+        let ln_norm = 0.5 * (gplvm::gaussian::LN_2PI + model.priors.initial_variance.ln());
         for m in 0..n_parts {
+            value += ln_norm * (model.lagged.initial_rows().len() * self.x[m].ncols()) as f64;
             for &i in model.lagged.initial_rows() {
                 for j in 0..self.x[m].ncols() {
                     let v = self.x[m][(i, j)];
@@ -299,25 +304,10 @@ impl Evaluator {
             }
         }
 
-        // Hyperprior p(α) ∝ 1/α on every kernel hyperparameter and coupling variance.
-        if model.priors.hyperprior {
-            for m in 0..n_parts {
-                for i in layout.observation(m) {
-                    value += theta[i];
-                    grad[i] += 1.0;
-                }
-                for r in 0..n_parts {
-                    if self.couplings.is_active(m, r) {
-                        for i in layout.dynamics_pair(m, r) {
-                            value += theta[i];
-                            grad[i] += 1.0;
-                        }
-                        let i = layout.coupling_index(m, r);
-                        value += theta[i];
-                        grad[i] += 1.0;
-                    }
-                }
-            }
+        // Hyperprior Σ c_i θ_i (Wang's p(α) ∝ 1/α; coefficients from `hyperprior_coefficients`).
+        for &(i, c) in &self.hyper {
+            value += c * theta[i];
+            grad[i] += c;
         }
 
         for m in 0..n_parts {
@@ -336,6 +326,42 @@ impl Evaluator {
         }
         Ok(value)
     }
+}
+
+/// The coefficients c_i of the hyperprior term Σ c_i θ_i over the full parameter vector, as
+/// (index, c_i) pairs.
+///
+/// With [`crate::Priors::hyperprior`] this is Wang et al.'s p(α) ∝ 1/α, exactly as the `gpdm`
+/// crate applies it ([`gplvm::Hyperprior::Wang`]): for every free kernel parameter of every
+/// observation kernel and of every active expert k_{m,r}, c = +1 for a variance or factor,
+/// −2 for a length-scale (α = ℓ⁻²), −1 for a white-noise variance (α = σ⁻²). The coupling
+/// variances σ²_{m,r} are the noise variances of the Gaussian experts of eqn. 7, so they are
+/// treated like white-noise variances: c = −1 (α = σ⁻²_{m,r}). With M = 1 this makes the
+/// CGPDM objective equal to the GPDM's whose dynamics kernel has a white term σ² = σ²_{1,1}.
+/// Cut experts contribute nothing. Without the hyperprior the list is empty.
+fn hyperprior_coefficients(model: &Cgpdm) -> Vec<(usize, f64)> {
+    let mut out = Vec::new();
+    if !model.priors.hyperprior {
+        return out;
+    }
+    let wang = gplvm::Hyperprior::Wang;
+    let layout = &model.layout;
+    let n_parts = model.n_parts();
+    for (m, part) in model.parts.iter().enumerate() {
+        let c = wang.coefficients(&part.kernel);
+        out.extend(layout.observation(m).zip(c).filter(|(_, c)| *c != 0.0));
+    }
+    for m in 0..n_parts {
+        for r in 0..n_parts {
+            if !model.couplings.is_active(m, r) {
+                continue;
+            }
+            let c = wang.coefficients(&model.dynamics[m * n_parts + r]);
+            out.extend(layout.dynamics_pair(m, r).zip(c).filter(|(_, c)| *c != 0.0));
+            out.push((layout.coupling_index(m, r), -1.0));
+        }
+    }
+    out
 }
 
 /// The negative log posterior of a model as an [`optim::Objective`] over its free parameters.

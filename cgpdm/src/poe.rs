@@ -36,8 +36,6 @@ pub struct PoeKernel {
     active: Vec<usize>,
     /// For each active expert, where its factor sits in `full`'s parameters (its θ follows).
     offsets: Vec<usize>,
-    /// Parameter count of each expert kernel k_{m,r}, indexed by m (0 for cut experts).
-    expert_len: Vec<usize>,
     params: Vec<f64>,
 }
 
@@ -68,7 +66,6 @@ impl PoeKernel {
         let mut signal_terms = Vec::with_capacity(n);
         let mut active = Vec::new();
         let mut offsets = Vec::new();
-        let mut expert_len = vec![0; n];
         let mut offset = 1;
         for m in 0..n {
             if !couplings.is_active(m, r) {
@@ -78,10 +75,9 @@ impl PoeKernel {
             let on = AnyKernel::on_columns(cols, experts[m].clone())
                 .map_err(kernel_err(format!("dynamics {m} -> {r}")))?;
             let term = AnyKernel::scale_fixed(1.0, on);
-            expert_len[m] = experts[m].n_params();
             active.push(m);
             offsets.push(offset);
-            offset += 1 + expert_len[m];
+            offset += 1 + experts[m].n_params();
             signal_terms.push(term.clone());
             terms.push(term);
         }
@@ -96,7 +92,6 @@ impl PoeKernel {
             signal,
             active,
             offsets,
-            expert_len,
             params: vec![0.0; offset],
         };
         k.refresh(dyn_params, dyn_offsets, couplings)?;

@@ -216,6 +216,40 @@ impl Predictor {
 }
 
 impl Cgpdm {
+    /// The joint lagged training input Z = [Z¹ | … | Z^M] (N_out × Σ_m p·q_m) at the current
+    /// latents: row i is the dynamics input of output frame i, and block m
+    /// ([`Cgpdm::input_block`]) holds [x^m_{t-1}, …, x^m_{t-p}] (each q_m wide).
+    pub fn lagged_inputs(&self) -> faer::MatRef<'_, f64> {
+        self.predictor.z.as_ref()
+    }
+
+    /// The columns of part m's block in [`Cgpdm::lagged_inputs`].
+    ///
+    /// # Errors
+    /// [`CgpdmError::PartIndex`] for m ≥ M.
+    pub fn input_block(&self, m: usize) -> Result<std::ops::Range<usize>, CgpdmError> {
+        self.part(m)?;
+        Ok(self.blocks[m].clone())
+    }
+
+    /// The Gram matrix K_r of part r's product-of-experts dynamics kernel on the training
+    /// inputs, with the couplings in use (eqn. 8):
+    /// K_r = σ_r² I + σ_r⁴ Σ_m K_{m,r}/σ⁴_{m,r}, (K_{m,r})_{ij} = k_{m,r}(z^m_i, z^m_j).
+    ///
+    /// # Errors
+    /// [`CgpdmError::PartIndex`] for r ≥ M, or a kernel failure.
+    pub fn dynamics_gram(&self, r: usize) -> Result<Mat<f64>, CgpdmError> {
+        self.part(r)?;
+        self.predictor.dynamics[r]
+            .poe
+            .full()
+            .gram(self.predictor.z.as_ref())
+            .map_err(|source| CgpdmError::Kernel {
+                place: format!("product-of-experts dynamics kernel of part {r}"),
+                source,
+            })
+    }
+
     /// The largest diagonal jitter that any factorisation of the model's predictor needed
     /// (0 when none; see the jitter schedule of [`gplvm::gaussian`]).
     pub fn predictor_jitter(&self) -> f64 {

@@ -120,6 +120,14 @@ pub struct ToyResult {
     pub rollout: Mat<f64>,
     /// RMSE of the roll-out's first 50 frames against the training data, per part.
     pub reproduction_rmse: [f64; 3],
+    /// RMSE of the roll-out's first 50 frames against the training data, all parts together.
+    pub reproduction_rmse_all: f64,
+    /// Per part, RMS of the continuation (frames 50-99) over RMS of the reproduction
+    /// (frames 0-49) of the roll-out: near 1 when the continuation neither decays nor diverges.
+    pub continuation_rms_ratio: [f64; 3],
+    /// RMSE of the continuation (frames 50-99) against the noise-free waves continued
+    /// ([`toy_clean`]), all parts together: small when the continuation also keeps the phase.
+    pub continuation_rmse_clean: f64,
 }
 
 impl ToyResult {
@@ -146,21 +154,35 @@ pub fn run_toy(
     let initial = vec![InitialState::training_start(0); 3];
     let out = model.rollout_mean(&initial, 2 * TOY_STEPS)?;
     let mut rollout = Mat::zeros(2 * TOY_STEPS, 9);
+    let clean = toy_clean(row, 2 * TOY_STEPS);
     let mut reproduction_rmse = [0.0; 3];
+    let mut continuation_rms_ratio = [0.0; 3];
+    let (mut ss_all, mut ss_cont) = (0.0, 0.0);
     for m in 0..3 {
         let y = &out.observations[m];
-        let mut ss = 0.0;
+        let (mut ss, mut first, mut second) = (0.0, 0.0, 0.0);
         for t in 0..2 * TOY_STEPS {
             for j in 0..3 {
-                rollout[(t, 3 * m + j)] = y[(t, j)];
+                let v = y[(t, j)];
+                rollout[(t, 3 * m + j)] = v;
+                let centred = v - model.parts[m].mean[j];
                 if t < TOY_STEPS {
-                    let d = y[(t, j)] - data[(t, 3 * m + j)];
+                    let d = v - data[(t, 3 * m + j)];
                     ss += d * d;
+                    first += centred * centred;
+                } else {
+                    let d = v - clean[(t, 3 * m + j)];
+                    ss_cont += d * d;
+                    second += centred * centred;
                 }
             }
         }
+        ss_all += ss;
         reproduction_rmse[m] = (ss / (3 * TOY_STEPS) as f64).sqrt();
+        continuation_rms_ratio[m] = (second / first).sqrt();
     }
+    let reproduction_rmse_all = (ss_all / (9 * TOY_STEPS) as f64).sqrt();
+    let continuation_rmse_clean = (ss_cont / (9 * TOY_STEPS) as f64).sqrt();
     Ok(ToyResult {
         row: *row,
         data,
@@ -168,5 +190,8 @@ pub fn run_toy(
         report,
         rollout,
         reproduction_rmse,
+        reproduction_rmse_all,
+        continuation_rms_ratio,
+        continuation_rmse_clean,
     })
 }

@@ -1,0 +1,87 @@
+//! The toy experiment of Fig. 3 (section 5 of the paper), rows (a) and (b), with the noise seed 1.
+//!
+//! Seed dependence: the fit is deterministic for a given noise seed. The qualitative results
+//! asserted here (all off-diagonal relative couplings far below 1 in row a; E -> F far above
+//! D -> F in row b; RMSEs) were also checked for noise seeds 1-5 with the example
+//! (`cargo run --release -p cgpdm --example toy -- SEED`); see the closing note in the
+//! repository for the figures.
+
+use cgpdm::toy::{TOY_ITERATIONS, ToyResult, ToyRow, run_toy};
+
+fn check_generation(res: &ToyResult) {
+    let name = res.row.name;
+    // (c) Reproduction of the 50 training frames by a mean roll-out from the training start.
+    assert!(
+        res.reproduction_rmse_all < 0.3,
+        "row {name}: reproduction RMSE {}",
+        res.reproduction_rmse_all
+    );
+    for m in 0..3 {
+        assert!(
+            res.reproduction_rmse[m] < 0.3,
+            "row {name}, part {m}: RMSE {}",
+            res.reproduction_rmse[m]
+        );
+        // 50 more frames neither decay nor diverge: the RMS of the continuation stays within
+        // 20 % of the RMS of the reproduced frames.
+        let ratio = res.continuation_rms_ratio[m];
+        assert!(
+            (0.8..1.2).contains(&ratio),
+            "row {name}, part {m}: continuation RMS ratio {ratio}"
+        );
+    }
+    // And it continues the waves themselves (phase kept), not just some oscillation.
+    assert!(
+        res.continuation_rmse_clean < 0.3,
+        "row {name}: continuation RMSE {}",
+        res.continuation_rmse_clean
+    );
+}
+
+#[test]
+fn fig3_rows_a_and_b() {
+    // (a) All parts of different frequencies: no part drives another.
+    let a = run_toy(&ToyRow::ALL_DIFFERENT, 1, TOY_ITERATIONS, &mut ()).unwrap();
+    let rel = a.relative_coupling();
+    let w = a.model.learned_couplings().weight_matrix();
+    for r in 0..3 {
+        assert!((rel[r][r] - 1.0).abs() < 1e-12);
+        for m in 0..3 {
+            if m != r {
+                // Every off-diagonal relative coupling is below every diagonal one (which are 1),
+                // by a wide margin; equivalently each part's own expert has the largest weight.
+                assert!(
+                    rel[m][r] < 0.1,
+                    "row a: relative coupling {m} -> {r} = {}",
+                    rel[m][r]
+                );
+                assert!(w[m][r] < w[r][r], "row a: weight {m} -> {r}");
+            }
+        }
+    }
+    check_generation(&a);
+
+    // (b) Parts E, F (1, 2) of the same frequency, D (0) different.
+    let b = run_toy(&ToyRow::TWO_SAME, 1, TOY_ITERATIONS, &mut ()).unwrap();
+    let rel = b.relative_coupling();
+    let (d, e, f) = (0, 1, 2);
+    assert!(
+        rel[e][f] > 10.0 * rel[d][f],
+        "row b: E->F {} vs D->F {}",
+        rel[e][f],
+        rel[d][f]
+    );
+    assert!(
+        rel[e][f] > 0.5,
+        "row b: E->F {} is not a strong coupling",
+        rel[e][f]
+    );
+    // And the same-frequency pair couples both ways more than D does.
+    assert!(
+        rel[f][e] > 10.0 * rel[d][e],
+        "row b: F->E {} vs D->E {}",
+        rel[f][e],
+        rel[d][e]
+    );
+    check_generation(&b);
+}

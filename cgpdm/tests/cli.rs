@@ -704,6 +704,90 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
     assert!(e.contains("a shift of at most 38 fits"), "{e}");
     let e = fails(&["generate", s(&model), "-o", s(&dir.join("x.bvh"))]);
     assert!(e.contains("no skeleton"), "{e}");
+    let e = fails(&[
+        "generate",
+        s(&model),
+        "--frames",
+        "1000000000000",
+        "-o",
+        &gen_out,
+    ]);
+    assert!(e.contains("at most 1000000 frames"), "{e}");
+    let e = fails(&["generate", s(&model), "--frames", "1", "-o", &gen_out]);
+    assert!(e.contains("at least the 2 initial frames"), "{e}");
+
+    // Malformed CSV recordings: each names what is wrong.
+    let parts = ["--part", "p=x", "--part", "q=y"];
+    for (text, expected) in [
+        ("", "no header row"),
+        ("x,y\n", "no data rows"),
+        ("x,x\n1,2\n", "names column `x` twice"),
+        ("x,,y\n1,2,3\n", "header column 2 has no name"),
+        ("x,y\n1,2\n3\n", "line 3: 1 fields, the header has 2"),
+        ("x,y\n1,NaN\n", "is not finite"),
+        ("x,y\n1,inf\n", "is not finite"),
+    ] {
+        let f = dir.join("malformed.csv");
+        std::fs::write(&f, text).unwrap();
+        let mut args = vec!["fit", s(&f)];
+        args.extend_from_slice(&parts);
+        args.extend_from_slice(&["-o", &out]);
+        let e = fails(&args);
+        assert!(e.contains(expected), "{text:?}: {e}");
+    }
+    let f = dir.join("seq.csv");
+    std::fs::write(
+        &f,
+        "s,x,y\na,1,2\na,2,3\na,3,1\nb,1,1\nb,2,2\nb,0,1\na,5,5\n",
+    )
+    .unwrap();
+    let e = fails(&[
+        "fit",
+        s(&f),
+        "--sequence-column",
+        "s",
+        "--part",
+        "p=x",
+        "--part",
+        "q=y",
+        "-o",
+        &out,
+    ]);
+    assert!(
+        e.contains("sequence `a` continues here") && e.contains("line 8"),
+        "{e}"
+    );
+    let e = fails(&[
+        "fit",
+        s(&f),
+        "--sequence-column",
+        "trial",
+        "--part",
+        "p=x",
+        "-o",
+        &out,
+    ]);
+    assert!(e.contains("no sequence column `trial`"), "{e}");
+    let good = dir.join("good.csv");
+    std::fs::write(&good, "s,x,y\na,1,2\na,2,3\na,3,1\nb,1,1\nb,2,2\nb,0,1\n").unwrap();
+    let e = fails(&["fit", s(&good), "--sequence-column", "s", "-o", &out]);
+    assert!(e.contains("needs its parts"), "{e}");
+    let e = fails(&["fit", s(&walk), "--sequence-column", "s", "-o", &out]);
+    assert!(e.contains("--sequence-column is for CSV"), "{e}");
+    let e = fails(&["fit", s(&walk), "--downsample", "200", "-o", &out]);
+    assert!(e.contains("has 2 frames after down-sampling by 200"), "{e}");
+    let e = fails(&[
+        "fit",
+        s(&walk),
+        "--order",
+        "3",
+        "--downsample",
+        "20",
+        "-o",
+        &out,
+    ]);
+    assert!(e.contains("order"), "{e}");
+
     // A model file written where no directory exists.
     let e = fails(&[
         "generate",

@@ -269,17 +269,6 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         frame_time: args.frame_time,
     };
     let rec = input::read_recordings(&args.recordings, &opts)?;
-    let (mut split, mut notes) = choose_parts(&rec, &args.parts)?;
-    drop_constant(&rec, &mut split, &mut notes, args.min_std)?;
-    let quiet = args.quiet;
-    let say = |s: &str| {
-        if !quiet {
-            eprintln!("cgpdm: {s}");
-        }
-    };
-    for n in rec.notes.iter().chain(&notes) {
-        say(n);
-    }
     for (s, (&len, name)) in rec
         .sequence_lengths
         .iter()
@@ -295,6 +284,20 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
             )));
         }
     }
+    if !(1..=2).contains(&args.order) {
+        return Err(CliError::new(format!(
+            "--order {}: the dynamics order must be 1 or 2",
+            args.order
+        )));
+    }
+    let (mut split, mut notes) = choose_parts(&rec, &args.parts)?;
+    drop_constant(&rec, &mut split, &mut notes, args.min_std)?;
+    let quiet = args.quiet;
+    let say = |s: &str| {
+        if !quiet {
+            eprintln!("cgpdm: {s}");
+        }
+    };
     let n = rec.frames();
     let c = rec.names.len();
     let y = Mat::from_fn(n, c, |i, j| rec.values[i * c + j]);
@@ -312,7 +315,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         .collect();
     for (spec, name) in specs.iter().zip(&split.names) {
         if spec.latent_dim < args.latent {
-            say(&format!(
+            notes.push(format!(
                 "part `{name}` has only {} columns: its latent dimension is {} instead of {}",
                 spec.columns.len(),
                 spec.latent_dim,
@@ -323,6 +326,10 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     let config = CgpdmConfig::new(specs).with_order(args.order);
     let mut model = Cgpdm::new(y.as_ref(), &rec.sequence_lengths, config)
         .map_err(|e| CliError::new(e.to_string()))?;
+    // Notes only once the input is known to be usable, so that an error stays alone on stderr.
+    for n in rec.notes.iter().chain(&notes) {
+        say(n);
+    }
     say(&format!(
         "fitting {} parts ({}) to {n} frames in {} sequence(s) of {} ({} columns), order {}, up to {} iterations",
         split.names.len(),

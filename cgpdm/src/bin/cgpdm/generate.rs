@@ -13,6 +13,10 @@ use crate::input::Kind;
 use crate::modelfile::{self, ModelFile};
 use crate::{CliError, GenerateArgs, part_index};
 
+/// The longest roll-out `generate` writes (about 2.8 hours at 100 fps; the output of a full-body
+/// BVH model is then ~1 GB).
+pub const MAX_FRAMES: usize = 1_000_000;
+
 /// One step of `--coupling`.
 #[derive(Debug, Clone, PartialEq)]
 pub enum CouplingStep {
@@ -195,6 +199,12 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         )));
     }
     let order = model.order();
+    if args.frames > MAX_FRAMES {
+        return Err(CliError::new(format!(
+            "--frames {}: at most {MAX_FRAMES} frames per run",
+            args.frames
+        )));
+    }
     if args.frames < order {
         return Err(CliError::new(format!(
             "--frames {}: at least the {order} initial frames are needed",

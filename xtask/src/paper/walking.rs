@@ -404,7 +404,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         "Model: 3-D latents per part (PCA initialisation), order 2, RBF + linear + white \
          dynamics kernel for each of the four pairs, RBF + bias + white observation kernels, \
          joint MAP fit of all latents, kernel parameters and coupling variances with SCG, \
-         {ITERATIONS} iterations: objective {:.1} → {:.1} ({} iterations, {:?}, {:.0} s).",
+         {ITERATIONS} iterations: objective {:.1} → {:.1} ({} iterations, {:?}, {:.0} s). The \
+         iteration count is a setting, not convergence: SCG is stopped early. Much longer fits \
+         (2000 iterations) gave a lower objective but mean roll-outs that stop walking after \
+         a few steps (the familiar GPDM over-fit of latents and dynamics noise).",
         learned.report.initial_value,
         learned.report.final_value,
         learned.report.optim.iterations,
@@ -763,7 +766,7 @@ pub fn page(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
             .motions
             .iter()
             .map(|g| StickMotion {
-                name: format!("{})", g.key),
+                name: g.key.to_string(),
                 title: g.title.clone(),
                 parents: parents.clone(),
                 part: part.clone(),
@@ -791,4 +794,85 @@ pub fn page(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         }
     ));
     Ok(rep)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_trials_load_without_their_rest_pose_and_split_into_two_parts() {
+        let (ds, skeleton, _) = load().unwrap();
+        // 359 and 407 frames at 120 fps, frame 0 dropped, every 4th kept.
+        assert_eq!(
+            ds.lengths,
+            vec![358_usize.div_ceil(4), 406_usize.div_ceil(4)]
+        );
+        assert_eq!(ds.y.nrows(), ds.lengths.iter().sum::<usize>());
+        assert_eq!(ds.part_names, vec!["upper", "lower"]);
+        assert!((ds.frame_time - 4.0 / 120.0).abs() < 1e-6);
+        let joint = |j: usize| joint_of_column(&ds.names[j]).to_string();
+        assert!(ds.part_columns[0].iter().all(|&j| joint(j) != "Hips"));
+        assert!(ds.part_columns[1].iter().any(|&j| joint(j) == "LeftUpLeg"));
+        assert!(ds.part_columns[0].iter().any(|&j| joint(j) == "LeftArm"));
+        // Nothing from the left-out joints is modelled, and no column is in both parts.
+        for cols in &ds.part_columns {
+            assert!(
+                cols.iter()
+                    .all(|&j| !LEFT_OUT_JOINTS.contains(&joint(j).as_str()))
+            );
+        }
+        assert!(
+            ds.part_columns[0]
+                .iter()
+                .all(|j| !ds.part_columns[1].contains(j))
+        );
+        // No two training frames are identical in either part (the rest pose was the only
+        // repeated frame, and a repeated frame makes the white-noise kernel singular).
+        for cols in &ds.part_columns {
+            for a in 0..ds.y.nrows() {
+                for b in a + 1..ds.y.nrows() {
+                    assert!(
+                        cols.iter().any(|&j| ds.y[(a, j)] != ds.y[(b, j)]),
+                        "frames {a} and {b}"
+                    );
+                }
+            }
+        }
+        assert_eq!(skeleton.joints[0].name, "Hips");
+    }
+
+    #[test]
+    fn a_roll_out_of_the_training_data_converts_back_to_the_recording() {
+        let (ds, skeleton, start) = load().unwrap();
+        let n = ds.lengths[0];
+        // A "roll-out" that is the first training sequence itself.
+        let rollout = Rollout {
+            latents: vec![Mat::zeros(n, 3), Mat::zeros(n, 3)],
+            observations: ds
+                .part_columns
+                .iter()
+                .map(|cols| Mat::from_fn(n, cols.len(), |t, k| ds.y[(t, cols[k])]))
+                .collect(),
+        };
+        let md = to_motion(&ds, &rollout, start).unwrap();
+        let means = ds.means();
+        let modelled: Vec<usize> = ds.part_columns.concat();
+        for t in 0..n {
+            for j in 0..ds.names.len() {
+                let want = if modelled.contains(&j) {
+                    ds.y[(t, j)]
+                } else {
+                    means[j]
+                };
+                assert_eq!(md.row(t)[j], want, "frame {t} column {}", ds.names[j]);
+            }
+        }
+        let bvh = md.to_bvh(&skeleton, &start).unwrap();
+        assert_eq!(bvh.frames(), n);
+        // The written text reads back to the same number of frames and channels.
+        let text = bvh.to_bvh_string(&WriteOptions { decimals: Some(4) });
+        let back = io_mocap::bvh::read_bvh(text.as_bytes()).unwrap();
+        assert_eq!((back.frames(), back.channels()), (n, bvh.channels()));
+    }
 }

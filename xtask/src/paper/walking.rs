@@ -859,13 +859,13 @@ mod tests {
         let means = ds.means();
         let modelled: Vec<usize> = ds.part_columns.concat();
         for t in 0..n {
-            for j in 0..ds.names.len() {
+            for (j, (name, mean)) in ds.names.iter().zip(&means).enumerate() {
                 let want = if modelled.contains(&j) {
                     ds.y[(t, j)]
                 } else {
-                    means[j]
+                    *mean
                 };
-                assert_eq!(md.row(t)[j], want, "frame {t} column {}", ds.names[j]);
+                assert_eq!(md.row(t)[j], want, "frame {t} column {name}");
             }
         }
         let bvh = md.to_bvh(&skeleton, &start).unwrap();

@@ -716,6 +716,26 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
     let e = fails(&["generate", s(&model), "--frames", "1", "-o", &gen_out]);
     assert!(e.contains("at least the 2 initial frames"), "{e}");
 
+    // Arguments that do not parse: one line too, exit status 2.
+    for args in [
+        &["fit", s(&walk)][..],
+        &["fit", s(&walk), "--latent", "two", "-o", &out],
+        &["generate", s(&model), "--frobnicate", "-o", &gen_out],
+        &["transmogrify"],
+    ] {
+        let o = run(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("cgpdm: error: "), "{err}");
+    }
+    // Help still works (and lists the subcommands).
+    let help = ok(&["--help"]);
+    assert!(
+        help.contains("fit") && help.contains("inspect") && help.contains("generate"),
+        "{help}"
+    );
+
     // Malformed CSV recordings: each names what is wrong.
     let parts = ["--part", "p=x", "--part", "q=y"];
     for (text, expected) in [

@@ -9,8 +9,8 @@
 //!     [--seed S] [--stochastic] -o out.bvh|out.csv
 //! ```
 //!
-//! Every error is one line on stderr and a non-zero exit status (1 for bad input, 2 for bad
-//! arguments).
+//! Every error is one line on stderr and a non-zero exit status (1 for bad input, 2 for
+//! arguments that do not parse).
 
 mod fit;
 mod generate;
@@ -176,7 +176,34 @@ fn main() -> ExitCode {
             msg.replace('\n', " ")
         );
     }));
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                e.exit();
+            }
+            // clap's message is several lines (usage, tips): keep its first line.
+            let text = e.render().to_string();
+            // The first paragraph (e.g. "the following required arguments were not provided:"
+            // and the indented names under it), joined into one line.
+            let first: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .skip_while(|l| l.is_empty())
+                .take_while(|l| !l.is_empty() && !l.starts_with("Usage:"))
+                .collect();
+            let first = first.join(" ");
+            let first = first.strip_prefix("error: ").unwrap_or(&first);
+            eprintln!("cgpdm: error: {first} (see `cgpdm --help`)");
+            return ExitCode::from(2);
+        }
+    };
     let result = std::panic::catch_unwind(|| match cli.command {
         Command::Fit(a) => fit::run(&a),
         Command::Inspect(a) => inspect::run(&a),

@@ -337,9 +337,9 @@ mod tests {
         for r in 0..3 {
             let f = |c: &Couplings| {
                 let mut v = a * c.ln_poe_variance(r);
-                for m in 0..3 {
+                for (m, bm) in b.iter().enumerate() {
                     if let Some(l) = c.ln_factor(m, r) {
-                        v += b[m] * l;
+                        v += bm * l;
                     }
                 }
                 v
@@ -347,7 +347,7 @@ mod tests {
             let mut g9 = [0.0; 9];
             c.backprop_column(r, a, &b, &mut g9);
             let g: Vec<f64> = (0..3).map(|k| g9[k * 3 + r]).collect();
-            for k in 0..3 {
+            for (k, &gk) in g.iter().enumerate() {
                 let Some(l0) = c.ln_variance(k, r) else {
                     continue;
                 };
@@ -358,7 +358,7 @@ mod tests {
                 let fm = f(&c);
                 c.set_ln_active(k, r, l0);
                 let fd = (fp - fm) / (2.0 * h);
-                assert!((fd - g[k]).abs() < 1e-8, "r={r} k={k}: fd {fd} vs {}", g[k]);
+                assert!((fd - gk).abs() < 1e-8, "r={r} k={k}: fd {fd} vs {gk}");
             }
         }
     }

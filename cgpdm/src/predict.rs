@@ -11,7 +11,7 @@
 //!
 //! Observation prediction for part m at latent x: mean k_Y(x, X^m) K_Y⁻¹ Y^m + ȳ^m (the scales
 //! W cancel in the mean). Changing the couplings of part r rebuilds only part r's dynamics
-//! entry ([`Predictor::rebuild_dynamics`]).
+//! entry (see [`crate::Cgpdm::set_coupling`]).
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};

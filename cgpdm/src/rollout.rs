@@ -144,6 +144,8 @@ impl Cgpdm {
         self.rollout(initial, n_frames, Mode::Sample(rng))
     }
 
+    // Part r indexes its dynamics cache, its latents and its error message together.
+    #[allow(clippy::needless_range_loop)]
     fn rollout<R: Rng + ?Sized>(
         &self,
         initial: &[InitialState],

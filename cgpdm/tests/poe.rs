@@ -45,11 +45,12 @@ fn eqn8(model: &Cgpdm, z: &Mat<f64>, r: usize) -> Mat<f64> {
     let n = z.nrows();
     let mut k = Mat::from_fn(n, n, |i, j| if i == j { sigma_r2 } else { 0.0 });
     let mut col = 0;
-    for m in 0..n_parts {
+    for (m, row) in var.iter().enumerate() {
         let w = model.order() * model.parts()[m].latent_dim();
         let zm = z.as_ref().subcols(col, w).to_owned();
         col += w;
-        if var[m][r].is_infinite() {
+        let v = row[r];
+        if v.is_infinite() {
             continue;
         }
         let km = model
@@ -57,7 +58,7 @@ fn eqn8(model: &Cgpdm, z: &Mat<f64>, r: usize) -> Mat<f64> {
             .unwrap()
             .gram(zm.as_ref())
             .unwrap();
-        let c = sigma_r2 * sigma_r2 / (var[m][r] * var[m][r]);
+        let c = sigma_r2 * sigma_r2 / (v * v);
         for j in 0..n {
             for i in 0..n {
                 k[(i, j)] += c * km[(i, j)];

@@ -237,19 +237,16 @@ fn settings(upper: usize, lower: usize) -> Vec<(&'static str, String, CouplingPr
     ]
 }
 
-fn slug(title: &str) -> String {
-    let s: String = title
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    let mut out = String::new();
-    for part in s.split('_').filter(|p| !p.is_empty()).take(4) {
-        if !out.is_empty() {
-            out.push('_');
-        }
-        out.push_str(part);
+/// The BVH file name of each motion after `walk_<key>_`.
+fn file_stem(key: &str) -> &'static str {
+    match key {
+        "a" => "learned",
+        "b" => "shift20_strong",
+        "c" => "shift20_weak",
+        "d" => "lower_drives_upper",
+        "e" => "upper_drives_lower",
+        _ => "shift20_decoupled",
     }
-    out
 }
 
 fn fmt_matrix(m: &[Vec<f64>], names: &[String]) -> Vec<Vec<String>> {
@@ -310,7 +307,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
             let bvh = md
                 .to_bvh(&skeleton, &start)
                 .map_err(|e| format!("motion {key}: {e}"))?;
-            let file = format!("walk_{key}_{}.bvh", slug(&title));
+            let file = format!("walk_{key}_{}.bvh", file_stem(key));
             let path = out.join(&file);
             bvh.write_file(&path, &WriteOptions { decimals: Some(4) })
                 .map_err(|e| format!("writing {}: {e}", path.display()))?;
@@ -689,8 +686,8 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
          centred window resolves the moment of synchronisation to about ±{} frames. e(0) is the \
          raw error of the first frame.",
         deg(rel_angle),
-        window / 2,
-        cycle * w.data.frame_time
+        cycle * w.data.frame_time,
+        window / 2
     ));
     rep.paragraph(&format!(
         "Secondary measure, from the **latent trajectories**: each part's phase plane is \

@@ -38,7 +38,7 @@ pub enum AnyKernel {
     Linear(Linear),
     /// Constant.
     Bias(Bias),
-    /// White noise (Kronecker delta on inputs).
+    /// White noise (σ² I on a Gram matrix, 0 on a cross matrix).
     White(White),
     /// Sum of kernels.
     Sum(Sum),
@@ -99,7 +99,8 @@ impl AnyKernel {
         Self::Bias(Bias::new(variance))
     }
 
-    /// White noise σ² δ(x, x') (δ = 1 for exactly equal rows).
+    /// White noise σ² δ_ij: σ² I on every Gram matrix (repeated rows included), 0 on a
+    /// cross matrix between two input sets.
     pub fn white(variance: f64) -> Self {
         Self::White(White::new(variance))
     }

@@ -1,8 +1,13 @@
-//! White noise: k(x, x') = σ² when the rows x and x' are exactly equal, else 0.
+//! White noise: σ² δ_ij on the index of the evaluation, not on the input values.
 //!
-//! A Kronecker delta on inputs: Gram = σ² I for distinct training inputs,
-//! cross(X, X) = Gram, and 0 between a training point and a new point. The
-//! kernel is piecewise constant in its inputs, so dL/dX = 0.
+//! The Gram matrix of any input set is σ² I, even where two rows of X are equal
+//! (a repeated frame in a recording is a second noisy observation, not the same
+//! random variable: a delta on input values would make such a Gram matrix
+//! singular). A cross matrix between two input sets is 0: the noise of one
+//! evaluation is independent of every other, so the δ term vanishes off the
+//! training set (DESIGN.md, prediction). The diagonal is σ². Consequently
+//! `gram(X) − cross(X, X)` is the white part σ² I, which the property tests check.
+//! The kernel does not depend on its inputs, so dL/dX = 0.
 
 use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
@@ -10,7 +15,8 @@ use serde::{Deserialize, Serialize};
 use crate::KernelError;
 use crate::eval::{Eval, check_fixed_len, same_width};
 
-/// White-noise kernel σ² δ(x, x'). Flat parameters: `[ln σ²]`.
+/// White-noise kernel σ² δ_ij (on the evaluation index): Gram σ² I, cross 0.
+/// Flat parameters: `[ln σ²]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct White {
     log_variance: f64,
@@ -18,12 +24,6 @@ pub struct White {
 }
 
 const NAME: &str = "white";
-
-/// Whether row `i` of `a` equals row `j` of `b` exactly.
-#[inline]
-fn rows_equal(a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> bool {
-    (0..a.ncols()).all(|c| a[(i, c)] == b[(j, c)])
-}
 
 impl White {
     /// White noise with variance σ² (natural units).
@@ -94,12 +94,6 @@ impl Eval for White {
         let v = alpha * self.variance();
         for j in 0..x.nrows() {
             out[(j, j)] += v;
-            for i in j + 1..x.nrows() {
-                if rows_equal(x, i, x, j) {
-                    out[(i, j)] += v;
-                    out[(j, i)] += v;
-                }
-            }
         }
         Ok(())
     }
@@ -108,19 +102,11 @@ impl Eval for White {
         &self,
         a: MatRef<'_, f64>,
         b: MatRef<'_, f64>,
-        alpha: f64,
-        mut out: MatMut<'_, f64>,
+        _alpha: f64,
+        _out: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        same_width(NAME, a, b)?;
-        let v = alpha * self.variance();
-        for j in 0..b.nrows() {
-            for i in 0..a.nrows() {
-                if rows_equal(a, i, b, j) {
-                    out[(i, j)] += v;
-                }
-            }
-        }
-        Ok(())
+        // Independent noise between distinct evaluations: nothing to add.
+        same_width(NAME, a, b)
     }
 
     fn add_diag(
@@ -143,15 +129,7 @@ impl Eval for White {
         _dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
         let v = alpha * self.variance();
-        let mut s = 0.0;
-        for j in 0..x.nrows() {
-            s += g[(j, j)];
-            for i in j + 1..x.nrows() {
-                if rows_equal(x, i, x, j) {
-                    s += g[(i, j)] + g[(j, i)];
-                }
-            }
-        }
+        let s: f64 = (0..x.nrows()).map(|j| g[(j, j)]).sum();
         dtheta[0] += v * s;
         Ok(v * s)
     }
@@ -160,22 +138,13 @@ impl Eval for White {
         &self,
         a: MatRef<'_, f64>,
         b: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
+        _g: MatRef<'_, f64>,
+        _alpha: f64,
+        _dtheta: &mut [f64],
         _da: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
+        // The cross matrix is 0 whatever σ² is: no gradient.
         same_width(NAME, a, b)?;
-        let v = alpha * self.variance();
-        let mut s = 0.0;
-        for j in 0..b.nrows() {
-            for i in 0..a.nrows() {
-                if rows_equal(a, i, b, j) {
-                    s += g[(i, j)];
-                }
-            }
-        }
-        dtheta[0] += v * s;
-        Ok(v * s)
+        Ok(0.0)
     }
 }

@@ -74,18 +74,25 @@ fn bias_and_white() {
     assert!((0..3).all(|i| (0..3).all(|j| close(b[(i, j)], 0.3))));
     let w = AnyKernel::white(0.2);
     let g = w.gram(x.as_ref()).unwrap();
-    // Rows 0 and 2 are equal: δ = 1 there too.
+    // σ² I even though rows 0 and 2 are equal: the noise is per evaluation.
     for i in 0..3 {
         for j in 0..3 {
-            let equal = i == j || (i + j == 2 && i != 1);
             assert!(
-                close(g[(i, j)], if equal { 0.2 } else { 0.0 }),
+                close(g[(i, j)], if i == j { 0.2 } else { 0.0 }),
                 "({i}, {j})"
             );
         }
     }
+    // Cross matrices carry no noise, not even between equal rows.
     assert_eq!(w.cross(x.as_ref(), new.as_ref()).unwrap()[(0, 0)], 0.0);
-    assert_eq!(w.cross(x.as_ref(), x.as_ref()).unwrap(), g);
+    let c = w.cross(x.as_ref(), x.as_ref()).unwrap();
+    assert!((0..3).all(|i| (0..3).all(|j| c[(i, j)] == 0.0)));
+    assert_eq!(w.diag(x.as_ref()).unwrap(), vec![0.2; 3]);
+    // With repeated rows, RBF + white stays positive definite (a delta on input
+    // values would make rows 0 and 2 of this Gram matrix identical).
+    let k = AnyKernel::rbf(1.0, 1.0) + AnyKernel::white(0.2);
+    let kk = k.gram(x.as_ref()).unwrap();
+    assert!(kk.llt(faer::Side::Lower).is_ok());
 }
 
 #[test]

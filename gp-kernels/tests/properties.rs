@@ -113,9 +113,23 @@ proptest! {
 
     #[test]
     fn gram_equals_cross_and_diag((k, x, _g) in case()) {
+        // The white kernel is noise per evaluation: it adds σ² I to a Gram matrix and
+        // nothing to a cross matrix. So Gram − cross(X, X) is diagonal for every kernel
+        // (the white part) and zero for a kernel with no white leaf.
         let kk = k.gram(x.as_ref()).unwrap();
         let kc = k.cross(x.as_ref(), x.as_ref()).unwrap();
-        assert_close(kk.as_ref(), kc.as_ref(), 1e-13)?;
+        let has_white = serde_json::to_string(&k).unwrap().contains("\"white\"");
+        for j in 0..kk.ncols() {
+            for i in 0..kk.nrows() {
+                let diff = kk[(i, j)] - kc[(i, j)];
+                let tol = 1e-13 * (1.0 + kk[(i, j)].abs());
+                if i != j || !has_white {
+                    prop_assert!(diff.abs() <= tol, "Gram − cross at ({i}, {j}) = {diff} for {k:?}");
+                } else {
+                    prop_assert!(diff >= -tol, "negative white part {diff} for {k:?}");
+                }
+            }
+        }
         let d = k.diag(x.as_ref()).unwrap();
         for (i, di) in d.iter().enumerate() {
             prop_assert!((di - kk[(i, i)]).abs() <= 1e-13 * (1.0 + di.abs()), "diag {i}: {di} vs {}", kk[(i, i)]);

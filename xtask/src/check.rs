@@ -1,9 +1,9 @@
-//! `cargo xtask check`: the CI's three commands, in order, stopping at the first failure.
+//! `cargo xtask check`: the CI's fmt, clippy and test commands, in order, stopping at the first failure.
 
 use std::process::Command;
 
 /// The commands `check` runs, in order (program, arguments).
-pub const STEPS: [(&str, &[&str]); 3] = [
+pub const STEPS: [(&str, &[&str]); 4] = [
     ("cargo", &["fmt", "--all", "--", "--check"]),
     (
         "cargo",
@@ -16,7 +16,19 @@ pub const STEPS: [(&str, &[&str]); 3] = [
             "warnings",
         ],
     ),
-    ("cargo", &["test", "--workspace"]),
+    (
+        "cargo",
+        &[
+            "clippy",
+            "--workspace",
+            "--all-targets",
+            "--all-features",
+            "--",
+            "-D",
+            "warnings",
+        ],
+    ),
+    ("cargo", &["test", "--workspace", "--all-features"]),
 ];
 
 /// Runs [`STEPS`] from the workspace root; returns the first failing step's description.

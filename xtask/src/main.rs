@@ -1,7 +1,8 @@
 //! `cargo xtask <command>`: project tasks.
 //!
 //! - `cargo xtask check`: `cargo fmt --all -- --check`, `cargo clippy --workspace --all-targets
-//!   -- -D warnings`, `cargo test --workspace`, stopping at the first failure.
+//!   -- -D warnings` (also with `--all-features`), `cargo test --workspace --all-features`,
+//!   stopping at the first failure.
 //! - `cargo xtask paper [toy|walking|treadmill|sync|page|all] [--out DIR]`: regenerates the
 //!   paper's figures and experiments (default folder `target/paper/`).
 

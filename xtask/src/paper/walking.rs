@@ -420,6 +420,28 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     rep.table(&header, &fmt_matrix(&relative, &ds.part_names));
     rep.paragraph("Coupling variances σ²_mr (`walking_coupling_variances.csv`):");
     rep.table(&header, &fmt_matrix(&variances, &ds.part_names));
+    rep.paragraph(
+        "Is the one-sided coupling an artefact? In eqn. 9 the factor σ_r⁴/σ⁴_mr multiplies \
+         k_mr, whose own amplitudes are learned too, so the likelihood alone cannot tell the \
+         expert weight from the amplitude (one flat direction per part r; only the hyperprior \
+         sees it). We refitted with settings changed one at a time (same data, 600 iterations \
+         unless stated; relative coupling upper→lower, lower→upper): RBF variance of every \
+         k_mr fixed at 1: 5.5e-5, 0.30 (at 400/800/1000 iterations 9.4e-5/3.3e-5/2.1e-5 and \
+         0.28/0.33/0.37); RBF and linear variances fixed: 5.7e-5, 0.18; all three amplitudes \
+         (RBF, linear, white 0.01) fixed: 4.8e-4, 0.71 (2000 iterations: 3.4e-4, 0.97); no \
+         hyperprior: 9.1e-5, 0.40; every part scaled to unit mean variance: 1.7e-5, 0.39; the \
+         setting used here at 400/800/1000 iterations: 1.2e-4/4.2e-5/3.1e-5 and \
+         0.39/0.32/0.31. The asymmetry is therefore a property of the data and likelihood, \
+         not of the parameterisation: the lower body (legs and root) predicts its own next \
+         state almost without noise (σ²_ll ≈ 1e-5), the upper body does not and borrows from \
+         the lower. None of the variants was adopted: with the RBF variance fixed the \
+         roll-outs stop moving at 800 and 1000 iterations (the setting used here still walks \
+         there), with the white variance fixed at 0.01 the roll-outs damp to a quarter to a \
+         third of the training amplitude, and with unit-variance parts they die out at once. \
+         The toy couplings (Fig. 3) move by at most a factor 3 under the same amplitude \
+         fixing or without the hyperprior (row a off-diagonal stays below 1.5e-4, row b keeps \
+         the strong E↔F pair, F→E 330-690, E→F 3.5-6.5).",
+    );
     rep.image("walking coupling", "walking_coupling.png");
     rep.image("walking latents", "walking_latents.png");
     rep.paragraph(&format!(
@@ -458,6 +480,16 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         skeleton,
         motions,
     })
+}
+
+/// Population standard deviation of `x` (0 for an empty slice).
+fn sd(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n).sqrt()
 }
 
 /// Phase planes of both parts and the learned phase relation Δ*.
@@ -525,7 +557,12 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         g: &'a Generated,
         angle: SyncResult,
         latent: SyncResult,
+        /// S.d. of the upper and lower joint angle over the last quarter of the roll-out over
+        /// their training s.d. (near 1: still walking; near 0: the motion has died out).
+        amplitude: [f64; 2],
     }
+    let sd_u = sd(&train(&col_u)?);
+    let sd_l = sd(&train(&col_l)?);
     let results: Vec<Row<'_>> = timer.step("phase analysis", || {
         w.motions
             .iter()
@@ -548,7 +585,16 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
                     rel,
                     window,
                 );
-                Row { g, angle, latent }
+                let last = |p: usize, k: usize| {
+                    let o = obs(p, k);
+                    sd(&o[3 * o.len() / 4..])
+                };
+                Row {
+                    g,
+                    angle,
+                    latent,
+                    amplitude: [last(w.upper, ku) / sd_u, last(w.lower, kl) / sd_l],
+                }
             })
             .collect()
     });
@@ -627,6 +673,8 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         "final_mean_abs_error_deg",
         "latent_frames_to_sync",
         "latent_final_mean_abs_error_deg",
+        "amplitude_upper",
+        "amplitude_lower",
     ]);
     let mut rows = Vec::new();
     let frames = |r: &SyncResult| {
@@ -653,6 +701,8 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
             format!("{:.2}", deg(r.angle.final_error)),
             frames(&r.latent),
             format!("{:.2}", deg(r.latent.final_error)),
+            format!("{:.3}", r.amplitude[0]),
+            format!("{:.3}", r.amplitude[1]),
         ]);
         rows.push(vec![
             format!("{})", r.g.key),
@@ -662,6 +712,7 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
             secs,
             format!("{:.1}°", deg(r.angle.final_error)),
             format!("{} ({:.0}°)", frames(&r.latent), deg(r.latent.final_error)),
+            format!("{:.2} / {:.2}", r.amplitude[0], r.amplitude[1]),
         ]);
     }
     t.write(&out.join("sync_frames.csv"))?;
@@ -684,7 +735,9 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
          ±{tol:.0}°) to the end of the {GENERATED_FRAMES}-frame roll-out; \"never\" if the \
          last frame is outside. Frame 0 is the first frame of the roll-out (30 fps); the \
          centred window resolves the moment of synchronisation to about ±{} frames. e(0) is the \
-         raw error of the first frame.",
+         raw error of the first frame. \"Amplitude\": s.d. of each angle over the last quarter \
+         of the roll-out divided by its training s.d. (near 1: still walking; near 0: the \
+         motion has died out, and its phase is then meaningless).",
         deg(rel_angle),
         cycle * w.data.frame_time,
         window / 2
@@ -708,6 +761,7 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
             "seconds",
             "mean |ē|, last quarter",
             "latents: frames (mean |ē|, last quarter)",
+            "amplitude upper / lower",
         ],
         &rows,
     );

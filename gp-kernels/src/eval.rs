@@ -111,33 +111,6 @@ pub(crate) fn exact_width(
     }
 }
 
-/// Copies the rows of `x` into a row-major buffer, column `d` multiplied by
-/// `scale[d]` (or `scale[0]` for every column when `scale` has length 1).
-///
-/// This is the one O(N·D) scratch a base kernel allocates per call; it makes
-/// the O(N²·D) pair loops read contiguous memory.
-pub(crate) fn scaled_rows(x: MatRef<'_, f64>, scale: &[f64]) -> Vec<f64> {
-    let (n, d) = (x.nrows(), x.ncols());
-    let mut z = vec![0.0; n * d];
-    for c in 0..d {
-        let s = if scale.len() == 1 { scale[0] } else { scale[c] };
-        for i in 0..n {
-            z[i * d + c] = x[(i, c)] * s;
-        }
-    }
-    z
-}
-
-/// Adds a row-major N×D buffer into `dx`.
-pub(crate) fn add_rows_into(rows: &[f64], mut dx: MatMut<'_, f64>) {
-    let (n, d) = (dx.nrows(), dx.ncols());
-    for c in 0..d {
-        for i in 0..n {
-            dx[(i, c)] += rows[i * d + c];
-        }
-    }
-}
-
 /// Checks a flat slice of values for the first non-finite entry.
 pub(crate) fn first_non_finite_in(values: &[f64]) -> Option<usize> {
     values.iter().position(|v| !v.is_finite())

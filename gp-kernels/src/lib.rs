@@ -51,6 +51,7 @@ mod eval;
 mod kernel;
 mod linear;
 mod on_columns;
+mod pairs;
 mod product;
 mod scale;
 mod simd;

@@ -19,8 +19,10 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{
-    Eval, add_rows_into, check_fixed_len, exact_width, first_non_finite_in, same_width, scaled_rows,
+use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::pairs::{
+    self, BLOCK, Cols, add_cols_into, add_into_col, point, scaled_cols, scatter_diffs,
+    scatter_diffs_sq, sq_dists,
 };
 
 /// The radial profile f(s²) of a stationary kernel.
@@ -148,12 +150,48 @@ impl<P: Profile> Stationary<P> {
     fn inv_lengthscales(&self) -> Vec<f64> {
         self.log_lengthscales.iter().map(|l| (-l).exp()).collect()
     }
+
+    /// Adds the length-scale gradients (∂L/∂ln ℓ_d = −2 Σ (dL/ds²) t_d², or −2 Σ (dL/ds²) s²
+    /// when isotropic) and dL/dX = 2 gz / ℓ.
+    fn finish_backprop(
+        &self,
+        inv: &[f64],
+        gz: &[f64],
+        dl: &[f64],
+        dl_iso: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) {
+        if self.ard {
+            for (t, l) in dtheta[1..].iter_mut().zip(dl) {
+                *t -= 2.0 * l;
+            }
+        } else {
+            dtheta[1] -= 2.0 * dl_iso;
+        }
+        let two_inv: Vec<f64> = inv.iter().map(|v| 2.0 * v).collect();
+        add_cols_into(gz, &two_inv, dx);
+    }
 }
 
-/// Squared distance of two rows of a row-major buffer.
-#[inline]
-fn sq_dist(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(p, q)| (p - q) * (p - q)).sum()
+/// Copies rows `j0..j1` of G (columns `j0..n`) into `rows` (row `j` at `(j − j0)·n`), through
+/// 8-column tiles so that both the reads (short column pieces) and the writes (short row
+/// pieces) are contiguous.
+fn transpose_rows(g: &Cols<'_>, j0: usize, j1: usize, n: usize, rows: &mut [f64]) {
+    const W: usize = 8;
+    let bw = j1 - j0;
+    let mut tile = [[0.0f64; W]; BLOCK];
+    for i0 in (j0..n).step_by(W) {
+        let wd = (n - i0).min(W);
+        for c in 0..wd {
+            for (t, &v) in tile.iter_mut().zip(&g.col(i0 + c)[j0..j1]) {
+                t[c] = v;
+            }
+        }
+        for (r, t) in rows.chunks_exact_mut(n).zip(&tile).take(bw) {
+            r[i0..i0 + wd].copy_from_slice(&t[..wd]);
+        }
+    }
 }
 
 impl<P: Profile> Eval for Stationary<P> {
@@ -232,15 +270,35 @@ impl<P: Profile> Eval for Stationary<P> {
     ) -> Result<(), KernelError> {
         self.check_input(x)?;
         let (n, d) = (x.nrows(), x.ncols());
-        let z = scaled_rows(x, &self.inv_lengthscales());
+        let z = scaled_cols(x, &self.inv_lengthscales());
         let s = alpha * self.variance();
-        for j in 0..n {
-            let zj = &z[j * d..(j + 1) * d];
-            out[(j, j)] += s;
-            for i in j + 1..n {
-                let k = s * P::eval(sq_dist(&z[i * d..(i + 1) * d], zj)).0;
-                out[(i, j)] += k;
-                out[(j, i)] += k;
+        let mut p = vec![0.0; d];
+        let mut kcol = vec![0.0; n];
+        // Rows j0..j1 of the upper triangle, filled column by column of the lower one.
+        let mut upper = vec![0.0; BLOCK * n];
+        let mut seg = [0.0; BLOCK];
+        for j0 in (0..n).step_by(BLOCK) {
+            let j1 = (j0 + BLOCK).min(n);
+            for j in j0..j1 {
+                let lo = j + 1;
+                let k = &mut kcol[..n - lo];
+                point(&z, n, j, &mut p);
+                sq_dists(&z, n, &p, lo, k);
+                for v in k.iter_mut() {
+                    *v = s * P::eval(*v).0;
+                }
+                out[(j, j)] += s;
+                add_into_col(out.as_mut().col_mut(j), lo, k);
+                upper[(j - j0) * n + lo..(j - j0 + 1) * n].copy_from_slice(k);
+            }
+            // out[(j, i)] += K_ij for j0 <= j < min(j1, i): one short contiguous piece of
+            // column i each.
+            for i in j0 + 1..n {
+                let bw = j1.min(i) - j0;
+                for (jj, v) in seg[..bw].iter_mut().enumerate() {
+                    *v = upper[jj * n + i];
+                }
+                add_into_col(out.as_mut().col_mut(i), j0, &seg[..bw]);
             }
         }
         Ok(())
@@ -255,15 +313,19 @@ impl<P: Profile> Eval for Stationary<P> {
     ) -> Result<(), KernelError> {
         self.check_input(a)?;
         same_width(P::NAME, a, b)?;
-        let d = a.ncols();
+        let (na, nb, d) = (a.nrows(), b.nrows(), a.ncols());
         let inv = self.inv_lengthscales();
-        let (za, zb) = (scaled_rows(a, &inv), scaled_rows(b, &inv));
+        let (za, zb) = (scaled_cols(a, &inv), scaled_cols(b, &inv));
         let s = alpha * self.variance();
-        for j in 0..b.nrows() {
-            let zj = &zb[j * d..(j + 1) * d];
-            for i in 0..a.nrows() {
-                out[(i, j)] += s * P::eval(sq_dist(&za[i * d..(i + 1) * d], zj)).0;
+        let mut p = vec![0.0; d];
+        let mut kcol = vec![0.0; na];
+        for j in 0..nb {
+            point(&zb, nb, j, &mut p);
+            sq_dists(&za, na, &p, 0, &mut kcol);
+            for v in kcol.iter_mut() {
+                *v = s * P::eval(*v).0;
             }
+            add_into_col(out.as_mut().col_mut(j), 0, &kcol);
         }
         Ok(())
     }
@@ -275,6 +337,9 @@ impl<P: Profile> Eval for Stationary<P> {
         Ok(())
     }
 
+    /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric), column
+    /// by column: s² for the whole column, then f and f' (one profile evaluation per pair),
+    /// then dL/dZ and the length-scale sums; all sums are kept in locals.
     fn backprop_gram(
         &self,
         x: MatRef<'_, f64>,
@@ -284,43 +349,58 @@ impl<P: Profile> Eval for Stationary<P> {
         dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
         self.check_input(x)?;
+        let g = Cols::new(g);
         let (n, d) = (x.nrows(), x.ncols());
         let inv = self.inv_lengthscales();
-        let z = scaled_rows(x, &inv);
-        let mut gz = vec![0.0; n * d];
+        let z = scaled_cols(x, &inv);
         let var = self.variance();
+        // gz = Σ_j (dL/ds²_ij)(z_i − z_j), column-major; dL/dX = 2 gz / ℓ.
+        let mut gz = vec![0.0; n * d];
+        let mut p = vec![0.0; d];
+        let mut s2 = vec![0.0; n];
+        let mut wcol = vec![0.0; n];
+        // Rows j0..j1 of G (the mirrored half), block-transposed.
+        let mut rows = vec![0.0; BLOCK * n];
+        let (mut sum_wt, mut sum_wtt, mut dl) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        let mut dl_iso = 0.0;
         let mut dot = 0.0;
-        for j in 0..n {
-            dot += alpha * g[(j, j)] * var;
-            let zj = &z[j * d..(j + 1) * d];
-            for i in j + 1..n {
-                let zi = &z[i * d..(i + 1) * d];
-                let s2 = sq_dist(zi, zj);
-                let (f, df) = P::eval(s2);
-                let w = alpha * (g[(i, j)] + g[(j, i)]);
-                dot += w * var * f;
-                // c = dL/ds² for this pair.
-                let c = w * var * df;
+        for j0 in (0..n).step_by(BLOCK) {
+            let j1 = (j0 + BLOCK).min(n);
+            transpose_rows(&g, j0, j1, n, &mut rows);
+            for j in j0..j1 {
+                let lo = j + 1;
+                let m = n - lo;
+                let gj = g.col(j);
+                dot += alpha * gj[j] * var;
+                point(&z, n, j, &mut p);
+                let s2 = &mut s2[..m];
+                sq_dists(&z, n, &p, lo, s2);
+                let row = &rows[(j - j0) * n + lo..(j - j0 + 1) * n];
+                let w = &mut wcol[..m];
+                for (((wk, &s2k), &ga), &gb) in w.iter_mut().zip(s2.iter()).zip(&gj[lo..]).zip(row)
+                {
+                    let (f, df) = P::eval(s2k);
+                    let wv = alpha * (ga + gb) * var;
+                    dot += wv * f;
+                    // dL/ds² for this pair.
+                    *wk = wv * df;
+                }
                 if self.ard {
-                    for c_ in 0..d {
-                        let t = zi[c_] - zj[c_];
-                        dtheta[1 + c_] -= 2.0 * c * t * t;
-                        let gx = 2.0 * c * t * inv[c_];
-                        gz[i * d + c_] += gx;
-                        gz[j * d + c_] -= gx;
+                    scatter_diffs_sq(&z, n, &p, lo, w, &mut gz, &mut sum_wt, &mut sum_wtt);
+                    for (l, t) in dl.iter_mut().zip(&sum_wtt) {
+                        *l += t;
                     }
                 } else {
-                    dtheta[1] -= 2.0 * c * s2;
-                    for c_ in 0..d {
-                        let gx = 2.0 * c * (zi[c_] - zj[c_]) * inv[0];
-                        gz[i * d + c_] += gx;
-                        gz[j * d + c_] -= gx;
-                    }
+                    dl_iso += pairs::dot(w, s2);
+                    scatter_diffs(&z, n, &p, lo, w, &mut gz, &mut sum_wt, &mut []);
+                }
+                for (c, st) in sum_wt.iter().enumerate() {
+                    gz[c * n + j] -= st;
                 }
             }
         }
         dtheta[0] += dot;
-        add_rows_into(&gz, dx);
+        self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, dx);
         Ok(dot)
     }
 
@@ -335,37 +415,39 @@ impl<P: Profile> Eval for Stationary<P> {
     ) -> Result<f64, KernelError> {
         self.check_input(a)?;
         same_width(P::NAME, a, b)?;
-        let d = a.ncols();
+        let g = Cols::new(g);
+        let (na, nb, d) = (a.nrows(), b.nrows(), a.ncols());
         let inv = self.inv_lengthscales();
-        let (za, zb) = (scaled_rows(a, &inv), scaled_rows(b, &inv));
-        let mut gz = vec![0.0; a.nrows() * d];
+        let (za, zb) = (scaled_cols(a, &inv), scaled_cols(b, &inv));
         let var = self.variance();
+        let mut gz = vec![0.0; na * d];
+        let mut p = vec![0.0; d];
+        let mut s2 = vec![0.0; na];
+        let mut w = vec![0.0; na];
+        let (mut sum_wt, mut sum_wtt, mut dl) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        let mut dl_iso = 0.0;
         let mut dot = 0.0;
-        for j in 0..b.nrows() {
-            let zj = &zb[j * d..(j + 1) * d];
-            for i in 0..a.nrows() {
-                let zi = &za[i * d..(i + 1) * d];
-                let s2 = sq_dist(zi, zj);
-                let (f, df) = P::eval(s2);
-                let w = alpha * g[(i, j)];
-                dot += w * var * f;
-                let c = w * var * df;
-                if self.ard {
-                    for c_ in 0..d {
-                        let t = zi[c_] - zj[c_];
-                        dtheta[1 + c_] -= 2.0 * c * t * t;
-                        gz[i * d + c_] += 2.0 * c * t * inv[c_];
-                    }
-                } else {
-                    dtheta[1] -= 2.0 * c * s2;
-                    for c_ in 0..d {
-                        gz[i * d + c_] += 2.0 * c * (zi[c_] - zj[c_]) * inv[0];
-                    }
+        for j in 0..nb {
+            point(&zb, nb, j, &mut p);
+            sq_dists(&za, na, &p, 0, &mut s2);
+            for ((wk, &s2k), &gk) in w.iter_mut().zip(&s2).zip(g.col(j)) {
+                let (f, df) = P::eval(s2k);
+                let wv = alpha * gk * var;
+                dot += wv * f;
+                *wk = wv * df;
+            }
+            if self.ard {
+                scatter_diffs_sq(&za, na, &p, 0, &w, &mut gz, &mut sum_wt, &mut sum_wtt);
+                for (l, t) in dl.iter_mut().zip(&sum_wtt) {
+                    *l += t;
                 }
+            } else {
+                dl_iso += pairs::dot(&w, &s2);
+                scatter_diffs(&za, na, &p, 0, &w, &mut gz, &mut sum_wt, &mut []);
             }
         }
         dtheta[0] += dot;
-        add_rows_into(&gz, da);
+        self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, da);
         Ok(dot)
     }
 }

@@ -430,14 +430,21 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
          0.28/0.33/0.37); RBF and linear variances fixed: 5.7e-5, 0.18; all three amplitudes \
          (RBF, linear, white 0.01) fixed: 4.8e-4, 0.71 (2000 iterations: 3.4e-4, 0.97); no \
          hyperprior: 9.1e-5, 0.40; every part scaled to unit mean variance: 1.7e-5, 0.39; the \
-         setting used here at 400/800/1000 iterations: 1.2e-4/4.2e-5/3.1e-5 and \
-         0.39/0.32/0.31. The asymmetry is therefore a property of the data and likelihood, \
+         setting used here at 400/800/1000/5000 iterations: 1.2e-4/4.2e-5/3.1e-5/2.9e-6 and \
+         0.39/0.32/0.31/0.22; initial coupling variances 0.1 or 10 instead of 1: 2.7e-4, 0.30 \
+         and 4.3e-5, 0.18; RBF + linear experts without their own white term (the toy's \
+         kernel; then σ_r² is the only dynamics noise): 1.4e-5, 0.24. The asymmetry is therefore a property of the data and likelihood, \
          not of the parameterisation: the lower body (legs and root) predicts its own next \
          state almost without noise (σ²_ll ≈ 1e-5), the upper body does not and borrows from \
          the lower. None of the variants was adopted: with the RBF variance fixed the \
          roll-outs stop moving at 800 and 1000 iterations (the setting used here still walks \
          there), with the white variance fixed at 0.01 the roll-outs damp to a quarter to a \
-         third of the training amplitude, and with unit-variance parts they die out at once. \
+         third of the training amplitude, with unit-variance parts they die out at once, and without the experts' white \
+         term they damp to about half (σ_r² then has to be both the noise level and, through \
+         eqn. 6, the expert weights). The fit does not converge in 600 iterations: the \
+         objective falls from -32811 (600) to -33341 (5000) while the lower body's dynamics \
+         noise σ²_ll falls from 7.6e-6 to 3.5e-7 and every roll-out stops moving (the GPDM \
+         over-fit; Wang et al.'s balanced GPDM is the usual remedy, not available in `cgpdm`). \
          The toy couplings (Fig. 3) move by at most a factor 3 under the same amplitude \
          fixing or without the hyperprior (row a off-diagonal stays below 1.5e-4, row b keeps \
          the strong E↔F pair, F→E 330-690, E→F 3.5-6.5).",
@@ -481,6 +488,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         motions,
     })
 }
+
+/// Amplitude (last-quarter s.d. over training s.d.) below which the sync report says a
+/// roll-out's part has died out.
+const FADED: f64 = 0.5;
 
 /// Population standard deviation of `x` (0 for an empty slice).
 fn sd(x: &[f64]) -> f64 {
@@ -765,6 +776,36 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         ],
         &rows,
     );
+    let faded: Vec<String> = results
+        .iter()
+        .filter_map(|r| {
+            let parts: Vec<&str> = [("upper", r.amplitude[0]), ("lower", r.amplitude[1])]
+                .iter()
+                .filter(|(_, a)| !(*a >= FADED))
+                .map(|(n, _)| *n)
+                .collect();
+            (!parts.is_empty()).then(|| {
+                format!(
+                    "{}) ({} body {})",
+                    r.g.key,
+                    parts.join(" and "),
+                    if parts.len() > 1 {
+                        "amplitudes"
+                    } else {
+                        "amplitude"
+                    }
+                )
+            })
+        })
+        .collect();
+    if !faded.is_empty() {
+        rep.paragraph(&format!(
+            "Roll-outs whose motion has largely died out by the last quarter (amplitude below \
+             {FADED}): {}. There a \"never\" means the part no longer walks, not that it walks \
+             out of phase.",
+            faded.join(", ")
+        ));
+    }
     rep.paragraph(
         "Paper: \"In panels b) & c), the upper and lower body were started with a phase-shift \
          of 20 frames, and coupled strongly (b) or weakly (c) … The difference in \

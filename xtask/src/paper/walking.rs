@@ -781,7 +781,7 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         .filter_map(|r| {
             let parts: Vec<&str> = [("upper", r.amplitude[0]), ("lower", r.amplitude[1])]
                 .iter()
-                .filter(|(_, a)| !(*a >= FADED))
+                .filter(|(_, a)| a.is_nan() || *a < FADED)
                 .map(|(n, _)| *n)
                 .collect();
             (!parts.is_empty()).then(|| {

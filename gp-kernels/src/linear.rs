@@ -1,7 +1,8 @@
 //! The linear kernel k(x, x') = Σ_d v_d x_d x'_d.
 //!
 //! Gram K = X V Xᵀ with V = diag(v), computed with faer's matmul. For dL/dK = G:
-//! ∂L/∂ln v_d = v_d x_dᵀ G x_d and ∂L/∂X = (G + Gᵀ) X V.
+//! ∂L/∂ln v_d = v_d x_dᵀ G x_d and ∂L/∂X = (G + Gᵀ) X V (one pass over the columns of G
+//! for the Gram matrix; a faer product for a cross matrix).
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
@@ -206,25 +207,27 @@ impl Eval for Linear {
     ) -> Result<f64, KernelError> {
         self.check_input(x)?;
         let xv = self.scaled(x);
-        // m = α (G + Gᵀ) X V = dL/dX.
-        let mut m = Mat::<f64>::zeros(x.nrows(), x.ncols());
-        matmul(m.as_mut(), Accum::Add, g, xv.as_ref(), alpha, Par::Seq);
+        // mᵀ = α (X V)ᵀ (G + Gᵀ), i.e. m = dL/dX; the small factor on the left keeps faer
+        // from packing the N×N matrix.
+        let mut mt = Mat::<f64>::zeros(x.ncols(), x.nrows());
+        matmul(mt.as_mut(), Accum::Add, xv.transpose(), g, alpha, Par::Seq);
         matmul(
-            m.as_mut(),
+            mt.as_mut(),
             Accum::Add,
+            xv.transpose(),
             g.transpose(),
-            xv.as_ref(),
             alpha,
             Par::Seq,
         );
         clear_upper_simd_state();
+        let m = mt.transpose();
         for c in 0..x.ncols() {
             for i in 0..x.nrows() {
                 dx[(i, c)] += m[(i, c)];
             }
         }
         // Σ_i x_ic m_ic = 2 α v_c x_cᵀ G x_c.
-        Ok(self.add_variance_grads(x, m.as_ref(), 0.5, dtheta))
+        Ok(self.add_variance_grads(x, m, 0.5, dtheta))
     }
 
     fn backprop_cross(

@@ -86,33 +86,42 @@ fn sq_dists_body(za: &[f64], n: usize, p: &[f64], lo: usize, s2: &mut [f64]) {
     }
 }
 
-with_avx2! {
-    /// For each input dimension c, with t_k = za_c[lo + k] − p[c] and weights `w` (dL/ds²):
-    /// adds `w_k t_k` into `gz_c[lo + k]` (`gz` column-major, `n` rows) and writes
-    /// Σ_k w_k t_k into `sum_wt[c]`.
-    fn scatter_diffs => scatter_body::<false> [scatter_diffs_avx2] (
-        za: &[f64], n: usize, p: &[f64], lo: usize, w: &[f64], gz: &mut [f64],
-        sum_wt: &mut [f64], sum_wtt: &mut [f64],
-    )
-}
-
-with_avx2! {
-    /// As [`scatter_diffs`], and also writes Σ_k w_k t_k² into `sum_wtt[c]` (ARD).
-    fn scatter_diffs_sq => scatter_body::<true> [scatter_diffs_sq_avx2] (
-        za: &[f64], n: usize, p: &[f64], lo: usize, w: &[f64], gz: &mut [f64],
-        sum_wt: &mut [f64], sum_wtt: &mut [f64],
-    )
-}
-
-with_avx2! {
-    /// Σ_k a_k b_k with four partial sums.
-    fn dot => dot_body [dot_avx2] (a: &[f64], b: &[f64]) -> f64
-}
-
-/// Body of [`scatter_diffs`] (and, when `SQUARES`, of [`scatter_diffs_sq`]).
-#[inline(always)]
+/// For each input dimension c, with t_k = za_c[lo + k] − p[c] and weights `w` (dL/ds²):
+/// adds `w_k t_k` into `gz_c[lo + k]` (`gz` column-major, `n` rows) and writes
+/// Σ_k w_k t_k into `sum_wt[c]`.
+#[inline]
 #[allow(clippy::too_many_arguments)]
-fn scatter_body<const SQUARES: bool>(
+pub(crate) fn scatter_diffs(
+    za: &[f64],
+    n: usize,
+    p: &[f64],
+    lo: usize,
+    w: &[f64],
+    gz: &mut [f64],
+    sum_wt: &mut [f64],
+) {
+    scatter::<false>(za, n, p, lo, w, gz, sum_wt, &mut []);
+}
+
+/// As [`scatter_diffs`], and also writes Σ_k w_k t_k² into `sum_wtt[c]` (ARD).
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn scatter_diffs_sq(
+    za: &[f64],
+    n: usize,
+    p: &[f64],
+    lo: usize,
+    w: &[f64],
+    gz: &mut [f64],
+    sum_wt: &mut [f64],
+    sum_wtt: &mut [f64],
+) {
+    scatter::<true>(za, n, p, lo, w, gz, sum_wt, sum_wtt);
+}
+
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn scatter<const SQUARES: bool>(
     za: &[f64],
     n: usize,
     p: &[f64],
@@ -126,44 +135,121 @@ fn scatter_body<const SQUARES: bool>(
     for (c, &pc) in p.iter().enumerate() {
         let zc = &col(za, n, c)[lo..lo + m];
         let gc = &mut gz[c * n + lo..c * n + lo + m];
-        // Four partial sums per reduction, one per lane of a 4-wide vector.
-        let mut acc = [0.0f64; 4];
-        let mut acc2 = [0.0f64; 4];
-        let mut zc4 = zc.chunks_exact(4);
-        let mut w4 = w.chunks_exact(4);
-        let mut g4 = gc.chunks_exact_mut(4);
-        for ((zs, ws), gs) in (&mut zc4).zip(&mut w4).zip(&mut g4) {
-            for l in 0..4 {
-                let t = zs[l] - pc;
-                let wt = ws[l] * t;
-                gs[l] += wt;
-                acc[l] += wt;
-                if SQUARES {
-                    acc2[l] += wt * t;
-                }
-            }
-        }
-        let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-        let mut s_2 = (acc2[0] + acc2[1]) + (acc2[2] + acc2[3]);
-        for ((&zv, &wv), gv) in zc4
-            .remainder()
-            .iter()
-            .zip(w4.remainder())
-            .zip(g4.into_remainder())
-        {
-            let t = zv - pc;
-            let wt = wv * t;
-            *gv += wt;
-            s += wt;
-            if SQUARES {
-                s_2 += wt * t;
-            }
-        }
+        #[cfg(target_arch = "x86_64")]
+        let (s, s_2) = if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { scatter_col_avx2::<SQUARES>(zc, pc, w, gc) }
+        } else {
+            scatter_col::<SQUARES>(zc, pc, w, gc)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (s, s_2) = scatter_col::<SQUARES>(zc, pc, w, gc);
         sum_wt[c] = s;
         if SQUARES {
             sum_wtt[c] = s_2;
         }
     }
+}
+
+/// One column of [`scatter_diffs`]: `g_k += w_k t_k` with t_k = z_k − pc; returns
+/// (Σ w_k t_k, Σ w_k t_k²), each with four partial sums (lane l takes k ≡ l mod 4).
+#[inline]
+fn scatter_col<const SQUARES: bool>(zc: &[f64], pc: f64, w: &[f64], gc: &mut [f64]) -> (f64, f64) {
+    let mut acc = [0.0f64; 4];
+    let mut acc2 = [0.0f64; 4];
+    let mut zc4 = zc.chunks_exact(4);
+    let mut w4 = w.chunks_exact(4);
+    let mut g4 = gc.chunks_exact_mut(4);
+    for ((zs, ws), gs) in (&mut zc4).zip(&mut w4).zip(&mut g4) {
+        for l in 0..4 {
+            let t = zs[l] - pc;
+            let wt = ws[l] * t;
+            gs[l] += wt;
+            acc[l] += wt;
+            if SQUARES {
+                acc2[l] += wt * t;
+            }
+        }
+    }
+    scatter_tail::<SQUARES>(
+        acc,
+        acc2,
+        zc4.remainder(),
+        pc,
+        w4.remainder(),
+        g4.into_remainder(),
+    )
+}
+
+/// Adds the partial sums and handles the last `len % 4` entries.
+#[inline(always)]
+fn scatter_tail<const SQUARES: bool>(
+    acc: [f64; 4],
+    acc2: [f64; 4],
+    zc: &[f64],
+    pc: f64,
+    w: &[f64],
+    gc: &mut [f64],
+) -> (f64, f64) {
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    let mut s_2 = (acc2[0] + acc2[1]) + (acc2[2] + acc2[3]);
+    for ((&zv, &wv), gv) in zc.iter().zip(w).zip(gc) {
+        let t = zv - pc;
+        let wt = wv * t;
+        *gv += wt;
+        s += wt;
+        if SQUARES {
+            s_2 += wt * t;
+        }
+    }
+    (s, s_2)
+}
+
+/// [`scatter_col`] with AVX2 intrinsics: the same operations lane by lane, so the same
+/// results.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn scatter_col_avx2<const SQUARES: bool>(
+    zc: &[f64],
+    pc: f64,
+    w: &[f64],
+    gc: &mut [f64],
+) -> (f64, f64) {
+    use std::arch::x86_64::{
+        _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_setzero_pd,
+        _mm256_storeu_pd, _mm256_sub_pd,
+    };
+    let m = zc.len().min(w.len()).min(gc.len());
+    let m4 = m - m % 4;
+    let (mut acc, mut acc2) = ([0.0f64; 4], [0.0f64; 4]);
+    // SAFETY: every access is at k..k + 4 with k + 4 <= m4 <= the length of each slice;
+    // unaligned loads and stores are used throughout.
+    #[allow(unused_unsafe)]
+    unsafe {
+        let pv = _mm256_set1_pd(pc);
+        let mut va = _mm256_setzero_pd();
+        let mut va2 = _mm256_setzero_pd();
+        let mut k = 0;
+        while k < m4 {
+            let t = _mm256_sub_pd(_mm256_loadu_pd(zc.as_ptr().add(k)), pv);
+            let wt = _mm256_mul_pd(_mm256_loadu_pd(w.as_ptr().add(k)), t);
+            let g = _mm256_add_pd(_mm256_loadu_pd(gc.as_ptr().add(k)), wt);
+            _mm256_storeu_pd(gc.as_mut_ptr().add(k), g);
+            va = _mm256_add_pd(va, wt);
+            if SQUARES {
+                va2 = _mm256_add_pd(va2, _mm256_mul_pd(wt, t));
+            }
+            k += 4;
+        }
+        _mm256_storeu_pd(acc.as_mut_ptr(), va);
+        _mm256_storeu_pd(acc2.as_mut_ptr(), va2);
+    }
+    scatter_tail::<SQUARES>(acc, acc2, &zc[m4..m], pc, &w[m4..m], &mut gc[m4..m])
+}
+
+with_avx2! {
+    /// Σ_k a_k b_k with four partial sums.
+    fn dot => dot_body [dot_avx2] (a: &[f64], b: &[f64]) -> f64
 }
 
 #[inline(always)]

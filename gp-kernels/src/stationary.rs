@@ -392,7 +392,7 @@ impl<P: Profile> Eval for Stationary<P> {
                     }
                 } else {
                     dl_iso += pairs::dot(w, s2);
-                    scatter_diffs(&z, n, &p, lo, w, &mut gz, &mut sum_wt, &mut []);
+                    scatter_diffs(&z, n, &p, lo, w, &mut gz, &mut sum_wt);
                 }
                 for (c, st) in sum_wt.iter().enumerate() {
                     gz[c * n + j] -= st;
@@ -443,7 +443,7 @@ impl<P: Profile> Eval for Stationary<P> {
                 }
             } else {
                 dl_iso += pairs::dot(&w, &s2);
-                scatter_diffs(&za, na, &p, 0, &w, &mut gz, &mut sum_wt, &mut []);
+                scatter_diffs(&za, na, &p, 0, &w, &mut gz, &mut sum_wt);
             }
         }
         dtheta[0] += dot;

@@ -445,7 +445,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
          objective falls from -32811 (600) to -33341 (5000) while the lower body's dynamics \
          noise σ²_ll falls from 7.6e-6 to 3.5e-7 and every roll-out stops moving (the GPDM \
          over-fit; Wang et al.'s balanced GPDM is the usual remedy, not available in `cgpdm`). \
-         The toy couplings (Fig. 3) move by at most a factor 3 under the same amplitude \
+         The treadmill couplings (next section) behave the same way: \
+         9.5e-6, 7.7 as used; 9.5e-6, 8.2 with the RBF variance fixed; 1.3e-5, 9.1 without \
+         the hyperprior. That the weight/amplitude direction is exactly flat in the likelihood \
+         is checked in `xtask/tests/coupling_identifiability.rs`. The toy couplings (Fig. 3) move by at most a factor 3 under the same amplitude \
          fixing or without the hyperprior (row a off-diagonal stays below 1.5e-4, row b keeps \
          the strong E↔F pair, F→E 330-690, E→F 3.5-6.5).",
     );

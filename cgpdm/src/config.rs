@@ -91,6 +91,41 @@ impl Default for Priors {
     }
 }
 
+/// Weight λ_r of part r's dynamics term in the negative log posterior.
+///
+/// ```text
+/// L = Σ_r L_Y^r + Σ_r λ_r L_X^r + priors,
+/// L_X^r = q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) + N_out q_r/2 ln 2π     (eqns. 8-9)
+/// ```
+///
+/// `Balanced` is Wang et al.'s *balanced GPDM* (Wang, Fleet & Hertzmann 2008, §4.1) applied per
+/// part: λ_r = D_r/q_r, with D_r the number of data columns of part r and q_r its latent
+/// dimension, so that the dynamics term of each part weighs as much as its observation term
+/// although it models q_r instead of D_r dimensions. This is exactly
+/// [`gpdm::DynamicsWeight`]'s definition (the weight multiplies the whole dynamics term,
+/// including its normalising constant, and hence its gradients with respect to the latents,
+/// the expert hyperparameters and the coupling variances); with one part a balanced CGPDM is a
+/// balanced GPDM. The initial-state prior and the hyperprior are not weighted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum DynamicsWeight {
+    /// λ_r = 1 for every part (the plain CGPDM of the paper).
+    #[default]
+    Unit,
+    /// λ_r = D_r/q_r (balanced, per part).
+    Balanced,
+}
+
+impl DynamicsWeight {
+    /// λ for a part with `data_dim` = D_r data columns and `latent_dim` = q_r latent dimensions
+    /// (q_r ≥ 1 in any valid model; 0 is read as 1).
+    pub fn value(&self, data_dim: usize, latent_dim: usize) -> f64 {
+        match self {
+            DynamicsWeight::Unit => 1.0,
+            DynamicsWeight::Balanced => data_dim as f64 / latent_dim.max(1) as f64,
+        }
+    }
+}
+
 /// All settings of a CGPDM.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CgpdmConfig {
@@ -104,6 +139,10 @@ pub struct CgpdmConfig {
     pub initial_coupling: f64,
     /// Priors.
     pub priors: Priors,
+    /// Weight of each part's dynamics term (default [`DynamicsWeight::Unit`]; a config
+    /// serialised without this field reads as `Unit`).
+    #[serde(default)]
+    pub dynamics_weight: DynamicsWeight,
 }
 
 impl CgpdmConfig {
@@ -115,6 +154,7 @@ impl CgpdmConfig {
             dynamics_kernels: DynamicsKernels::Default,
             initial_coupling: 1.0,
             priors: Priors::default(),
+            dynamics_weight: DynamicsWeight::Unit,
         }
     }
 
@@ -139,6 +179,13 @@ impl CgpdmConfig {
         self
     }
 
+    /// The same settings with dynamics weight `weight` (see [`DynamicsWeight`]).
+    #[must_use]
+    pub fn with_dynamics_weight(mut self, weight: DynamicsWeight) -> Self {
+        self.dynamics_weight = weight;
+        self
+    }
+
     /// The same settings with priors `priors`.
     #[must_use]
     pub fn with_priors(mut self, priors: Priors) -> Self {
@@ -148,8 +195,10 @@ impl CgpdmConfig {
 }
 
 /// The default observation kernel: RBF(variance 1, length-scale 1) + bias(0.1) + white(0.01),
-/// on latents initialised with unit variance (see [`crate::Cgpdm::new`]) and data that the
-/// model scales to unit mean variance per part.
+/// on latents initialised with unit variance (see [`crate::Cgpdm::new`]). The model only
+/// centres each part's data (subtracts the column means); it does not scale it, so the
+/// kernel's amplitudes are in the data's own units (scale the data beforehand, or learn the
+/// per-dimension scales W^m with [`PartSpec::with_scales`], if that matters).
 pub fn default_observation_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.01)
 }

@@ -59,7 +59,7 @@ pub mod save;
 pub mod toy;
 
 pub use config::{
-    CgpdmConfig, DynamicsKernels, PartSpec, Priors, default_dynamics_kernel,
+    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
     default_observation_kernel,
 };
 pub use coupling::Couplings;

@@ -11,7 +11,7 @@ use gpdm::lagged::LaggedIndex;
 use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
 use crate::layout::{Layout, Learn};
 use crate::predict::Predictor;
-use crate::{CgpdmConfig, CgpdmError, Couplings, Priors};
+use crate::{CgpdmConfig, CgpdmError, Couplings, DynamicsWeight, Priors};
 
 /// One part m of a CGPDM: its observations Y^m, latents X^m and observation kernel.
 #[derive(Debug, Clone, PartialEq)]
@@ -85,9 +85,12 @@ impl Part {
 /// posterior (see [`crate::CgpdmObjective`]) is
 ///
 /// ```text
-/// L = Σ_r L_Y^r + Σ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) ] + priors,
+/// L = Σ_r L_Y^r + Σ_r λ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) ] + priors,
 /// K_r = σ_r² I + σ_r⁴ Σ_m K_{m,r}/σ⁴_{m,r}                               (8)
 /// ```
+///
+/// with λ_r = 1 (the paper's model, the default) or λ_r = D_r/q_r (balanced, see
+/// [`crate::DynamicsWeight`]).
 ///
 /// After [`Cgpdm::fit`], the couplings can be changed without re-training
 /// ([`Cgpdm::set_coupling`], [`Cgpdm::apply_preset`]) and the model generates at once
@@ -105,6 +108,7 @@ pub struct Cgpdm {
     pub(crate) lagged: LaggedIndex,
     pub(crate) order: usize,
     pub(crate) priors: Priors,
+    pub(crate) dynamics_weight: DynamicsWeight,
     pub(crate) layout: Layout,
     /// Column blocks of the joint lagged input Z (part m: p·q_m columns).
     pub(crate) blocks: Vec<Range<usize>>,
@@ -255,6 +259,7 @@ impl Cgpdm {
             lagged,
             config.order,
             config.priors,
+            config.dynamics_weight,
         )
     }
 
@@ -269,6 +274,7 @@ impl Cgpdm {
         lagged: LaggedIndex,
         order: usize,
         priors: Priors,
+        dynamics_weight: DynamicsWeight,
     ) -> Result<Self, CgpdmError> {
         let n_parts = parts.len();
         let n = sequences.n_total();
@@ -323,6 +329,7 @@ impl Cgpdm {
             lagged,
             order,
             priors,
+            dynamics_weight,
             layout,
             blocks,
             predictor: Predictor::default(),
@@ -370,6 +377,19 @@ impl Cgpdm {
     /// The priors.
     pub fn priors(&self) -> &Priors {
         &self.priors
+    }
+
+    /// The dynamics weight setting.
+    pub fn dynamics_weight(&self) -> DynamicsWeight {
+        self.dynamics_weight
+    }
+
+    /// λ_r, the weight of part `r`'s dynamics term (1, or D_r/q_r when balanced); 1 for a part
+    /// index out of range.
+    pub fn dynamics_lambda(&self, r: usize) -> f64 {
+        self.parts.get(r).map_or(1.0, |p| {
+            self.dynamics_weight.value(p.data_dim(), p.latent_dim())
+        })
     }
 
     /// The dynamics kernel k_{m,r} (expert m's kernel for part r).

@@ -2,11 +2,16 @@
 //!
 //! ```text
 //! L = Σ_r [ D_r/2 ln|K_Y^r| + ½ tr(K_Y^r⁻¹ Y^r W_r² Y^rᵀ) − N Σ_d ln w^r_d ]          (eqns. 1-2)
-//!   + Σ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) ]                           (eqns. 8-9)
+//!   + Σ_r λ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) + N_out q_r/2 ln 2π ]   (eqns. 8-9)
 //!   + Σ_r Σ_{initial rows i} ( ½|x^r_i|²/ε² + q_r/2 ln 2πε² )                       (eqn. 5)
 //!   + Σ_i c_i θ_i                          (Wang's p(α) ∝ 1/α, optional; see [`crate::Priors`])
-//!   + constants (N D_r/2 ln 2π and N_out q_r/2 ln 2π)
+//!   + constants (N D_r/2 ln 2π)
 //! ```
+//!
+//! λ_r is the dynamics weight ([`crate::DynamicsWeight`]): 1 by default, D_r/q_r for the
+//! balanced model. It scales the whole dynamics term of part r, so dL/dK_r and
+//! dL/dX^r_out = λ_r K_r⁻¹ X^r_out are scaled by λ_r before they are back-propagated (into the
+//! latents of every part, the experts' hyperparameters and the coupling variances of column r).
 //!
 //! K_Y^r = k_Y^r(X^r, X^r) and K_r is the product-of-experts Gram of [`crate::poe`] on the joint
 //! lagged input Z = [Z¹ | … | Z^M]. Both kinds of term go through the shared
@@ -43,6 +48,10 @@ pub(crate) struct Evaluator {
     z: Mat<f64>,
     dz: Mat<f64>,
     x_out: Vec<Mat<f64>>,
+    /// λ_r K_r⁻¹ X^r_out of the current part (n_out × q_max).
+    d_out: Mat<f64>,
+    /// λ_r of every part.
+    lambda: Vec<f64>,
     w: Vec<Vec<f64>>,
     dl_dw: Vec<Vec<f64>>,
     d_poe: Vec<Vec<f64>>,
@@ -110,6 +119,16 @@ impl Evaluator {
                 .iter()
                 .map(|p| Mat::zeros(n_out, p.latent_dim()))
                 .collect(),
+            d_out: Mat::zeros(
+                n_out,
+                model
+                    .parts
+                    .iter()
+                    .map(|p| p.latent_dim())
+                    .max()
+                    .unwrap_or(0),
+            ),
+            lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
             w: model
                 .parts
                 .iter()
@@ -254,8 +273,17 @@ impl Evaluator {
                     place: format!("dynamics term of part {r}"),
                     source,
                 })?;
-            value += eval.value;
+            let lambda = self.lambda[r];
+            value += lambda * eval.value;
             self.jitter = self.jitter.max(eval.jitter);
+            if lambda != 1.0 {
+                let nk = self.dl_dk_dyn.nrows();
+                for j in 0..nk {
+                    for i in 0..nk {
+                        self.dl_dk_dyn[(i, j)] *= lambda;
+                    }
+                }
+            }
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
             poe.full()
@@ -277,10 +305,18 @@ impl Evaluator {
                 d_coupling,
                 &mut self.scratch,
             );
-            // ∂L/∂X_out = K_r⁻¹ X_out.
+            // ∂L/∂X_out = λ_r K_r⁻¹ X_out.
+            let alpha = self.dyn_terms[r].alpha();
+            let q = alpha.ncols();
+            let mut d_out = self.d_out.as_mut().subcols_mut(0, q);
+            for j in 0..q {
+                for i in 0..alpha.nrows() {
+                    d_out[(i, j)] = lambda * alpha[(i, j)];
+                }
+            }
             model
                 .lagged
-                .scatter_outputs_grad(self.dyn_terms[r].alpha(), self.dx[r].as_mut());
+                .scatter_outputs_grad(d_out.as_ref(), self.dx[r].as_mut());
         }
         for m in 0..n_parts {
             let b = &model.blocks[m];

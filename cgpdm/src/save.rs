@@ -23,7 +23,7 @@ use gpdm::lagged::LaggedIndex;
 use serde::{Deserialize, Serialize};
 
 use crate::model::{Part, check_priors};
-use crate::{Cgpdm, CgpdmError, Couplings, Priors};
+use crate::{Cgpdm, CgpdmError, Couplings, DynamicsWeight, Priors};
 
 /// Format tag of a saved CGPDM.
 pub const FORMAT: &str = "cgpdm";
@@ -66,6 +66,9 @@ pub struct SavedCgpdm {
     pub sequence_lengths: Vec<usize>,
     /// Priors.
     pub priors: Priors,
+    /// Weight of the dynamics terms (absent in files written before it existed: `Unit`).
+    #[serde(default)]
+    pub dynamics_weight: DynamicsWeight,
     /// The M parts.
     pub parts: Vec<SavedPart>,
     /// `dynamics_kernels[m][r]` = k_{m,r} (M×M).
@@ -139,6 +142,7 @@ impl Cgpdm {
             order: self.order,
             sequence_lengths: self.sequences.lengths().to_vec(),
             priors: self.priors,
+            dynamics_weight: self.dynamics_weight,
             parts: self
                 .parts
                 .iter()
@@ -267,7 +271,15 @@ impl Cgpdm {
         let learned = couplings_from("learned_couplings", s.learned_couplings, n_parts)?;
         let couplings = couplings_from("couplings", s.couplings, n_parts)?;
         Self::assemble(
-            parts, dynamics, couplings, learned, sequences, lagged, s.order, s.priors,
+            parts,
+            dynamics,
+            couplings,
+            learned,
+            sequences,
+            lagged,
+            s.order,
+            s.priors,
+            s.dynamics_weight,
         )
     }
 

@@ -1,6 +1,7 @@
 //! With one part, the CGPDM is a GPDM whose dynamics kernel has a white term σ² = σ²_{1,1}
 //! (eqns. 6-9 with M = 1: σ_1² = σ²_{1,1}, K_1 = σ² I + K_{1,1}). Objective and gradient must
-//! agree with the `gpdm` crate's, computed by independent code, to 1e-10.
+//! agree with the `gpdm` crate's, computed by independent code, to 1e-10 — also for the
+//! balanced models (CGPDM λ_1 = D_1/q_1, GPDM `DynamicsWeight::Balanced` λ = D/q).
 
 mod common;
 
@@ -17,6 +18,17 @@ fn close(a: f64, b: f64) -> bool {
 }
 
 fn check(order: usize, lengths: &[usize], learn_w: bool, hyperprior: bool, seed: u64) {
+    check_weighted(order, lengths, learn_w, hyperprior, seed, false);
+}
+
+fn check_weighted(
+    order: usize,
+    lengths: &[usize],
+    learn_w: bool,
+    hyperprior: bool,
+    seed: u64,
+    balanced: bool,
+) {
     let n: usize = lengths.iter().sum();
     let (d, q) = (4, 2);
     let y = common::random_data(n, &[d], seed);
@@ -31,6 +43,11 @@ fn check(order: usize, lengths: &[usize], learn_w: bool, hyperprior: bool, seed:
         .with_order(order)
         .with_dynamics_kernels(DynamicsKernels::Same(expert.clone()))
         .with_initial_coupling(sigma2)
+        .with_dynamics_weight(if balanced {
+            cgpdm::DynamicsWeight::Balanced
+        } else {
+            cgpdm::DynamicsWeight::Unit
+        })
         .with_priors(cgpdm::Priors {
             initial_variance: 0.8,
             hyperprior,
@@ -70,7 +87,11 @@ fn check(order: usize, lengths: &[usize], learn_w: bool, hyperprior: bool, seed:
         } else {
             Hyperprior::Flat
         },
-        dynamics_weight: DynamicsWeight::Unit,
+        dynamics_weight: if balanced {
+            DynamicsWeight::Balanced
+        } else {
+            DynamicsWeight::Unit
+        },
         initial_prior_variance: 0.8,
     })
     .unwrap();
@@ -152,4 +173,66 @@ fn one_part_equals_gpdm_order_one_two_sequences_with_scales() {
 #[test]
 fn one_part_equals_gpdm_order_two_two_sequences_flat_prior() {
     check(2, &[9, 6], true, false, 3);
+}
+
+#[test]
+fn balanced_one_part_equals_balanced_gpdm_order_two_with_hyperprior() {
+    check_weighted(2, &[12], false, true, 4, true);
+}
+
+#[test]
+fn balanced_one_part_equals_balanced_gpdm_order_one_two_sequences_with_scales() {
+    check_weighted(1, &[8, 7], true, true, 5, true);
+}
+
+/// Only the dynamics term is weighted, so the objective is affine in λ: with the balanced
+/// CGPDM L(2) (λ = D/q = 4/2), the plain CGPDM L(1) and the GPDM with a custom λ = 1.5 at the
+/// same parameters, L(1.5) − L(1) = ½ [L(2) − L(1)], and L(2) ≠ L(1).
+#[test]
+fn balanced_objective_is_linear_in_the_weight() {
+    let (d, q, n) = (4, 2, 12);
+    let y = common::random_data(n, &[d], 6);
+    let build = |balanced: bool| {
+        let config = CgpdmConfig::new(vec![PartSpec::new("only", (0..d).collect(), q)])
+            .with_order(2)
+            .with_dynamics_weight(if balanced {
+                cgpdm::DynamicsWeight::Balanced
+            } else {
+                cgpdm::DynamicsWeight::Unit
+            });
+        Cgpdm::new(y.as_ref(), &[n], config).unwrap()
+    };
+    let (cb, cu) = (build(true), build(false));
+    let (vb, vu) = (cb.objective_value().unwrap(), cu.objective_value().unwrap());
+    assert!(
+        (vb - vu).abs() > 1e-3,
+        "balancing changed nothing: {vb} vs {vu}"
+    );
+    // The same model as a GPDM with λ = 1.5: L(1.5) − L(1) = ½ [L(2) − L(1)].
+    let part = &cu.parts()[0];
+    let g = Gpdm::from_parts(GpdmParts {
+        y_centered: part.data().to_owned(),
+        mean: part.mean().to_vec(),
+        x: part.latents().to_owned(),
+        observation_kernel: part.observation_kernel().clone(),
+        dynamics_kernel: cu.dynamics_kernel(0, 0).unwrap().clone()
+            + AnyKernel::white(cu.couplings().variance(0, 0).unwrap()),
+        w: None,
+        sequences: Sequences::new(vec![n], n, 2).unwrap(),
+        order: 2,
+        hyperprior: Hyperprior::Wang,
+        dynamics_weight: DynamicsWeight::Custom(1.5),
+        initial_prior_variance: 1.0,
+    })
+    .unwrap();
+    let mut fg = g.objective_fn().unwrap();
+    let tg = g.params();
+    let mut gg = vec![0.0; tg.len()];
+    let v15 = fg.evaluate(&tg, &mut gg).unwrap();
+    assert!(
+        close(v15 - vu, 0.5 * (vb - vu)),
+        "L(1.5) - L(1) = {} vs (L(2) - L(1))/2 = {}",
+        v15 - vu,
+        0.5 * (vb - vu)
+    );
 }

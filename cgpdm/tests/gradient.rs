@@ -2,7 +2,7 @@
 
 mod common;
 
-use cgpdm::{Cgpdm, Learn};
+use cgpdm::{Cgpdm, DynamicsWeight, Learn};
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
@@ -37,6 +37,25 @@ fn gradient_two_parts_order_two_two_sequences() {
     let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 11);
     let worst = check_gradient(&model, Learn::All);
     assert!(worst < 1e-5);
+}
+
+#[test]
+fn gradient_balanced_two_parts_order_two() {
+    // λ_1 = 4/2 = 2, λ_2 = 3/2: different weights per part, neither 1.
+    let dims = [4, 3];
+    let model = common::random_model_weighted(&dims, 2, &[8, 7], 2, 13, DynamicsWeight::Balanced);
+    assert_eq!(model.dynamics_lambda(0), 2.0);
+    assert_eq!(model.dynamics_lambda(1), 1.5);
+    let worst = check_gradient(&model, Learn::All);
+    assert!(worst < 1e-5);
+    // The weight really changes the objective: the same parameters, unweighted, differ.
+    let unit = common::random_model(&dims, 2, &[8, 7], 2, 13);
+    assert_eq!(unit.params(), model.params());
+    let (vb, vu) = (
+        model.objective_value().unwrap(),
+        unit.objective_value().unwrap(),
+    );
+    assert!((vb - vu).abs() > 1e-3 * (1.0 + vu.abs()), "{vb} vs {vu}");
 }
 
 #[test]

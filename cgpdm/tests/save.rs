@@ -2,7 +2,7 @@
 
 mod common;
 
-use cgpdm::{Cgpdm, CgpdmError, InitialState};
+use cgpdm::{Cgpdm, CgpdmError, DynamicsWeight, InitialState};
 
 fn sample_model() -> Cgpdm {
     let mut model = common::random_model(&[3, 2], 2, &[7, 6], 2, 21);
@@ -122,4 +122,35 @@ fn bad_files_give_typed_errors() {
         Cgpdm::from_json("{ not json"),
         Err(CgpdmError::Json(_))
     ));
+}
+
+#[test]
+fn dynamics_weight_is_saved_and_old_files_read_as_unit() {
+    let model = common::random_model_weighted(&[3, 2], 2, &[7, 6], 2, 22, DynamicsWeight::Balanced);
+    let json = model.to_json().unwrap();
+    let back = Cgpdm::from_json(&json).unwrap();
+    assert_eq!(back.dynamics_weight(), DynamicsWeight::Balanced);
+    assert_eq!(
+        model.objective_value().unwrap().to_bits(),
+        back.objective_value().unwrap().to_bits()
+    );
+    // A file written before the field existed: no "dynamics_weight" key.
+    let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(
+        v.as_object_mut()
+            .unwrap()
+            .remove("dynamics_weight")
+            .is_some()
+    );
+    let old = Cgpdm::from_json(&v.to_string()).unwrap();
+    assert_eq!(old.dynamics_weight(), DynamicsWeight::Unit);
+    let unit = common::random_model(&[3, 2], 2, &[7, 6], 2, 22);
+    assert_eq!(
+        old.objective_value().unwrap().to_bits(),
+        unit.objective_value().unwrap().to_bits()
+    );
+    assert_ne!(
+        old.objective_value().unwrap().to_bits(),
+        back.objective_value().unwrap().to_bits()
+    );
 }

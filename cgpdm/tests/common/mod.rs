@@ -1,7 +1,7 @@
 //! Small random models shared by the integration tests.
 #![allow(dead_code)]
 
-use cgpdm::{Cgpdm, CgpdmConfig, Couplings, PartSpec};
+use cgpdm::{Cgpdm, CgpdmConfig, Couplings, DynamicsWeight, PartSpec};
 use faer::Mat;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -24,6 +24,18 @@ pub fn random_data(n: usize, dims: &[usize], seed: u64) -> Mat<f64> {
 /// data, then latents perturbed and couplings set to distinct values so no symmetry hides a
 /// wrong gradient.
 pub fn random_model(dims: &[usize], q: usize, lengths: &[usize], order: usize, seed: u64) -> Cgpdm {
+    random_model_weighted(dims, q, lengths, order, seed, DynamicsWeight::Unit)
+}
+
+/// [`random_model`] with dynamics weight `weight`.
+pub fn random_model_weighted(
+    dims: &[usize],
+    q: usize,
+    lengths: &[usize],
+    order: usize,
+    seed: u64,
+    weight: DynamicsWeight,
+) -> Cgpdm {
     let n: usize = lengths.iter().sum();
     let y = random_data(n, dims, seed);
     let mut at = 0;
@@ -37,7 +49,9 @@ pub fn random_model(dims: &[usize], q: usize, lengths: &[usize], order: usize, s
             if m == 0 { spec.with_scales() } else { spec }
         })
         .collect();
-    let config = CgpdmConfig::new(parts).with_order(order);
+    let config = CgpdmConfig::new(parts)
+        .with_order(order)
+        .with_dynamics_weight(weight);
     let mut model = Cgpdm::new(y.as_ref(), lengths, config).expect("model");
     let mut rng = StdRng::seed_from_u64(seed + 1);
     let mut theta = model.params();

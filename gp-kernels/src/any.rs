@@ -230,6 +230,14 @@ impl Eval for AnyKernel {
     ) -> Result<(), KernelError> {
         dispatch!(self, k => k.add_gram(x, alpha, out))
     }
+    fn set_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        dispatch!(self, k => k.set_gram(x, alpha, out))
+    }
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -391,7 +399,7 @@ impl Kernel for AnyKernel {
         Eval::fixed_mask_into(self, out)
     }
 
-    fn gram_into(&self, x: MatRef<'_, f64>, mut out: MatMut<'_, f64>) -> Result<(), KernelError> {
+    fn gram_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
         crate::clear_upper_simd_state();
         self.check_inputs(x, None)?;
         let n = x.nrows();
@@ -401,8 +409,7 @@ impl Kernel for AnyKernel {
             (out.nrows(), out.ncols()),
             (n, n),
         )?;
-        out.fill(0.0);
-        self.add_gram(x, 1.0, out)
+        self.set_gram(x, 1.0, out)
     }
 
     fn cross_into(

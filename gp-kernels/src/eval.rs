@@ -45,6 +45,17 @@ pub(crate) trait Eval {
         alpha: f64,
         out: MatMut<'_, f64>,
     ) -> Result<(), KernelError>;
+    /// `out = alpha * k(x, x)` (N×N), overwriting `out`: kernels that write every entry
+    /// override it to save the zeroing pass; the default zeroes and adds.
+    fn set_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        out.fill(0.0);
+        self.add_gram(x, alpha, out)
+    }
     /// `out += alpha * k(a, b)` (Na×Nb).
     fn add_cross(
         &self,

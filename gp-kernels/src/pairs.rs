@@ -296,18 +296,28 @@ impl<'a> Cols<'a> {
     }
 }
 
-/// Adds `vals` into rows `lo..lo + vals.len()` of an output column (any stride).
+/// Adds (`ADD`) or writes `vals` into rows `lo..lo + vals.len()` of an output column (any
+/// stride).
 #[inline]
-pub(crate) fn add_into_col(out: ColMut<'_, f64>, lo: usize, vals: &[f64]) {
+pub(crate) fn put_col<const ADD: bool>(out: ColMut<'_, f64>, lo: usize, vals: &[f64]) {
     let mut seg = out.subrows_mut(lo, vals.len());
     if let Some(s) = seg.as_mut().try_as_col_major_mut() {
-        for (o, &v) in s.as_slice_mut().iter_mut().zip(vals) {
-            *o += v;
+        let s = s.as_slice_mut();
+        if ADD {
+            for (o, &v) in s.iter_mut().zip(vals) {
+                *o += v;
+            }
+        } else {
+            s.copy_from_slice(vals);
         }
         return;
     }
     for (k, &v) in vals.iter().enumerate() {
-        seg[k] += v;
+        if ADD {
+            seg[k] += v;
+        } else {
+            seg[k] = v;
+        }
     }
 }
 

@@ -108,6 +108,15 @@ impl Eval for Scale {
         self.inner.add_gram(x, alpha * self.factor(), out)
     }
 
+    fn set_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.inner.set_gram(x, alpha * self.factor(), out)
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,

@@ -21,8 +21,8 @@ use serde::{Deserialize, Serialize};
 use crate::KernelError;
 use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
 use crate::pairs::{
-    self, BLOCK, Cols, add_cols_into, add_into_col, point, scaled_cols, scatter_diffs,
-    scatter_diffs_sq, sq_dists,
+    self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
+    sq_dists,
 };
 
 /// The radial profile f(s²) of a stationary kernel.
@@ -172,6 +172,54 @@ impl<P: Profile> Stationary<P> {
         let two_inv: Vec<f64> = inv.iter().map(|v| 2.0 * v).collect();
         add_cols_into(gz, &two_inv, dx);
     }
+
+    /// `out += alpha K` (`ADD`) or `out = alpha K`: column by column of the lower triangle
+    /// (one profile evaluation per pair i > j), the upper triangle through a block buffer.
+    fn gram_impl<const ADD: bool>(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.check_input(x)?;
+        let (n, d) = (x.nrows(), x.ncols());
+        let z = scaled_cols(x, &self.inv_lengthscales());
+        let s = alpha * self.variance();
+        let mut p = vec![0.0; d];
+        let mut kcol = vec![0.0; n];
+        // Rows j0..j1 of the upper triangle, filled column by column of the lower one.
+        let mut upper = vec![0.0; BLOCK * n];
+        let mut seg = [0.0; BLOCK];
+        for j0 in (0..n).step_by(BLOCK) {
+            let j1 = (j0 + BLOCK).min(n);
+            for j in j0..j1 {
+                let lo = j + 1;
+                let k = &mut kcol[..n - lo];
+                point(&z, n, j, &mut p);
+                sq_dists(&z, n, &p, lo, k);
+                for v in k.iter_mut() {
+                    *v = s * P::eval(*v).0;
+                }
+                if ADD {
+                    out[(j, j)] += s;
+                } else {
+                    out[(j, j)] = s;
+                }
+                put_col::<ADD>(out.as_mut().col_mut(j), lo, k);
+                upper[(j - j0) * n + lo..(j - j0 + 1) * n].copy_from_slice(k);
+            }
+            // out[(j, i)] += K_ij for j0 <= j < min(j1, i): one short contiguous piece of
+            // column i each.
+            for i in j0 + 1..n {
+                let bw = j1.min(i) - j0;
+                for (jj, v) in seg[..bw].iter_mut().enumerate() {
+                    *v = upper[jj * n + i];
+                }
+                put_col::<ADD>(out.as_mut().col_mut(i), j0, &seg[..bw]);
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Copies rows `j0..j1` of G (columns `j0..n`) into `rows` (row `j` at `(j − j0)·n`), through
@@ -266,42 +314,18 @@ impl<P: Profile> Eval for Stationary<P> {
         &self,
         x: MatRef<'_, f64>,
         alpha: f64,
-        mut out: MatMut<'_, f64>,
+        out: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        self.check_input(x)?;
-        let (n, d) = (x.nrows(), x.ncols());
-        let z = scaled_cols(x, &self.inv_lengthscales());
-        let s = alpha * self.variance();
-        let mut p = vec![0.0; d];
-        let mut kcol = vec![0.0; n];
-        // Rows j0..j1 of the upper triangle, filled column by column of the lower one.
-        let mut upper = vec![0.0; BLOCK * n];
-        let mut seg = [0.0; BLOCK];
-        for j0 in (0..n).step_by(BLOCK) {
-            let j1 = (j0 + BLOCK).min(n);
-            for j in j0..j1 {
-                let lo = j + 1;
-                let k = &mut kcol[..n - lo];
-                point(&z, n, j, &mut p);
-                sq_dists(&z, n, &p, lo, k);
-                for v in k.iter_mut() {
-                    *v = s * P::eval(*v).0;
-                }
-                out[(j, j)] += s;
-                add_into_col(out.as_mut().col_mut(j), lo, k);
-                upper[(j - j0) * n + lo..(j - j0 + 1) * n].copy_from_slice(k);
-            }
-            // out[(j, i)] += K_ij for j0 <= j < min(j1, i): one short contiguous piece of
-            // column i each.
-            for i in j0 + 1..n {
-                let bw = j1.min(i) - j0;
-                for (jj, v) in seg[..bw].iter_mut().enumerate() {
-                    *v = upper[jj * n + i];
-                }
-                add_into_col(out.as_mut().col_mut(i), j0, &seg[..bw]);
-            }
-        }
-        Ok(())
+        self.gram_impl::<true>(x, alpha, out)
+    }
+
+    fn set_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.gram_impl::<false>(x, alpha, out)
     }
 
     fn add_cross(
@@ -325,7 +349,7 @@ impl<P: Profile> Eval for Stationary<P> {
             for v in kcol.iter_mut() {
                 *v = s * P::eval(*v).0;
             }
-            add_into_col(out.as_mut().col_mut(j), 0, &kcol);
+            put_col::<true>(out.as_mut().col_mut(j), 0, &kcol);
         }
         Ok(())
     }

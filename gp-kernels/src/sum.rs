@@ -132,6 +132,25 @@ impl Eval for Sum {
             .try_for_each(|t| t.add_gram(x, alpha, out.as_mut()))
     }
 
+    fn set_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        match self.terms.split_first() {
+            None => {
+                out.fill(0.0);
+                Ok(())
+            }
+            Some((first, rest)) => {
+                first.set_gram(x, alpha, out.as_mut())?;
+                rest.iter()
+                    .try_for_each(|t| t.add_gram(x, alpha, out.as_mut()))
+            }
+        }
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,

@@ -208,3 +208,43 @@ fn stationary_gradients_match_central_differences_across_blocks() {
             .unwrap_or_else(|e| panic!("{k:?}: {e}"));
     }
 }
+
+#[test]
+fn gram_into_overwrites_whatever_the_output_held() {
+    let x = inputs(N, 0.9);
+    // (kernel, white-noise variance: in the Gram matrix, not in a cross matrix)
+    let kernels = [
+        (AnyKernel::rbf(1.2, 0.9), 0.0),
+        (AnyKernel::matern32(1.1, 0.8), 0.0),
+        (
+            AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(0.3) + AnyKernel::white(0.05),
+            0.05,
+        ),
+        (
+            AnyKernel::scale(2.0, AnyKernel::rbf(1.0, 0.7) + AnyKernel::bias(0.5)),
+            0.0,
+        ),
+        (AnyKernel::linear(0.4) + AnyKernel::matern52(1.0, 1.3), 0.0),
+        (AnyKernel::rbf(1.0, 1.1) * AnyKernel::linear(0.5), 0.0),
+    ];
+    for (k, white) in &kernels {
+        // The reference: every entry from the cross matrix k(X, X) (plus the white noise).
+        let mut want = k.cross(x.as_ref(), x.as_ref()).unwrap();
+        for i in 0..N {
+            want[(i, i)] += white;
+        }
+        for fill in [f64::NAN, 7.0] {
+            let mut out = Mat::from_fn(N, N, |_, _| fill);
+            k.gram_into(x.as_ref(), out.as_mut()).unwrap();
+            assert_close(
+                &format!("{k:?} over {fill}"),
+                &flat(out.as_ref()),
+                &flat(want.as_ref()),
+                1e-14,
+            );
+            let mut t = Mat::from_fn(N, N, |_, _| fill);
+            k.gram_into(x.as_ref(), t.as_mut().transpose_mut()).unwrap();
+            assert_eq!(flat(t.transpose()), flat(out.as_ref()));
+        }
+    }
+}

@@ -248,3 +248,39 @@ fn gram_into_overwrites_whatever_the_output_held() {
         }
     }
 }
+
+#[test]
+fn tiny_and_empty_inputs_work() {
+    let k = AnyKernel::rbf(1.5, 0.8) + AnyKernel::linear(0.3) + AnyKernel::white(0.1);
+    for (n, d) in [(0, 2), (1, 2), (2, 0), (17, 1)] {
+        let x = Mat::from_fn(n, d, |i, j| (i + 2 * j) as f64 * 0.3);
+        let kk = k.gram(x.as_ref()).unwrap();
+        assert_eq!((kk.nrows(), kk.ncols()), (n, n));
+        for i in 0..n {
+            // k(x, x) = σ² + v|x|² + σ²_n on the diagonal.
+            let sq: f64 = (0..d).map(|c| x[(i, c)] * x[(i, c)]).sum();
+            assert!((kk[(i, i)] - (1.5 + 0.3 * sq + 0.1)).abs() < 1e-13);
+        }
+        let g = Mat::from_fn(n, n, |i, j| 1.0 + (i * j) as f64 * 0.01);
+        let mut dtheta = vec![0.0; k.n_params()];
+        let mut dx = Mat::zeros(n, d);
+        k.backprop_gram(x.as_ref(), g.as_ref(), &mut dtheta, dx.as_mut())
+            .unwrap();
+        // dL/d ln σ² = <G, K_rbf> = Σ_ij g_ij σ² f_ij; dL/d ln σ²_n = σ²_n tr G.
+        let rbf = AnyKernel::rbf(1.5, 0.8).gram(x.as_ref()).unwrap();
+        let want0 = common::dot(g.as_ref(), rbf.as_ref());
+        let tr: f64 = (0..n).map(|i| g[(i, i)]).sum();
+        assert!(
+            (dtheta[0] - want0).abs() < 1e-12 * (1.0 + want0.abs()),
+            "n={n} d={d}"
+        );
+        assert!(
+            (dtheta[3] - 0.1 * tr).abs() < 1e-12 * (1.0 + tr),
+            "n={n} d={d}"
+        );
+        if n > 0 && d > 0 {
+            check_gram_gradients(&k, x.as_ref(), g.as_ref(), 1e-5, 1e-6, 1e-8)
+                .unwrap_or_else(|e| panic!("n={n} d={d}: {e}"));
+        }
+    }
+}

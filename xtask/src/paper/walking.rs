@@ -444,7 +444,12 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
          eqn. 6, the expert weights). The fit does not converge in 600 iterations: the \
          objective falls from -32811 (600) to -33341 (5000) while the lower body's dynamics \
          noise σ²_ll falls from 7.6e-6 to 3.5e-7 and every roll-out stops moving (the GPDM \
-         over-fit; Wang et al.'s balanced GPDM is the usual remedy, not available in `cgpdm`). \
+         over-fit: the mean roll-outs leave the training region and grow without bound, so \
+         the poses freeze at the observation GP's mean). Wang et al.'s balanced GPDM \
+         (`cgpdm::DynamicsWeight::Balanced`, λ_r = D_r/q_r = 10 and 8.7 here) makes this worse \
+         and is not used: after 600/1500/3000 iterations σ²_ll is 5.4e-7/5.7e-8/2.2e-8, the \
+         couplings upper→lower 4.8e-6/5.1e-7/2.0e-7 and lower→upper 3.7/6.4/8.2, and the lower \
+         body of every roll-out a)-f) stops moving already at 600 iterations. \
          The treadmill couplings (next section) behave the same way: \
          9.5e-6, 7.7 as used; 9.5e-6, 8.2 with the RBF variance fixed; 1.3e-5, 9.1 without \
          the hyperprior. That the weight/amplitude direction is exactly flat in the likelihood \

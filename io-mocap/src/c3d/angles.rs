@@ -221,8 +221,7 @@ fn model_expmaps(
         .parameters
         .get("POINT", "ANGLE_UNITS")
         .and_then(|p| p.as_strings().first().cloned())
-        && !units.is_empty()
-        && !units.to_ascii_lowercase().starts_with("deg")
+        .filter(|units| !units.is_empty() && !units.to_ascii_lowercase().starts_with("deg"))
     {
         return Err(C3dError::Invalid {
             what: "POINT:ANGLE_UNITS".into(),

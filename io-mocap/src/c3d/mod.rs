@@ -239,7 +239,7 @@ fn build(header: &Header, params: &Parameters, b: Bytes<'_>) -> Result<(Layout, 
     if let Some(used) = params
         .get("POINT", "USED")
         .and_then(|p| p.as_u16s().first().copied())
-        && used as usize != n_points
+        .filter(|&used| used as usize != n_points)
     {
         return Err(invalid(
             "POINT:USED",
@@ -293,7 +293,7 @@ fn build(header: &Header, params: &Parameters, b: Bytes<'_>) -> Result<(Layout, 
         if let Some(used) = params
             .get("ANALOG", "USED")
             .and_then(|p| p.as_u16s().first().copied())
-            && used as usize != from_header
+            .filter(|&used| used as usize != from_header)
         {
             return Err(invalid(
                 "ANALOG:USED",

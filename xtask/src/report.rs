@@ -3,6 +3,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::plot::format_number;
+
 /// A Markdown document built in order.
 #[derive(Clone, Debug, Default)]
 pub struct Report {
@@ -71,6 +73,19 @@ impl Report {
     pub fn write(&self, path: &Path) -> Result<(), String> {
         std::fs::write(path, &self.text).map_err(|e| format!("writing {}: {e}", path.display()))
     }
+}
+
+/// Rows of a Markdown table for a square matrix: each row starts with its label in bold,
+/// followed by the entries as [`format_number`] writes them.
+pub fn labelled_matrix_rows<S: AsRef<str>>(m: &[Vec<f64>], labels: &[S]) -> Vec<Vec<String>> {
+    m.iter()
+        .zip(labels)
+        .map(|(row, label)| {
+            let mut cells = vec![format!("**{}**", label.as_ref())];
+            cells.extend(row.iter().map(|v| format_number(*v)));
+            cells
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -7,22 +7,11 @@ use cgpdm::toy::{TOY_ITERATIONS, TOY_STEPS, ToyResult, ToyRow, run_toy};
 use super::SEED;
 use crate::csv::{Table, matrix_table};
 use crate::plot::{Figure, HeatMap, LinePlot, MODEL, OBSERVED, Panel, Series, format_number};
-use crate::report::Report;
+use crate::report::{Report, labelled_matrix_rows};
 use crate::timer::Stages;
 
 /// Panel letters of the two rows (the paper's A-C and D-F).
 const LETTERS: [[&str; 3]; 2] = [["A", "B", "C"], ["D", "E", "F"]];
-
-fn matrix_rows(m: &[Vec<f64>], labels: &[&str]) -> Vec<Vec<String>> {
-    m.iter()
-        .enumerate()
-        .map(|(i, row)| {
-            let mut cells = vec![format!("**{}**", labels[i])];
-            cells.extend(row.iter().map(|v| format_number(*v)));
-            cells
-        })
-        .collect()
-}
 
 fn panels(res: &ToyResult, letters: &[&str; 3]) -> Vec<Panel> {
     let mut out = Vec::new();
@@ -148,7 +137,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         ));
         let mut header = vec!["from \\ to".to_string()];
         header.extend(l.iter().map(|s| s.to_string()));
-        rep.table(&header, &matrix_rows(&res.relative_coupling(), l));
+        rep.table(&header, &labelled_matrix_rows(&res.relative_coupling(), l));
     }
     let b = results[1].relative_coupling();
     let a = results[0].relative_coupling();

@@ -11,8 +11,8 @@ use io_mocap::parts::PartSplit;
 use super::data_file;
 use super::mocap::{self, Dataset};
 use crate::csv::matrix_table;
-use crate::plot::{Figure, format_number};
-use crate::report::Report;
+use crate::plot::Figure;
+use crate::report::{Report, labelled_matrix_rows};
 use crate::timer::Stages;
 
 /// The recording (Vicon Nexus, 100 Hz).
@@ -181,17 +181,8 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     ));
     let mut header = vec!["from \\ to".to_string()];
     header.extend(ds.part_names.iter().cloned());
-    let rows: Vec<Vec<String>> = relative
-        .iter()
-        .enumerate()
-        .map(|(i, r)| {
-            let mut c = vec![format!("**{}**", ds.part_names[i])];
-            c.extend(r.iter().map(|v| format_number(*v)));
-            c
-        })
-        .collect();
     rep.paragraph("Learned relative coupling σ²_rr/σ²_mr (`treadmill_coupling.csv`):");
-    rep.table(&header, &rows);
+    rep.table(&header, &labelled_matrix_rows(&relative, &ds.part_names));
     rep.image("treadmill", "treadmill.png");
     Ok(rep)
 }

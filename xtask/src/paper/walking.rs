@@ -17,7 +17,7 @@ use super::mocap::{self, Dataset, Learned};
 use crate::csv::{Table, matrix_table};
 use crate::page::{StickMotion, StickPage};
 use crate::plot::{Figure, LinePlot, PALETTE, Panel, Series, format_number};
-use crate::report::Report;
+use crate::report::{Report, labelled_matrix_rows};
 use crate::sync::{self, PhasePlane, SyncResult, TOLERANCE_FRACTION};
 use crate::timer::Stages;
 
@@ -249,17 +249,6 @@ fn file_stem(key: &str) -> &'static str {
     }
 }
 
-fn fmt_matrix(m: &[Vec<f64>], names: &[String]) -> Vec<Vec<String>> {
-    m.iter()
-        .enumerate()
-        .map(|(i, row)| {
-            let mut cells = vec![format!("**{}**", names[i])];
-            cells.extend(row.iter().map(|v| format_number(*v)));
-            cells
-        })
-        .collect()
-}
-
 /// Fits the walking model and writes the coupling matrix, the latent plot and a)–f) as BVH.
 pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     let (ds, skeleton, start) = timer.step("read and convert BVH trials", load)?;
@@ -417,9 +406,9 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         "Learned relative coupling σ²_rr/σ²_mr (row m drives column r; `walking_coupling.csv`); \
          **the paper reports ≈ 1 for both upper→lower and lower→upper**:",
     );
-    rep.table(&header, &fmt_matrix(&relative, &ds.part_names));
+    rep.table(&header, &labelled_matrix_rows(&relative, &ds.part_names));
     rep.paragraph("Coupling variances σ²_mr (`walking_coupling_variances.csv`):");
-    rep.table(&header, &fmt_matrix(&variances, &ds.part_names));
+    rep.table(&header, &labelled_matrix_rows(&variances, &ds.part_names));
     rep.paragraph(
         "Is the one-sided coupling an artefact? In eqn. 9 the factor σ_r⁴/σ⁴_mr multiplies \
          k_mr, whose own amplitudes are learned too, so the likelihood alone cannot tell the \

@@ -12,6 +12,9 @@ use optim::{Optimizer, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
+mod common;
+use common::inverse_and_logdet;
+
 /// A small fitted order-2 GPDM with learned W on two sequences of the closed curve.
 fn fitted(learn_w: bool) -> Gpdm {
     let curve = ClosedCurve::new(8, 20.0, 3);
@@ -28,41 +31,6 @@ fn fitted(learn_w: bool) -> Gpdm {
     });
     m.fit(&opt, &mut ()).unwrap();
     m
-}
-
-/// Gauss-Jordan inverse (independent of the Cholesky code under test).
-fn inverse(k: &Mat<f64>) -> Mat<f64> {
-    let n = k.nrows();
-    let mut a = k.clone();
-    let mut inv = Mat::<f64>::identity(n, n);
-    for c in 0..n {
-        let p = (c..n)
-            .max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs()))
-            .unwrap();
-        for j in 0..n {
-            let t = a[(c, j)];
-            a[(c, j)] = a[(p, j)];
-            a[(p, j)] = t;
-            let t = inv[(c, j)];
-            inv[(c, j)] = inv[(p, j)];
-            inv[(p, j)] = t;
-        }
-        let piv = a[(c, c)];
-        for j in 0..n {
-            a[(c, j)] /= piv;
-            inv[(c, j)] /= piv;
-        }
-        for i in 0..n {
-            if i != c {
-                let f = a[(i, c)];
-                for j in 0..n {
-                    a[(i, j)] -= f * a[(c, j)];
-                    inv[(i, j)] -= f * inv[(c, j)];
-                }
-            }
-        }
-    }
-    inv
 }
 
 /// The dynamics pairs of the model built by hand: inputs [x_{t-1}, x_{t-2}], outputs x_t,
@@ -90,7 +58,7 @@ fn pairs(m: &Gpdm) -> (Mat<f64>, Mat<f64>) {
 fn dense_next(m: &Gpdm, zs: &Mat<f64>) -> (Vec<f64>, f64) {
     let (z, out) = pairs(m);
     let k = m.dynamics_kernel();
-    let kinv = inverse(&k.gram(z.as_ref()).unwrap());
+    let kinv = inverse_and_logdet(&k.gram(z.as_ref()).unwrap()).0;
     let ks = k.cross(zs.as_ref(), z.as_ref()).unwrap();
     let kss = k.diag(zs.as_ref()).unwrap()[0];
     let w = &ks * &kinv;
@@ -220,7 +188,7 @@ fn generated_latents_map_to_y_with_the_dense_mean_and_variance() {
     let pred = m.predict_y(xs.as_ref()).unwrap();
     let k = m.observation_kernel();
     let x = m.latents();
-    let kinv = inverse(&k.gram(x).unwrap());
+    let kinv = inverse_and_logdet(&k.gram(x).unwrap()).0;
     let ks = k.cross(xs.as_ref(), x).unwrap();
     let kss = k.diag(xs.as_ref()).unwrap();
     let wk = &ks * &kinv;

@@ -7,6 +7,9 @@ use gpdm::{DynamicsWeight, Gpdm, GpdmError, GpdmSettings, Sequences};
 use gplvm::gaussian::LN_2PI;
 use gplvm::{GplvmError, Hyperprior};
 
+mod common;
+use common::inverse_and_logdet;
+
 fn data(n: usize, d: usize) -> Mat<f64> {
     Mat::from_fn(n, d, |i, j| {
         let t = i as f64 * 0.45;
@@ -82,42 +85,6 @@ fn gradient_with_flat_prior_and_fixed_dynamics_parameter() {
     // 20 latents + 4 observation + 3 free dynamics parameters.
     assert_eq!(m.params().len(), 27);
     fd_check(&perturbed(m));
-}
-
-fn inverse_and_logdet(k: &Mat<f64>) -> (Mat<f64>, f64) {
-    let n = k.nrows();
-    let mut a = k.clone();
-    let mut inv = Mat::<f64>::identity(n, n);
-    let mut logdet = 0.0;
-    for c in 0..n {
-        let p = (c..n)
-            .max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs()))
-            .unwrap();
-        for j in 0..n {
-            let t = a[(c, j)];
-            a[(c, j)] = a[(p, j)];
-            a[(p, j)] = t;
-            let t = inv[(c, j)];
-            inv[(c, j)] = inv[(p, j)];
-            inv[(p, j)] = t;
-        }
-        let piv = a[(c, c)];
-        logdet += piv.abs().ln();
-        for j in 0..n {
-            a[(c, j)] /= piv;
-            inv[(c, j)] /= piv;
-        }
-        for i in 0..n {
-            if i != c {
-                let f = a[(i, c)];
-                for j in 0..n {
-                    a[(i, j)] -= f * a[(c, j)];
-                    inv[(i, j)] -= f * inv[(c, j)];
-                }
-            }
-        }
-    }
-    (inv, logdet)
 }
 
 /// D/2 ln|K| + 1/2 Σ_d w_d² y_dᵀ K⁻¹ y_d − N Σ ln w + N D/2 ln 2π, by the dense inverse.

@@ -5,6 +5,9 @@ use gplvm::{GaussianError, GaussianTerm, gaussian::LN_2PI};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
+mod common;
+use common::inverse_and_logdet;
+
 fn random(rng: &mut StdRng, r: usize, c: usize) -> Mat<f64> {
     Mat::from_fn(r, c, |_, _| rng.random::<f64>() * 2.0 - 1.0)
 }
@@ -16,43 +19,6 @@ fn spd(rng: &mut StdRng, n: usize) -> Mat<f64> {
         k[(i, i)] += 0.5;
     }
     k
-}
-
-/// Gauss-Jordan inverse with partial pivoting and ln|det|: independent of Cholesky.
-fn inverse_and_logdet(k: &Mat<f64>) -> (Mat<f64>, f64) {
-    let n = k.nrows();
-    let mut a = k.clone();
-    let mut inv = Mat::<f64>::identity(n, n);
-    let mut logdet = 0.0;
-    for c in 0..n {
-        let p = (c..n)
-            .max_by(|&i, &j| a[(i, c)].abs().total_cmp(&a[(j, c)].abs()))
-            .unwrap();
-        for j in 0..n {
-            let t = a[(c, j)];
-            a[(c, j)] = a[(p, j)];
-            a[(p, j)] = t;
-            let t = inv[(c, j)];
-            inv[(c, j)] = inv[(p, j)];
-            inv[(p, j)] = t;
-        }
-        let piv = a[(c, c)];
-        logdet += piv.abs().ln();
-        for j in 0..n {
-            a[(c, j)] /= piv;
-            inv[(c, j)] /= piv;
-        }
-        for i in 0..n {
-            if i != c {
-                let f = a[(i, c)];
-                for j in 0..n {
-                    a[(i, j)] -= f * a[(c, j)];
-                    inv[(i, j)] -= f * inv[(c, j)];
-                }
-            }
-        }
-    }
-    (inv, logdet)
 }
 
 fn direct_value(k: &Mat<f64>, y: &Mat<f64>, w: &[f64]) -> f64 {

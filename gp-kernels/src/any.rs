@@ -238,6 +238,22 @@ impl Eval for AnyKernel {
     ) -> Result<(), KernelError> {
         dispatch!(self, k => k.set_gram(x, alpha, out))
     }
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        dispatch!(self, k => k.add_gram_lower(x, alpha, out))
+    }
+    fn set_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        dispatch!(self, k => k.set_gram_lower(x, alpha, out))
+    }
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -259,6 +275,16 @@ impl Eval for AnyKernel {
         dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
         dispatch!(self, k => k.backprop_gram(x, g, alpha, dtheta, dx))
+    }
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.backprop_gram_lower(x, g, alpha, dtheta, dx))
     }
     fn backprop_cross(
         &self,
@@ -410,6 +436,36 @@ impl Kernel for AnyKernel {
             (n, n),
         )?;
         self.set_gram(x, 1.0, out)
+    }
+
+    fn gram_lower_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(x, None)?;
+        let n = x.nrows();
+        check_shape(
+            Eval::name(self),
+            "gram output",
+            (out.nrows(), out.ncols()),
+            (n, n),
+        )?;
+        self.set_gram_lower(x, 1.0, out)
+    }
+
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(x, None)?;
+        let name = Eval::name(self);
+        let n = x.nrows();
+        check_shape(name, "dl_dk", (dl_dk.nrows(), dl_dk.ncols()), (n, n))?;
+        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_gram_lower(self, x, dl_dk, 1.0, dtheta, dx).map(|_| ())
     }
 
     fn cross_into(

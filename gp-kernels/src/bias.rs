@@ -4,7 +4,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, check_fixed_len, same_width};
+use crate::eval::{Eval, check_fixed_len, same_width, sum_symmetric_lower};
 
 /// Constant kernel k(x, x') = v. Flat parameters: `[ln v]`. Reads no column.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,6 +95,22 @@ impl Eval for Bias {
         self.add_cross(x, x, alpha, out)
     }
 
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        let v = alpha * self.variance();
+        let n = x.nrows();
+        for j in 0..n {
+            for i in j..n {
+                out[(i, j)] += v;
+            }
+        }
+        Ok(())
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -132,6 +148,19 @@ impl Eval for Bias {
         _dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
         let d = alpha * self.variance() * sum_all(g);
+        dtheta[0] += d;
+        Ok(d)
+    }
+
+    fn backprop_gram_lower(
+        &self,
+        _x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let d = alpha * self.variance() * sum_symmetric_lower(g);
         dtheta[0] += d;
         Ok(d)
     }

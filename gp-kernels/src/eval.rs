@@ -9,7 +9,7 @@
 //! the log of any multiplicative factor in front of the node (used by
 //! [`crate::Scale`]).
 
-use faer::{MatMut, MatRef};
+use faer::{Mat, MatMut, MatRef};
 
 use crate::KernelError;
 
@@ -56,6 +56,27 @@ pub(crate) trait Eval {
         out.fill(0.0);
         self.add_gram(x, alpha, out)
     }
+    /// `out += alpha * k(x, x)` on the lower triangle (diagonal included). The strict upper
+    /// triangle of `out` is unspecified afterwards: a kernel may leave it alone or add to it.
+    /// The default adds the whole matrix.
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.add_gram(x, alpha, out)
+    }
+    /// `out = alpha * k(x, x)` on the lower triangle, as [`Eval::add_gram_lower`] (the
+    /// default writes the whole matrix).
+    fn set_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.set_gram(x, alpha, out)
+    }
     /// `out += alpha * k(a, b)` (Na×Nb).
     fn add_cross(
         &self,
@@ -76,6 +97,19 @@ pub(crate) trait Eval {
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError>;
+    /// As [`Eval::backprop_gram`] for a symmetric dL/dK = `alpha * g` of which only the lower
+    /// triangle (diagonal included) is read. The default mirrors `g` into a full matrix.
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let full = mirror_lower(g);
+        self.backprop_gram(x, full.as_ref(), alpha, dtheta, dx)
+    }
     /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA only.
     fn backprop_cross(
         &self,
@@ -145,4 +179,25 @@ pub(crate) fn check_fixed_len(
             ),
         })
     }
+}
+
+/// The symmetric matrix whose lower triangle (diagonal included) is that of `g`.
+pub(crate) fn mirror_lower(g: MatRef<'_, f64>) -> Mat<f64> {
+    Mat::from_fn(g.nrows(), g.ncols(), |i, j| {
+        if i >= j { g[(i, j)] } else { g[(j, i)] }
+    })
+}
+
+/// Σ_ij g_ij of the symmetric matrix whose lower triangle is that of `g`:
+/// Σ_i g_ii + 2 Σ_{i>j} g_ij.
+pub(crate) fn sum_symmetric_lower(g: MatRef<'_, f64>) -> f64 {
+    let n = g.nrows().min(g.ncols());
+    let (mut diag, mut off) = (0.0, 0.0);
+    for j in 0..n {
+        diag += g[(j, j)];
+        for i in j + 1..g.nrows() {
+            off += g[(i, j)];
+        }
+    }
+    diag + 2.0 * off
 }

@@ -101,6 +101,39 @@ pub trait Kernel {
 
     // ---- provided conveniences -------------------------------------------------
 
+    /// The lower triangle (diagonal included) of the Gram matrix, written into `out`
+    /// (N×N); the strict upper triangle of `out` is unspecified afterwards.
+    ///
+    /// For a consumer that reads only the lower triangle (a Cholesky factorisation), this
+    /// skips the mirrored half. The default writes the whole matrix.
+    ///
+    /// # Errors
+    /// As [`Kernel::gram_into`].
+    fn gram_lower_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
+        self.gram_into(x, out)
+    }
+
+    /// Back-propagates a **symmetric** dL/dK through the Gram matrix, reading only the
+    /// lower triangle of `dl_dk` (diagonal included; the strict upper triangle may hold
+    /// anything). Gives what [`Kernel::backprop_gram`] gives for the full symmetric matrix.
+    ///
+    /// The default mirrors `dl_dk` into a new matrix and calls [`Kernel::backprop_gram`].
+    ///
+    /// # Errors
+    /// As [`Kernel::backprop_gram`].
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        let full = faer::Mat::from_fn(dl_dk.nrows(), dl_dk.ncols(), |i, j| {
+            if i >= j { dl_dk[(i, j)] } else { dl_dk[(j, i)] }
+        });
+        self.backprop_gram(x, full.as_ref(), dtheta, dx)
+    }
+
     /// The unconstrained hyperparameters as a vector.
     fn params(&self) -> Vec<f64> {
         let mut p = vec![0.0; self.n_params()];

@@ -48,6 +48,7 @@ mod any;
 mod bias;
 mod error;
 mod eval;
+mod exp;
 mod kernel;
 mod linear;
 mod on_columns;

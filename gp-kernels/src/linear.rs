@@ -5,6 +5,7 @@
 //! for the Gram matrix; a faer product for a cross matrix).
 
 use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self as tri, BlockStructure};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
@@ -170,6 +171,30 @@ impl Eval for Linear {
         self.add_cross(x, x, alpha, out)
     }
 
+    /// The lower triangle of X V Xᵀ only (a triangular faer product: half the work).
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.check_input(x)?;
+        let xv = self.scaled(x);
+        tri::matmul(
+            out,
+            BlockStructure::TriangularLower,
+            Accum::Add,
+            xv.as_ref(),
+            BlockStructure::Rectangular,
+            x.transpose(),
+            BlockStructure::Rectangular,
+            alpha,
+            Par::Seq,
+        );
+        clear_upper_simd_state();
+        Ok(())
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -227,6 +252,45 @@ impl Eval for Linear {
             }
         }
         // Σ_i x_ic m_ic = 2 α v_c x_cᵀ G x_c.
+        Ok(self.add_variance_grads(x, m, 0.5, dtheta))
+    }
+
+    /// With G symmetric, G + Gᵀ = 2 (L + Lₛᵀ) for L the lower triangle of G and Lₛ its
+    /// strict part: mᵀ = 2α (X V)ᵀ (L + Lₛᵀ), two triangular faer products.
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        let xv = self.scaled(x);
+        let mut mt = Mat::<f64>::zeros(x.ncols(), x.nrows());
+        for (rhs, structure) in [
+            (g, BlockStructure::TriangularLower),
+            (g.transpose(), BlockStructure::StrictTriangularUpper),
+        ] {
+            tri::matmul(
+                mt.as_mut(),
+                BlockStructure::Rectangular,
+                Accum::Add,
+                xv.transpose(),
+                BlockStructure::Rectangular,
+                rhs,
+                structure,
+                2.0 * alpha,
+                Par::Seq,
+            );
+        }
+        clear_upper_simd_state();
+        let m = mt.transpose();
+        for c in 0..x.ncols() {
+            for i in 0..x.nrows() {
+                dx[(i, c)] += m[(i, c)];
+            }
+        }
         Ok(self.add_variance_grads(x, m, 0.5, dtheta))
     }
 

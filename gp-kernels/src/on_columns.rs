@@ -151,6 +151,26 @@ impl Eval for OnColumns {
         self.inner.add_gram(xs.as_ref(), alpha, out)
     }
 
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        let xs = self.select(x)?;
+        self.inner.add_gram_lower(xs.as_ref(), alpha, out)
+    }
+
+    fn set_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        let xs = self.select(x)?;
+        self.inner.set_gram_lower(xs.as_ref(), alpha, out)
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -180,6 +200,23 @@ impl Eval for OnColumns {
         let dot = self
             .inner
             .backprop_gram(xs.as_ref(), g, alpha, dtheta, d.as_mut())?;
+        self.scatter(&d, dx);
+        Ok(dot)
+    }
+
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let xs = self.select(x)?;
+        let mut d = Mat::zeros(xs.nrows(), xs.ncols());
+        let dot = self
+            .inner
+            .backprop_gram_lower(xs.as_ref(), g, alpha, dtheta, d.as_mut())?;
         self.scatter(&d, dx);
         Ok(dot)
     }

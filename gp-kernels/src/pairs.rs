@@ -248,6 +248,35 @@ unsafe fn scatter_col_avx2<const SQUARES: bool>(
 }
 
 with_avx2! {
+    /// The pair weights of a Gram back-propagation: with v_k = `scale`·(ga_k + gb_k), writes
+    /// `w[k] = v_k · w[k]` (w holds df/ds² on entry, dL/ds² on return) and returns
+    /// Σ_k v_k f_k with four partial sums (lane l takes k ≡ l mod 4).
+    fn pair_weights => pair_weights_body [pair_weights_avx2] (scale: f64, ga: &[f64], gb: &[f64], f: &[f64], w: &mut [f64]) -> f64
+}
+
+#[inline(always)]
+fn pair_weights_body(scale: f64, ga: &[f64], gb: &[f64], f: &[f64], w: &mut [f64]) -> f64 {
+    let m = w.len();
+    let (ga, gb, f) = (&ga[..m], &gb[..m], &f[..m]);
+    let mut acc = [0.0f64; 4];
+    let m4 = m - m % 4;
+    for k in (0..m4).step_by(4) {
+        for l in 0..4 {
+            let v = scale * (ga[k + l] + gb[k + l]);
+            acc[l] += v * f[k + l];
+            w[k + l] *= v;
+        }
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for k in m4..m {
+        let v = scale * (ga[k] + gb[k]);
+        s += v * f[k];
+        w[k] *= v;
+    }
+    s
+}
+
+with_avx2! {
     /// Σ_k a_k b_k with four partial sums.
     fn dot => dot_body [dot_avx2] (a: &[f64], b: &[f64]) -> f64
 }

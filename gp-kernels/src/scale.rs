@@ -117,6 +117,24 @@ impl Eval for Scale {
         self.inner.set_gram(x, alpha * self.factor(), out)
     }
 
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.inner.add_gram_lower(x, alpha * self.factor(), out)
+    }
+
+    fn set_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.inner.set_gram_lower(x, alpha * self.factor(), out)
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -142,6 +160,21 @@ impl Eval for Scale {
         let dot = self
             .inner
             .backprop_gram(x, g, alpha * self.factor(), &mut dtheta[1..], dx)?;
+        dtheta[0] += dot;
+        Ok(dot)
+    }
+
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let dot =
+            self.inner
+                .backprop_gram_lower(x, g, alpha * self.factor(), &mut dtheta[1..], dx)?;
         dtheta[0] += dot;
         Ok(dot)
     }

@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
 use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
     self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
     sq_dists,
@@ -31,6 +32,24 @@ pub trait Profile {
     const NAME: &'static str;
     /// Returns (f(s²), df/ds²) with f(0) = 1.
     fn eval(s2: f64) -> (f64, f64);
+
+    /// Overwrites each s² in `v` with f(s²). The kernels call this (and
+    /// [`Profile::values_and_slopes`]) once per column of pairs; the built-in profiles
+    /// override both with vectorised forms that give exactly the values of
+    /// [`Profile::eval`].
+    fn values_in_place(v: &mut [f64]) {
+        for s2 in v {
+            *s2 = Self::eval(*s2).0;
+        }
+    }
+
+    /// Writes f(s²) into `f` and df/ds² into `df` for each s² in `s2` (all three of the
+    /// same length).
+    fn values_and_slopes(s2: &[f64], f: &mut [f64], df: &mut [f64]) {
+        for ((&s, fv), dv) in s2.iter().zip(f.iter_mut()).zip(df.iter_mut()) {
+            (*fv, *dv) = Self::eval(s);
+        }
+    }
 }
 
 /// RBF (squared exponential) profile f = exp(−s²/2).
@@ -40,8 +59,23 @@ pub struct RbfProfile;
 impl Profile for RbfProfile {
     const NAME: &'static str = "rbf";
     fn eval(s2: f64) -> (f64, f64) {
-        let f = (-0.5 * s2).exp();
+        let f = exp(-0.5 * s2);
         (f, -0.5 * f)
+    }
+
+    fn values_in_place(v: &mut [f64]) {
+        for s2 in v.iter_mut() {
+            *s2 *= -0.5;
+        }
+        exp_in_place(v);
+    }
+
+    fn values_and_slopes(s2: &[f64], f: &mut [f64], df: &mut [f64]) {
+        f.copy_from_slice(s2);
+        Self::values_in_place(f);
+        for (d, &fv) in df.iter_mut().zip(f.iter()) {
+            *d = -0.5 * fv;
+        }
     }
 }
 
@@ -53,8 +87,24 @@ impl Profile for Matern32Profile {
     const NAME: &'static str = "matern32";
     fn eval(s2: f64) -> (f64, f64) {
         let r = (3.0 * s2).sqrt();
-        let e = (-r).exp();
+        let e = exp(-r);
         ((1.0 + r) * e, -1.5 * e)
+    }
+
+    fn values_and_slopes(s2: &[f64], f: &mut [f64], df: &mut [f64]) {
+        // df holds e^(−r) until the last loop.
+        for (d, &s) in df.iter_mut().zip(s2) {
+            *d = -(3.0 * s).sqrt();
+        }
+        exp_in_place(df);
+        for ((fv, d), &s) in f.iter_mut().zip(df.iter_mut()).zip(s2) {
+            let (r, e) = ((3.0 * s).sqrt(), *d);
+            (*fv, *d) = ((1.0 + r) * e, -1.5 * e);
+        }
+    }
+
+    fn values_in_place(v: &mut [f64]) {
+        with_scratch(v, Self::values_and_slopes);
     }
 }
 
@@ -66,8 +116,35 @@ impl Profile for Matern52Profile {
     const NAME: &'static str = "matern52";
     fn eval(s2: f64) -> (f64, f64) {
         let r = (5.0 * s2).sqrt();
-        let e = (-r).exp();
+        let e = exp(-r);
         ((1.0 + r + 5.0 * s2 / 3.0) * e, -(5.0 / 6.0) * (1.0 + r) * e)
+    }
+
+    fn values_and_slopes(s2: &[f64], f: &mut [f64], df: &mut [f64]) {
+        // df holds e^(−r) until the last loop.
+        for (d, &s) in df.iter_mut().zip(s2) {
+            *d = -(5.0 * s).sqrt();
+        }
+        exp_in_place(df);
+        for ((fv, d), &s) in f.iter_mut().zip(df.iter_mut()).zip(s2) {
+            let (r, e) = ((5.0 * s).sqrt(), *d);
+            (*fv, *d) = ((1.0 + r + 5.0 * s / 3.0) * e, -(5.0 / 6.0) * (1.0 + r) * e);
+        }
+    }
+
+    fn values_in_place(v: &mut [f64]) {
+        with_scratch(v, Self::values_and_slopes);
+    }
+}
+
+/// Runs `values_and_slopes(s², f, df)` in pieces of at most 256 through stack buffers and
+/// writes f back over s² (for the Matérn profiles, whose f needs r as well as e^(−r)).
+fn with_scratch(v: &mut [f64], values_and_slopes: fn(&[f64], &mut [f64], &mut [f64])) {
+    let (mut f, mut df) = ([0.0; 256], [0.0; 256]);
+    for piece in v.chunks_mut(256) {
+        let m = piece.len();
+        values_and_slopes(piece, &mut f[..m], &mut df[..m]);
+        piece.copy_from_slice(&f[..m]);
     }
 }
 
@@ -174,8 +251,9 @@ impl<P: Profile> Stationary<P> {
     }
 
     /// `out += alpha K` (`ADD`) or `out = alpha K`: column by column of the lower triangle
-    /// (one profile evaluation per pair i > j), the upper triangle through a block buffer.
-    fn gram_impl<const ADD: bool>(
+    /// (one profile evaluation per pair i > j), the upper triangle through a block buffer
+    /// unless `LOWER` (then the strict upper triangle is not touched).
+    fn gram_impl<const ADD: bool, const LOWER: bool>(
         &self,
         x: MatRef<'_, f64>,
         alpha: f64,
@@ -188,7 +266,7 @@ impl<P: Profile> Stationary<P> {
         let mut p = vec![0.0; d];
         let mut kcol = vec![0.0; n];
         // Rows j0..j1 of the upper triangle, filled column by column of the lower one.
-        let mut upper = vec![0.0; BLOCK * n];
+        let mut upper = vec![0.0; if LOWER { 0 } else { BLOCK * n }];
         let mut seg = [0.0; BLOCK];
         for j0 in (0..n).step_by(BLOCK) {
             let j1 = (j0 + BLOCK).min(n);
@@ -197,8 +275,9 @@ impl<P: Profile> Stationary<P> {
                 let k = &mut kcol[..n - lo];
                 point(&z, n, j, &mut p);
                 sq_dists(&z, n, &p, lo, k);
+                P::values_in_place(k);
                 for v in k.iter_mut() {
-                    *v = s * P::eval(*v).0;
+                    *v *= s;
                 }
                 if ADD {
                     out[(j, j)] += s;
@@ -206,7 +285,12 @@ impl<P: Profile> Stationary<P> {
                     out[(j, j)] = s;
                 }
                 put_col::<ADD>(out.as_mut().col_mut(j), lo, k);
-                upper[(j - j0) * n + lo..(j - j0 + 1) * n].copy_from_slice(k);
+                if !LOWER {
+                    upper[(j - j0) * n + lo..(j - j0 + 1) * n].copy_from_slice(k);
+                }
+            }
+            if LOWER {
+                continue;
             }
             // out[(j, i)] += K_ij for j0 <= j < min(j1, i): one short contiguous piece of
             // column i each.
@@ -219,6 +303,77 @@ impl<P: Profile> Stationary<P> {
             }
         }
         Ok(())
+    }
+}
+
+impl<P: Profile> Stationary<P> {
+    /// Back-propagation through the Gram matrix; `LOWER`: G is symmetric and only its lower
+    /// triangle is read, otherwise the pair i > j reads g_ij and g_ji (the rows of G through
+    /// a block-transposed buffer).
+    fn backprop_gram_impl<const LOWER: bool>(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        let g = Cols::new(g);
+        let (n, d) = (x.nrows(), x.ncols());
+        let inv = self.inv_lengthscales();
+        let z = scaled_cols(x, &inv);
+        let scale = alpha * self.variance();
+        // gz = Σ_j (dL/ds²_ij)(z_i − z_j), column-major; dL/dX = 2 gz / ℓ.
+        let mut gz = vec![0.0; n * d];
+        let mut p = vec![0.0; d];
+        let mut s2 = vec![0.0; n];
+        let mut wcol = vec![0.0; n];
+        let mut fcol = vec![0.0; n];
+        // Rows j0..j1 of G (the mirrored half), block-transposed.
+        let mut rows = vec![0.0; if LOWER { 0 } else { BLOCK * n }];
+        let (mut sum_wt, mut sum_wtt, mut dl) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        let mut dl_iso = 0.0;
+        let mut dot = 0.0;
+        for j0 in (0..n).step_by(BLOCK) {
+            let j1 = (j0 + BLOCK).min(n);
+            if !LOWER {
+                transpose_rows(&g, j0, j1, n, &mut rows);
+            }
+            for j in j0..j1 {
+                let lo = j + 1;
+                let m = n - lo;
+                let gj = g.col(j);
+                dot += scale * gj[j];
+                point(&z, n, j, &mut p);
+                let s2 = &mut s2[..m];
+                sq_dists(&z, n, &p, lo, s2);
+                let row = if LOWER {
+                    &gj[lo..]
+                } else {
+                    &rows[(j - j0) * n + lo..(j - j0 + 1) * n]
+                };
+                let (f, w) = (&mut fcol[..m], &mut wcol[..m]);
+                // w holds df/ds² until pair_weights overwrites it with dL/ds².
+                P::values_and_slopes(s2, f, w);
+                dot += pairs::pair_weights(scale, &gj[lo..], row, f, w);
+                if self.ard {
+                    scatter_diffs_sq(&z, n, &p, lo, w, &mut gz, &mut sum_wt, &mut sum_wtt);
+                    for (l, t) in dl.iter_mut().zip(&sum_wtt) {
+                        *l += t;
+                    }
+                } else {
+                    dl_iso += pairs::dot(w, s2);
+                    scatter_diffs(&z, n, &p, lo, w, &mut gz, &mut sum_wt);
+                }
+                for (c, st) in sum_wt.iter().enumerate() {
+                    gz[c * n + j] -= st;
+                }
+            }
+        }
+        dtheta[0] += dot;
+        self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, dx);
+        Ok(dot)
     }
 }
 
@@ -316,7 +471,7 @@ impl<P: Profile> Eval for Stationary<P> {
         alpha: f64,
         out: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        self.gram_impl::<true>(x, alpha, out)
+        self.gram_impl::<true, false>(x, alpha, out)
     }
 
     fn set_gram(
@@ -325,7 +480,25 @@ impl<P: Profile> Eval for Stationary<P> {
         alpha: f64,
         out: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        self.gram_impl::<false>(x, alpha, out)
+        self.gram_impl::<false, false>(x, alpha, out)
+    }
+
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.gram_impl::<true, true>(x, alpha, out)
+    }
+
+    fn set_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.gram_impl::<false, true>(x, alpha, out)
     }
 
     fn add_cross(
@@ -346,8 +519,9 @@ impl<P: Profile> Eval for Stationary<P> {
         for j in 0..nb {
             point(&zb, nb, j, &mut p);
             sq_dists(&za, na, &p, 0, &mut kcol);
+            P::values_in_place(&mut kcol);
             for v in kcol.iter_mut() {
-                *v = s * P::eval(*v).0;
+                *v *= s;
             }
             put_col::<true>(out.as_mut().col_mut(j), 0, &kcol);
         }
@@ -372,60 +546,20 @@ impl<P: Profile> Eval for Stationary<P> {
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
-        self.check_input(x)?;
-        let g = Cols::new(g);
-        let (n, d) = (x.nrows(), x.ncols());
-        let inv = self.inv_lengthscales();
-        let z = scaled_cols(x, &inv);
-        let var = self.variance();
-        // gz = Σ_j (dL/ds²_ij)(z_i − z_j), column-major; dL/dX = 2 gz / ℓ.
-        let mut gz = vec![0.0; n * d];
-        let mut p = vec![0.0; d];
-        let mut s2 = vec![0.0; n];
-        let mut wcol = vec![0.0; n];
-        // Rows j0..j1 of G (the mirrored half), block-transposed.
-        let mut rows = vec![0.0; BLOCK * n];
-        let (mut sum_wt, mut sum_wtt, mut dl) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
-        let mut dl_iso = 0.0;
-        let mut dot = 0.0;
-        for j0 in (0..n).step_by(BLOCK) {
-            let j1 = (j0 + BLOCK).min(n);
-            transpose_rows(&g, j0, j1, n, &mut rows);
-            for j in j0..j1 {
-                let lo = j + 1;
-                let m = n - lo;
-                let gj = g.col(j);
-                dot += alpha * gj[j] * var;
-                point(&z, n, j, &mut p);
-                let s2 = &mut s2[..m];
-                sq_dists(&z, n, &p, lo, s2);
-                let row = &rows[(j - j0) * n + lo..(j - j0 + 1) * n];
-                let w = &mut wcol[..m];
-                for (((wk, &s2k), &ga), &gb) in w.iter_mut().zip(s2.iter()).zip(&gj[lo..]).zip(row)
-                {
-                    let (f, df) = P::eval(s2k);
-                    let wv = alpha * (ga + gb) * var;
-                    dot += wv * f;
-                    // dL/ds² for this pair.
-                    *wk = wv * df;
-                }
-                if self.ard {
-                    scatter_diffs_sq(&z, n, &p, lo, w, &mut gz, &mut sum_wt, &mut sum_wtt);
-                    for (l, t) in dl.iter_mut().zip(&sum_wtt) {
-                        *l += t;
-                    }
-                } else {
-                    dl_iso += pairs::dot(w, s2);
-                    scatter_diffs(&z, n, &p, lo, w, &mut gz, &mut sum_wt);
-                }
-                for (c, st) in sum_wt.iter().enumerate() {
-                    gz[c * n + j] -= st;
-                }
-            }
-        }
-        dtheta[0] += dot;
-        self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, dx);
-        Ok(dot)
+        self.backprop_gram_impl::<false>(x, g, alpha, dtheta, dx)
+    }
+
+    /// As [`Eval::backprop_gram`] with g_ji = g_ij: the weight of pair i > j is 2α g_ij, read
+    /// from column j of the lower triangle.
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.backprop_gram_impl::<true>(x, g, alpha, dtheta, dx)
     }
 
     fn backprop_cross(
@@ -448,14 +582,17 @@ impl<P: Profile> Eval for Stationary<P> {
         let mut p = vec![0.0; d];
         let mut s2 = vec![0.0; na];
         let mut w = vec![0.0; na];
+        let mut fcol = vec![0.0; na];
         let (mut sum_wt, mut sum_wtt, mut dl) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
         let mut dl_iso = 0.0;
         let mut dot = 0.0;
         for j in 0..nb {
             point(&zb, nb, j, &mut p);
             sq_dists(&za, na, &p, 0, &mut s2);
-            for ((wk, &s2k), &gk) in w.iter_mut().zip(&s2).zip(g.col(j)) {
-                let (f, df) = P::eval(s2k);
+            // w holds df/ds² until it is overwritten with dL/ds².
+            P::values_and_slopes(&s2, &mut fcol, &mut w);
+            for ((wk, &f), &gk) in w.iter_mut().zip(&fcol).zip(g.col(j)) {
+                let df = *wk;
                 let wv = alpha * gk * var;
                 dot += wv * f;
                 *wk = wv * df;

@@ -151,6 +151,36 @@ impl Eval for Sum {
         }
     }
 
+    fn add_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.terms
+            .iter()
+            .try_for_each(|t| t.add_gram_lower(x, alpha, out.as_mut()))
+    }
+
+    fn set_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        match self.terms.split_first() {
+            None => {
+                out.fill(0.0);
+                Ok(())
+            }
+            Some((first, rest)) => {
+                first.set_gram_lower(x, alpha, out.as_mut())?;
+                rest.iter()
+                    .try_for_each(|t| t.add_gram_lower(x, alpha, out.as_mut()))
+            }
+        }
+    }
+
     fn add_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -182,6 +212,24 @@ impl Eval for Sum {
         for t in &self.terms {
             let n = t.n_params();
             dot += t.backprop_gram(x, g, alpha, &mut dtheta[off..off + n], dx.as_mut())?;
+            off += n;
+        }
+        Ok(dot)
+    }
+
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let mut dot = 0.0;
+        let mut off = 0;
+        for t in &self.terms {
+            let n = t.n_params();
+            dot += t.backprop_gram_lower(x, g, alpha, &mut dtheta[off..off + n], dx.as_mut())?;
             off += n;
         }
         Ok(dot)

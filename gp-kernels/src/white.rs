@@ -134,6 +134,18 @@ impl Eval for White {
         Ok(v * s)
     }
 
+    /// Reads only the diagonal, so the lower triangle is all it needs.
+    fn backprop_gram_lower(
+        &self,
+        x: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.backprop_gram(x, g, alpha, dtheta, dx)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,

@@ -284,3 +284,67 @@ fn tiny_and_empty_inputs_work() {
         }
     }
 }
+
+/// The lower-triangle forms across blocks: the Gram's lower triangle against the pairwise
+/// formula (the NaN-filled strict upper triangle stays untouched), and the back-propagation
+/// of a symmetric G given by its lower triangle (strict upper NaN) against the pairwise
+/// reference of the full symmetric G. Also for the GPDM's dynamics kernel
+/// RBF + linear + white against its own full forms.
+#[test]
+fn lower_triangle_forms_match_the_full_ones_across_blocks() {
+    let x = inputs(N, 0.9);
+    let g = weights(N, N);
+    let sym = Mat::from_fn(N, N, |i, j| g[(i.max(j), i.min(j))]);
+    let low = Mat::from_fn(N, N, |i, j| if i >= j { sym[(i, j)] } else { f64::NAN });
+    for (k, var, ell) in rbf_cases() {
+        let mut kl = Mat::from_fn(N, N, |_, _| f64::NAN);
+        k.gram_lower_into(x.as_ref(), kl.as_mut()).unwrap();
+        for j in 0..N {
+            for i in 0..N {
+                if i >= j {
+                    let want = rbf_pair(var, &ell, &row(x.as_ref(), i), &row(x.as_ref(), j)).0;
+                    assert!((kl[(i, j)] - want).abs() < 1e-14, "gram lower ({i}, {j})");
+                } else {
+                    assert!(kl[(i, j)].is_nan(), "upper ({i}, {j}) was written");
+                }
+            }
+        }
+        let (want_t, want_x) = rbf_gram_reference(var, &ell, x.as_ref(), sym.as_ref());
+        let mut dtheta = vec![0.0; k.n_params()];
+        let mut dx = Mat::zeros(N, D);
+        k.backprop_gram_lower(x.as_ref(), low.as_ref(), &mut dtheta, dx.as_mut())
+            .unwrap();
+        assert_close("dtheta (lower)", &dtheta, &want_t, 1e-12);
+        assert_close(
+            "dx (lower)",
+            &flat(dx.as_ref()),
+            &flat(want_x.as_ref()),
+            1e-12,
+        );
+    }
+    let k = AnyKernel::rbf(1.1, 0.8) + AnyKernel::linear(0.6) + AnyKernel::white(0.01);
+    let full = k.gram(x.as_ref()).unwrap();
+    let mut kl = Mat::from_fn(N, N, |_, _| f64::NAN);
+    k.gram_lower_into(x.as_ref(), kl.as_mut()).unwrap();
+    for j in 0..N {
+        for i in j..N {
+            assert!(
+                (kl[(i, j)] - full[(i, j)]).abs() < 1e-14,
+                "sum gram lower ({i}, {j})"
+            );
+        }
+    }
+    let (mut t_full, mut t_low) = (vec![0.0; k.n_params()], vec![0.0; k.n_params()]);
+    let (mut x_full, mut x_low) = (Mat::zeros(N, D), Mat::zeros(N, D));
+    k.backprop_gram(x.as_ref(), sym.as_ref(), &mut t_full, x_full.as_mut())
+        .unwrap();
+    k.backprop_gram_lower(x.as_ref(), low.as_ref(), &mut t_low, x_low.as_mut())
+        .unwrap();
+    assert_close("sum dtheta (lower)", &t_low, &t_full, 1e-12);
+    assert_close(
+        "sum dx (lower)",
+        &flat(x_low.as_ref()),
+        &flat(x_full.as_ref()),
+        1e-12,
+    );
+}

@@ -192,6 +192,40 @@ proptest! {
         prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
     }
 
+    /// The lower-triangle Gram equals the full one on the lower triangle, whatever the
+    /// output held before (NaN-filled here, so an unwritten lower entry shows).
+    #[test]
+    fn gram_lower_matches_gram((k, x, _g) in case()) {
+        let n = x.nrows();
+        let full = k.gram(x.as_ref()).unwrap();
+        let mut low = Mat::from_fn(n, n, |_, _| f64::NAN);
+        k.gram_lower_into(x.as_ref(), low.as_mut()).unwrap();
+        for j in 0..n {
+            for i in j..n {
+                let (a, b) = (low[(i, j)], full[(i, j)]);
+                prop_assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()), "({i}, {j}): {a} vs {b}: {k:?}");
+            }
+        }
+    }
+
+    /// Back-propagating a symmetric dL/dK from its lower triangle (the strict upper one
+    /// NaN, so reading it would show) gives what the full matrix gives.
+    #[test]
+    fn backprop_lower_matches_full_symmetric((k, x, g) in case()) {
+        let n = x.nrows();
+        let sym = Mat::from_fn(n, n, |i, j| g[(i.max(j), i.min(j))]);
+        let low = Mat::from_fn(n, n, |i, j| if i >= j { sym[(i, j)] } else { f64::NAN });
+        let (mut t_full, mut t_low) = (vec![0.0; k.n_params()], vec![0.0; k.n_params()]);
+        let (mut x_full, mut x_low) = (Mat::zeros(n, x.ncols()), Mat::zeros(n, x.ncols()));
+        k.backprop_gram(x.as_ref(), sym.as_ref(), &mut t_full, x_full.as_mut()).unwrap();
+        k.backprop_gram_lower(x.as_ref(), low.as_ref(), &mut t_low, x_low.as_mut()).unwrap();
+        let scale = 1.0 + loss_scale(&k, x.as_ref(), sym.as_ref());
+        for (a, b) in t_low.iter().zip(&t_full) {
+            prop_assert!((a - b).abs() <= 1e-12 * scale, "dθ {a} vs {b}: {k:?}");
+        }
+        assert_close(x_full.as_ref(), x_low.as_ref(), 1e-12 * scale)?;
+    }
+
     #[test]
     fn serde_round_trip_is_exact((k, x, _g) in case()) {
         let json = serde_json::to_string(&k).unwrap();

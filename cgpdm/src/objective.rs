@@ -15,7 +15,8 @@
 //!
 //! K_Y^r = k_Y^r(X^r, X^r) and K_r is the product-of-experts Gram of [`crate::poe`] on the joint
 //! lagged input Z = [Z¹ | … | Z^M]. Both kinds of term go through the shared
-//! [`gplvm::GaussianTerm`] (value, dL/dK, dL/dw with one Cholesky factorisation each); dL/dK is
+//! [`gplvm::GaussianTerm`] (value, dL/dK, dL/dw with one Cholesky factorisation each; only the
+//! lower triangles of the Gram matrices and of the symmetric dL/dK are formed); dL/dK is
 //! back-propagated by the kernels into the hyperparameters and the inputs, dL/dZ is scattered
 //! back into the latents of every part, dL/dX^r_out = K_r⁻¹ X^r_out into the outputs, and the
 //! gradients of the PoE kernel's white variance and factors are chain-ruled to the coupling
@@ -194,7 +195,7 @@ impl Evaluator {
                     source,
                 })?;
             kernel
-                .gram_into(self.x[m].as_ref(), self.k_obs.as_mut())
+                .gram_lower_into(self.x[m].as_ref(), self.k_obs.as_mut())
                 .map_err(|source| CgpdmError::Kernel {
                     place: place(),
                     source,
@@ -205,7 +206,7 @@ impl Evaluator {
                 *w = t.exp();
             }
             let eval = self.obs_terms[m]
-                .evaluate(
+                .evaluate_lower(
                     self.k_obs.as_ref(),
                     model.parts[m].y.as_ref(),
                     has_w.then_some(self.w[m].as_slice()),
@@ -219,7 +220,7 @@ impl Evaluator {
             value += eval.value;
             self.jitter = self.jitter.max(eval.jitter);
             kernel
-                .backprop_gram(
+                .backprop_gram_lower(
                     self.x[m].as_ref(),
                     self.dl_dk_obs.as_ref(),
                     &mut grad[range],
@@ -256,13 +257,13 @@ impl Evaluator {
             let poe = &mut self.poe[r];
             poe.refresh(dyn_theta, &layout.dyn_offsets, &self.couplings)?;
             poe.full()
-                .gram_into(self.z.as_ref(), self.k_dyn.as_mut())
+                .gram_lower_into(self.z.as_ref(), self.k_dyn.as_mut())
                 .map_err(|source| CgpdmError::Kernel {
                     place: place(),
                     source,
                 })?;
             let eval = self.dyn_terms[r]
-                .evaluate(
+                .evaluate_lower(
                     self.k_dyn.as_ref(),
                     self.x_out[r].as_ref(),
                     None,
@@ -279,7 +280,7 @@ impl Evaluator {
             if lambda != 1.0 {
                 let nk = self.dl_dk_dyn.nrows();
                 for j in 0..nk {
-                    for i in 0..nk {
+                    for i in j..nk {
                         self.dl_dk_dyn[(i, j)] *= lambda;
                     }
                 }
@@ -287,7 +288,7 @@ impl Evaluator {
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
             poe.full()
-                .backprop_gram(
+                .backprop_gram_lower(
                     self.z.as_ref(),
                     self.dl_dk_dyn.as_ref(),
                     d_full,

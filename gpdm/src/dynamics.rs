@@ -10,7 +10,8 @@
 //!
 //! dL/dK_X goes through the kernel into dL/dZ and dL/dθ_X; dL/dZ and dL/dX_out
 //! are scattered back into dL/dX (both added into the caller's buffer). The
-//! Gaussian part is [`gplvm::GaussianTerm`] with W = I.
+//! Gaussian part is [`gplvm::GaussianTerm`] with W = I; only the lower triangles of K_X and
+//! dL/dK_X are formed.
 
 use faer::{Mat, MatMut, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
@@ -87,9 +88,9 @@ impl DynamicsTerm {
         // The linear part of the kernel leaves the SIMD state dirty (faer matmul);
         // see [`gplvm::simd`]. Clean it around each kernel call.
         gplvm::clear_upper_simd_state();
-        kernel.gram_into(self.z.as_ref(), self.k.as_mut())?;
+        kernel.gram_lower_into(self.z.as_ref(), self.k.as_mut())?;
         gplvm::clear_upper_simd_state();
-        let eval = self.gauss.evaluate(
+        let eval = self.gauss.evaluate_lower(
             self.k.as_ref(),
             self.xout.as_ref(),
             None,
@@ -97,13 +98,15 @@ impl DynamicsTerm {
             None,
         )?;
         let m = self.index.n_out();
-        for j in 0..m {
-            for i in 0..m {
-                self.dl_dk[(i, j)] *= weight;
+        if weight != 1.0 {
+            for j in 0..m {
+                for i in j..m {
+                    self.dl_dk[(i, j)] *= weight;
+                }
             }
         }
         self.dz.fill(0.0);
-        kernel.backprop_gram(
+        kernel.backprop_gram_lower(
             self.z.as_ref(),
             self.dl_dk.as_ref(),
             dtheta,

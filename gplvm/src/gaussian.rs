@@ -24,9 +24,16 @@
 //! and gradients are those of the jittered matrix. If all fail,
 //! [`GaussianError::NotPositiveDefinite`] is returned: never a NaN.
 //!
-//! All workspace (the factor, K⁻¹, A and faer's scratch) is owned by the term and
-//! allocated once in [`GaussianTerm::new`], so [`GaussianTerm::evaluate`] does not
-//! allocate.
+//! **Lower triangles.** [`GaussianTerm::evaluate_lower`] reads only the lower triangle of K
+//! and writes only the lower triangle of dL/dK that matters (its strict upper triangle is
+//! scratch); with [`gp_kernels::Kernel::gram_lower_into`] and
+//! [`gp_kernels::Kernel::backprop_gram_lower`] a model then never forms the mirrored
+//! halves. [`GaussianTerm::evaluate`] gives the full symmetric dL/dK. In both, K⁻¹ is formed
+//! in the caller's dL/dK buffer, so no further N×N buffer is touched.
+//!
+//! All workspace (the factor, A and faer's scratch) is owned by the term and allocated
+//! once in [`GaussianTerm::new`], so [`GaussianTerm::evaluate`] does not allocate (only
+//! the first [`GaussianTerm::inverse`] allocates the buffer of K⁻¹).
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
@@ -63,7 +70,7 @@ pub struct GaussianTerm {
     d: usize,
     /// Lower Cholesky factor L of K + jitter·I (upper triangle zero).
     chol: Mat<f64>,
-    /// K⁻¹ (full, symmetric) after `evaluate` or `inverse`.
+    /// K⁻¹ (full, symmetric) after `inverse` (0×0 until the first call).
     kinv: Mat<f64>,
     /// Y W.
     yw: Mat<f64>,
@@ -98,7 +105,7 @@ impl GaussianTerm {
             n,
             d,
             chol: Mat::zeros(n, n),
-            kinv: Mat::zeros(n, n),
+            kinv: Mat::zeros(0, 0),
             yw: Mat::zeros(n, d),
             alpha: Mat::zeros(n, d),
             stack: MemBuffer::new(req),
@@ -131,14 +138,17 @@ impl GaussianTerm {
         shape("K", k.nrows(), k.ncols(), n, n)?;
         let mut mean_diag = 0.0;
         for j in 0..n {
-            for i in j..n {
-                if !k[(i, j)].is_finite() {
-                    return Err(GaussianError::NonFinite {
-                        what: "K",
-                        row: i,
-                        col: j,
-                    });
-                }
+            let col = k.col(j).subrows(j, n - j);
+            let bad = match col.try_as_col_major() {
+                Some(c) => c.as_slice().iter().position(|v| !v.is_finite()),
+                None => (0..n - j).position(|i| !col[i].is_finite()),
+            };
+            if let Some(i) = bad {
+                return Err(GaussianError::NonFinite {
+                    what: "K",
+                    row: j + i,
+                    col: j,
+                });
             }
             mean_diag += k[(j, j)];
         }
@@ -152,13 +162,8 @@ impl GaussianTerm {
                 }
                 jitter = JITTER_START * mean_diag * 10f64.powi(step - 1);
             }
+            self.chol.copy_from_triangular_lower(k);
             for j in 0..n {
-                for i in 0..j {
-                    self.chol[(i, j)] = 0.0;
-                }
-                for i in j..n {
-                    self.chol[(i, j)] = k[(i, j)];
-                }
                 self.chol[(j, j)] += jitter;
             }
             let ok = llt::factor::cholesky_in_place(
@@ -170,6 +175,10 @@ impl GaussianTerm {
             )
             .is_ok();
             if ok {
+                // faer's factorisation uses the strict upper triangle as scratch.
+                for j in 1..n {
+                    self.chol.as_mut().col_mut(j).subrows_mut(0, j).fill(0.0);
+                }
                 let mut ld = 0.0;
                 for i in 0..n {
                     ld += self.chol[(i, i)].ln();
@@ -235,23 +244,22 @@ impl GaussianTerm {
         if !self.factored {
             return Err(GaussianError::NotFactored);
         }
+        let n = self.n;
+        if self.kinv.nrows() != n {
+            self.kinv = Mat::zeros(n, n);
+        }
         llt::inverse::inverse(
             self.kinv.as_mut(),
             self.chol.as_ref(),
             Par::Seq,
             MemStack::new(&mut self.stack),
         );
-        let n = self.n;
-        for j in 0..n {
-            for i in 0..j {
-                self.kinv[(i, j)] = self.kinv[(j, i)];
-            }
-        }
+        mirror_lower_to_upper(self.kinv.as_mut());
         crate::simd::clear_upper_simd_state();
         Ok(())
     }
 
-    /// K⁻¹ as formed by the last [`Self::evaluate`] or [`Self::inverse`].
+    /// K⁻¹ as formed by the last [`Self::inverse`] (0×0 before the first call).
     pub fn kinv(&self) -> MatRef<'_, f64> {
         self.kinv.as_ref()
     }
@@ -274,6 +282,26 @@ impl GaussianTerm {
     /// [`GaussianError::NonPositiveScale`] on w_d ≤ 0,
     /// [`GaussianError::NotPositiveDefinite`] when the jitter schedule fails.
     pub fn evaluate(
+        &mut self,
+        k: MatRef<'_, f64>,
+        y: MatRef<'_, f64>,
+        w: Option<&[f64]>,
+        mut dl_dk: MatMut<'_, f64>,
+        dl_dw: Option<&mut [f64]>,
+    ) -> Result<GaussianEval, GaussianError> {
+        let eval = self.evaluate_lower(k, y, w, dl_dk.rb_mut(), dl_dw)?;
+        mirror_lower_to_upper(dl_dk);
+        Ok(eval)
+    }
+
+    /// As [`Self::evaluate`], but only the lower triangle (diagonal included) of `dl_dk`
+    /// is dL/dK on return; its strict upper triangle holds scratch (part of K⁻¹). Only the
+    /// lower triangle of `k` is read, as always. Pair it with
+    /// [`gp_kernels::Kernel::backprop_gram_lower`].
+    ///
+    /// # Errors
+    /// As [`Self::evaluate`].
+    pub fn evaluate_lower(
         &mut self,
         k: MatRef<'_, f64>,
         y: MatRef<'_, f64>,
@@ -320,11 +348,19 @@ impl GaussianTerm {
             }
         }
         let jitter = self.factor(k)?;
-        self.inverse()?;
+        // K⁻¹ in the caller's buffer, mirrored for the product A = K⁻¹ Y W.
+        let mut kinv = dl_dk;
+        llt::inverse::inverse(
+            kinv.rb_mut(),
+            self.chol.as_ref(),
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+        mirror_lower_to_upper(kinv.rb_mut());
         matmul(
             self.alpha.as_mut(),
             Accum::Replace,
-            self.kinv.as_ref(),
+            kinv.as_ref(),
             self.yw.as_ref(),
             1.0,
             Par::Seq,
@@ -347,13 +383,10 @@ impl GaussianTerm {
         let (nf, df) = (n as f64, d as f64);
         let value = 0.5 * df * self.log_det + 0.5 * quad - nf * log_w + 0.5 * nf * df * LN_2PI;
 
-        // dL/dK = D/2 K⁻¹ − 1/2 A Aᵀ, lower triangle by a triangular product, then mirrored.
-        let mut dl_dk = dl_dk;
-        for j in 0..n {
-            for i in j..n {
-                dl_dk[(i, j)] = 0.5 * df * self.kinv[(i, j)];
-            }
-        }
+        // dL/dK = D/2 K⁻¹ − 1/2 A Aᵀ on the lower triangle: K⁻¹ scaled in place, then a
+        // triangular product.
+        let mut dl_dk = kinv;
+        scale_lower(dl_dk.rb_mut(), 0.5 * df);
         tri::matmul(
             dl_dk.rb_mut(),
             BlockStructure::TriangularLower,
@@ -365,11 +398,6 @@ impl GaussianTerm {
             -0.5,
             Par::Seq,
         );
-        for j in 0..n {
-            for i in 0..j {
-                dl_dk[(i, j)] = dl_dk[(j, i)];
-            }
-        }
         if let (Some(w), Some(g)) = (w, dl_dw) {
             for j in 0..d {
                 let (a, b) = (y.col(j), self.alpha.col(j));
@@ -382,6 +410,38 @@ impl GaussianTerm {
         }
         crate::simd::clear_upper_simd_state();
         Ok(GaussianEval { value, jitter })
+    }
+}
+
+/// Side of the square tiles in which [`mirror_lower_to_upper`] copies, so that the strided
+/// reads of one tile stay in cache.
+const TILE: usize = 32;
+
+/// Copies the strict lower triangle of the square matrix `m` onto its strict upper
+/// triangle (m_ij = m_ji for i < j), tile by tile.
+pub(crate) fn mirror_lower_to_upper(mut m: MatMut<'_, f64>) {
+    let n = m.nrows().min(m.ncols());
+    for jb in (0..n).step_by(TILE) {
+        let je = (jb + TILE).min(n);
+        for ib in (0..je).step_by(TILE) {
+            for j in jb..je {
+                for i in ib..(ib + TILE).min(j) {
+                    m[(i, j)] = m[(j, i)];
+                }
+            }
+        }
+    }
+}
+
+/// Multiplies the lower triangle (diagonal included) of `m` by `s`.
+fn scale_lower(mut m: MatMut<'_, f64>, s: f64) {
+    let n = m.nrows();
+    for j in 0..m.ncols().min(n) {
+        let mut col = m.rb_mut().col_mut(j).subrows_mut(j, n - j);
+        match col.rb_mut().try_as_col_major_mut() {
+            Some(c) => c.as_slice_mut().iter_mut().for_each(|v| *v *= s),
+            None => (0..n - j).for_each(|i| col[i] *= s),
+        }
     }
 }
 

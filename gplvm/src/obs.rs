@@ -7,8 +7,10 @@
 //! L_Y = D/2 ln|K| + 1/2 tr(K⁻¹ Y W² Yᵀ) − N Σ_d ln w_d + N D/2 ln 2π
 //! ```
 //!
-//! The value comes from [`GaussianTerm`]; dL/dK is back-propagated through the
-//! kernel into dL/dX and dL/dθ, which are **added** into the caller's buffers
+//! The value comes from [`GaussianTerm`]; only lower triangles of K and of the symmetric
+//! dL/dK are formed ([`gp_kernels::Kernel::gram_lower_into`],
+//! [`GaussianTerm::evaluate_lower`], [`gp_kernels::Kernel::backprop_gram_lower`]). dL/dK is
+//! back-propagated through the kernel into dL/dX and dL/dθ, which are **added** into the caller's buffers
 //! (so a model can sum several terms into one gradient), and dL/dw is added too.
 //! The CGPDM uses one term per part.
 
@@ -43,7 +45,8 @@ impl ObservationTerm {
         &self.gauss
     }
 
-    /// dL/dK of the last evaluation.
+    /// dL/dK of the last evaluation: its lower triangle (diagonal included); the strict
+    /// upper triangle is scratch (dL/dK is symmetric).
     pub fn dl_dk(&self) -> MatRef<'_, f64> {
         self.dl_dk.as_ref()
     }
@@ -69,17 +72,17 @@ impl ObservationTerm {
         // A kernel with a linear part leaves the SIMD state dirty (faer matmul); see
         // [`crate::simd`]. Clean it before and after each kernel call.
         crate::simd::clear_upper_simd_state();
-        kernel.gram_into(x, self.k.as_mut())?;
+        kernel.gram_lower_into(x, self.k.as_mut())?;
         crate::simd::clear_upper_simd_state();
         let want_dw = w.is_some() && dw.is_some();
-        let eval = self.gauss.evaluate(
+        let eval = self.gauss.evaluate_lower(
             self.k.as_ref(),
             y,
             w,
             self.dl_dk.as_mut(),
             if want_dw { Some(&mut self.dw) } else { None },
         )?;
-        kernel.backprop_gram(x, self.dl_dk.as_ref(), dtheta, dx)?;
+        kernel.backprop_gram_lower(x, self.dl_dk.as_ref(), dtheta, dx)?;
         crate::simd::clear_upper_simd_state();
         if let (true, Some(dw)) = (want_dw, dw) {
             if dw.len() != self.dw.len() {

@@ -221,3 +221,64 @@ fn solve_and_inverse_agree_with_k() {
     let (_, logdet) = inverse_and_logdet(&k);
     assert!((term.log_det() - logdet).abs() < 1e-10);
 }
+
+/// `evaluate_lower` reads only the lower triangle of K (the strict upper one is NaN here) and
+/// gives the lower triangle of the full dL/dK of `evaluate`, the same value and dL/dw; the
+/// full form is symmetric. N = 75 spans several of the mirroring tiles; the factor keeps a
+/// zero upper triangle, as `chol` documents.
+#[test]
+fn lower_form_matches_the_full_form() {
+    let mut rng = StdRng::seed_from_u64(5);
+    let (n, d) = (75, 3);
+    let k = spd(&mut rng, n);
+    let k_low = Mat::from_fn(n, n, |i, j| if i >= j { k[(i, j)] } else { f64::NAN });
+    let y = random(&mut rng, n, d);
+    let w = [0.7, 1.1, 1.6];
+    let mut term = GaussianTerm::new(n, d);
+    let (mut g_full, mut g_low) = (Mat::zeros(n, n), Mat::zeros(n, n));
+    let (mut w_full, mut w_low) = (vec![0.0; d], vec![0.0; d]);
+    let e_full = term
+        .evaluate(
+            k.as_ref(),
+            y.as_ref(),
+            Some(&w),
+            g_full.as_mut(),
+            Some(&mut w_full),
+        )
+        .unwrap();
+    let e_low = term
+        .evaluate_lower(
+            k_low.as_ref(),
+            y.as_ref(),
+            Some(&w),
+            g_low.as_mut(),
+            Some(&mut w_low),
+        )
+        .unwrap();
+    assert_eq!(e_full.value.to_bits(), e_low.value.to_bits());
+    assert_eq!(w_full, w_low);
+    for j in 0..n {
+        for i in 0..n {
+            assert_eq!(
+                g_full[(i, j)].to_bits(),
+                g_full[(j, i)].to_bits(),
+                "symmetric ({i}, {j})"
+            );
+            if i >= j {
+                assert_eq!(
+                    g_full[(i, j)].to_bits(),
+                    g_low[(i, j)].to_bits(),
+                    "lower ({i}, {j})"
+                );
+            } else {
+                assert_eq!(term.chol()[(i, j)], 0.0, "factor upper ({i}, {j})");
+            }
+        }
+    }
+    // And the full form against the dense formula at this size.
+    let (kinv, _) = inverse_and_logdet(&k);
+    let yw = Mat::from_fn(n, d, |i, c| y[(i, c)] * w[c]);
+    let a = &kinv * &yw;
+    let expect = (&kinv * (d as f64) - &a * a.transpose()) * 0.5;
+    assert!((&g_full - &expect).norm_max() < 1e-8 * expect.norm_max().max(1.0));
+}

@@ -138,18 +138,6 @@ impl GaussianTerm {
         shape("K", k.nrows(), k.ncols(), n, n)?;
         let mut mean_diag = 0.0;
         for j in 0..n {
-            let col = k.col(j).subrows(j, n - j);
-            let bad = match col.try_as_col_major() {
-                Some(c) => c.as_slice().iter().position(|v| !v.is_finite()),
-                None => (0..n - j).position(|i| !col[i].is_finite()),
-            };
-            if let Some(i) = bad {
-                return Err(GaussianError::NonFinite {
-                    what: "K",
-                    row: j + i,
-                    col: j,
-                });
-            }
             mean_diag += k[(j, j)];
         }
         mean_diag /= n.max(1) as f64;
@@ -162,9 +150,22 @@ impl GaussianTerm {
                 }
                 jitter = JITTER_START * mean_diag * 10f64.powi(step - 1);
             }
-            self.chol.copy_from_triangular_lower(k);
             for j in 0..n {
-                self.chol[(j, j)] += jitter;
+                let dst = &mut self.chol.col_as_slice_mut(j)[j..];
+                let src = k.col(j).subrows(j, n - j);
+                match src.try_as_col_major() {
+                    Some(c) => dst.copy_from_slice(c.as_slice()),
+                    None => dst.iter_mut().enumerate().for_each(|(i, v)| *v = src[i]),
+                }
+                if step == 0 && !all_finite(dst) {
+                    let i = dst.iter().position(|v| !v.is_finite()).unwrap_or(0);
+                    return Err(GaussianError::NonFinite {
+                        what: "K",
+                        row: j + i,
+                        col: j,
+                    });
+                }
+                dst[0] += jitter;
             }
             let ok = llt::factor::cholesky_in_place(
                 self.chol.as_mut(),
@@ -177,7 +178,7 @@ impl GaussianTerm {
             if ok {
                 // faer's factorisation uses the strict upper triangle as scratch.
                 for j in 1..n {
-                    self.chol.as_mut().col_mut(j).subrows_mut(0, j).fill(0.0);
+                    self.chol.col_as_slice_mut(j)[..j].fill(0.0);
                 }
                 let mut ld = 0.0;
                 for i in 0..n {
@@ -413,24 +414,68 @@ impl GaussianTerm {
     }
 }
 
-/// Side of the square tiles in which [`mirror_lower_to_upper`] copies, so that the strided
-/// reads of one tile stay in cache.
+/// Whether every value is finite: Σ 0·v is NaN exactly when some v is NaN or ±∞; four
+/// partial sums, no early exit, so the loop vectorises.
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for l in 0..4 {
+            acc[l] += c[l] * 0.0;
+        }
+    }
+    let tail: f64 = rest.iter().map(|x| x * 0.0).sum();
+    (acc[0] + acc[1] + acc[2] + acc[3] + tail) == 0.0
+}
+
+/// Side of the square tiles in which [`mirror_lower_to_upper`] copies.
 const TILE: usize = 32;
 
 /// Copies the strict lower triangle of the square matrix `m` onto its strict upper
-/// triangle (m_ij = m_ji for i < j), tile by tile.
+/// triangle (m_ij = m_ji for i < j), tile by tile through a small buffer: the reads are
+/// contiguous pieces of the lower columns, the writes contiguous pieces of the upper ones.
 pub(crate) fn mirror_lower_to_upper(mut m: MatMut<'_, f64>) {
     let n = m.nrows().min(m.ncols());
+    if m.rb_mut().try_as_col_major_mut().is_none() {
+        for j in 0..n {
+            for i in 0..j {
+                m[(i, j)] = m[(j, i)];
+            }
+        }
+        return;
+    }
+    let mut tile = [[0.0f64; TILE]; TILE];
     for jb in (0..n).step_by(TILE) {
         let je = (jb + TILE).min(n);
         for ib in (0..je).step_by(TILE) {
+            let ie = (ib + TILE).min(n);
+            // tile[i − ib][j − jb] = m[(j, i)], from column i, rows jb..je.
+            for (i, t) in (ib..ie).zip(tile.iter_mut()) {
+                let col = col_slice(m.rb_mut(), i);
+                t[..je - jb].copy_from_slice(&col[jb..je]);
+            }
+            // Column j, rows ib..min(ie, j).
             for j in jb..je {
-                for i in ib..(ib + TILE).min(j) {
-                    m[(i, j)] = m[(j, i)];
+                let top = ie.min(j);
+                if top <= ib {
+                    continue;
+                }
+                let col = col_slice(m.rb_mut(), j);
+                for (v, t) in col[ib..top].iter_mut().zip(&tile) {
+                    *v = t[j - jb];
                 }
             }
         }
     }
+}
+
+/// Column `j` of a matrix with unit row stride, as a slice.
+fn col_slice(m: MatMut<'_, f64>, j: usize) -> &mut [f64] {
+    m.col_mut(j)
+        .try_as_col_major_mut()
+        .map(|c| c.as_slice_mut())
+        .unwrap_or_default()
 }
 
 /// Multiplies the lower triangle (diagonal included) of `m` by `s`.

@@ -196,7 +196,37 @@ fn bad_inputs_are_typed_errors() {
     let e = term
         .evaluate(kn.as_ref(), y.as_ref(), None, g.as_mut(), None)
         .unwrap_err();
-    assert!(matches!(e, GaussianError::NonFinite { what: "K", .. }));
+    assert_eq!(
+        e,
+        GaussianError::NonFinite {
+            what: "K",
+            row: 2,
+            col: 0
+        }
+    );
+    // A larger K: the bad entry is found where it is (past the first chunks of a column);
+    // the upper triangle is not read, so a NaN there is no error.
+    let m = 11;
+    let mut big = Mat::<f64>::identity(m, m);
+    big[(0, 9)] = f64::NAN;
+    let mut t = GaussianTerm::new(m, 1);
+    let (ym, mut gm) = (Mat::<f64>::zeros(m, 1), Mat::<f64>::zeros(m, m));
+    assert!(
+        t.evaluate(big.as_ref(), ym.as_ref(), None, gm.as_mut(), None)
+            .is_ok()
+    );
+    big[(9, 2)] = f64::NEG_INFINITY;
+    let e = t
+        .evaluate(big.as_ref(), ym.as_ref(), None, gm.as_mut(), None)
+        .unwrap_err();
+    assert_eq!(
+        e,
+        GaussianError::NonFinite {
+            what: "K",
+            row: 9,
+            col: 2
+        }
+    );
 }
 
 #[test]

@@ -20,6 +20,7 @@ use faer::linalg::cholesky::llt;
 use gp_kernels::Kernel;
 use gpdm::synthetic::ClosedCurve;
 use gpdm::{Gpdm, GpdmSettings, Sequences};
+use gplvm::Threads;
 
 const D: usize = 50;
 const Q: usize = 3;
@@ -36,9 +37,18 @@ fn bench(c: &mut Criterion) {
         let mut obj = model.objective_fn().unwrap();
         let p = model.params();
         let mut g = vec![0.0; p.len()];
-        group.bench_with_input(BenchmarkId::new("objective+gradient", n), &n, |b, _| {
-            b.iter(|| obj.evaluate(black_box(&p), &mut g).unwrap())
-        });
+        obj.set_threads(Threads::Sequential);
+        group.bench_with_input(
+            BenchmarkId::new("objective+gradient, 1 thread", n),
+            &n,
+            |b, _| b.iter(|| obj.evaluate(black_box(&p), &mut g).unwrap()),
+        );
+        obj.set_threads(Threads::Available);
+        group.bench_with_input(
+            BenchmarkId::new("objective+gradient, available threads", n),
+            &n,
+            |b, _| b.iter(|| obj.evaluate(black_box(&p), &mut g).unwrap()),
+        );
 
         let k = model.observation_kernel().gram(model.latents()).unwrap();
         let mut l = Mat::<f64>::zeros(n, n);

@@ -5,7 +5,7 @@ use faer::Mat;
 use gp_kernels::AnyKernel;
 use gpdm::{DynamicsWeight, Gpdm, GpdmError, GpdmSettings, Sequences};
 use gplvm::gaussian::LN_2PI;
-use gplvm::{GplvmError, Hyperprior};
+use gplvm::{GplvmError, Hyperprior, Threads};
 
 mod common;
 use common::inverse_and_logdet;
@@ -121,6 +121,7 @@ fn objective_matches_direct_formula_on_two_sequences() {
         hyperprior: Hyperprior::Wang,
         dynamics_weight: DynamicsWeight::Custom(1.7),
         initial_prior_variance: 0.6,
+        ..Default::default()
     };
     let mut m = Gpdm::new(
         y.as_ref(),
@@ -229,4 +230,29 @@ fn bad_input_is_a_typed_error() {
             col: 2
         }))
     ));
+}
+
+/// With two threads the observation and the dynamics terms run side by side; the value and
+/// the gradient are bit for bit those of one thread (N = 170 is above
+/// `PARALLEL_MIN_FRAMES`, so the threaded path runs; two sequences, learned W).
+#[test]
+fn threads_do_not_change_value_or_gradient() {
+    const { assert!(170 >= gpdm::model::PARALLEL_MIN_FRAMES) };
+    let y = data(170, 5);
+    let settings = GpdmSettings {
+        learn_w: true,
+        threads: Threads::AtMost(std::num::NonZeroUsize::new(2).unwrap()),
+        ..Default::default()
+    };
+    let seqs = Sequences::new(vec![90, 80], 170, 2).unwrap();
+    let m = perturbed(Gpdm::new(y.as_ref(), 2, seqs, settings).unwrap());
+    let mut obj = m.objective_fn().unwrap();
+    let p = m.params();
+    let (mut g2, mut g1) = (vec![0.0; p.len()], vec![0.0; p.len()]);
+    let v2 = obj.evaluate(&p, &mut g2).unwrap();
+    obj.set_threads(Threads::Sequential);
+    let v1 = obj.evaluate(&p, &mut g1).unwrap();
+    assert_eq!(v1.to_bits(), v2.to_bits());
+    assert!(g1.iter().zip(&g2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(g1.iter().any(|&v| v != 0.0));
 }

@@ -12,7 +12,8 @@
 //! Modules: [`gaussian`] (the shared Gaussian term, also used by the GPDM and the
 //! CGPDM), [`obs`] (observation term through a kernel), [`pca`], [`prior`]
 //! (hyperpriors), [`params`] (flat parameter layout), [`model`] (the GPLVM),
-//! [`predict`] (Y at new latents), [`infer`] (latents for new Y).
+//! [`predict`] (Y at new latents), [`infer`] (latents for new Y), [`threads`] (independent
+//! terms of the GPDM and CGPDM objectives side by side).
 //!
 //! ```
 //! use faer::Mat;
@@ -44,6 +45,7 @@ pub mod pca;
 pub mod predict;
 pub mod prior;
 pub mod simd;
+pub mod threads;
 
 pub use error::{GaussianError, GplvmError};
 pub use gaussian::{GaussianEval, GaussianTerm};
@@ -52,3 +54,4 @@ pub use obs::ObservationTerm;
 pub use predict::{ObservationPredictor, YPrediction};
 pub use prior::Hyperprior;
 pub use simd::clear_upper_simd_state;
+pub use threads::Threads;

@@ -1,8 +1,10 @@
 //! Criterion benchmarks of the CGPDM.
 //!
-//! * `objective+gradient/M{2,3}/N`: one evaluation of the negative log posterior and its full
-//!   gradient (all latents, kernel hyperparameters, log coupling variances), N = 100, 200, 400,
-//!   800 frames, every part D_m = 25, q_m = 3, order 2, default kernels.
+//! * `objective+gradient, 1 thread/M{2,3}/N` and `…, available threads/…`: one evaluation of
+//!   the negative log posterior and its full gradient (all latents, kernel hyperparameters, log
+//!   coupling variances), N = 100, 200, 400, 800 frames, every part D_m = 25, q_m = 3, order 2,
+//!   default kernels; on one thread, and with the observation and dynamics terms side by side
+//!   ([`Cgpdm::set_threads`]).
 //! * `floor/M{2,3}/N`: in the same run, the floor for that objective: one Cholesky factorisation
 //!   plus the inverse from it (faer, in place, sequential, preallocated scratch) of every N×N
 //!   matrix the objective needs, M observation Gram matrices (N×N) and M product-of-experts
@@ -20,6 +22,7 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
 use faer::{Mat, Par};
 use gp_kernels::Kernel;
+use gplvm::Threads;
 
 const D: usize = 25;
 const Q: usize = 3;
@@ -108,13 +111,19 @@ fn bench_objective(c: &mut Criterion) {
         let mut group = c.benchmark_group(format!("M{n_parts}"));
         group.sample_size(10);
         for n in [100, 200, 400, 800] {
-            let model = model(n_parts, n);
-            let mut f = model.objective(Learn::All).unwrap();
-            let x = f.initial();
-            let mut g = vec![0.0; x.len()];
-            group.bench_with_input(BenchmarkId::new("objective+gradient", n), &n, |b, _| {
-                b.iter(|| f.evaluate(black_box(&x), &mut g).unwrap())
-            });
+            let mut model = model(n_parts, n);
+            for (label, threads) in [
+                ("objective+gradient, 1 thread", Threads::Sequential),
+                ("objective+gradient, available threads", Threads::Available),
+            ] {
+                model.set_threads(threads);
+                let mut f = model.objective(Learn::All).unwrap();
+                let x = f.initial();
+                let mut g = vec![0.0; x.len()];
+                group.bench_with_input(BenchmarkId::new(label, n), &n, |b, _| {
+                    b.iter(|| f.evaluate(black_box(&x), &mut g).unwrap())
+                });
+            }
             let mut floor = Floor::new(matrices(&model));
             group.bench_with_input(BenchmarkId::new("floor", n), &n, |b, _| {
                 b.iter(|| black_box(floor.run()))

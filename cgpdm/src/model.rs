@@ -7,6 +7,7 @@ use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
 use gpdm::Sequences;
 use gpdm::lagged::LaggedIndex;
+use gplvm::Threads;
 
 use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
 use crate::layout::{Layout, Learn};
@@ -113,6 +114,8 @@ pub struct Cgpdm {
     /// Column blocks of the joint lagged input Z (part m: p·q_m columns).
     pub(crate) blocks: Vec<Range<usize>>,
     pub(crate) predictor: Predictor,
+    /// Threads an objective evaluation may use (a runtime choice, not saved).
+    pub(crate) threads: Threads,
 }
 
 fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
@@ -333,6 +336,7 @@ impl Cgpdm {
             layout,
             blocks,
             predictor: Predictor::default(),
+            threads: Threads::Available,
         };
         model.predictor = Predictor::build(&model)?;
         Ok(model)
@@ -425,6 +429,19 @@ impl Cgpdm {
     /// The flat parameter layout (see [`crate::layout`]).
     pub fn layout(&self) -> &Layout {
         &self.layout
+    }
+
+    /// The threads an objective evaluation may use: with two or more, the observation terms
+    /// and the dynamics terms are evaluated side by side (same results bit for bit; models
+    /// with fewer than [`gpdm::model::PARALLEL_MIN_FRAMES`] frames stay on one thread). Not
+    /// saved with the model; [`Threads::Available`] after building or loading.
+    pub fn threads(&self) -> Threads {
+        self.threads
+    }
+
+    /// Sets the threads for later objectives and fits.
+    pub fn set_threads(&mut self, threads: Threads) {
+        self.threads = threads;
     }
 
     /// The full parameter vector in the layout of [`crate::layout`] (cut couplings hold 0).

@@ -25,7 +25,8 @@
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
-use gplvm::GaussianTerm;
+use gplvm::threads::run_both;
+use gplvm::{GaussianTerm, Threads};
 use optim::Objective;
 
 use crate::layout::Learn;
@@ -33,18 +34,46 @@ use crate::poe::PoeKernel;
 use crate::{Cgpdm, CgpdmError, Couplings};
 
 /// Workspace and state of one evaluation of the negative log posterior; allocated once.
+///
+/// The observation terms and the dynamics terms depend on the latents and couplings but not
+/// on each other, so they live in two halves ([`ObservationWork`], [`DynamicsWork`]) that
+/// run side by side when [`Cgpdm::threads`] allows ([`gplvm::threads::run_both`]); each
+/// writes its own gradient buffers, summed in a fixed order afterwards.
 #[derive(Debug)]
 pub(crate) struct Evaluator {
-    obs_kernels: Vec<AnyKernel>,
-    poe: Vec<PoeKernel>,
     couplings: Couplings,
-    obs_terms: Vec<GaussianTerm>,
-    dyn_terms: Vec<GaussianTerm>,
-    k_obs: Mat<f64>,
-    dl_dk_obs: Mat<f64>,
-    k_dyn: Mat<f64>,
-    dl_dk_dyn: Mat<f64>,
     x: Vec<Mat<f64>>,
+    /// ∂L/∂X^m: the observation terms and priors write here, the dynamics terms into
+    /// `dynamics.dx`, added at the end.
+    dx: Vec<Mat<f64>>,
+    observation: ObservationWork,
+    dynamics: DynamicsWork,
+    threads: Threads,
+    /// (full index, c_i) of every non-zero hyperprior coefficient.
+    hyper: Vec<(usize, f64)>,
+    /// Largest jitter added in the last evaluation.
+    pub(crate) jitter: f64,
+}
+
+/// The observation terms of all parts (paper eqns. 1-2), with their workspace.
+#[derive(Debug)]
+struct ObservationWork {
+    kernels: Vec<AnyKernel>,
+    terms: Vec<GaussianTerm>,
+    k: Mat<f64>,
+    dl_dk: Mat<f64>,
+    w: Vec<Vec<f64>>,
+    dl_dw: Vec<Vec<f64>>,
+}
+
+/// The product-of-experts dynamics terms of all parts (eqns. 8-9), with their workspace.
+#[derive(Debug)]
+struct DynamicsWork {
+    poe: Vec<PoeKernel>,
+    terms: Vec<GaussianTerm>,
+    k: Mat<f64>,
+    dl_dk: Mat<f64>,
+    /// ∂L/∂X^m of the dynamics terms.
     dx: Vec<Mat<f64>>,
     z: Mat<f64>,
     dz: Mat<f64>,
@@ -53,15 +82,16 @@ pub(crate) struct Evaluator {
     d_out: Mat<f64>,
     /// λ_r of every part.
     lambda: Vec<f64>,
-    w: Vec<Vec<f64>>,
-    dl_dw: Vec<Vec<f64>>,
     d_poe: Vec<Vec<f64>>,
     scratch: Vec<f64>,
-    /// (full index, c_i) of every non-zero hyperprior coefficient.
-    hyper: Vec<(usize, f64)>,
-    /// Largest jitter added in the last evaluation.
-    pub(crate) jitter: f64,
 }
+
+/// Value and largest jitter of one half of an evaluation.
+type HalfResult = Result<(f64, f64), CgpdmError>;
+
+/// Below this many frames both halves run on the calling thread: starting a thread costs
+/// more than it saves (as for the GPDM, [`gpdm::model::PARALLEL_MIN_FRAMES`]).
+const PARALLEL_MIN_FRAMES: usize = gpdm::model::PARALLEL_MIN_FRAMES;
 
 impl Evaluator {
     pub(crate) fn new(model: &Cgpdm) -> Result<Self, CgpdmError> {
@@ -84,63 +114,68 @@ impl Evaluator {
                 &model.layout.dyn_offsets,
             )?);
         }
+        let latents = || -> Vec<Mat<f64>> {
+            model
+                .parts
+                .iter()
+                .map(|p| Mat::zeros(n, p.latent_dim()))
+                .collect()
+        };
         Ok(Self {
-            d_poe: poe.iter().map(|k| vec![0.0; k.n_params()]).collect(),
-            obs_kernels: model.parts.iter().map(|p| p.kernel.clone()).collect(),
-            poe,
             couplings: model.couplings.clone(),
-            obs_terms: model
-                .parts
-                .iter()
-                .map(|p| GaussianTerm::new(n, p.data_dim()))
-                .collect(),
-            dyn_terms: model
-                .parts
-                .iter()
-                .map(|p| GaussianTerm::new(n_out, p.latent_dim()))
-                .collect(),
-            k_obs: Mat::zeros(n, n),
-            dl_dk_obs: Mat::zeros(n, n),
-            k_dyn: Mat::zeros(n_out, n_out),
-            dl_dk_dyn: Mat::zeros(n_out, n_out),
-            x: model
-                .parts
-                .iter()
-                .map(|p| Mat::zeros(n, p.latent_dim()))
-                .collect(),
-            dx: model
-                .parts
-                .iter()
-                .map(|p| Mat::zeros(n, p.latent_dim()))
-                .collect(),
-            z: Mat::zeros(n_out, width),
-            dz: Mat::zeros(n_out, width),
-            x_out: model
-                .parts
-                .iter()
-                .map(|p| Mat::zeros(n_out, p.latent_dim()))
-                .collect(),
-            d_out: Mat::zeros(
-                n_out,
-                model
+            x: latents(),
+            dx: latents(),
+            observation: ObservationWork {
+                kernels: model.parts.iter().map(|p| p.kernel.clone()).collect(),
+                terms: model
                     .parts
                     .iter()
-                    .map(|p| p.latent_dim())
-                    .max()
-                    .unwrap_or(0),
-            ),
-            lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
-            w: model
-                .parts
-                .iter()
-                .map(|p| p.scales.clone().unwrap_or_default())
-                .collect(),
-            dl_dw: model
-                .parts
-                .iter()
-                .map(|p| vec![0.0; p.scales.as_ref().map_or(0, Vec::len)])
-                .collect(),
-            scratch: vec![0.0; n_parts],
+                    .map(|p| GaussianTerm::new(n, p.data_dim()))
+                    .collect(),
+                k: Mat::zeros(n, n),
+                dl_dk: Mat::zeros(n, n),
+                w: model
+                    .parts
+                    .iter()
+                    .map(|p| p.scales.clone().unwrap_or_default())
+                    .collect(),
+                dl_dw: model
+                    .parts
+                    .iter()
+                    .map(|p| vec![0.0; p.scales.as_ref().map_or(0, Vec::len)])
+                    .collect(),
+            },
+            dynamics: DynamicsWork {
+                d_poe: poe.iter().map(|k| vec![0.0; k.n_params()]).collect(),
+                poe,
+                terms: model
+                    .parts
+                    .iter()
+                    .map(|p| GaussianTerm::new(n_out, p.latent_dim()))
+                    .collect(),
+                k: Mat::zeros(n_out, n_out),
+                dl_dk: Mat::zeros(n_out, n_out),
+                dx: latents(),
+                z: Mat::zeros(n_out, width),
+                dz: Mat::zeros(n_out, width),
+                x_out: model
+                    .parts
+                    .iter()
+                    .map(|p| Mat::zeros(n_out, p.latent_dim()))
+                    .collect(),
+                d_out: Mat::zeros(
+                    n_out,
+                    model
+                        .parts
+                        .iter()
+                        .map(|p| p.latent_dim())
+                        .max()
+                        .unwrap_or(0),
+                ),
+                lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
+                scratch: vec![0.0; n_parts],
+            },
+            threads: model.threads,
             hyper: hyperprior_coefficients(model),
             jitter: 0.0,
         })
@@ -183,148 +218,28 @@ impl Evaluator {
             }
         }
 
-        // Observation terms.
-        for m in 0..n_parts {
-            let place = || format!("observation kernel of part {m}");
-            let kernel = &mut self.obs_kernels[m];
-            let range = layout.observation(m);
-            kernel
-                .set_params(&theta[range.clone()])
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            kernel
-                .gram_lower_into(self.x[m].as_ref(), self.k_obs.as_mut())
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            let scales = layout.scales(m);
-            let has_w = !scales.is_empty();
-            for (w, t) in self.w[m].iter_mut().zip(&theta[scales.clone()]) {
-                *w = t.exp();
-            }
-            let eval = self.obs_terms[m]
-                .evaluate_lower(
-                    self.k_obs.as_ref(),
-                    model.parts[m].y.as_ref(),
-                    has_w.then_some(self.w[m].as_slice()),
-                    self.dl_dk_obs.as_mut(),
-                    has_w.then_some(self.dl_dw[m].as_mut_slice()),
-                )
-                .map_err(|source| CgpdmError::Gaussian {
-                    place: format!("observation term of part {m}"),
-                    source,
-                })?;
-            value += eval.value;
-            self.jitter = self.jitter.max(eval.jitter);
-            kernel
-                .backprop_gram_lower(
-                    self.x[m].as_ref(),
-                    self.dl_dk_obs.as_ref(),
-                    &mut grad[range],
-                    self.dx[m].as_mut(),
-                )
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            for ((g, d), w) in grad[scales].iter_mut().zip(&self.dl_dw[m]).zip(&self.w[m]) {
-                *g += d * w;
-            }
+        // The two halves; the gradient splits where the dynamics parameters begin (latents,
+        // observation kernels and scales come first in the layout).
+        let (head, tail) = grad.split_at_mut(layout.dynamics.start);
+        let threads = if n >= PARALLEL_MIN_FRAMES {
+            self.threads
+        } else {
+            Threads::Sequential
+        };
+        let (x, couplings) = (&self.x, &self.couplings);
+        let (observation, dx) = (&mut self.observation, &mut self.dx);
+        let dynamics = &mut self.dynamics;
+        let (obs, dyn_) = run_both(
+            threads,
+            || observation.evaluate(model, theta, x, dx, head),
+            || dynamics.evaluate(model, theta, x, couplings, tail),
+        );
+        for (v, j) in [obs?, dyn_?] {
+            value += v;
+            self.jitter = self.jitter.max(j);
         }
-
-        // Dynamics terms: one PoE Gram per part on the joint lagged input.
-        for m in 0..n_parts {
-            model.lagged.inputs_into(
-                self.x[m].as_ref(),
-                self.z
-                    .as_mut()
-                    .subcols_mut(model.blocks[m].start, model.blocks[m].len()),
-            );
-            model
-                .lagged
-                .outputs_into(self.x[m].as_ref(), self.x_out[m].as_mut());
-        }
-        self.dz.fill(0.0);
-        let dyn_theta = &theta[layout.dynamics.clone()];
-        let (head, tail) = grad.split_at_mut(layout.coupling.start);
-        let d_dyn = &mut head[layout.dynamics.clone()];
-        let d_coupling = &mut tail[..n_parts * n_parts];
-        for r in 0..n_parts {
-            let place = || format!("product-of-experts dynamics kernel of part {r}");
-            let poe = &mut self.poe[r];
-            poe.refresh(dyn_theta, &layout.dyn_offsets, &self.couplings)?;
-            poe.full()
-                .gram_lower_into(self.z.as_ref(), self.k_dyn.as_mut())
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            let eval = self.dyn_terms[r]
-                .evaluate_lower(
-                    self.k_dyn.as_ref(),
-                    self.x_out[r].as_ref(),
-                    None,
-                    self.dl_dk_dyn.as_mut(),
-                    None,
-                )
-                .map_err(|source| CgpdmError::Gaussian {
-                    place: format!("dynamics term of part {r}"),
-                    source,
-                })?;
-            let lambda = self.lambda[r];
-            value += lambda * eval.value;
-            self.jitter = self.jitter.max(eval.jitter);
-            if lambda != 1.0 {
-                let nk = self.dl_dk_dyn.nrows();
-                for j in 0..nk {
-                    for i in j..nk {
-                        self.dl_dk_dyn[(i, j)] *= lambda;
-                    }
-                }
-            }
-            let d_full = &mut self.d_poe[r];
-            d_full.fill(0.0);
-            poe.full()
-                .backprop_gram_lower(
-                    self.z.as_ref(),
-                    self.dl_dk_dyn.as_ref(),
-                    d_full,
-                    self.dz.as_mut(),
-                )
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            poe.split_gradient(
-                d_full,
-                &self.couplings,
-                &layout.dyn_offsets,
-                d_dyn,
-                d_coupling,
-                &mut self.scratch,
-            );
-            // ∂L/∂X_out = λ_r K_r⁻¹ X_out.
-            let alpha = self.dyn_terms[r].alpha();
-            let q = alpha.ncols();
-            let mut d_out = self.d_out.as_mut().subcols_mut(0, q);
-            for j in 0..q {
-                for i in 0..alpha.nrows() {
-                    d_out[(i, j)] = lambda * alpha[(i, j)];
-                }
-            }
-            model
-                .lagged
-                .scatter_outputs_grad(d_out.as_ref(), self.dx[r].as_mut());
-        }
-        for m in 0..n_parts {
-            let b = &model.blocks[m];
-            model.lagged.scatter_inputs_grad(
-                self.dz.as_ref().subcols(b.start, b.len()),
-                self.dx[m].as_mut(),
-            );
+        for (d, e) in self.dx.iter_mut().zip(&self.dynamics.dx) {
+            *d += e;
         }
 
         // Prior N(0, ε² I) on the initial points of every sequence (with its normalising constant).
@@ -362,6 +277,185 @@ impl Evaluator {
             ));
         }
         Ok(value)
+    }
+}
+
+impl ObservationWork {
+    /// Σ_m of the observation terms: adds ∂L/∂X^m into `dx[m]` and writes the kernels' and
+    /// scales' gradients into `grad` (the full gradient up to the dynamics parameters).
+    /// Returns (value, largest jitter).
+    fn evaluate(
+        &mut self,
+        model: &Cgpdm,
+        theta: &[f64],
+        x: &[Mat<f64>],
+        dx: &mut [Mat<f64>],
+        grad: &mut [f64],
+    ) -> HalfResult {
+        let layout = &model.layout;
+        let (mut value, mut jitter) = (0.0, 0.0f64);
+        for m in 0..model.n_parts() {
+            let place = || format!("observation kernel of part {m}");
+            let kernel = &mut self.kernels[m];
+            let range = layout.observation(m);
+            kernel
+                .set_params(&theta[range.clone()])
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
+            kernel
+                .gram_lower_into(x[m].as_ref(), self.k.as_mut())
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
+            let scales = layout.scales(m);
+            let has_w = !scales.is_empty();
+            for (w, t) in self.w[m].iter_mut().zip(&theta[scales.clone()]) {
+                *w = t.exp();
+            }
+            let eval = self.terms[m]
+                .evaluate_lower(
+                    self.k.as_ref(),
+                    model.parts[m].y.as_ref(),
+                    has_w.then_some(self.w[m].as_slice()),
+                    self.dl_dk.as_mut(),
+                    has_w.then_some(self.dl_dw[m].as_mut_slice()),
+                )
+                .map_err(|source| CgpdmError::Gaussian {
+                    place: format!("observation term of part {m}"),
+                    source,
+                })?;
+            value += eval.value;
+            jitter = jitter.max(eval.jitter);
+            kernel
+                .backprop_gram_lower(
+                    x[m].as_ref(),
+                    self.dl_dk.as_ref(),
+                    &mut grad[range],
+                    dx[m].as_mut(),
+                )
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
+            for ((g, d), w) in grad[scales].iter_mut().zip(&self.dl_dw[m]).zip(&self.w[m]) {
+                *g += d * w;
+            }
+        }
+
+        Ok((value, jitter))
+    }
+}
+
+impl DynamicsWork {
+    /// Σ_r of the dynamics terms: writes ∂L/∂X^m into `self.dx[m]` and the experts' and
+    /// couplings' gradients into `grad` (the full gradient from the dynamics parameters
+    /// on). Returns (value, largest jitter).
+    fn evaluate(
+        &mut self,
+        model: &Cgpdm,
+        theta: &[f64],
+        x: &[Mat<f64>],
+        couplings: &Couplings,
+        grad: &mut [f64],
+    ) -> HalfResult {
+        let layout = &model.layout;
+        let n_parts = model.n_parts();
+        let (mut value, mut jitter) = (0.0, 0.0f64);
+        for d in &mut self.dx {
+            d.fill(0.0);
+        }
+        // One PoE Gram per part on the joint lagged input.
+        for ((xm, block), out) in x.iter().zip(&model.blocks).zip(&mut self.x_out) {
+            model.lagged.inputs_into(
+                xm.as_ref(),
+                self.z.as_mut().subcols_mut(block.start, block.len()),
+            );
+            model.lagged.outputs_into(xm.as_ref(), out.as_mut());
+        }
+        self.dz.fill(0.0);
+        let dyn_theta = &theta[layout.dynamics.clone()];
+        // `grad` starts at the dynamics parameters; the couplings follow them.
+        let (d_dyn, tail) = grad.split_at_mut(layout.dynamics.len());
+        let d_coupling = &mut tail[..n_parts * n_parts];
+        for r in 0..n_parts {
+            let place = || format!("product-of-experts dynamics kernel of part {r}");
+            let poe = &mut self.poe[r];
+            poe.refresh(dyn_theta, &layout.dyn_offsets, couplings)?;
+            poe.full()
+                .gram_lower_into(self.z.as_ref(), self.k.as_mut())
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
+            let eval = self.terms[r]
+                .evaluate_lower(
+                    self.k.as_ref(),
+                    self.x_out[r].as_ref(),
+                    None,
+                    self.dl_dk.as_mut(),
+                    None,
+                )
+                .map_err(|source| CgpdmError::Gaussian {
+                    place: format!("dynamics term of part {r}"),
+                    source,
+                })?;
+            let lambda = self.lambda[r];
+            value += lambda * eval.value;
+            jitter = jitter.max(eval.jitter);
+            if lambda != 1.0 {
+                let nk = self.dl_dk.nrows();
+                for j in 0..nk {
+                    for i in j..nk {
+                        self.dl_dk[(i, j)] *= lambda;
+                    }
+                }
+            }
+            let d_full = &mut self.d_poe[r];
+            d_full.fill(0.0);
+            poe.full()
+                .backprop_gram_lower(
+                    self.z.as_ref(),
+                    self.dl_dk.as_ref(),
+                    d_full,
+                    self.dz.as_mut(),
+                )
+                .map_err(|source| CgpdmError::Kernel {
+                    place: place(),
+                    source,
+                })?;
+            poe.split_gradient(
+                d_full,
+                couplings,
+                &layout.dyn_offsets,
+                d_dyn,
+                d_coupling,
+                &mut self.scratch,
+            );
+            // ∂L/∂X_out = λ_r K_r⁻¹ X_out.
+            let alpha = self.terms[r].alpha();
+            let q = alpha.ncols();
+            let mut d_out = self.d_out.as_mut().subcols_mut(0, q);
+            for j in 0..q {
+                for i in 0..alpha.nrows() {
+                    d_out[(i, j)] = lambda * alpha[(i, j)];
+                }
+            }
+            model
+                .lagged
+                .scatter_outputs_grad(d_out.as_ref(), self.dx[r].as_mut());
+        }
+        for m in 0..n_parts {
+            let b = &model.blocks[m];
+            model.lagged.scatter_inputs_grad(
+                self.dz.as_ref().subcols(b.start, b.len()),
+                self.dx[m].as_mut(),
+            );
+        }
+
+        Ok((value, jitter))
     }
 }
 

@@ -90,3 +90,28 @@ fn couplings_only_and_fixed_couplings_select_complementary_parameters() {
     assert!(c.iter().all(|i| !rest.contains(i)));
     check_gradient(&model, Learn::CouplingsOnly);
 }
+
+/// With two threads the observation and the dynamics terms run side by side; value and
+/// gradient are bit for bit those of one thread (N = 160 frames is above the threshold
+/// below which both halves stay on one thread; balanced weights, so λ ≠ 1 is covered).
+#[test]
+fn threads_do_not_change_value_or_gradient() {
+    let mut model =
+        common::random_model_weighted(&[4, 3], 2, &[90, 70], 2, 17, DynamicsWeight::Balanced);
+    assert!(model.n_frames() >= gpdm::model::PARALLEL_MIN_FRAMES);
+    model.set_threads(gplvm::Threads::AtMost(
+        std::num::NonZeroUsize::new(2).unwrap(),
+    ));
+    let mut f = model.objective(Learn::All).unwrap();
+    let x = f.initial();
+    let mut g2 = vec![0.0; x.len()];
+    let v2 = f.evaluate(&x, &mut g2).unwrap();
+    drop(f);
+    model.set_threads(gplvm::Threads::Sequential);
+    let mut f = model.objective(Learn::All).unwrap();
+    let mut g1 = vec![0.0; x.len()];
+    let v1 = f.evaluate(&x, &mut g1).unwrap();
+    assert_eq!(v1.to_bits(), v2.to_bits());
+    assert!(g1.iter().zip(&g2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    assert!(g1.iter().any(|&v| v != 0.0));
+}

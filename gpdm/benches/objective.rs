@@ -1,10 +1,11 @@
 //! Objective plus gradient of the second-order GPDM (D = 50, q = 3, default kernels:
 //! observation RBF + bias + white, dynamics RBF + linear + white, unit weight) on the
-//! synthetic closed curve for N = 100, 200, 400, 800, and in the same run the floor:
-//! one Cholesky factorisation of an N×N matrix (the model's observation Gram matrix)
-//! plus the inverse from it, in faer (sequential, `Par::Seq`, as the model uses).
-//! The GPDM factorises and inverts two matrices (K_Y, N×N, and K_X, (N−2)×(N−2)), so
-//! about 2× the floor is its own floor.
+//! synthetic closed curve for N = 100, 200, 400, 800, on one thread and with the available
+//! threads (the observation and dynamics terms side by side, [`gplvm::Threads`]), and in
+//! the same run the floor: one Cholesky factorisation of an N×N matrix (the model's
+//! observation Gram matrix) plus the inverse from it, in faer (sequential, `Par::Seq`, as
+//! the model's own factorisations). The GPDM factorises and inverts two matrices (K_Y,
+//! N×N, and K_X, (N−2)×(N−2)), so on one thread about 2× the floor is its own floor.
 //!
 //! ```text
 //! cargo bench -p gpdm -- --warm-up-time 1 --measurement-time 3

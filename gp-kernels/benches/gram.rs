@@ -1,6 +1,8 @@
 //! Gram matrix and the back-propagations through a Gram and a cross matrix
 //! (dL/dθ and dL/dX together, one call each) of RBF + linear + white, the
-//! default dynamics kernel, for N = 100, 400, 1600 inputs of dimension 6.
+//! default dynamics kernel, for N = 100, 400, 1600 inputs of dimension 6; and the
+//! lower-triangle forms the models use (`gram_lower_into`, `backprop_gram_lower`
+//! with a symmetric dL/dK).
 
 use std::hint::black_box;
 
@@ -36,6 +38,20 @@ fn bench_gram(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("backprop_gram", n), &n, |bch, _| {
             bch.iter(|| {
                 k.backprop_gram(black_box(x.as_ref()), g.as_ref(), &mut dtheta, dx.as_mut())
+                    .unwrap()
+            })
+        });
+        let mut low = Mat::zeros(n, n);
+        group.bench_with_input(BenchmarkId::new("gram_lower", n), &n, |bch, _| {
+            bch.iter(|| {
+                k.gram_lower_into(black_box(x.as_ref()), low.as_mut())
+                    .unwrap()
+            })
+        });
+        let gs = Mat::from_fn(n, n, |i, j| g[(i.max(j), i.min(j))]);
+        group.bench_with_input(BenchmarkId::new("backprop_gram_lower", n), &n, |bch, _| {
+            bch.iter(|| {
+                k.backprop_gram_lower(black_box(x.as_ref()), gs.as_ref(), &mut dtheta, dx.as_mut())
                     .unwrap()
             })
         });

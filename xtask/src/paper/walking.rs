@@ -414,7 +414,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
          k_mr, whose own amplitudes are learned too, so the likelihood alone cannot tell the \
          expert weight from the amplitude (one flat direction per part r; only the hyperprior \
          sees it). We refitted with settings changed one at a time (same data, 600 iterations \
-         unless stated; relative coupling upper→lower, lower→upper): RBF variance of every \
+         unless stated; relative coupling upper→lower, lower→upper; measured on 2026-12-15, \
+         before the kernels' vectorised exp and reordered sums changed the last bits of every \
+         objective, which moved the as-used fit from 6.2e-5, 0.34 to the values above, so \
+         these numbers hold to a few per cent, not to the digit): RBF variance of every \
          k_mr fixed at 1: 5.5e-5, 0.30 (at 400/800/1000 iterations 9.4e-5/3.3e-5/2.1e-5 and \
          0.28/0.33/0.37); RBF and linear variances fixed: 5.7e-5, 0.18; all three amplitudes \
          (RBF, linear, white 0.01) fixed: 4.8e-4, 0.71 (2000 iterations: 3.4e-4, 0.97); no \

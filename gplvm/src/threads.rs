@@ -1,18 +1,27 @@
 //! [`Threads`]: how many threads a model's objective may use for its independent terms.
 //!
-//! The objective of the GPDM is a sum of two Gaussian terms (the observation term and the
-//! dynamics term) that depend on the same latents but not on each other; each costs one
-//! Cholesky factorisation and one inverse. With more than one thread they are
-//! evaluated side by side ([`run_both`], on scoped threads), and their gradients are summed
-//! in a fixed order afterwards, so the value and the gradient are bit for bit the same
-//! whatever the number of threads.
+//! The objectives of the GPDM and the CGPDM are sums of Gaussian terms (observation terms and
+//! dynamics terms) that depend on the same latents but not on each other; each costs one
+//! Cholesky factorisation and one inverse. The models split them into two tasks, the
+//! observation terms and the dynamics terms. With more than one thread they are
+//! evaluated side by side ([`run_both`]) and their gradients are summed in a fixed order
+//! afterwards, so the value and the gradient are bit for bit the same whatever the number
+//! of threads.
+//!
+//! The two tasks run on rayon's global pool (`rayon::join`), whose threads live on between
+//! evaluations: starting a thread per evaluation cost about 60 µs here, and every new thread
+//! also had to allocate faer's thread-local packing buffers again (measured on a two-part
+//! CGPDM, N = 200: 3.12 ms per evaluation with a new scoped thread each time, 2.81 ms on the
+//! pool, 3.78 ms on one thread). Inside a caller's own rayon tasks the join nests without
+//! oversubscribing the machine.
 
 use std::num::NonZeroUsize;
 
 /// How many threads an objective evaluation may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Threads {
-    /// As many as the machine has ([`std::thread::available_parallelism`]), the default.
+    /// As many as rayon's global pool has (by default one per CPU), the default. The
+    /// objectives split an evaluation into two tasks, so they use at most two.
     #[default]
     Available,
     /// Everything on the calling thread.
@@ -25,32 +34,26 @@ impl Threads {
     /// The number of threads this setting allows on this machine (at least 1).
     pub fn count(self) -> usize {
         match self {
-            Threads::Available => std::thread::available_parallelism().map_or(1, usize::from),
+            Threads::Available => rayon::current_num_threads(),
             Threads::Sequential => 1,
             Threads::AtMost(n) => n.get(),
         }
     }
 }
 
-/// Runs `a` and `b` and returns both results: `b` on a scoped thread of its own while `a`
-/// runs on the calling thread when `threads` allows two or more, else one after the other
-/// (`a` first). A panic in `b` is resumed on the calling thread.
+/// Runs `a` and `b` and returns both results: side by side on rayon's pool when `threads`
+/// allows two or more, else one after the other on the calling thread (`a` first). A panic
+/// in either is resumed on the calling thread.
 pub fn run_both<A, B, RA, RB>(threads: Threads, a: A, b: B) -> (RA, RB)
 where
-    A: FnOnce() -> RA,
+    A: FnOnce() -> RA + Send,
     B: FnOnce() -> RB + Send,
+    RA: Send,
     RB: Send,
 {
     if threads.count() < 2 {
         let ra = a();
         return (ra, b());
     }
-    std::thread::scope(|s| {
-        let hb = s.spawn(b);
-        let ra = a();
-        let rb = hb
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-        (ra, rb)
-    })
+    rayon::join(a, b)
 }

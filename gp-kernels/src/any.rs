@@ -5,7 +5,7 @@ use std::ops::{Add, Mul};
 use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Eval;
+use crate::eval::{Eval, Part};
 use crate::{
     Bias, Kernel, KernelError, Linear, Matern32, Matern52, OnColumns, Product, Rbf, Scale, Sum,
     White,
@@ -227,32 +227,18 @@ impl Eval for AnyKernel {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        dispatch!(self, k => k.add_gram(x, alpha, out))
+        dispatch!(self, k => k.add_gram(x, alpha, out, part))
     }
     fn set_gram(
         &self,
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        dispatch!(self, k => k.set_gram(x, alpha, out))
-    }
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        dispatch!(self, k => k.add_gram_lower(x, alpha, out))
-    }
-    fn set_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        dispatch!(self, k => k.set_gram_lower(x, alpha, out))
+        dispatch!(self, k => k.set_gram(x, alpha, out, part))
     }
     fn add_cross(
         &self,
@@ -273,18 +259,9 @@ impl Eval for AnyKernel {
         alpha: f64,
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
-        dispatch!(self, k => k.backprop_gram(x, g, alpha, dtheta, dx))
-    }
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        dispatch!(self, k => k.backprop_gram_lower(x, g, alpha, dtheta, dx))
+        dispatch!(self, k => k.backprop_gram(x, g, alpha, dtheta, dx, part))
     }
     fn backprop_cross(
         &self,
@@ -387,6 +364,48 @@ impl AnyKernel {
     }
 }
 
+impl AnyKernel {
+    /// [`Kernel::gram_into`] and [`Kernel::gram_lower_into`]: inputs and shape checked, then
+    /// the Gram matrix (or its lower triangle) written.
+    fn checked_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        out: MatMut<'_, f64>,
+        part: Part,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(x, None)?;
+        let n = x.nrows();
+        check_shape(
+            Eval::name(self),
+            "gram output",
+            (out.nrows(), out.ncols()),
+            (n, n),
+        )?;
+        self.set_gram(x, 1.0, out, part)
+    }
+
+    /// [`Kernel::backprop_gram`] and [`Kernel::backprop_gram_lower`]: inputs and shapes
+    /// checked, then the back-propagation of the full or the symmetric-lower dL/dK.
+    fn checked_backprop_gram(
+        &self,
+        x: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+        part: Part,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(x, None)?;
+        let name = Eval::name(self);
+        let n = x.nrows();
+        check_shape(name, "dl_dk", (dl_dk.nrows(), dl_dk.ncols()), (n, n))?;
+        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_gram(self, x, dl_dk, 1.0, dtheta, dx, part).map(|_| ())
+    }
+}
+
 impl Kernel for AnyKernel {
     fn name(&self) -> &'static str {
         Eval::name(self)
@@ -426,29 +445,11 @@ impl Kernel for AnyKernel {
     }
 
     fn gram_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let n = x.nrows();
-        check_shape(
-            Eval::name(self),
-            "gram output",
-            (out.nrows(), out.ncols()),
-            (n, n),
-        )?;
-        self.set_gram(x, 1.0, out)
+        self.checked_gram(x, out, Part::Full)
     }
 
     fn gram_lower_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let n = x.nrows();
-        check_shape(
-            Eval::name(self),
-            "gram output",
-            (out.nrows(), out.ncols()),
-            (n, n),
-        )?;
-        self.set_gram_lower(x, 1.0, out)
+        self.checked_gram(x, out, Part::Lower)
     }
 
     fn backprop_gram_lower(
@@ -458,14 +459,7 @@ impl Kernel for AnyKernel {
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let name = Eval::name(self);
-        let n = x.nrows();
-        check_shape(name, "dl_dk", (dl_dk.nrows(), dl_dk.ncols()), (n, n))?;
-        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_gram_lower(self, x, dl_dk, 1.0, dtheta, dx).map(|_| ())
+        self.checked_backprop_gram(x, dl_dk, dtheta, dx, Part::Lower)
     }
 
     fn cross_into(
@@ -507,14 +501,7 @@ impl Kernel for AnyKernel {
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let name = Eval::name(self);
-        let n = x.nrows();
-        check_shape(name, "dl_dk", (dl_dk.nrows(), dl_dk.ncols()), (n, n))?;
-        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_gram(self, x, dl_dk, 1.0, dtheta, dx).map(|_| ())
+        self.checked_backprop_gram(x, dl_dk, dtheta, dx, Part::Full)
     }
 
     fn backprop_cross(

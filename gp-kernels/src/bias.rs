@@ -4,7 +4,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, check_fixed_len, same_width, sum_symmetric_lower};
+use crate::eval::{Eval, Part, check_fixed_len, same_width, sum_symmetric_lower};
 
 /// Constant kernel k(x, x') = v. Flat parameters: `[ln v]`. Reads no column.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -90,17 +90,12 @@ impl Eval for Bias {
         &self,
         x: MatRef<'_, f64>,
         alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.add_cross(x, x, alpha, out)
-    }
-
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
         mut out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
+        if part == Part::Full {
+            return self.add_cross(x, x, alpha, out);
+        }
         let v = alpha * self.variance();
         let n = x.nrows();
         for j in 0..n {
@@ -146,21 +141,13 @@ impl Eval for Bias {
         alpha: f64,
         dtheta: &mut [f64],
         _dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
-        let d = alpha * self.variance() * sum_all(g);
-        dtheta[0] += d;
-        Ok(d)
-    }
-
-    fn backprop_gram_lower(
-        &self,
-        _x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        _dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        let d = alpha * self.variance() * sum_symmetric_lower(g);
+        let total = match part {
+            Part::Full => sum_all(g),
+            Part::Lower => sum_symmetric_lower(g),
+        };
+        let d = alpha * self.variance() * total;
         dtheta[0] += d;
         Ok(d)
     }
@@ -175,6 +162,6 @@ impl Eval for Bias {
         da: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
         same_width(NAME, a, b)?;
-        self.backprop_gram(a, g, alpha, dtheta, da)
+        self.backprop_gram(a, g, alpha, dtheta, da, Part::Full)
     }
 }

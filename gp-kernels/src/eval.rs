@@ -13,6 +13,16 @@ use faer::{Mat, MatMut, MatRef};
 
 use crate::KernelError;
 
+/// Which part of a Gram matrix an evaluation writes and a back-propagation reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Part {
+    /// The whole matrix; a back-propagation reads a general (not necessarily symmetric) dL/dK.
+    Full,
+    /// The lower triangle, diagonal included: a Gram evaluation need not write the strict
+    /// upper triangle, and a back-propagation reads a symmetric dL/dK from its lower triangle.
+    Lower,
+}
+
 /// Node-level evaluation, implemented by every kernel type in the crate.
 pub(crate) trait Eval {
     /// Short name for messages.
@@ -38,44 +48,28 @@ pub(crate) trait Eval {
     /// The first non-finite flat parameter, as (flat index, owning kernel name).
     fn first_non_finite(&self) -> Option<(usize, &'static str)>;
 
-    /// `out += alpha * k(x, x)` (N×N).
+    /// `out += alpha * k(x, x)`: the whole N×N matrix, or with [`Part::Lower`] at least its
+    /// lower triangle (diagonal included; the strict upper triangle is unspecified afterwards:
+    /// a kernel may leave it alone or add to it).
     fn add_gram(
         &self,
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError>;
-    /// `out = alpha * k(x, x)` (N×N), overwriting `out`: kernels that write every entry
-    /// override it to save the zeroing pass; the default zeroes and adds.
+    /// `out = alpha * k(x, x)`, overwriting `out` (the part as in [`Eval::add_gram`]):
+    /// kernels that write every entry override it to save the zeroing pass; the default
+    /// zeroes and adds.
     fn set_gram(
         &self,
         x: MatRef<'_, f64>,
         alpha: f64,
         mut out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
         out.fill(0.0);
-        self.add_gram(x, alpha, out)
-    }
-    /// `out += alpha * k(x, x)` on the lower triangle (diagonal included). The strict upper
-    /// triangle of `out` is unspecified afterwards: a kernel may leave it alone or add to it.
-    /// The default adds the whole matrix.
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.add_gram(x, alpha, out)
-    }
-    /// `out = alpha * k(x, x)` on the lower triangle, as [`Eval::add_gram_lower`] (the
-    /// default writes the whole matrix).
-    fn set_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.set_gram(x, alpha, out)
+        self.add_gram(x, alpha, out, part)
     }
     /// `out += alpha * k(a, b)` (Na×Nb).
     fn add_cross(
@@ -88,7 +82,9 @@ pub(crate) trait Eval {
     /// `out[i] += alpha * k(x_i, x_i)`.
     fn add_diag(&self, x: MatRef<'_, f64>, alpha: f64, out: &mut [f64]) -> Result<(), KernelError>;
     /// Adds dL/dθ and dL/dX for L depending on K = k(X, X) through
-    /// dL/dK = `alpha * g`; returns `<alpha * g, K>`.
+    /// dL/dK = `alpha * g`; returns `<alpha * g, K>`. With [`Part::Full`] `g` is any N×N
+    /// matrix; with [`Part::Lower`] it is symmetric and only its lower triangle (diagonal
+    /// included) is read.
     fn backprop_gram(
         &self,
         x: MatRef<'_, f64>,
@@ -96,20 +92,8 @@ pub(crate) trait Eval {
         alpha: f64,
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError>;
-    /// As [`Eval::backprop_gram`] for a symmetric dL/dK = `alpha * g` of which only the lower
-    /// triangle (diagonal included) is read. The default mirrors `g` into a full matrix.
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        let full = mirror_lower(g);
-        self.backprop_gram(x, full.as_ref(), alpha, dtheta, dx)
-    }
     /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA only.
     fn backprop_cross(
         &self,

@@ -128,9 +128,7 @@ pub trait Kernel {
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        let full = faer::Mat::from_fn(dl_dk.nrows(), dl_dk.ncols(), |i, j| {
-            if i >= j { dl_dk[(i, j)] } else { dl_dk[(j, i)] }
-        });
+        let full = crate::eval::mirror_lower(dl_dk);
         self.backprop_gram(x, full.as_ref(), dtheta, dx)
     }
 

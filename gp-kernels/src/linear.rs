@@ -9,7 +9,7 @@ use faer::linalg::matmul::triangular::{self as tri, BlockStructure};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
 use crate::{KernelError, clear_upper_simd_state};
 
 /// Linear kernel Σ_d v_d x_d x'_d, with one variance for all columns or one per column (ARD).
@@ -167,17 +167,12 @@ impl Eval for Linear {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        self.add_cross(x, x, alpha, out)
-    }
-
-    /// The lower triangle of X V Xᵀ only (a triangular faer product: half the work).
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
+        if part == Part::Full {
+            return self.add_cross(x, x, alpha, out);
+        }
+        // The lower triangle of X V Xᵀ only: a triangular faer product, half the work.
         self.check_input(x)?;
         let xv = self.scaled(x);
         tri::matmul(
@@ -229,49 +224,25 @@ impl Eval for Linear {
         alpha: f64,
         dtheta: &mut [f64],
         mut dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
         self.check_input(x)?;
         let xv = self.scaled(x);
         // mᵀ = α (X V)ᵀ (G + Gᵀ), i.e. m = dL/dX; the small factor on the left keeps faer
-        // from packing the N×N matrix.
+        // from packing the N×N matrix. For a symmetric G given by its lower triangle L (strict
+        // part Lₛ), G + Gᵀ = 2 (L + Lₛᵀ): two triangular products.
         let mut mt = Mat::<f64>::zeros(x.ncols(), x.nrows());
-        matmul(mt.as_mut(), Accum::Add, xv.transpose(), g, alpha, Par::Seq);
-        matmul(
-            mt.as_mut(),
-            Accum::Add,
-            xv.transpose(),
-            g.transpose(),
-            alpha,
-            Par::Seq,
-        );
-        clear_upper_simd_state();
-        let m = mt.transpose();
-        for c in 0..x.ncols() {
-            for i in 0..x.nrows() {
-                dx[(i, c)] += m[(i, c)];
-            }
-        }
-        // Σ_i x_ic m_ic = 2 α v_c x_cᵀ G x_c.
-        Ok(self.add_variance_grads(x, m, 0.5, dtheta))
-    }
-
-    /// With G symmetric, G + Gᵀ = 2 (L + Lₛᵀ) for L the lower triangle of G and Lₛ its
-    /// strict part: mᵀ = 2α (X V)ᵀ (L + Lₛᵀ), two triangular faer products.
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        mut dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        self.check_input(x)?;
-        let xv = self.scaled(x);
-        let mut mt = Mat::<f64>::zeros(x.ncols(), x.nrows());
-        for (rhs, structure) in [
-            (g, BlockStructure::TriangularLower),
-            (g.transpose(), BlockStructure::StrictTriangularUpper),
-        ] {
+        let (scale, structures) = match part {
+            Part::Full => (alpha, [BlockStructure::Rectangular; 2]),
+            Part::Lower => (
+                2.0 * alpha,
+                [
+                    BlockStructure::TriangularLower,
+                    BlockStructure::StrictTriangularUpper,
+                ],
+            ),
+        };
+        for (rhs, structure) in [g, g.transpose()].into_iter().zip(structures) {
             tri::matmul(
                 mt.as_mut(),
                 BlockStructure::Rectangular,
@@ -280,7 +251,7 @@ impl Eval for Linear {
                 BlockStructure::Rectangular,
                 rhs,
                 structure,
-                2.0 * alpha,
+                scale,
                 Par::Seq,
             );
         }
@@ -291,6 +262,7 @@ impl Eval for Linear {
                 dx[(i, c)] += m[(i, c)];
             }
         }
+        // Σ_i x_ic m_ic = 2 α v_c x_cᵀ G x_c.
         Ok(self.add_variance_grads(x, m, 0.5, dtheta))
     }
 

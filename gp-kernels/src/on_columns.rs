@@ -7,7 +7,7 @@
 use faer::{Mat, MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Eval;
+use crate::eval::{Eval, Part};
 use crate::{AnyKernel, KernelError};
 
 /// k_inner on the columns `cols` of the input. Flat parameters: the inner kernel's;
@@ -146,29 +146,10 @@ impl Eval for OnColumns {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
         let xs = self.select(x)?;
-        self.inner.add_gram(xs.as_ref(), alpha, out)
-    }
-
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        let xs = self.select(x)?;
-        self.inner.add_gram_lower(xs.as_ref(), alpha, out)
-    }
-
-    fn set_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        let xs = self.select(x)?;
-        self.inner.set_gram_lower(xs.as_ref(), alpha, out)
+        self.inner.add_gram(xs.as_ref(), alpha, out, part)
     }
 
     fn add_cross(
@@ -194,29 +175,13 @@ impl Eval for OnColumns {
         alpha: f64,
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
         let xs = self.select(x)?;
         let mut d = Mat::zeros(xs.nrows(), xs.ncols());
         let dot = self
             .inner
-            .backprop_gram(xs.as_ref(), g, alpha, dtheta, d.as_mut())?;
-        self.scatter(&d, dx);
-        Ok(dot)
-    }
-
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        let xs = self.select(x)?;
-        let mut d = Mat::zeros(xs.nrows(), xs.ncols());
-        let dot = self
-            .inner
-            .backprop_gram_lower(xs.as_ref(), g, alpha, dtheta, d.as_mut())?;
+            .backprop_gram(xs.as_ref(), g, alpha, dtheta, d.as_mut(), part)?;
         self.scatter(&d, dx);
         Ok(dot)
     }

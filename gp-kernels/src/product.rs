@@ -8,7 +8,7 @@
 use faer::{Mat, MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Eval;
+use crate::eval::{Eval, Part, mirror_lower};
 use crate::sum::list_params_impl;
 use crate::{AnyKernel, KernelError};
 
@@ -39,7 +39,7 @@ impl Product {
             .map(|t| {
                 let mut k = Mat::zeros(a.nrows(), b.nrows());
                 if gram {
-                    t.add_gram(a, 1.0, k.as_mut())?;
+                    t.add_gram(a, 1.0, k.as_mut(), Part::Full)?;
                 } else {
                     t.add_cross(a, b, 1.0, k.as_mut())?;
                 }
@@ -62,7 +62,7 @@ impl Product {
         for (t, term) in self.terms.iter().enumerate() {
             let target = if t == 0 { p.as_mut() } else { f.as_mut() };
             if gram {
-                term.add_gram(a, 1.0, target)?;
+                term.add_gram(a, 1.0, target, Part::Full)?;
             } else {
                 term.add_cross(a, b, 1.0, target)?;
             }
@@ -119,7 +119,7 @@ impl Product {
             let n = term.n_params();
             let th = &mut dtheta[off..off + n];
             if gram {
-                term.backprop_gram(a, h.as_ref(), 1.0, th, da.as_mut())?;
+                term.backprop_gram(a, h.as_ref(), 1.0, th, da.as_mut(), Part::Full)?;
             } else {
                 term.backprop_cross(a, b, h.as_ref(), 1.0, th, da.as_mut())?;
             }
@@ -141,7 +141,9 @@ impl Eval for Product {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        _part: Part,
     ) -> Result<(), KernelError> {
+        // The whole matrix, which serves every part.
         self.add_matrix(x, x, true, alpha, out)
     }
 
@@ -174,8 +176,16 @@ impl Eval for Product {
         alpha: f64,
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
-        self.backprop(x, x, true, g, alpha, dtheta, dx)
+        match part {
+            Part::Full => self.backprop(x, x, true, g, alpha, dtheta, dx),
+            // The factors' products need the whole symmetric matrix.
+            Part::Lower => {
+                let full = mirror_lower(g);
+                self.backprop(x, x, true, full.as_ref(), alpha, dtheta, dx)
+            }
+        }
     }
 
     fn backprop_cross(

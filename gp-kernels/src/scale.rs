@@ -7,7 +7,7 @@
 use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Eval;
+use crate::eval::{Eval, Part};
 use crate::{AnyKernel, KernelError};
 
 /// c · k_inner. Flat parameters: `[ln c, inner…]`; names `scale.factor`, `scale.<inner>`.
@@ -104,8 +104,9 @@ impl Eval for Scale {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        self.inner.add_gram(x, alpha * self.factor(), out)
+        self.inner.add_gram(x, alpha * self.factor(), out, part)
     }
 
     fn set_gram(
@@ -113,26 +114,9 @@ impl Eval for Scale {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        self.inner.set_gram(x, alpha * self.factor(), out)
-    }
-
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.inner.add_gram_lower(x, alpha * self.factor(), out)
-    }
-
-    fn set_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.inner.set_gram_lower(x, alpha * self.factor(), out)
+        self.inner.set_gram(x, alpha * self.factor(), out, part)
     }
 
     fn add_cross(
@@ -156,25 +140,11 @@ impl Eval for Scale {
         alpha: f64,
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        let dot = self
-            .inner
-            .backprop_gram(x, g, alpha * self.factor(), &mut dtheta[1..], dx)?;
-        dtheta[0] += dot;
-        Ok(dot)
-    }
-
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
         let dot =
             self.inner
-                .backprop_gram_lower(x, g, alpha * self.factor(), &mut dtheta[1..], dx)?;
+                .backprop_gram(x, g, alpha * self.factor(), &mut dtheta[1..], dx, part)?;
         dtheta[0] += dot;
         Ok(dot)
     }

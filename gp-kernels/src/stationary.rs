@@ -19,7 +19,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
 use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
     self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
@@ -470,8 +470,12 @@ impl<P: Profile> Eval for Stationary<P> {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        self.gram_impl::<true, false>(x, alpha, out)
+        match part {
+            Part::Full => self.gram_impl::<true, false>(x, alpha, out),
+            Part::Lower => self.gram_impl::<true, true>(x, alpha, out),
+        }
     }
 
     fn set_gram(
@@ -479,26 +483,12 @@ impl<P: Profile> Eval for Stationary<P> {
         x: MatRef<'_, f64>,
         alpha: f64,
         out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
-        self.gram_impl::<false, false>(x, alpha, out)
-    }
-
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.gram_impl::<true, true>(x, alpha, out)
-    }
-
-    fn set_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.gram_impl::<false, true>(x, alpha, out)
+        match part {
+            Part::Full => self.gram_impl::<false, false>(x, alpha, out),
+            Part::Lower => self.gram_impl::<false, true>(x, alpha, out),
+        }
     }
 
     fn add_cross(
@@ -535,9 +525,10 @@ impl<P: Profile> Eval for Stationary<P> {
         Ok(())
     }
 
-    /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric), column
-    /// by column: s² for the whole column, then f and f' (one profile evaluation per pair),
-    /// then dL/dZ and the length-scale sums; all sums are kept in locals.
+    /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric; 2α g_ij
+    /// for [`Part::Lower`]), column by column: s² for the whole column, then f and f' (one
+    /// profile evaluation per pair), then dL/dZ and the length-scale sums; all sums are kept
+    /// in locals.
     fn backprop_gram(
         &self,
         x: MatRef<'_, f64>,
@@ -545,21 +536,12 @@ impl<P: Profile> Eval for Stationary<P> {
         alpha: f64,
         dtheta: &mut [f64],
         dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
-        self.backprop_gram_impl::<false>(x, g, alpha, dtheta, dx)
-    }
-
-    /// As [`Eval::backprop_gram`] with g_ji = g_ij: the weight of pair i > j is 2α g_ij, read
-    /// from column j of the lower triangle.
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        self.backprop_gram_impl::<true>(x, g, alpha, dtheta, dx)
+        match part {
+            Part::Full => self.backprop_gram_impl::<false>(x, g, alpha, dtheta, dx),
+            Part::Lower => self.backprop_gram_impl::<true>(x, g, alpha, dtheta, dx),
+        }
     }
 
     fn backprop_cross(

@@ -6,7 +6,7 @@
 use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::Eval;
+use crate::eval::{Eval, Part};
 use crate::{AnyKernel, KernelError};
 
 /// Sum of kernels. Flat parameters: the terms' parameters concatenated in order.
@@ -126,10 +126,11 @@ impl Eval for Sum {
         x: MatRef<'_, f64>,
         alpha: f64,
         mut out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
         self.terms
             .iter()
-            .try_for_each(|t| t.add_gram(x, alpha, out.as_mut()))
+            .try_for_each(|t| t.add_gram(x, alpha, out.as_mut(), part))
     }
 
     fn set_gram(
@@ -137,6 +138,7 @@ impl Eval for Sum {
         x: MatRef<'_, f64>,
         alpha: f64,
         mut out: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<(), KernelError> {
         match self.terms.split_first() {
             None => {
@@ -144,39 +146,9 @@ impl Eval for Sum {
                 Ok(())
             }
             Some((first, rest)) => {
-                first.set_gram(x, alpha, out.as_mut())?;
+                first.set_gram(x, alpha, out.as_mut(), part)?;
                 rest.iter()
-                    .try_for_each(|t| t.add_gram(x, alpha, out.as_mut()))
-            }
-        }
-    }
-
-    fn add_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        mut out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.terms
-            .iter()
-            .try_for_each(|t| t.add_gram_lower(x, alpha, out.as_mut()))
-    }
-
-    fn set_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        alpha: f64,
-        mut out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        match self.terms.split_first() {
-            None => {
-                out.fill(0.0);
-                Ok(())
-            }
-            Some((first, rest)) => {
-                first.set_gram_lower(x, alpha, out.as_mut())?;
-                rest.iter()
-                    .try_for_each(|t| t.add_gram_lower(x, alpha, out.as_mut()))
+                    .try_for_each(|t| t.add_gram(x, alpha, out.as_mut(), part))
             }
         }
     }
@@ -206,30 +178,13 @@ impl Eval for Sum {
         alpha: f64,
         dtheta: &mut [f64],
         mut dx: MatMut<'_, f64>,
+        part: Part,
     ) -> Result<f64, KernelError> {
         let mut dot = 0.0;
         let mut off = 0;
         for t in &self.terms {
             let n = t.n_params();
-            dot += t.backprop_gram(x, g, alpha, &mut dtheta[off..off + n], dx.as_mut())?;
-            off += n;
-        }
-        Ok(dot)
-    }
-
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        mut dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        let mut dot = 0.0;
-        let mut off = 0;
-        for t in &self.terms {
-            let n = t.n_params();
-            dot += t.backprop_gram_lower(x, g, alpha, &mut dtheta[off..off + n], dx.as_mut())?;
+            dot += t.backprop_gram(x, g, alpha, &mut dtheta[off..off + n], dx.as_mut(), part)?;
             off += n;
         }
         Ok(dot)

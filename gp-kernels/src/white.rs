@@ -13,7 +13,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, check_fixed_len, same_width};
+use crate::eval::{Eval, Part, check_fixed_len, same_width};
 
 /// White-noise kernel σ² δ_ij (on the evaluation index): Gram σ² I, cross 0.
 /// Flat parameters: `[ln σ²]`.
@@ -90,7 +90,9 @@ impl Eval for White {
         x: MatRef<'_, f64>,
         alpha: f64,
         mut out: MatMut<'_, f64>,
+        _part: Part,
     ) -> Result<(), KernelError> {
+        // Only the diagonal: the same for every part.
         let v = alpha * self.variance();
         for j in 0..x.nrows() {
             out[(j, j)] += v;
@@ -127,23 +129,13 @@ impl Eval for White {
         alpha: f64,
         dtheta: &mut [f64],
         _dx: MatMut<'_, f64>,
+        _part: Part,
     ) -> Result<f64, KernelError> {
+        // Reads only the diagonal: the same for every part.
         let v = alpha * self.variance();
         let s: f64 = (0..x.nrows()).map(|j| g[(j, j)]).sum();
         dtheta[0] += v * s;
         Ok(v * s)
-    }
-
-    /// Reads only the diagonal, so the lower triangle is all it needs.
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        g: MatRef<'_, f64>,
-        alpha: f64,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<f64, KernelError> {
-        self.backprop_gram(x, g, alpha, dtheta, dx)
     }
 
     fn backprop_cross(

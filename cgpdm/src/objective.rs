@@ -89,10 +89,6 @@ struct DynamicsWork {
 /// Value and largest jitter of one half of an evaluation.
 type HalfResult = Result<(f64, f64), CgpdmError>;
 
-/// Below this many frames both halves run on the calling thread: starting a thread costs
-/// more than it saves (as for the GPDM, [`gpdm::model::PARALLEL_MIN_FRAMES`]).
-const PARALLEL_MIN_FRAMES: usize = gpdm::model::PARALLEL_MIN_FRAMES;
-
 impl Evaluator {
     pub(crate) fn new(model: &Cgpdm) -> Result<Self, CgpdmError> {
         let n = model.n_frames();
@@ -221,11 +217,7 @@ impl Evaluator {
         // The two halves; the gradient splits where the dynamics parameters begin (latents,
         // observation kernels and scales come first in the layout).
         let (head, tail) = grad.split_at_mut(layout.dynamics.start);
-        let threads = if n >= PARALLEL_MIN_FRAMES {
-            self.threads
-        } else {
-            Threads::Sequential
-        };
+        let threads = self.threads.for_frames(n);
         let (x, couplings) = (&self.x, &self.couplings);
         let (observation, dx) = (&mut self.observation, &mut self.dx);
         let dynamics = &mut self.dynamics;

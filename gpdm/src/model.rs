@@ -451,10 +451,9 @@ pub struct GpdmParts {
     pub initial_prior_variance: f64,
 }
 
-/// Fewest frames for which the objective evaluates its two terms on two threads: below,
-/// starting a thread costs more than it saves (measured: N = 100 took 0.40 ms on one thread
-/// and 0.62 ms on two; N = 200, 1.53 and 1.06 ms).
-pub const PARALLEL_MIN_FRAMES: usize = 150;
+/// Fewest frames for which the objective evaluates its two terms side by side (defined in
+/// [`gplvm::threads`]).
+pub use gplvm::threads::PARALLEL_MIN_FRAMES;
 
 /// The GPDM negative log posterior over the flat parameters, with its workspace.
 #[derive(Debug)]
@@ -612,14 +611,8 @@ impl GpdmObjective {
             self.dx_dyn.as_mut(),
             &mut self.dtheta_x,
         );
-        // Below PARALLEL_MIN_FRAMES frames a thread costs more than it saves.
-        let threads = if n >= PARALLEL_MIN_FRAMES {
-            self.threads
-        } else {
-            Threads::Sequential
-        };
         let (ey, ex) = run_both(
-            threads,
+            self.threads.for_frames(n),
             || obs.evaluate(obs_kernel, x, y, w, dx, dtheta_y, dw),
             || dynamics.evaluate(dyn_kernel, x, lambda, dx_dyn, dtheta_x),
         );

@@ -17,6 +17,11 @@
 
 use std::num::NonZeroUsize;
 
+/// Fewest frames for which an objective evaluates its two tasks side by side: below, handing
+/// a task to another thread costs more than it saves (GPDM, N = 100: 0.47 ms on the pool,
+/// 0.43 ms on one thread; N = 200: 1.08 and 1.65 ms).
+pub const PARALLEL_MIN_FRAMES: usize = 150;
+
 /// How many threads an objective evaluation may use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Threads {
@@ -37,6 +42,16 @@ impl Threads {
             Threads::Available => rayon::current_num_threads(),
             Threads::Sequential => 1,
             Threads::AtMost(n) => n.get(),
+        }
+    }
+
+    /// The setting to use for an evaluation of a model with `frames` frames: this one from
+    /// [`PARALLEL_MIN_FRAMES`] frames on, [`Threads::Sequential`] below.
+    pub fn for_frames(self, frames: usize) -> Threads {
+        if frames >= PARALLEL_MIN_FRAMES {
+            self
+        } else {
+            Threads::Sequential
         }
     }
 }

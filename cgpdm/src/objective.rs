@@ -398,12 +398,7 @@ impl DynamicsWork {
             value += lambda * eval.value;
             jitter = jitter.max(eval.jitter);
             if lambda != 1.0 {
-                let nk = self.dl_dk.nrows();
-                for j in 0..nk {
-                    for i in j..nk {
-                        self.dl_dk[(i, j)] *= lambda;
-                    }
-                }
+                gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), lambda);
             }
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);

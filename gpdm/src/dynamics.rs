@@ -99,11 +99,7 @@ impl DynamicsTerm {
         )?;
         let m = self.index.n_out();
         if weight != 1.0 {
-            for j in 0..m {
-                for i in j..m {
-                    self.dl_dk[(i, j)] *= weight;
-                }
-            }
+            gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), weight);
         }
         self.dz.fill(0.0);
         kernel.backprop_gram_lower(

@@ -246,18 +246,25 @@ impl GaussianTerm {
             return Err(GaussianError::NotFactored);
         }
         let n = self.n;
-        if self.kinv.nrows() != n {
-            self.kinv = Mat::zeros(n, n);
+        let mut kinv = std::mem::replace(&mut self.kinv, Mat::zeros(0, 0));
+        if kinv.nrows() != n {
+            kinv = Mat::zeros(n, n);
         }
+        self.inverse_into(kinv.as_mut());
+        self.kinv = kinv;
+        crate::simd::clear_upper_simd_state();
+        Ok(())
+    }
+
+    /// Writes the full symmetric (K + jitter·I)⁻¹ of the held factor into `out` (n×n).
+    fn inverse_into(&mut self, mut out: MatMut<'_, f64>) {
         llt::inverse::inverse(
-            self.kinv.as_mut(),
+            out.rb_mut(),
             self.chol.as_ref(),
             Par::Seq,
             MemStack::new(&mut self.stack),
         );
-        mirror_lower_to_upper(self.kinv.as_mut());
-        crate::simd::clear_upper_simd_state();
-        Ok(())
+        mirror_lower_to_upper(out);
     }
 
     /// K⁻¹ as formed by the last [`Self::inverse`] (0×0 before the first call).
@@ -349,15 +356,9 @@ impl GaussianTerm {
             }
         }
         let jitter = self.factor(k)?;
-        // K⁻¹ in the caller's buffer, mirrored for the product A = K⁻¹ Y W.
+        // K⁻¹ in the caller's buffer, whole for the product A = K⁻¹ Y W.
         let mut kinv = dl_dk;
-        llt::inverse::inverse(
-            kinv.rb_mut(),
-            self.chol.as_ref(),
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-        );
-        mirror_lower_to_upper(kinv.rb_mut());
+        self.inverse_into(kinv.rb_mut());
         matmul(
             self.alpha.as_mut(),
             Accum::Replace,
@@ -478,8 +479,9 @@ fn col_slice(m: MatMut<'_, f64>, j: usize) -> &mut [f64] {
         .unwrap_or_default()
 }
 
-/// Multiplies the lower triangle (diagonal included) of `m` by `s`.
-fn scale_lower(mut m: MatMut<'_, f64>, s: f64) {
+/// Multiplies the lower triangle (diagonal included) of `m` by `s` (for example a weight on
+/// the lower-triangle dL/dK of [`GaussianTerm::evaluate_lower`]).
+pub fn scale_lower(mut m: MatMut<'_, f64>, s: f64) {
     let n = m.nrows();
     for j in 0..m.ncols().min(n) {
         let mut col = m.rb_mut().col_mut(j).subrows_mut(j, n - j);

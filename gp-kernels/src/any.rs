@@ -362,9 +362,7 @@ impl AnyKernel {
             })
         }
     }
-}
 
-impl AnyKernel {
     /// [`Kernel::gram_into`] and [`Kernel::gram_lower_into`]: inputs and shape checked, then
     /// the Gram matrix (or its lower triangle) written.
     fn checked_gram(

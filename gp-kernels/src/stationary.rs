@@ -304,9 +304,7 @@ impl<P: Profile> Stationary<P> {
         }
         Ok(())
     }
-}
 
-impl<P: Profile> Stationary<P> {
     /// Back-propagation through the Gram matrix; `LOWER`: G is symmetric and only its lower
     /// triangle is read, otherwise the pair i > j reads g_ij and g_ji (the rows of G through
     /// a block-transposed buffer).

@@ -25,8 +25,8 @@
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
+use gplvm::GaussianTerm;
 use gplvm::threads::run_both;
-use gplvm::{GaussianTerm, Threads};
 use optim::Objective;
 
 use crate::layout::Learn;
@@ -48,7 +48,6 @@ pub(crate) struct Evaluator {
     dx: Vec<Mat<f64>>,
     observation: ObservationWork,
     dynamics: DynamicsWork,
-    threads: Threads,
     /// (full index, c_i) of every non-zero hyperprior coefficient.
     hyper: Vec<(usize, f64)>,
     /// Largest jitter added in the last evaluation.
@@ -171,7 +170,6 @@ impl Evaluator {
                 lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
                 scratch: vec![0.0; n_parts],
             },
-            threads: model.threads,
             hyper: hyperprior_coefficients(model),
             jitter: 0.0,
         })
@@ -217,12 +215,11 @@ impl Evaluator {
         // The two halves; the gradient splits where the dynamics parameters begin (latents,
         // observation kernels and scales come first in the layout).
         let (head, tail) = grad.split_at_mut(layout.dynamics.start);
-        let threads = self.threads.for_frames(n);
         let (x, couplings) = (&self.x, &self.couplings);
         let (observation, dx) = (&mut self.observation, &mut self.dx);
         let dynamics = &mut self.dynamics;
         let (obs, dyn_) = run_both(
-            threads,
+            model.threads.for_frames(n),
             || observation.evaluate(model, theta, x, dx, head),
             || dynamics.evaluate(model, theta, x, couplings, tail),
         );

@@ -17,6 +17,7 @@ mod generate;
 mod input;
 mod inspect;
 mod modelfile;
+mod prepare;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -69,9 +70,10 @@ enum Command {
     Generate(GenerateArgs),
 }
 
-/// Arguments of `cgpdm fit`.
-#[derive(Args)]
-pub struct FitArgs {
+/// What to learn from: the recordings, how they are read and how they are split into parts
+/// (shared by `fit` and every command that fits models).
+#[derive(Args, Clone)]
+pub struct DataArgs {
     /// Recordings: .bvh, .c3d or .csv files, all of one kind; each file (and each value of the
     /// CSV sequence column) is one training sequence.
     #[arg(required = true, value_name = "RECORDING")]
@@ -81,15 +83,6 @@ pub struct FitArgs {
     /// BVH and C3D recordings are split into upper and lower body by joint name.
     #[arg(long = "part", value_name = "NAME=JOINTS")]
     pub parts: Vec<String>,
-    /// Latent dimension of every part.
-    #[arg(long, default_value_t = 3)]
-    pub latent: usize,
-    /// Dynamics order (1 or 2).
-    #[arg(long, default_value_t = 2)]
-    pub order: usize,
-    /// Maximum number of optimiser (SCG) iterations.
-    #[arg(long, default_value_t = 200)]
-    pub iterations: usize,
     /// Keep every K-th frame (120 fps motion capture: 4 gives 30 fps).
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub downsample: usize,
@@ -107,6 +100,31 @@ pub struct FitArgs {
     /// is below this; constant channels (joints that never move) make the likelihood degenerate.
     #[arg(long, default_value_t = 1e-6, value_name = "S")]
     pub min_std: f64,
+}
+
+/// The model and how it is learned (shared by `fit` and every command that fits models).
+#[derive(Args, Clone)]
+pub struct ModelArgs {
+    /// Latent dimension of every part.
+    #[arg(long, default_value_t = 3)]
+    pub latent: usize,
+    /// Dynamics order (1 or 2).
+    #[arg(long, default_value_t = 2)]
+    pub order: usize,
+    /// Maximum number of optimiser (SCG) iterations.
+    #[arg(long, default_value_t = 200)]
+    pub iterations: usize,
+}
+
+/// Arguments of `cgpdm fit`.
+#[derive(Args)]
+pub struct FitArgs {
+    /// The recordings and parts.
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// The model.
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,

@@ -1,0 +1,338 @@
+//! From the command line's data and model options to training data and a model to fit: read
+//! the recordings, choose the parts, leave out constant columns, build the configuration.
+//! Shared by `fit` and every command that fits models.
+
+use cgpdm::{CgpdmConfig, PartSpec};
+use faer::Mat;
+use io_mocap::parts::PartSplit;
+
+use crate::input::{self, Kind, ReadOptions, Recording};
+use crate::modelfile::FixedColumn;
+use crate::{CliError, DataArgs, ModelArgs};
+
+/// The columns of each part, by name.
+pub struct Split {
+    /// Part names.
+    pub names: Vec<String>,
+    /// Column indices of each part.
+    pub columns: Vec<Vec<usize>>,
+}
+
+/// The parts from `--part NAME=ITEMS` (joint names for BVH/C3D, column names for CSV), or the
+/// default upper/lower split by joint name.
+pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<String>), CliError> {
+    let mut notes = Vec::new();
+    if specs.is_empty() {
+        if rec.kind == Kind::Csv {
+            return Err(CliError::new(
+                "a CSV recording needs its parts: --part NAME=COLUMN,COLUMN,… (at least one)",
+            ));
+        }
+        let parts = PartSplit::upper_lower().assign(&rec.names).map_err(|e| {
+            CliError::new(format!(
+                "default upper/lower split: {e}; give the parts with --part NAME=JOINTS"
+            ))
+        })?;
+        let mut split = Split {
+            names: Vec::new(),
+            columns: Vec::new(),
+        };
+        for (name, cols) in parts.names.into_iter().zip(parts.columns) {
+            if cols.is_empty() {
+                notes.push(format!(
+                    "default split: no joint of the recording belongs to part `{name}`; left out"
+                ));
+            } else {
+                split.names.push(name);
+                split.columns.push(cols);
+            }
+        }
+        return Ok((split, notes));
+    }
+    let by_joint = rec.kind != Kind::Csv;
+    let what = if by_joint { "joint" } else { "column" };
+    let key = |c: &str| {
+        if by_joint {
+            input::joint_of(c).to_string()
+        } else {
+            c.to_string()
+        }
+    };
+    let mut available: Vec<String> = Vec::new();
+    for c in &rec.names {
+        let k = key(c);
+        if !available.contains(&k) {
+            available.push(k);
+        }
+    }
+    let mut owner: Vec<Option<usize>> = vec![None; rec.names.len()];
+    let mut split = Split {
+        names: Vec::new(),
+        columns: Vec::new(),
+    };
+    for spec in specs {
+        let (name, items) = spec.split_once('=').ok_or_else(|| {
+            CliError::new(format!(
+                "--part `{spec}`: expected NAME={}S separated by commas",
+                what.to_uppercase()
+            ))
+        })?;
+        let name = name.trim();
+        if name.is_empty() {
+            return Err(CliError::new(format!(
+                "--part `{spec}`: the part needs a name before `=`"
+            )));
+        }
+        if split.names.iter().any(|n| n == name) {
+            return Err(CliError::new(format!("--part `{name}` given twice")));
+        }
+        let p = split.names.len();
+        let mut cols = Vec::new();
+        for item in items.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            let (prefix, is_prefix) = match item.strip_suffix('*') {
+                Some(p) => (p, true),
+                None => (item, false),
+            };
+            let matched: Vec<usize> = (0..rec.names.len())
+                .filter(|&c| {
+                    let k = key(&rec.names[c]);
+                    if is_prefix {
+                        k.starts_with(prefix)
+                    } else {
+                        k == item
+                    }
+                })
+                .collect();
+            if matched.is_empty() {
+                let shown: Vec<&str> = available.iter().take(40).map(String::as_str).collect();
+                let more = if available.len() > 40 { ", …" } else { "" };
+                return Err(CliError::new(format!(
+                    "--part {name}: unknown {what} `{item}` in {} (its {what}s: {}{more})",
+                    rec.files[0].display(),
+                    shown.join(", ")
+                )));
+            }
+            for c in matched {
+                match owner[c] {
+                    Some(q) if q == p => {}
+                    Some(q) => {
+                        return Err(CliError::new(format!(
+                            "{what} `{}` is in part `{}` and in part `{name}`",
+                            key(&rec.names[c]),
+                            split.names[q]
+                        )));
+                    }
+                    None => {
+                        owner[c] = Some(p);
+                        cols.push(c);
+                    }
+                }
+            }
+        }
+        if cols.is_empty() {
+            return Err(CliError::new(format!("--part {name}: no {what}s given")));
+        }
+        cols.sort_unstable();
+        split.names.push(name.to_string());
+        split.columns.push(cols);
+    }
+    let unused: Vec<String> = {
+        let mut u: Vec<String> = Vec::new();
+        for (c, o) in owner.iter().enumerate() {
+            let k = key(&rec.names[c]);
+            if o.is_none() && !u.contains(&k) {
+                u.push(k);
+            }
+        }
+        u
+    };
+    if !unused.is_empty() {
+        notes.push(format!(
+            "{} {what}s in no part (generated motion keeps their training mean): {}",
+            unused.len(),
+            unused.join(", ")
+        ));
+    }
+    Ok((split, notes))
+}
+
+/// Removes from every part the columns whose standard deviation is below `min_std`.
+fn drop_constant(
+    rec: &Recording,
+    split: &mut Split,
+    notes: &mut Vec<String>,
+    min_std: f64,
+) -> Result<(), CliError> {
+    if !(min_std.is_finite() && min_std >= 0.0) {
+        return Err(CliError::new("--min-std must be a number ≥ 0"));
+    }
+    let n = rec.frames();
+    let c = rec.names.len();
+    let std = |j: usize| {
+        let mean = (0..n).map(|i| rec.values[i * c + j]).sum::<f64>() / n.max(1) as f64;
+        let var = (0..n)
+            .map(|i| (rec.values[i * c + j] - mean).powi(2))
+            .sum::<f64>()
+            / n.max(1) as f64;
+        var.sqrt()
+    };
+    let mut dropped = Vec::new();
+    for (name, cols) in split.names.iter().zip(split.columns.iter_mut()) {
+        cols.retain(|&j| {
+            let keep = std(j) >= min_std;
+            if !keep {
+                dropped.push(rec.names[j].clone());
+            }
+            keep
+        });
+        if cols.is_empty() {
+            return Err(CliError::new(format!(
+                "part `{name}`: every column is constant (standard deviation below --min-std {min_std})"
+            )));
+        }
+    }
+    if !dropped.is_empty() {
+        notes.push(format!(
+            "{} constant column(s) left out (s.d. < {min_std:e}; held at their value): {}",
+            dropped.len(),
+            dropped.join(", ")
+        ));
+    }
+    Ok(())
+}
+
+/// Training data ready for a model: the recordings, the parts' columns, the notes to show
+/// and the frames × columns matrix.
+pub struct Training {
+    /// The recordings as read.
+    pub rec: Recording,
+    /// The columns of each part (constant columns left out).
+    pub split: Split,
+    /// Notes for the user (parts, left-out columns, adjusted latent dimensions).
+    pub notes: Vec<String>,
+    /// All columns of the recordings, frames × columns.
+    pub y: Mat<f64>,
+}
+
+impl Training {
+    /// The columns used by no part, with their training means (generated motion holds them).
+    pub fn fixed_columns(&self) -> Vec<FixedColumn> {
+        let n = self.rec.frames();
+        let c = self.rec.names.len();
+        let mut used = vec![false; c];
+        for cols in &self.split.columns {
+            for &j in cols {
+                used[j] = true;
+            }
+        }
+        (0..c)
+            .filter(|&j| !used[j])
+            .map(|j| FixedColumn {
+                column: j,
+                value: (0..n).map(|i| self.rec.values[i * c + j]).sum::<f64>() / n as f64,
+            })
+            .collect()
+    }
+}
+
+/// Checks the model options (before any file is read).
+pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
+    if model.latent == 0 {
+        return Err(CliError::new("--latent must be at least 1"));
+    }
+    if model.iterations == 0 {
+        return Err(CliError::new("--iterations must be at least 1"));
+    }
+    if !(1..=2).contains(&model.order) {
+        return Err(CliError::new(format!(
+            "--order {}: the dynamics order must be 1 or 2",
+            model.order
+        )));
+    }
+    Ok(())
+}
+
+/// Reads the recordings of `data`, checks that every sequence is long enough for dynamics of
+/// order `order`, chooses the parts and leaves out constant columns.
+pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError> {
+    if data.downsample == 0 {
+        return Err(CliError::new("--downsample must be at least 1"));
+    }
+    if !(data.frame_time.is_finite() && data.frame_time > 0.0) {
+        return Err(CliError::new(
+            "--frame-time must be a positive number of seconds",
+        ));
+    }
+    if data.sequence_column.is_some() {
+        if let Some(f) = data
+            .recordings
+            .iter()
+            .find(|f| input::Kind::of(f).ok() != Some(Kind::Csv))
+        {
+            return Err(CliError::new(format!(
+                "--sequence-column is for CSV recordings, not {}",
+                f.display()
+            )));
+        }
+    }
+    let opts = ReadOptions {
+        downsample: data.downsample,
+        skip: data.skip,
+        sequence_column: data.sequence_column.clone(),
+        frame_time: data.frame_time,
+    };
+    let rec = input::read_recordings(&data.recordings, &opts)?;
+    for (s, (&len, name)) in rec
+        .sequence_lengths
+        .iter()
+        .zip(&rec.sequence_names)
+        .enumerate()
+    {
+        if len <= order {
+            return Err(CliError::new(format!(
+                "sequence {s} ({name}) has {len} frames after down-sampling by {}; order {order} needs at least {}",
+                data.downsample,
+                order + 1
+            )));
+        }
+    }
+    let (mut split, mut notes) = choose_parts(&rec, &data.parts)?;
+    drop_constant(&rec, &mut split, &mut notes, data.min_std)?;
+    let n = rec.frames();
+    let c = rec.names.len();
+    let y = Mat::from_fn(n, c, |i, j| rec.values[i * c + j]);
+    Ok(Training {
+        rec,
+        split,
+        notes,
+        y,
+    })
+}
+
+/// The model configuration for the parts of `split` with the options `model`; a part with
+/// fewer columns than `--latent` gets a smaller latent space (with a note in `notes`).
+pub fn config(model: &ModelArgs, split: &Split, notes: &mut Vec<String>) -> CgpdmConfig {
+    let specs: Vec<PartSpec> = split
+        .names
+        .iter()
+        .zip(&split.columns)
+        .map(|(name, cols)| {
+            PartSpec::new(
+                name.clone(),
+                cols.clone(),
+                model.latent.min(cols.len()).max(1),
+            )
+        })
+        .collect();
+    for (spec, name) in specs.iter().zip(&split.names) {
+        if spec.latent_dim < model.latent {
+            notes.push(format!(
+                "part `{name}` has only {} columns: its latent dimension is {} instead of {}",
+                spec.columns.len(),
+                spec.latent_dim,
+                model.latent
+            ));
+        }
+    }
+    CgpdmConfig::new(specs).with_order(model.order)
+}

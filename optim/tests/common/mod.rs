@@ -17,6 +17,21 @@ pub fn rosenbrock(x: &[f64], g: &mut [f64]) -> f64 {
     f
 }
 
+/// The chained Rosenbrock function Σ_i 100 (x_{i+1} − x_i²)² + (1 − x_i)² couples every
+/// coordinate to its neighbours (the extended one above is ten independent pairs that move
+/// alike from the standard start); its minimum is 0 at (1, ..., 1).
+pub fn chained_rosenbrock(x: &[f64], g: &mut [f64]) -> f64 {
+    g.iter_mut().for_each(|v| *v = 0.0);
+    let mut f = 0.0;
+    for i in 0..x.len() - 1 {
+        let (a, b) = (1.0 - x[i], x[i + 1] - x[i] * x[i]);
+        g[i] += -2.0 * a - 400.0 * x[i] * b;
+        g[i + 1] += 200.0 * b;
+        f += a * a + 100.0 * b * b;
+    }
+    f
+}
+
 /// The standard start (−1.2, 1, −1.2, 1, ...).
 pub fn rosenbrock_start(n: usize) -> Vec<f64> {
     (0..n)

@@ -112,6 +112,20 @@ struct Buffers {
 /// `x0`), [`StopReason::LineSearchFailed`] after two failed line searches in a row, or
 /// [`StopReason::Observer`].
 ///
+/// Where the objective is finite and ∇f never exactly zero, it evaluates the points that
+/// minimize.m (2006 version) evaluates: `tests/reference_traces.rs` checks them against runs
+/// of the original under GNU Octave, to 1e-10 relative (they agree to the bit). It differs
+/// on purpose in four places:
+/// - at an exactly zero gradient it stops; minimize.m goes on with direction 0, evaluating the
+///   same point until two line searches have failed;
+/// - it backs off from non-finite trial points as described above; minimize.m means to bisect
+///   while extrapolating, but its guard `error('')` raises nothing (an empty message is a
+///   no-op in MATLAB and Octave), so it extrapolates on from a NaN, and it has no guard while
+///   interpolating;
+/// - [`Report::trace`] has an entry after every line search, a failed one included (the best
+///   value it saw); minimize.m's `fX` has entries for successful ones only;
+/// - it returns the best point evaluated; minimize.m its current point.
+///
 /// # Errors
 /// [`OptimError`] if `x0` is empty or not finite, f or ∇f is not finite at `x0`, or
 /// `reduction` is not positive and finite, or the limit is `Evaluations(0)`.
@@ -230,7 +244,9 @@ where
                 let a = 6.0 * (f1 - f2) + 3.0 * (d2 + d1) * (x2 - x1);
                 let bb = 3.0 * (f2 - f1) - (2.0 * d1 + d2) * (x2 - x1);
                 let disc = bb * bb - a * d1 * (x2 - x1);
-                x3 = x1 - d1 * (x2 - x1) * (x2 - x1) / (bb + disc.sqrt());
+                // (x2 − x1)² first, as minimize.m's `d1*(x2-x1)^2`: the grouping sets the
+                // last bit, and the reference traces pin it.
+                x3 = x1 - d1 * ((x2 - x1) * (x2 - x1)) / (bb + disc.sqrt());
                 if disc < 0.0 || !x3.is_finite() || x3 < 0.0 || x3 > x2 * EXT {
                     x3 = x2 * EXT; // numerical problem, wrong sign or too far: maximum step
                 } else if x3 < x2 + INT * (x2 - x1) {
@@ -254,11 +270,11 @@ where
                 if f4 == f64::INFINITY {
                     x3 = (x2 + x4) / 2.0; // the far end was not allowed: bisect
                 } else if f4 > f0 {
-                    x3 = x2 - (0.5 * d2 * w * w) / (f4 - f2 - d2 * w); // quadratic
+                    x3 = x2 - (0.5 * d2 * (w * w)) / (f4 - f2 - d2 * w); // quadratic
                 } else {
                     let a = 6.0 * (f2 - f4) / w + 3.0 * (d4 + d2); // cubic
                     let bb = 3.0 * (f4 - f2) - (2.0 * d2 + d4) * w;
-                    x3 = x2 + ((bb * bb - a * d2 * w * w).sqrt() - bb) / a;
+                    x3 = x2 + ((bb * bb - a * d2 * (w * w)).sqrt() - bb) / a;
                 }
                 if !x3.is_finite() {
                     x3 = (x2 + x4) / 2.0;

@@ -1,7 +1,7 @@
 //! Møller's scaled conjugate gradients, as in Netlab's `scg.m`.
 
 use crate::evaluator::Evaluator;
-use crate::vector::{dot, negate_into, scale_sub, step_into};
+use crate::vector::{diff_dot, dot, negate_into, scale_sub, step_into};
 use crate::{Control, Objective, Observer, OptimError, Progress, Report, StopReason};
 
 /// Step of the finite-difference Hessian-vector product: σ = σ₀/|d|.
@@ -69,6 +69,14 @@ struct Buffers {
 /// machine epsilon (as scg.m; at once if ∇f(x0) is that small) or the gradient is exactly
 /// zero, [`StopReason::MaxIterations`], or [`StopReason::Observer`]. The observer is called
 /// after every iteration.
+///
+/// Where the objective is finite, it evaluates the points that Netlab 3.3's scg.m evaluates
+/// (`tests/reference_traces.rs` checks them against runs of the original under GNU Octave, to
+/// 1e-10 relative; they agree to the bit), with f and ∇f evaluated together where scg.m calls
+/// them separately. It differs on
+/// purpose at non-finite points, handled as above: at a NaN trial scg.m's Δ is NaN, which
+/// leaves λ unchanged, so it tries the same point again until its iterations run out. It
+/// returns the best point evaluated; scg.m its current point.
 ///
 /// # Errors
 /// [`OptimError`] if `x0` is empty or not finite, f or ∇f is not finite at `x0`, or a
@@ -180,8 +188,9 @@ where
                     negate_into(&mut b.d, &b.grad_new);
                     n_success = 0;
                 } else if success {
-                    let gamma_pr =
-                        (dot(&b.grad_old, &b.grad_new) - dot(&b.grad_new, &b.grad_new)) / mu;
+                    // scg.m's (g_old − g)ᵀg / μ, formed as written there: expanding it to
+                    // g_oldᵀg − gᵀg cancels and rounds differently.
+                    let gamma_pr = diff_dot(&b.grad_old, &b.grad_new, &b.grad_new) / mu;
                     scale_sub(&mut b.d, gamma_pr, &b.grad_new);
                 }
             }
@@ -220,13 +229,7 @@ fn curvature<F: Objective + ?Sized>(ev: &mut Evaluator<'_, F>, b: &mut Buffers, 
     for sign in [1.0, -1.0] {
         step_into(&mut b.x_plus, &b.x, sign * sigma, &b.d);
         if ev.eval(&b.x_plus, &mut b.grad_plus).is_some() {
-            let dg: f64 =
-                b.d.iter()
-                    .zip(&b.grad_plus)
-                    .zip(&b.grad_new)
-                    .map(|((di, gp), g)| di * (gp - g))
-                    .sum();
-            return sign * dg / sigma;
+            return sign * diff_dot(&b.grad_plus, &b.grad_new, &b.d) / sigma;
         }
     }
     0.0

@@ -5,6 +5,11 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// Σ (aᵢ − bᵢ) cᵢ, summed in index order (as a BLAS `ddot` of the difference with c).
+pub(crate) fn diff_dot(a: &[f64], b: &[f64], c: &[f64]) -> f64 {
+    a.iter().zip(b).zip(c).map(|((x, y), z)| (x - y) * z).sum()
+}
+
 /// out = x + t·d.
 pub(crate) fn step_into(out: &mut [f64], x: &[f64], t: f64, d: &[f64]) {
     for ((o, &xi), &di) in out.iter_mut().zip(x).zip(d) {

@@ -1,7 +1,17 @@
 //! With one part, the CGPDM is a GPDM whose dynamics kernel has a white term σ² = σ²_{1,1}
-//! (eqns. 6-9 with M = 1: σ_1² = σ²_{1,1}, K_1 = σ² I + K_{1,1}). Objective and gradient must
-//! agree with the `gpdm` crate's, computed by independent code, to 1e-10 — also for the
-//! balanced models (CGPDM λ_1 = D_1/q_1, GPDM `DynamicsWeight::Balanced` λ = D/q).
+//! (eqns. 6-9 with M = 1: σ_1² = σ²_{1,1}, K_1 = σ² I + K_{1,1}), also for the balanced
+//! models (CGPDM λ_1 = D_1/q_1, GPDM `DynamicsWeight::Balanced` λ = D/q). Checked twice:
+//!
+//! - against [`dense_reference`], written here from the equations alone: it centres the data,
+//!   builds the kernel matrices entry by entry from the kernels' formulas and the lagged
+//!   input/output pairs from the sequence lengths, and evaluates the Gaussian terms with its own
+//!   Cholesky factorisation; nothing of gp-kernels, gplvm, gpdm or cgpdm is used but the
+//!   parameter vector's documented layout. The CGPDM's value must agree with it to 1e-10, its
+//!   gradient with the reference's central differences to 1e-6;
+//! - against the `gpdm` crate's GPDM, value and gradient to 1e-10, parameter by parameter. The
+//!   two crates share their Gaussian term (`gplvm::gaussian::GaussianTerm`) and lagged index
+//!   (`gpdm::LaggedIndex`), so this half checks that the coupling, the parameter layout and
+//!   the weighting reduce to the GPDM's, not the shared algebra.
 
 mod common;
 
@@ -16,6 +26,150 @@ use rand::{RngExt, SeedableRng};
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-10 * (1.0 + a.abs().max(b.abs()))
 }
+
+// ---- the independent dense reference -------------------------------------------------------
+
+/// K = L Lᵀ (Cholesky-Banachiewicz); K must be symmetric positive definite.
+fn cholesky(k: &Mat<f64>) -> Mat<f64> {
+    let n = k.nrows();
+    let mut l = Mat::<f64>::zeros(n, n);
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = k[(i, j)];
+            for c in 0..j {
+                s -= l[(i, c)] * l[(j, c)];
+            }
+            l[(i, j)] = if i == j {
+                assert!(s > 0.0, "K is not positive definite at pivot {i}");
+                s.sqrt()
+            } else {
+                s / l[(j, j)]
+            };
+        }
+    }
+    l
+}
+
+/// The negative log density of the columns of Y under N(0, K), column c scaled by w_c:
+/// D/2 ln|K| + ½ Σ_c w_c² y_cᵀ K⁻¹ y_c − N Σ_c ln w_c + N D/2 ln 2π, with y_cᵀK⁻¹y_c = |L⁻¹y_c|².
+fn gaussian_nll(k: &Mat<f64>, y: &Mat<f64>, w: &[f64]) -> f64 {
+    let (n, d) = (y.nrows(), y.ncols());
+    let l = cholesky(k);
+    let logdet: f64 = (0..n).map(|i| 2.0 * l[(i, i)].ln()).sum();
+    let mut quad = 0.0;
+    for c in 0..d {
+        let mut z = vec![0.0; n];
+        for i in 0..n {
+            let mut s = y[(i, c)];
+            for j in 0..i {
+                s -= l[(i, j)] * z[j];
+            }
+            z[i] = s / l[(i, i)];
+        }
+        quad += w[c] * w[c] * z.iter().map(|v| v * v).sum::<f64>();
+    }
+    let ln_2pi = (2.0 * std::f64::consts::PI).ln();
+    0.5 * d as f64 * logdet + 0.5 * quad - n as f64 * w.iter().map(|v| v.ln()).sum::<f64>()
+        + 0.5 * (n * d) as f64 * ln_2pi
+}
+
+/// The model's settings, as the reference needs them.
+struct Setting<'a> {
+    y: &'a Mat<f64>,
+    lengths: &'a [usize],
+    order: usize,
+    q: usize,
+    learn_w: bool,
+    hyperprior: bool,
+    balanced: bool,
+    initial_variance: f64,
+}
+
+/// The one-part CGPDM's negative log posterior at `theta` (the CGPDM's parameter vector, read
+/// through its documented layout: latents column-major, then logarithms of the kernels'
+/// variances and length-scales, of the coupling variance and of the scales), by the equations:
+///
+/// - observation term, the Gaussian of the centred data Ŷ under K_Y = k_Y(X, X), scaled by w;
+/// - dynamics term, λ times the Gaussian of the outputs x_t under
+///   K_X = k_X(Z, Z) + σ² I, z_t = (x_{t−1}, …, x_{t−order}), for every t at least `order`
+///   frames into its sequence (λ = 1, or D/q when balanced);
+/// - the first `order` frames of each sequence under N(0, ε² I);
+/// - Wang's hyperprior Σ ln α on α = (variances, 1/length-scales², biases, 1/noise variances).
+///
+/// k_Y = σ_y² exp(−r²/2ℓ_y²) + b_y + σ_n² δ and k_X = σ_x² exp(−r²/2ℓ_x²) + a_x zᵀz', the
+/// kernels of [`check_weighted`].
+fn dense_reference(s: &Setting<'_>, theta: &[f64], lay: &cgpdm::Layout) -> f64 {
+    let (n, d, q) = (s.y.nrows(), s.y.ncols(), s.q);
+    let x = Mat::from_fn(n, q, |i, j| theta[lay.latents(0).start + j * n + i]);
+    let o = lay.observation(0).start;
+    let (vy, ly, by, ny) = (
+        theta[o].exp(),
+        theta[o + 1].exp(),
+        theta[o + 2].exp(),
+        theta[o + 3].exp(),
+    );
+    let e = lay.dynamics_pair(0, 0).start;
+    let (vx, lx, ax) = (theta[e].exp(), theta[e + 1].exp(), theta[e + 2].exp());
+    let sigma2 = theta[lay.coupling_index(0, 0)].exp();
+    let w: Vec<f64> = if s.learn_w {
+        theta[lay.scales(0)].iter().map(|t| t.exp()).collect()
+    } else {
+        vec![1.0; d]
+    };
+
+    let centred = Mat::from_fn(n, d, |i, c| {
+        s.y[(i, c)] - (0..n).map(|r| s.y[(r, c)]).sum::<f64>() / n as f64
+    });
+    let sq_dist = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| (u - v) * (u - v)).sum();
+    let row = |t: usize| (0..q).map(|c| x[(t, c)]).collect::<Vec<f64>>();
+    let ky = Mat::from_fn(n, n, |i, j| {
+        let r2: f64 = sq_dist(&row(i), &row(j));
+        vy * (-0.5 * r2 / (ly * ly)).exp() + by + if i == j { ny } else { 0.0 }
+    });
+
+    // Lagged pairs and initial frames, sequence by sequence.
+    let (mut outputs, mut initial) = (Vec::new(), Vec::new());
+    let mut start = 0;
+    for &len in s.lengths {
+        initial.extend(start..start + s.order);
+        outputs.extend(start + s.order..start + len);
+        start += len;
+    }
+    let z = |t: usize| {
+        (1..=s.order)
+            .flat_map(|lag| row(t - lag))
+            .collect::<Vec<f64>>()
+    };
+    let kx = Mat::from_fn(outputs.len(), outputs.len(), |a, b| {
+        let (za, zb) = (z(outputs[a]), z(outputs[b]));
+        let dot: f64 = za.iter().zip(&zb).map(|(u, v)| u * v).sum();
+        vx * (-0.5 * sq_dist(&za, &zb) / (lx * lx)).exp()
+            + ax * dot
+            + if a == b { sigma2 } else { 0.0 }
+    });
+    let x_out = Mat::from_fn(outputs.len(), q, |a, c| x[(outputs[a], c)]);
+    let lambda = if s.balanced { d as f64 / q as f64 } else { 1.0 };
+
+    let eps2 = s.initial_variance;
+    let initial_prior = initial
+        .iter()
+        .map(|&t| row(t).iter().map(|v| v * v).sum::<f64>())
+        .sum::<f64>()
+        / (2.0 * eps2)
+        + 0.5 * (initial.len() * q) as f64 * ((2.0 * std::f64::consts::PI).ln() + eps2.ln());
+    let hyper = if s.hyperprior {
+        (vy.ln() - 2.0 * ly.ln() + by.ln() - ny.ln()) + (vx.ln() - 2.0 * lx.ln() + ax.ln())
+            - sigma2.ln()
+    } else {
+        0.0
+    };
+    gaussian_nll(&ky, &centred, &w)
+        + lambda * gaussian_nll(&kx, &x_out, &vec![1.0; q])
+        + initial_prior
+        + hyper
+}
+
+// ---- the checks ------------------------------------------------------------------------------
 
 fn check(order: usize, lengths: &[usize], learn_w: bool, hyperprior: bool, seed: u64) {
     check_weighted(order, lengths, learn_w, hyperprior, seed, false);
@@ -101,6 +255,38 @@ fn check_weighted(
     let tc = c.params();
     let mut gc = vec![0.0; tc.len()];
     let vc = fc.evaluate_full(&tc, &mut gc).unwrap();
+
+    // The independent dense reference: the value, and the gradient by central differences.
+    let setting = Setting {
+        y: &y,
+        lengths,
+        order,
+        q,
+        learn_w,
+        hyperprior,
+        balanced,
+        initial_variance: 0.8,
+    };
+    let vr = dense_reference(&setting, &tc, &lay);
+    assert!(
+        close(vc, vr),
+        "objective: CGPDM {vc} vs dense reference {vr}"
+    );
+    let h = 1e-5;
+    for k in 0..tc.len() {
+        let (mut tp, mut tm) = (tc.clone(), tc.clone());
+        tp[k] += h;
+        tm[k] -= h;
+        let fd = (dense_reference(&setting, &tp, &lay) - dense_reference(&setting, &tm, &lay))
+            / (2.0 * h);
+        assert!(
+            (fd - gc[k]).abs() <= 1e-6 * (1.0 + gc[k].abs()),
+            "parameter {k}: CGPDM gradient {} vs the reference's central difference {fd}",
+            gc[k]
+        );
+    }
+
+    // The GPDM crate's model.
     let mut fg = g.objective_fn().unwrap();
     let tg = g.params();
     let mut gg = vec![0.0; tg.len()];

@@ -6,38 +6,17 @@
 //! - `chained`: Σ_i 100 (x_{i+1} − x_i²)² + (1 − x_i)², i = 0..18, where every coordinate is
 //!   coupled to its neighbours.
 
+// The test problems, shared with the integration tests.
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::{chained_rosenbrock, rosenbrock, rosenbrock_start};
 use criterion::{Criterion, criterion_group, criterion_main};
 use optim::{MinimizeOptions, Optimizer, ScgOptions};
 use std::hint::black_box;
 
-fn rosenbrock(x: &[f64], g: &mut [f64]) -> f64 {
-    let mut f = 0.0;
-    for k in 0..x.len() / 2 {
-        let (i, j) = (2 * k, 2 * k + 1);
-        let (a, b) = (1.0 - x[i], x[j] - x[i] * x[i]);
-        g[i] = -2.0 * a - 400.0 * x[i] * b;
-        g[j] = 200.0 * b;
-        f += a * a + 100.0 * b * b;
-    }
-    f
-}
-
-fn chained(x: &[f64], g: &mut [f64]) -> f64 {
-    g.iter_mut().for_each(|v| *v = 0.0);
-    let mut f = 0.0;
-    for i in 0..x.len() - 1 {
-        let (a, b) = (1.0 - x[i], x[i + 1] - x[i] * x[i]);
-        g[i] += -2.0 * a - 400.0 * x[i] * b;
-        g[i + 1] += 200.0 * b;
-        f += a * a + 100.0 * b * b;
-    }
-    f
-}
-
 fn bench(c: &mut Criterion) {
-    let x0: Vec<f64> = (0..20)
-        .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
-        .collect();
+    let x0 = rosenbrock_start(20);
     let optimisers = [
         (
             "minimize",
@@ -46,7 +25,8 @@ fn bench(c: &mut Criterion) {
         ("scg", Optimizer::Scg(ScgOptions::default())),
     ];
     type Problem = fn(&[f64], &mut [f64]) -> f64;
-    let problems: [(&str, Problem); 2] = [("extended", rosenbrock), ("chained", chained)];
+    let problems: [(&str, Problem); 2] =
+        [("extended", rosenbrock), ("chained", chained_rosenbrock)];
     let mut group = c.benchmark_group("rosenbrock20");
     group.sample_size(20);
     for (problem, f) in problems {

@@ -5,8 +5,10 @@
 //!
 //! Every call the original made of the objective was logged (the point and f there). Ours
 //! must make the same calls, at the same points, in the same order, to 1e-10 relative, end
-//! with the same counters, and log the same values per iteration: a changed line-search
-//! constant, step rule, counter or stopping test separates the sequences within a few calls.
+//! with the same counters, and log the same values per iteration. A changed step constant
+//! (INT, EXT, RATIO, σ₀, λ's factors) or step formula separates the sequences within a few
+//! calls; a threshold (SIG, RHO, the ratios 0.25 and 0.75, λ's bounds) only as far as some
+//! decision in these runs comes near it: `PROVENANCE.md` lists how tightly each is pinned.
 //! The objectives are written here and in the script with the same operations in the same
 //! order, so both sides evaluate them to the same bits. (The GP likelihood and the rippled
 //! bowl call `exp`, `ln`, `cos`, `sin`; the reference used glibc's, as Rust does on Linux with

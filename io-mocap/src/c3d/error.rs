@@ -73,3 +73,31 @@ pub enum C3dError {
 
 /// Shorthand for results of this module.
 pub type Result<T> = std::result::Result<T, C3dError>;
+
+/// Most bytes of a raw name or string shown in a message.
+const SHOWN_BYTES: usize = 40;
+/// Most dimensions listed in a message.
+const SHOWN_DIMS: usize = 6;
+
+/// Raw bytes from a file for a message: ASCII escapes for control and non-ASCII bytes
+/// (`\x1b`, `\xff`), in backquotes, shortened to [`SHOWN_BYTES`] bytes with `…`.
+pub(crate) fn shown_bytes(bytes: &[u8]) -> String {
+    let head = &bytes[..bytes.len().min(SHOWN_BYTES)];
+    let more = if bytes.len() > SHOWN_BYTES { "…" } else { "" };
+    format!("`{}{more}`", head.escape_ascii())
+}
+
+/// A dimension list for a message: `[2, 255]`, or for long lists the first entries and the
+/// count, `[255, 255, 255, 255, 255, 255, … (255 dimensions)]`.
+pub(crate) fn shown_dims(dims: &[u8]) -> String {
+    let head: Vec<String> = dims
+        .iter()
+        .take(SHOWN_DIMS)
+        .map(|d| d.to_string())
+        .collect();
+    if dims.len() > SHOWN_DIMS {
+        format!("[{}, … ({} dimensions)]", head.join(", "), dims.len())
+    } else {
+        format!("[{}]", head.join(", "))
+    }
+}

@@ -171,14 +171,45 @@ fn invalid(what: &str, offset: usize, reason: String) -> C3dError {
     }
 }
 
-/// Strings of `group:base`, `group:base2`, `group:base3`, … concatenated.
+/// Strings of `group:base`, `group:base2`, `group:base3`, … concatenated (up to the first
+/// missing number). One pass over the group's parameters, so a file with many numbered
+/// parameters is read in linear time (a lookup per number would be quadratic).
 fn numbered_strings(params: &Parameters, group: &str, base: &str) -> Vec<String> {
-    let mut out = params
-        .get(group, base)
-        .map(Parameter::as_strings)
-        .unwrap_or_default();
-    for k in 2.. {
-        match params.get(group, &format!("{base}{k}")) {
+    let Some(g) = params.group(group) else {
+        return Vec::new();
+    };
+    // numbered[k] = the first parameter called `base{k}` (k ≥ 2); index 1 is `base` itself.
+    let mut numbered: Vec<Option<&Parameter>> = vec![None; 2];
+    for p in &g.parameters {
+        let Some(rest) = p
+            .name
+            .get(..base.len())
+            .filter(|head| head.eq_ignore_ascii_case(base))
+            .map(|_| &p.name[base.len()..])
+        else {
+            continue;
+        };
+        let k = if rest.is_empty() {
+            1
+        } else if rest.starts_with('0') || !rest.bytes().all(|b| b.is_ascii_digit()) {
+            continue;
+        } else {
+            match rest.parse::<usize>() {
+                // Numbers past the parameter count cannot be reached without a gap.
+                Ok(k) if (2..=g.parameters.len() + 1).contains(&k) => k,
+                _ => continue,
+            }
+        };
+        if numbered.len() <= k {
+            numbered.resize(k + 1, None);
+        }
+        if numbered[k].is_none() {
+            numbered[k] = Some(p);
+        }
+    }
+    let mut out = numbered[1].map(Parameter::as_strings).unwrap_or_default();
+    for p in numbered.iter().skip(2) {
+        match p {
             Some(p) => out.extend(p.as_strings()),
             None => break,
         }
@@ -191,6 +222,9 @@ fn labels_for(params: &Parameters, group: &str, n: usize) -> Vec<String> {
     labels.resize(n, String::new());
     labels
 }
+
+/// Largest magnitude of an ANALOG:OFFSET entry: raw values are 16-bit, signed or unsigned.
+const MAX_ANALOG_OFFSET: f64 = 65535.0;
 
 fn positive_rate(v: f64, what: &str) -> Result<f32> {
     if v.is_finite() && v >= 0.0 && v < f32::MAX as f64 {
@@ -321,7 +355,9 @@ fn build(header: &Header, params: &Parameters, b: Bytes<'_>) -> Result<(Layout, 
         .and_then(|p| p.as_strings().first().cloned())
         .is_some_and(|f| f.eq_ignore_ascii_case("UNSIGNED"));
     let offsets: Vec<f64> = match params.get("ANALOG", "OFFSET") {
-        Some(p) if unsigned => p.as_u16s().iter().map(|&x| x as f64).collect(),
+        Some(p) if unsigned && matches!(p.data, ParamData::Int16(_)) => {
+            p.as_u16s().iter().map(|&x| x as f64).collect()
+        }
         Some(p) => p.as_f64s(),
         None => Vec::new(),
     };
@@ -337,8 +373,20 @@ fn build(header: &Header, params: &Parameters, b: Bytes<'_>) -> Result<(Layout, 
                 format!("{s} for channel {c}"),
             ));
         }
+        // Offsets are in raw units: a finite value within the 16-bit range (an integer
+        // parameter always is; a float one, as some writers store it, may not be).
+        let o = offsets.get(c).copied().unwrap_or(0.0);
+        if !(o.is_finite() && o.abs() <= MAX_ANALOG_OFFSET) {
+            return Err(invalid(
+                "ANALOG:OFFSET",
+                4,
+                format!(
+                    "{o} for channel {c} (an offset in raw 16-bit units, at most {MAX_ANALOG_OFFSET} in magnitude)"
+                ),
+            ));
+        }
         analog_scale.push(s);
-        analog_offset.push(offsets.get(c).copied().unwrap_or(0.0));
+        analog_offset.push(o);
     }
     let analog_rate = positive_rate(
         params

@@ -12,7 +12,7 @@
 //!   element size), the number of dimensions `d`, `d` dimension bytes, the data
 //!   (∏ dimensions elements, first dimension varying fastest), then a description.
 
-use super::error::{C3dError, Result};
+use super::error::{C3dError, Result, shown_bytes, shown_dims};
 use super::processor::{Bytes, Processor};
 
 /// The typed values of one parameter, first dimension varying fastest.
@@ -259,7 +259,8 @@ impl Parameters {
             }
             let locked = name_len < 0;
             let n = name_len.unsigned_abs() as usize;
-            let name = lossy(section.slice(pos + 2, n, "parameter name")?);
+            let raw_name = section.slice(pos + 2, n, "parameter name")?;
+            let name = lossy(raw_name);
             let offset_pos = pos + 2 + n;
             let next = section.u16(offset_pos, "offset to next parameter record")? as usize;
             let body = offset_pos + 2;
@@ -273,7 +274,7 @@ impl Parameters {
                     parameters: Vec::new(),
                 });
             } else {
-                let param = parse_parameter(section, pos, body, name, locked)?;
+                let param = parse_parameter(section, pos, body, raw_name, name, locked)?;
                 pending.push((id as u8, param));
             }
             if next == 0 {
@@ -281,16 +282,29 @@ impl Parameters {
             }
             pos = offset_pos + next;
         }
+        // The first group record with each id takes that id's parameters (ids are 1..=127): an
+        // index by id keeps this linear however many group records and parameters there are.
+        let mut by_id: [Option<usize>; 128] = [None; 128];
+        for (i, g) in groups.iter().enumerate() {
+            let slot = &mut by_id[g.id as usize & 127];
+            if slot.is_none() {
+                *slot = Some(i);
+            }
+        }
         for (id, param) in pending {
-            match groups.iter_mut().find(|g| g.id == id) {
-                Some(g) => g.parameters.push(param),
-                None => groups.push(Group {
-                    id,
-                    name: String::new(),
-                    description: String::new(),
-                    locked: false,
-                    parameters: vec![param],
-                }),
+            let slot = &mut by_id[id as usize & 127];
+            match *slot {
+                Some(i) => groups[i].parameters.push(param),
+                None => {
+                    *slot = Some(groups.len());
+                    groups.push(Group {
+                        id,
+                        name: String::new(),
+                        description: String::new(),
+                        locked: false,
+                        parameters: vec![param],
+                    });
+                }
             }
         }
         Ok(Parameters { groups })
@@ -414,9 +428,12 @@ fn parse_parameter(
     section: Bytes<'_>,
     record: usize,
     body: usize,
+    raw_name: &[u8],
     name: String,
     locked: bool,
 ) -> Result<Parameter> {
+    // Messages show the name as the file has it, escaped and shortened.
+    let shown = shown_bytes(raw_name);
     let type_code = section.u8(body, "parameter type")? as i8;
     let size = match type_code {
         -1 | 1 => 1,
@@ -424,7 +441,7 @@ fn parse_parameter(
         4 => 4,
         _ => {
             return Err(C3dError::Invalid {
-                what: format!("type of parameter {name}"),
+                what: format!("type of parameter {shown}"),
                 offset: body,
                 reason: format!("{type_code} is not -1, 1, 2 or 4"),
             });
@@ -440,14 +457,14 @@ fn parse_parameter(
         .try_fold(1usize, |acc, &d| acc.checked_mul(d as usize));
     let Some(bytes_needed) = count.and_then(|c| c.checked_mul(size)) else {
         return Err(C3dError::Invalid {
-            what: format!("dimensions of parameter {name}"),
+            what: format!("dimensions of parameter {shown}"),
             offset: record,
-            reason: format!("{dims:?} overflow"),
+            reason: format!("{} overflow", shown_dims(&dims)),
         });
     };
     let count = bytes_needed / size;
     // Bounds check before any allocation sized by the dimensions.
-    let raw = section.slice(data_at, bytes_needed, &format!("data of parameter {name}"))?;
+    let raw = section.slice(data_at, bytes_needed, &format!("data of parameter {shown}"))?;
     let p = section.processor;
     let data = match type_code {
         -1 => ParamData::Char(raw.to_vec()),

@@ -16,9 +16,18 @@ mod write;
 
 pub use error::BvhError;
 pub use fk::Pose;
-pub use parse::read_bvh;
+pub use parse::{BvhRead, BvhReadOptions, BvhWarning, read_bvh, read_bvh_with};
 pub use skeleton::{Channel, Joint, Skeleton};
 pub use write::WriteOptions;
+
+/// Deepest nesting of joints the reader and [`Bvh::new`] accept (real skeletons are 5–30
+/// levels deep, a Mixamo hand about 10): bounds the reader's stack and the writer's
+/// indentation.
+pub const MAX_DEPTH: usize = 256;
+
+/// Frame times (seconds) the reader and [`Bvh::new`] accept: 1 µs (1 MHz) to one hour per
+/// frame. Anything outside (1e-320, 1e308, …) is a corrupted field, not a recording.
+pub const FRAME_TIME_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=3600.0;
 
 /// A BVH file: skeleton plus motion.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,7 +53,8 @@ pub enum BvhBuildError {
     #[error("{0}")]
     NotFinite(String),
     /// The joint list is not in depth-first order (a parent after its child, or a subtree
-    /// interrupted), or a joint has a repeated channel.
+    /// interrupted), a joint has a repeated channel, a name is empty, on several lines or
+    /// used twice, or the joints nest deeper than [`MAX_DEPTH`].
     #[error("joint {joint} (`{name}`): {message}")]
     Hierarchy {
         /// Index of the offending joint.
@@ -60,8 +70,9 @@ impl Bvh {
     /// Builds a BVH from a skeleton and row-major `frames × channels` values.
     ///
     /// Checks the joint order (depth-first, each parent before its children and every subtree
-    /// contiguous, as the writer needs), recomputes each joint's `first_channel`, and checks
-    /// that the values fill whole frames and are finite and `frame_time > 0`.
+    /// contiguous, as the writer needs), unique one-line names, nesting up to [`MAX_DEPTH`],
+    /// recomputes each joint's `first_channel`, and checks that the values fill whole frames
+    /// and are finite and that `frame_time` is in [`FRAME_TIME_RANGE`].
     pub fn new(
         mut skeleton: Skeleton,
         frame_time: f64,
@@ -69,6 +80,7 @@ impl Bvh {
     ) -> Result<Bvh, BvhBuildError> {
         let mut open: Vec<usize> = Vec::new();
         let mut first = 0;
+        let mut seen: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
         for (j, joint) in skeleton.joints.iter_mut().enumerate() {
             while let Some(&top) = open.last() {
                 if Some(top) == joint.parent {
@@ -100,6 +112,20 @@ impl Bvh {
                     message: "a name must be non-empty and on one line".to_string(),
                 });
             }
+            if let Some(other) = seen.insert(joint.name.clone(), j) {
+                return Err(BvhBuildError::Hierarchy {
+                    joint: j,
+                    name: joint.name.clone(),
+                    message: format!("the name of joint {other} too"),
+                });
+            }
+            if open.len() >= MAX_DEPTH {
+                return Err(BvhBuildError::Hierarchy {
+                    joint: j,
+                    name: joint.name.clone(),
+                    message: format!("nested more than {MAX_DEPTH} levels deep"),
+                });
+            }
             joint.first_channel = first;
             first += joint.channels.len();
             open.push(j);
@@ -122,9 +148,11 @@ impl Bvh {
             }
             values.len() / channels
         };
-        if !(frame_time.is_finite() && frame_time > 0.0) {
+        if !FRAME_TIME_RANGE.contains(&frame_time) {
             return Err(BvhBuildError::NotFinite(format!(
-                "frame time {frame_time} is not a positive number"
+                "frame time {frame_time} s is not in {} to {} s",
+                FRAME_TIME_RANGE.start(),
+                FRAME_TIME_RANGE.end()
             )));
         }
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
@@ -143,14 +171,44 @@ impl Bvh {
         })
     }
 
-    /// Reads a BVH file from disk ([`read_bvh`]).
+    /// Reads a BVH file from disk, strictly ([`read_bvh`]).
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Bvh, BvhError> {
+        Bvh::from_file_with(path, &BvhReadOptions::strict()).map(|r| r.bvh)
+    }
+
+    /// Reads a BVH file from disk with options ([`read_bvh_with`]).
+    pub fn from_file_with(
+        path: impl AsRef<std::path::Path>,
+        opts: &BvhReadOptions,
+    ) -> Result<BvhRead, BvhError> {
         let path = path.as_ref();
         let bytes = std::fs::read(path).map_err(|e| BvhError::Io {
             path: path.display().to_string(),
             message: e.to_string(),
         })?;
-        read_bvh(&bytes)
+        read_bvh_with(&bytes, opts)
+    }
+
+    /// The recording without the given frames (numbers out of range are ignored); frame time
+    /// and skeleton unchanged. Used to drop glitch frames.
+    pub fn without_frames(&self, drop: &[usize]) -> Bvh {
+        let c = self.channels();
+        let mut gone = vec![false; self.frames];
+        for &f in drop {
+            if let Some(g) = gone.get_mut(f) {
+                *g = true;
+            }
+        }
+        let mut values = Vec::with_capacity(self.values.len());
+        for (f, _) in gone.iter().enumerate().filter(|(_, g)| !**g) {
+            values.extend_from_slice(self.frame(f));
+        }
+        Bvh {
+            skeleton: self.skeleton.clone(),
+            frame_time: self.frame_time,
+            frames: values.len().checked_div(c).unwrap_or(0),
+            values,
+        }
     }
 
     /// The skeleton.

@@ -5,10 +5,12 @@
 //! is reserved for at most `min(Frames × channels, remaining bytes / 2)` values, since each value
 //! takes at least two bytes (a digit and a separator).
 
-use super::Bvh;
+use std::collections::HashMap;
+
 use super::error::BvhError;
 use super::lexer::{Lexer, Token, invalid, parse_f64, parse_usize, unexpected};
 use super::skeleton::{Channel, Joint, Skeleton};
+use super::{Bvh, FRAME_TIME_RANGE, MAX_DEPTH};
 
 /// Most channels a joint may declare (3 positions + 3 rotations).
 const MAX_CHANNELS: usize = 6;
@@ -35,13 +37,14 @@ fn read_offset(lx: &mut Lexer<'_>) -> Result<[f64; 3], BvhError> {
     Ok(o)
 }
 
-fn read_name(lx: &mut Lexer<'_>, what: &str) -> Result<String, BvhError> {
+/// The rest of the line as a name, and its token (for positions in messages).
+fn read_name<'a>(lx: &mut Lexer<'a>, what: &str) -> Result<(String, Token<'a>), BvhError> {
     let t = lx.rest_of_line();
     if t.text.is_empty() {
         return Err(lx.eof_error(&format!("a {what} name")).at_line_end());
     }
     match std::str::from_utf8(t.text) {
-        Ok(s) => Ok(s.to_string()),
+        Ok(s) => Ok((s.to_string(), t)),
         Err(_) => Err(invalid(&t, format!("{what} name is not valid UTF-8"))),
     }
 }
@@ -106,6 +109,8 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Skeleton, BvhError> {
     let mut sk = Skeleton::default();
     let mut stack: Vec<Open> = Vec::new();
     let mut n_channels = 0usize;
+    // Line of each joint name, to name both lines of a duplicate.
+    let mut lines: HashMap<String, usize> = HashMap::new();
     loop {
         let expected = if stack.is_empty() {
             if sk.joints.is_empty() {
@@ -129,7 +134,23 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Skeleton, BvhError> {
             if t.is("ROOT") && !stack.is_empty() {
                 return Err(unexpected(&t, expected));
             }
-            let name = read_name(lx, "joint")?;
+            if stack.len() >= MAX_DEPTH {
+                return Err(invalid(
+                    &t,
+                    format!("joints nested more than {MAX_DEPTH} levels deep"),
+                ));
+            }
+            let (name, name_tok) = read_name(lx, "joint")?;
+            if let Some(first) = lines.insert(name.clone(), name_tok.line) {
+                return Err(invalid(
+                    &name_tok,
+                    format!(
+                        "joint name `{name}` is used twice: on line {first} and on line {} \
+                         (every joint needs its own name)",
+                        name_tok.line
+                    ),
+                ));
+            }
             expect(lx, "{")?;
             sk.joints.push(Joint {
                 name,
@@ -184,42 +205,131 @@ fn parse_hierarchy(lx: &mut Lexer<'_>) -> Result<Skeleton, BvhError> {
     }
 }
 
+/// The value of a `Frames:` or `Frame Time:` field: the next token on the same line.
+fn field_value<'a>(
+    lx: &mut Lexer<'a>,
+    field: &Token<'_>,
+    name: &str,
+) -> Result<Token<'a>, BvhError> {
+    lx.next_on_line().ok_or_else(|| {
+        invalid(
+            field,
+            format!("`{name}` on line {} has no value", field.line),
+        )
+    })
+}
+
 fn parse_motion_header<'a>(lx: &mut Lexer<'a>) -> Result<(usize, f64, Token<'a>), BvhError> {
-    let t = next_or_eof(lx, "`Frames:`")?;
+    let mut t = next_or_eof(lx, "`Frames:`")?;
     if !t.is("Frames:") {
         if t.is("Frames") {
-            expect(lx, ":")?;
+            t = expect(lx, ":")?;
         } else {
             return Err(unexpected(&t, "`Frames:`"));
         }
     }
-    let nt = next_or_eof(lx, "the number of frames")?;
+    let nt = field_value(lx, &t, "Frames:")?;
     let frames = parse_usize(&nt, "number of frames")?;
     expect(lx, "Frame")?;
-    let t = next_or_eof(lx, "`Time:`")?;
+    let mut t = next_or_eof(lx, "`Time:`")?;
     if !t.is("Time:") {
         if t.is("Time") {
-            expect(lx, ":")?;
+            t = expect(lx, ":")?;
         } else {
             return Err(unexpected(&t, "`Time:`"));
         }
     }
-    let tt = next_or_eof(lx, "the frame time in seconds")?;
+    let tt = field_value(lx, &t, "Frame Time:")?;
     let dt = parse_f64(&tt, "frame time")?;
     if dt <= 0.0 {
         return Err(invalid(&tt, format!("frame time {dt} is not positive")));
     }
+    if !FRAME_TIME_RANGE.contains(&dt) {
+        return Err(invalid(
+            &tt,
+            format!(
+                "frame time {dt} s is outside {} to {} s: no recording has it",
+                FRAME_TIME_RANGE.start(),
+                FRAME_TIME_RANGE.end()
+            ),
+        ));
+    }
     Ok((frames, dt, nt))
 }
 
-/// Reads a BVH file from bytes.
+/// How strictly [`read_bvh_with`] holds a file to its `Frames:` count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct BvhReadOptions {
+    /// `true`: a motion block with more or fewer frames than `Frames:` declares is an error
+    /// (as [`read_bvh`] does). `false` (default): the frames present are read and a
+    /// [`BvhWarning::FrameCount`] says how many were declared. Every other check (one line per
+    /// frame with one value per channel, names, numbers) is the same in both modes.
+    pub strict: bool,
+}
+
+impl BvhReadOptions {
+    /// The strict reading of [`read_bvh`].
+    pub fn strict() -> Self {
+        BvhReadOptions { strict: true }
+    }
+}
+
+/// Something a lenient read accepted but that the file does not say as it should.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum BvhWarning {
+    /// The motion block holds `found` frames, `Frames:` on `line` declares `declared`.
+    FrameCount {
+        /// The count on the `Frames:` line.
+        declared: usize,
+        /// Complete frames read.
+        found: usize,
+        /// Line of the `Frames:` count.
+        line: usize,
+    },
+}
+
+impl std::fmt::Display for BvhWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BvhWarning::FrameCount {
+                declared,
+                found,
+                line,
+            } => write!(
+                f,
+                "`Frames:` on line {line} declares {declared} frames, the motion block holds {found}; read {found}"
+            ),
+        }
+    }
+}
+
+/// A BVH read with the warnings of a lenient read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhRead {
+    /// The recording.
+    pub bvh: Bvh,
+    /// What the file does not say as it should (empty for a clean file).
+    pub warnings: Vec<BvhWarning>,
+}
+
+/// Reads a BVH file from bytes, strictly: the file must hold exactly `Frames:` frames
+/// (`read_bvh_with(bytes, &BvhReadOptions::strict())`).
 ///
 /// Accepts any whitespace between tokens and LF, CRLF or lone CR line ends (mixed), keywords in
 /// any ASCII case, joint names with spaces (the rest of the `JOINT` line), 0–6 channels per
 /// joint in any order and axis order, and several `ROOT`s. Each frame must be one line with
-/// exactly one value per declared channel, and the file must hold exactly `Frames:` frames;
-/// any disagreement is an error naming the line and column.
+/// exactly one value per declared channel; any disagreement is an error naming the line and
+/// column. Rejected as well: two joints with one name (naming both lines), joints nested more
+/// than [`MAX_DEPTH`] levels, a `Frames:` or `Frame Time:` line without its value, and a frame
+/// time outside [`FRAME_TIME_RANGE`].
 pub fn read_bvh(bytes: &[u8]) -> Result<Bvh, BvhError> {
+    read_bvh_with(bytes, &BvhReadOptions::strict()).map(|r| r.bvh)
+}
+
+/// Reads a BVH file from bytes with the given options (see [`read_bvh`] for what is checked;
+/// [`BvhReadOptions::strict`] decides whether a frame count that disagrees with `Frames:` is an
+/// error or a warning).
+pub fn read_bvh_with(bytes: &[u8], opts: &BvhReadOptions) -> Result<BvhRead, BvhError> {
     let mut lx = Lexer::new(bytes);
     let skeleton = parse_hierarchy(&mut lx)?;
     let (frames, frame_time, frames_tok) = parse_motion_header(&mut lx)?;
@@ -237,9 +347,23 @@ pub fn read_bvh(bytes: &[u8]) -> Result<Bvh, BvhError> {
         ));
     }
     let mut values = Vec::with_capacity(total.min(lx.remaining() / 2 + 1));
-    for f in 0..frames {
+    let mut found = 0usize;
+    loop {
         // Skip blank lines (and the rest of the `Frame Time` line).
         lx.skip_whitespace();
+        if lx.remaining() == 0 {
+            break;
+        }
+        if found == frames && (opts.strict || channels == 0) {
+            let t = lx.next().expect("bytes remain after whitespace");
+            return Err(invalid(
+                &t,
+                format!(
+                    "more data after the {frames} frames that `Frames:` on line {} declares",
+                    frames_tok.line
+                ),
+            ));
+        }
         let mut count = 0usize;
         while let Some(t) = lx.next_on_line() {
             if count == channels {
@@ -247,7 +371,7 @@ pub fn read_bvh(bytes: &[u8]) -> Result<Bvh, BvhError> {
                     &t,
                     format!(
                         "frame {} has more than {channels} values (the hierarchy declares {channels} channels)",
-                        f + 1
+                        found + 1
                     ),
                 ));
             }
@@ -259,33 +383,40 @@ pub fn read_bvh(bytes: &[u8]) -> Result<Bvh, BvhError> {
             return Err(BvhError::Invalid {
                 line,
                 column,
-                message: if count == 0 {
-                    format!(
-                        "the file ends after {f} frames, `Frames:` on line {} says {frames}",
-                        frames_tok.line
-                    )
-                } else {
-                    format!(
-                        "frame {} has {count} values, the hierarchy declares {channels} channels",
-                        f + 1
-                    )
-                },
+                message: format!(
+                    "frame {} has {count} values, the hierarchy declares {channels} channels",
+                    found + 1
+                ),
             });
         }
+        found += 1;
     }
-    if let Some(t) = lx.next() {
-        return Err(invalid(
-            &t,
-            format!(
-                "more data after the {frames} frames that `Frames:` on line {} declares",
-                frames_tok.line
-            ),
-        ));
+    let mut warnings = Vec::new();
+    if found != frames {
+        if opts.strict {
+            let (line, column) = lx.position();
+            return Err(BvhError::Invalid {
+                line,
+                column,
+                message: format!(
+                    "the file ends after {found} frames, `Frames:` on line {} says {frames}",
+                    frames_tok.line
+                ),
+            });
+        }
+        warnings.push(BvhWarning::FrameCount {
+            declared: frames,
+            found,
+            line: frames_tok.line,
+        });
     }
-    Ok(Bvh {
-        skeleton,
-        frame_time,
-        frames,
-        values,
+    Ok(BvhRead {
+        bvh: Bvh {
+            skeleton,
+            frame_time,
+            frames: found,
+            values,
+        },
+        warnings,
     })
 }

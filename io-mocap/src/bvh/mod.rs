@@ -4,8 +4,9 @@
 //! `frames × channels` values in file order (positions in the file's unit, rotations in degrees).
 //! A joint's rotation is the product of its rotation channels in the listed order
 //! (`Zrotation Yrotation Xrotation` ⇒ `R = Rz Ry Rx`, intrinsic
-//! [`EulerOrder::ZYX`](crate::rotation::EulerOrder::ZYX)); its translation is `OFFSET` plus its
-//! position channels.
+//! [`EulerOrder::ZYX`](crate::rotation::EulerOrder::ZYX)); its translation is `OFFSET` plus the
+//! position channels for a root, and `OFFSET` with each position channel replacing its
+//! coordinate below the root ([`Joint::local_transform`]).
 
 mod error;
 mod fk;

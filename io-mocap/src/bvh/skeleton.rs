@@ -82,13 +82,24 @@ impl Joint {
 
     /// Local transform of the joint for its channel values `values` (this joint's slice of a
     /// frame, `values.len() == channels.len()`): rotation `R = Π_k R_{axis_k}(deg_k)` in channel
-    /// order and translation `offset + Σ position channels`. Missing values count as 0.
+    /// order, and a translation from `OFFSET` and the position channels:
+    /// - a root: `OFFSET + position channels` (the channels move the root from its rest place;
+    ///   CMU files have `OFFSET 0 0 0`, Blender exports the rest height as OFFSET and the
+    ///   motion in the channels);
+    /// - a joint below the root: each position channel *replaces* its OFFSET coordinate. Files
+    ///   with six channels on every joint (LAFAN1, Blender, Mixamo exports) repeat the OFFSET
+    ///   in those channels, and the LAFAN1 tools and three.js read them this way; adding would
+    ///   double every bone.
+    ///
+    /// Missing values count as 0.
     pub fn local_transform(&self, values: &[f64]) -> (Mat3, [f64; 3]) {
         let mut r = mat3_identity();
         let mut t = self.offset;
+        let root = self.parent.is_none();
         for (c, &v) in self.channels.iter().zip(values) {
             match c {
-                Channel::Position(a) => t[a.index()] += v,
+                Channel::Position(a) if root => t[a.index()] += v,
+                Channel::Position(a) => t[a.index()] = v,
                 Channel::Rotation(a) => r = mat3_mul(&r, &axis_rotation(*a, v.to_radians())),
             }
         }

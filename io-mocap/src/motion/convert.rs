@@ -78,12 +78,6 @@ fn rotating_joints(sk: &Skeleton) -> Result<Vec<usize>, MotionError> {
             .filter(|c| matches!(c, Channel::Position(_)))
             .count();
         let n_rot = joint.channels.len() - n_pos;
-        if j > 0 && n_pos > 0 {
-            return Err(MotionError::UnsupportedChannels {
-                joint: joint.name.clone(),
-                message: "position channels below the root".to_string(),
-            });
-        }
         match n_rot {
             0 if j > 0 => {}
             3 if joint.rotation_order().is_some() => out.push(j),
@@ -108,13 +102,49 @@ fn root_names(root: &str, up: Axis) -> [String; 4] {
     ]
 }
 
-/// Column names [`MotionData::from_bvh`] produces for a skeleton.
+/// Per joint: its index among the rotating joints, and its translation channels.
+type JointColumns = (Option<usize>, Vec<(usize, Axis)>);
+
+/// Suffixes of the local translation columns of a joint below the root.
+const TRANSLATIONS: [&str; 3] = ["tx", "ty", "tz"];
+
+/// The position channels of joint `j` below the root: (channel index in the joint, axis).
+fn translation_channels(sk: &Skeleton, j: usize) -> Vec<(usize, Axis)> {
+    if j == 0 {
+        return Vec::new();
+    }
+    sk.joints[j]
+        .channels
+        .iter()
+        .enumerate()
+        .filter_map(|(k, c)| match c {
+            Channel::Position(a) => Some((k, *a)),
+            Channel::Rotation(_) => None,
+        })
+        .collect()
+}
+
+/// True for the name of a joint's local translation column (`Joint.tx`, `.ty`, `.tz`), which
+/// [`MotionData::from_bvh`] makes from position channels below the root.
+pub fn is_translation_column(name: &str) -> bool {
+    name.rsplit_once('.')
+        .is_some_and(|(_, c)| TRANSLATIONS.contains(&c))
+}
+
+/// Column names [`MotionData::from_bvh`] produces for a skeleton: the root's four, then per
+/// joint in file order its exponential map (`.ex .ey .ez`) and, for position channels below the
+/// root, its local translation (`.tx .ty .tz`, the axes it has).
 pub fn column_names(sk: &Skeleton, up: Axis) -> Result<Vec<String>, MotionError> {
     let joints = rotating_joints(sk)?;
     let mut names: Vec<String> = root_names(&sk.joints[0].name, up).into();
-    for j in joints {
-        for c in COMPONENTS {
-            names.push(format!("{}.{c}", sk.joints[j].name));
+    for j in 0..sk.joints.len() {
+        if joints.contains(&j) {
+            for c in COMPONENTS {
+                names.push(format!("{}.{c}", sk.joints[j].name));
+            }
+        }
+        for (_, a) in translation_channels(sk, j) {
+            names.push(format!("{}.t{}", sk.joints[j].name, axis_lower(a)));
         }
     }
     Ok(names)
@@ -123,8 +153,14 @@ pub fn column_names(sk: &Skeleton, up: Axis) -> Result<Vec<String>, MotionError>
 impl MotionData {
     /// Converts a BVH recording into motion data (see the [module docs](super) for the columns).
     ///
-    /// Every joint other than the root must have 0 or 3 rotation channels and no position
-    /// channels; the root must have all three position channels and three rotation channels.
+    /// Every joint other than the root must have 0 or 3 rotation channels; the root must have
+    /// all three position channels and three rotation channels. Position channels below the
+    /// root (six channels on every joint, as LAFAN1, Mixamo and Blender exports have) become
+    /// the joint's local translation columns `Joint.tx/ty/tz` (the channel values: the
+    /// translation replaces OFFSET, see [`Joint::local_transform`](crate::bvh::Joint::local_transform)).
+    /// Exporters usually repeat the OFFSET there, so the columns are constant: a learner drops
+    /// them as constant columns. To model the rotations only, drop them all with
+    /// [`MotionData::without_translations`]; [`MotionData::to_bvh`] then writes the OFFSET.
     pub fn from_bvh(bvh: &Bvh, opts: &MotionOptions) -> Result<MotionData, MotionError> {
         let bvh = if opts.downsample > 1 {
             bvh.downsample(opts.downsample)
@@ -140,6 +176,15 @@ impl MotionData {
         let mut positions = Vec::with_capacity(n);
         let mut headings: Vec<f64> = Vec::with_capacity(n);
         let mut maps: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(n); joints.len()];
+        // Per joint in file order: (index into `maps` if rotating, translation channels).
+        let layout: Vec<JointColumns> = (0..sk.joints.len())
+            .map(|j| {
+                (
+                    joints.iter().position(|&r| r == j),
+                    translation_channels(sk, j),
+                )
+            })
+            .collect();
         for t in 0..n {
             let frame = bvh.frame(t);
             for (k, &j) in joints.iter().enumerate() {
@@ -175,8 +220,13 @@ impl MotionData {
             values.push(track.positions[t][up.index()]);
             values.extend_from_slice(&vel[t].0);
             values.push(vel[t].1);
-            for m in &maps {
-                values.extend_from_slice(&m[t]);
+            let frame = bvh.frame(t);
+            for (j, (rot, trans)) in layout.iter().enumerate() {
+                if let Some(k) = rot {
+                    values.extend_from_slice(&maps[*k][t]);
+                }
+                let first = sk.joints[j].first_channel;
+                values.extend(trans.iter().map(|&(c, _)| frame[first + c]));
             }
         }
         let h = horizontal_axes(up);
@@ -199,8 +249,9 @@ impl MotionData {
     /// rotation). Root: `x_{t+1} = x_t + R_up(ψ_t) d_t`, `ψ_{t+1} = ψ_t + ω_t`,
     /// `R = R_up(ψ_t) exp(e_t)`; each joint's rotation matrix is turned into its channels' Euler
     /// angles (degrees), each angle shifted by a multiple of 360° to be nearest its previous
-    /// frame so the channel curves are continuous. The root's position channels are the world
-    /// position minus its `OFFSET`.
+    /// frame so the channel curves are continuous. The root's position channels are its world
+    /// position minus its `OFFSET`; position channels below the root take the `Joint.tx/ty/tz` columns, or the
+    /// joint's `OFFSET` where a column is absent.
     pub fn to_bvh(&self, skeleton: &Skeleton, start: &RootStart) -> Result<Bvh, MotionError> {
         let up = start.up;
         let joints = rotating_joints(skeleton)?;
@@ -242,6 +293,19 @@ impl MotionData {
                 }
             }
         }
+        // Local translation columns of joints below the root (absent: the OFFSET).
+        let mut trans_cols: Vec<Vec<(usize, Option<usize>)>> =
+            vec![Vec::new(); skeleton.joints.len()];
+        for (j, cols) in trans_cols.iter_mut().enumerate() {
+            for (k, a) in translation_channels(skeleton, j) {
+                let name = format!("{}.t{}", skeleton.joints[j].name, axis_lower(a));
+                let c = self.column_index(&name);
+                if let Some(c) = c {
+                    used[c] = true;
+                }
+                cols.push((k, c));
+            }
+        }
         if let Some(j) = used.iter().position(|u| !u) {
             return Err(MotionError::UnknownColumn(self.names[j].clone()));
         }
@@ -260,6 +324,15 @@ impl MotionData {
         for t in 0..n {
             let row = self.row(t);
             let frame = &mut values[t * nc..(t + 1) * nc];
+            for (j, cols) in trans_cols.iter().enumerate() {
+                let joint = &skeleton.joints[j];
+                for &(k, c) in cols {
+                    let Channel::Position(a) = joint.channels[k] else {
+                        continue;
+                    };
+                    frame[joint.first_channel + k] = c.map_or(joint.offset[a.index()], |c| row[c]);
+                }
+            }
             for &j in &joints {
                 let joint = &skeleton.joints[j];
                 let Some(order) = joint.rotation_order() else {
@@ -279,16 +352,19 @@ impl MotionData {
                 prev[j] = ang;
                 let mut k = 0;
                 for (ci, ch) in joint.channels.iter().enumerate() {
-                    let v = match ch {
+                    match ch {
                         Channel::Rotation(_) => {
                             k += 1;
-                            ang[k - 1]
+                            frame[joint.first_channel + ci] = ang[k - 1];
                         }
-                        Channel::Position(a) => {
-                            track.positions[t][a.index()] - joint.offset[a.index()]
+                        // The root's world position minus its OFFSET; joints below the root
+                        // were written above.
+                        Channel::Position(a) if j == 0 => {
+                            frame[joint.first_channel + ci] =
+                                track.positions[t][a.index()] - joint.offset[a.index()];
                         }
-                    };
-                    frame[joint.first_channel + ci] = v;
+                        Channel::Position(_) => {}
+                    }
                 }
             }
         }

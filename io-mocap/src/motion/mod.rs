@@ -11,7 +11,9 @@
 //!   removed (`R = R_y(ψ) S`, swing–twist split, [`split_heading`]);
 //! - `Joint.ex`, `Joint.ey`, `Joint.ez` for every other joint with rotation channels: the
 //!   exponential map of its local rotation, unwrapped across frames
-//!   ([`unwrap_expmaps`](crate::rotation::unwrap_expmaps)).
+//!   ([`unwrap_expmaps`](crate::rotation::unwrap_expmaps));
+//! - `Joint.tx`, `Joint.ty`, `Joint.tz` for position channels below the root (exports with six
+//!   channels on every joint): the joint's local translation, as stored.
 //!
 //! The last frame repeats the previous frame's velocities. Walking in any direction from any
 //! place gives the same columns (heading-invariant, stationary); [`MotionData::to_bvh`]
@@ -21,7 +23,7 @@ mod convert;
 mod error;
 mod root;
 
-pub use convert::{MotionOptions, RootStart};
+pub use convert::{MotionOptions, RootStart, column_names, is_translation_column};
 pub use error::MotionError;
 pub use root::{horizontal_axes, split_heading};
 
@@ -124,6 +126,16 @@ impl MotionData {
         (0..self.frames)
             .map(|t| self.values[t * self.columns() + j])
             .collect()
+    }
+
+    /// The data without the local translation columns of joints below the root
+    /// ([`is_translation_column`]): to model joint rotations only. [`MotionData::to_bvh`]
+    /// writes those joints' `OFFSET` into their position channels.
+    pub fn without_translations(&self) -> MotionData {
+        let keep: Vec<usize> = (0..self.columns())
+            .filter(|&j| !is_translation_column(&self.names[j]))
+            .collect();
+        self.select(&keep).expect("indices in range")
     }
 
     /// The given columns, in the given order.

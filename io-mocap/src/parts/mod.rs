@@ -1,9 +1,28 @@
-//! Splitting motion-data columns into body parts by joint name (the CGPDM's parts, e.g. upper
-//! body = thorax, arms, head; lower body = pelvis, legs).
+//! Splitting motion-data columns into body parts (the CGPDM's parts, e.g. upper body =
+//! thorax, arms, head; lower body = pelvis, legs).
 //!
-//! A column `Joint.component` belongs to the first [`PartRule`] with a pattern matching `Joint`
+//! - [`hierarchy_split`]: the default for BVH skeletons, from the hierarchy and rest pose
+//!   (legs, pelvis, spine), whatever the joint names; never fails.
+//! - [`marker_split`]: the default for C3D markers, from marker-set conventions with a
+//!   fallback by height.
+//! - [`PartSplit`]: rules by joint name (CMU, Mixamo, Vicon model outputs), for explicit
+//!   splits and Plug-in Gait angle outputs.
+//!
+//! Both defaults give an [`ItemSplit`]: every joint or marker with its part and the reason
+//! ([`Placement`]), printable joint by joint, and [`ItemSplit::assign`] turns it into column
+//! lists.
+//!
+//! With [`PartSplit`], a column `Joint.component` belongs to the first [`PartRule`] with a pattern matching `Joint`
 //! (after removing a namespace such as `mixamorig:` when [`PartSplit::strip_namespace`] is set).
 //! A joint that matches no part is an error that names it, so nothing is silently dropped.
+
+mod hierarchy;
+mod markers;
+mod split;
+
+pub use hierarchy::{LOWER, UPPER, hierarchy_split};
+pub use markers::{MarkerSegment, marker_segment, marker_split};
+pub use split::{ItemPart, ItemSplit, Placement};
 
 use crate::motion::{MotionData, MotionError};
 

@@ -73,6 +73,7 @@
 
 pub mod bvh;
 pub mod c3d;
+pub mod glitch;
 pub mod motion;
 pub mod parts;
 pub mod rotation;

@@ -191,7 +191,7 @@ impl Bvh {
     }
 
     /// The recording without the given frames (numbers out of range are ignored); frame time
-    /// and skeleton unchanged. Used to drop glitch frames.
+    /// and skeleton unchanged. Used to drop glitch frames ([`crate::glitch`]).
     pub fn without_frames(&self, drop: &[usize]) -> Bvh {
         let c = self.channels();
         let mut gone = vec![false; self.frames];

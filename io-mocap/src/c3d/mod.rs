@@ -25,6 +25,7 @@ pub mod angles;
 mod data;
 mod error;
 mod header;
+pub mod markers;
 mod params;
 mod processor;
 mod writer;

@@ -21,7 +21,7 @@
 
 mod convert;
 mod error;
-mod root;
+pub(crate) mod root;
 
 pub use convert::{MotionOptions, RootStart, column_names, is_translation_column};
 pub use error::MotionError;

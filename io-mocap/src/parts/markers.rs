@@ -7,10 +7,10 @@
 //! | segment | Plug-in Gait / Helen Hayes | IOR (Leardini 2007) and common names |
 //! |---|---|---|
 //! | head | `FHD`, `BHD` | `HEAD`, `FHEAD`, `TEMP` |
-//! | thorax | `C7`, `T10`, `CLAV`, `STRN`, `BAK` | `T8`, `IJ`, `PX`, `SJN`, `SXS` |
+//! | thorax | `C7`, `T10`, `CLAV`, `STRN`, `BAK` | `T8`, `IJ`, `PX`, `SJN`, `SXS`, `XIPH`, `JN` |
 //! | arm | `SHO`, `UPA`, `ELB`, `FRM`, `WRA`, `WRB`, `FIN` | `AC`, `ELBM`, `WRI`, `HAND` |
 //! | pelvis | `ASI`, `PSI`, `SACR` | `ASIS`, `PSIS`, `IAS`, `IPS`, `SACRUM`, `SACRAL`, `VSACRAL` |
-//! | leg | `THI`, `KNE`, `KNM`, `TIB`, `ANK`, `MED`, `HEE`, `TOE`, `KAD` | `GT`, `LE`, `ME`, `HF`, `TT`, `LM`, `MM`, `CA`, `FM`, `SM`, `VM`, `MT1`, `MT5`, `HEEL` |
+//! | leg | `THI`, `KNE`, `KNM`, `TIB`, `ANK`, `MED`, `HEE`, `TOE`, `KAD` | `GT`, `LE`, `ME`, `HF`, `TT`, `LM`, `MM`, `CA`, `FM`, `SM`, `VM`, `MT1`, `MT2`, `MT5`, `HEEL`, `LEK`, `MEK`, `LTHI`, `LSHA` |
 //!
 //! Head, thorax and arms are the upper body; pelvis and legs the lower body. A marker no
 //! convention names is placed by its mean height relative to the pelvis: above the highest
@@ -59,9 +59,9 @@ impl MarkerSegment {
 const PIG: &str = "Plug-in Gait/Helen Hayes";
 const IOR: &str = "IOR";
 
-const BASES: [(&str, MarkerSegment, &str); 50] = {
+const BASES: &[(&str, MarkerSegment, &str)] = {
     use MarkerSegment::*;
-    [
+    &[
         ("FHD", Head, PIG),
         ("BHD", Head, PIG),
         ("HEAD", Head, IOR),
@@ -77,6 +77,8 @@ const BASES: [(&str, MarkerSegment, &str); 50] = {
         ("PX", Thorax, IOR),
         ("SJN", Thorax, IOR),
         ("SXS", Thorax, IOR),
+        ("XIPH", Thorax, IOR),
+        ("JN", Thorax, IOR),
         ("SHO", Arm, PIG),
         ("UPA", Arm, PIG),
         ("ELB", Arm, PIG),
@@ -112,6 +114,11 @@ const BASES: [(&str, MarkerSegment, &str); 50] = {
         ("LM", Leg, IOR),
         ("MM", Leg, IOR),
         ("HEEL", Leg, IOR),
+        ("LEK", Leg, IOR),
+        ("MEK", Leg, IOR),
+        ("LTHI", Leg, IOR),
+        ("LSHA", Leg, IOR),
+        ("MT2", Leg, IOR),
     ]
 };
 

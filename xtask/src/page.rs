@@ -129,14 +129,24 @@ fn escape_html(s: &str) -> String {
 /// Where the tests and `cargo xtask paper page` look for Chromium (Debian's package).
 pub const CHROMIUM: &str = "/usr/bin/chromium";
 
-/// Runs Chromium headless on `file` with a fresh profile in `profile` (created), lets the page
-/// play for 1.5 s of virtual time and returns (the DOM after it, Chromium's stderr log).
-/// Flags: no sandbox, no GPU, no background networking, component updates, sync or first-run
-/// tasks, so that it runs in a container without network.
+/// Runs Chromium headless on `file` in a 1280 × 900 window ([`run_chromium_at`]).
 pub fn run_chromium(
     chromium: &Path,
     file: &Path,
     profile: &Path,
+) -> Result<(String, String), String> {
+    run_chromium_at(chromium, file, profile, 1280)
+}
+
+/// Runs Chromium headless on `file` in a window `width` × 900 px with a fresh profile in
+/// `profile` (created), lets the page play for 1.5 s of virtual time and returns (the DOM after
+/// it, Chromium's stderr log). Flags: no sandbox, no GPU, no background networking, component
+/// updates, sync or first-run tasks, so that it runs in a container without network.
+pub fn run_chromium_at(
+    chromium: &Path,
+    file: &Path,
+    profile: &Path,
+    width: u32,
 ) -> Result<(String, String), String> {
     use std::process::{Command, Stdio};
     use std::time::{Duration, Instant};
@@ -156,6 +166,7 @@ pub fn run_chromium(
             "--virtual-time-budget=1500",
             "--dump-dom",
         ])
+        .arg(format!("--window-size={width},900"))
         .arg(format!("--user-data-dir={}", profile.display()))
         .arg(format!("file://{}", file.display()))
         .stdout(Stdio::piped())
@@ -200,6 +211,14 @@ pub struct SelfTest {
     pub changed: Vec<u64>,
     /// Animation frames played.
     pub ticks: u64,
+    /// Window width the page saw (CSS px).
+    pub width: u64,
+    /// How far the page is wider than the window (≤ 0: no sideways scroll).
+    pub overflow: i64,
+    /// Panels in each row, top to bottom.
+    pub rows: Vec<u64>,
+    /// Whether the self-test line is shown.
+    pub visible: bool,
 }
 
 impl SelfTest {
@@ -234,6 +253,10 @@ impl SelfTest {
             inked: nums("inked"),
             changed: nums("changed"),
             ticks: v["ticks"].as_u64().unwrap_or(0),
+            width: v["width"].as_u64().unwrap_or(0),
+            overflow: v["overflow"].as_i64().unwrap_or(0),
+            rows: nums("rows"),
+            visible: v["visible"].as_bool().unwrap_or(false),
         })
     }
 
@@ -263,6 +286,21 @@ impl SelfTest {
         }
         if self.ticks < 10 {
             p.push(format!("playback did not advance ({} ticks)", self.ticks));
+        }
+        if self.overflow > 0 {
+            p.push(format!(
+                "the page scrolls sideways by {} px at {} px",
+                self.overflow, self.width
+            ));
+        }
+        if self.rows.len() > 1 && self.rows.contains(&1) {
+            p.push(format!(
+                "a panel alone in a row at {} px (rows {:?})",
+                self.width, self.rows
+            ));
+        }
+        if self.visible {
+            p.push("the self-test line is visible".into());
         }
         p
     }
@@ -411,9 +449,32 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join("motions.html");
         page().write(&file).unwrap();
-        let (dom, log) = run_chromium(Path::new(CHROMIUM), &file, &dir.join("profile")).unwrap();
+        // A narrow and a wide window: no sideways scroll, balanced rows (at 1400 px the six
+        // panels used to wrap with the sixth alone), the self-test line hidden.
+        let mut results = Vec::new();
+        for width in [600, 1400] {
+            let (dom, log) =
+                run_chromium_at(Path::new(CHROMIUM), &file, &dir.join("profile"), width).unwrap();
+            results.push((width, SelfTest::parse(&dom, &log).unwrap()));
+        }
         std::fs::remove_dir_all(&dir).ok();
-        let st = SelfTest::parse(&dom, &log).unwrap();
+        for (width, st) in &results {
+            assert_eq!(st.width, *width as u64);
+            assert!(
+                st.overflow <= 0,
+                "{width} px: scrolls sideways by {}",
+                st.overflow
+            );
+            assert_eq!(st.rows.iter().sum::<u64>(), 6, "{width} px: {:?}", st.rows);
+            assert!(
+                st.rows.len() == 1 || st.rows.iter().all(|&r| r == st.rows[0]),
+                "{width} px: unbalanced rows {:?}",
+                st.rows
+            );
+            assert!(!st.visible, "{width} px: the self-test line is visible");
+        }
+        assert_eq!(results[1].1.rows, [6]);
+        let st = results.swap_remove(0).1;
         // The page logs nothing itself, so any console line is an error or a warning.
         assert!(st.console.is_empty(), "console output: {:#?}", st.console);
         assert!(st.errors.is_empty(), "page errors: {:?}", st.errors);
@@ -432,13 +493,17 @@ mod tests {
     #[test]
     fn self_test_results_are_parsed_and_judged() {
         let dom = "<html><pre id=\"selftest\">SELFTEST {\"errors\":[],\"canvases\":2,\
-                   \"inked\":[900,0],\"changed\":[300,0],\"ticks\":30}</pre></html>";
+                   \"inked\":[900,0],\"changed\":[300,0],\"ticks\":30,\"width\":600,\
+                   \"overflow\":12,\"rows\":[1,1],\"visible\":true}</pre></html>";
         let st = SelfTest::parse(dom, "[1:2:INFO:CONSOLE(3)] \"x\"\nother").unwrap();
         assert_eq!(st.inked, vec![900, 0]);
         assert_eq!(st.console.len(), 1);
         let p = st.problems(2);
         assert!(p.iter().any(|m| m.contains("canvas 1 is blank")), "{p:?}");
         assert!(p.iter().any(|m| m.contains("console")), "{p:?}");
+        assert!(p.iter().any(|m| m.contains("sideways by 12")), "{p:?}");
+        assert!(p.iter().any(|m| m.contains("alone in a row")), "{p:?}");
+        assert!(p.iter().any(|m| m.contains("visible")), "{p:?}");
         assert!(SelfTest::parse("<pre>SELFTEST pending</pre>", "").is_err());
         assert!(SelfTest::parse("<html></html>", "").is_err());
     }

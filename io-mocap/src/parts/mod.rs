@@ -16,8 +16,8 @@
 //! (after removing a namespace such as `mixamorig:` when [`PartSplit::strip_namespace`] is set).
 //! A joint that matches no part is an error that names it, so nothing is silently dropped.
 
-mod hierarchy;
-mod markers;
+pub mod hierarchy;
+pub mod markers;
 mod split;
 
 pub use hierarchy::{LOWER, UPPER, hierarchy_split};

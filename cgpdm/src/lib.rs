@@ -46,6 +46,7 @@
 mod config;
 mod coupling;
 mod error;
+pub mod evaluate;
 mod fit;
 mod init;
 pub mod layout;

@@ -9,7 +9,6 @@ pub mod page;
 pub mod paper;
 pub mod plot;
 pub mod report;
-pub mod sync;
 pub mod timer;
 
 use std::path::PathBuf;

@@ -5,6 +5,7 @@
 use std::f64::consts::PI;
 use std::path::Path;
 
+use cgpdm::evaluate::phase::{self as sync, PhasePlane, SyncResult, TOLERANCE_FRACTION};
 use cgpdm::{CouplingPreset, InitialState, Rollout};
 use faer::Mat;
 use io_mocap::bvh::{Bvh, Pose, Skeleton, WriteOptions};
@@ -18,7 +19,6 @@ use crate::csv::{Table, matrix_table};
 use crate::page::{StickMotion, StickPage};
 use crate::plot::{Figure, LinePlot, PALETTE, Panel, Series, format_number};
 use crate::report::{Report, labelled_matrix_rows};
-use crate::sync::{self, PhasePlane, SyncResult, TOLERANCE_FRACTION};
 use crate::timer::Stages;
 
 /// The walking trials (CMU subject 35, 120 fps), one training sequence each.
@@ -558,8 +558,10 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
         let j = w.data.names.iter().position(|n| n == c).ok_or("column")?;
         Ok((0..w.data.frames()).map(|i| w.data.y[(i, j)]).collect())
     };
-    let spu = sync::SignalPhase::from_training(&train(&col_u)?, cycle)?;
-    let spl = sync::SignalPhase::from_training(&train(&col_l)?, cycle)?;
+    let spu =
+        sync::SignalPhase::from_training(&train(&col_u)?, cycle).map_err(|e| e.to_string())?;
+    let spl =
+        sync::SignalPhase::from_training(&train(&col_l)?, cycle).map_err(|e| e.to_string())?;
     let rel_angle = sync::circular_mean(&sync::phase_difference(
         &training_signal_phases(w, &col_u, &spu),
         &training_signal_phases(w, &col_l, &spl),

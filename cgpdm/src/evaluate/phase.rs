@@ -1,9 +1,9 @@
 //! Synchronisation, measured: the phase difference between two parts over time, from their
-//! latent trajectories.
+//! latent trajectories or from their data.
 //!
-//! Method (documented in the report):
+//! Method:
 //! 1. For each part, the *phase plane* is spanned by the first two principal components of the
-//!    part's learned (training) latents, centred at their mean. The second axis is oriented so
+//!    part's training latents (or training data), centred at their mean. The second axis is oriented so
 //!    that the phase increases along the training data (both parts then turn the same way).
 //! 2. The phase of a latent point x is φ = atan2(⟨x − μ, e₂⟩, ⟨x − μ, e₁⟩); along a trajectory
 //!    it is unwrapped (consecutive values differ by less than π).
@@ -24,6 +24,8 @@
 use std::f64::consts::PI;
 
 use faer::{Mat, MatRef, Side};
+
+use super::EvalError;
 
 /// Tolerance of the synchronisation criterion, as a fraction of π.
 pub const TOLERANCE_FRACTION: f64 = 0.1;
@@ -88,12 +90,16 @@ pub struct PhasePlane {
 
 impl PhasePlane {
     /// The plane of the training latents `x` (frames × q, q ≥ 2, at least 3 frames).
-    pub fn from_training(x: MatRef<'_, f64>) -> Result<Self, String> {
+    ///
+    /// # Errors
+    /// Fewer than 2 columns or 3 frames, or points that do not spread in a plane.
+    pub fn from_training(x: MatRef<'_, f64>) -> Result<Self, EvalError> {
         let (n, q) = (x.nrows(), x.ncols());
+        let bad = |reason: String| EvalError::input("phase plane", reason);
         if q < 2 || n < 3 {
-            return Err(format!(
-                "phase plane needs ≥ 2 latent dimensions and ≥ 3 frames, got {n}×{q}"
-            ));
+            return Err(bad(format!(
+                "needs ≥ 2 dimensions and ≥ 3 frames, got {n}×{q}"
+            )));
         }
         let mean: Vec<f64> = (0..q)
             .map(|j| (0..n).map(|i| x[(i, j)]).sum::<f64>() / n as f64)
@@ -106,7 +112,7 @@ impl PhasePlane {
         });
         let eig = cov
             .self_adjoint_eigen(Side::Lower)
-            .map_err(|e| format!("eigendecomposition of the latent covariance: {e:?}"))?;
+            .map_err(|e| bad(format!("eigendecomposition of the covariance: {e:?}")))?;
         // Eigenvalues ascending: the last two columns are the principal axes.
         let u = eig.U();
         let s = eig.S();
@@ -132,7 +138,7 @@ impl PhasePlane {
         }
         plane.radius = (r2 / n as f64).sqrt();
         if !(plane.radius.is_finite() && plane.radius > 0.0) {
-            return Err("the training latents do not spread in a plane".into());
+            return Err(bad("the training points do not spread in a plane".into()));
         }
         let phase = unwrap(&plane.raw_phases(x));
         if phase[n - 1] < phase[0] {
@@ -303,18 +309,22 @@ pub struct SignalPhase {
 
 impl SignalPhase {
     /// From a training signal and its period in frames.
-    pub fn from_training(x: &[f64], period: f64) -> Result<Self, String> {
+    ///
+    /// # Errors
+    /// Fewer than 3 frames, a period that is not positive, or a constant signal.
+    pub fn from_training(x: &[f64], period: f64) -> Result<Self, EvalError> {
         let n = x.len();
+        let bad = |reason: String| EvalError::input("signal phase", reason);
         if n < 3 || !(period.is_finite() && period > 0.0) {
-            return Err(format!(
-                "signal phase needs ≥ 3 frames and a positive period, got {n} and {period}"
-            ));
+            return Err(bad(format!(
+                "needs ≥ 3 frames and a positive period, got {n} and {period}"
+            )));
         }
         let mean = x.iter().sum::<f64>() / n as f64;
         let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
         let amplitude = (2.0 * var).sqrt();
         if !(amplitude.is_finite() && amplitude > 0.0) {
-            return Err("the training signal is constant".into());
+            return Err(bad("the training signal is constant".into()));
         }
         Ok(SignalPhase {
             mean,

@@ -114,6 +114,15 @@ pub enum CgpdmError {
         #[source]
         source: gplvm::GaussianError,
     },
+    /// Latent inference for new observations failed (see [`crate::Cgpdm::infer_latents`]).
+    #[error("latent inference for part {part}: {source}")]
+    Inference {
+        /// The part.
+        part: usize,
+        /// The GPLVM's error.
+        #[source]
+        source: gplvm::GplvmError,
+    },
     /// Sequence lengths that do not fit the data (from `gpdm`).
     #[error("sequences: {0}")]
     Sequences(#[from] gpdm::GpdmError),

@@ -48,6 +48,7 @@ mod coupling;
 mod error;
 pub mod evaluate;
 mod fit;
+pub mod infer;
 mod init;
 pub mod layout;
 mod model;

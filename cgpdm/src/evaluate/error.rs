@@ -33,14 +33,6 @@ pub enum EvalError {
         /// The least number of frames a fold needs (order + 2).
         min: usize,
     },
-    /// A fold whose training set is empty once the held-out frames are cut out.
-    #[error("fold {fold}: no training sequence of at least {min} frames is left")]
-    NoTrainingData {
-        /// Index of the fold.
-        fold: usize,
-        /// The least number of frames a training piece needs (order + 2).
-        min: usize,
-    },
     /// A setting that is out of range (a horizon of 0, a window fraction outside (0, 1], …).
     #[error("setting `{name}`: {reason}")]
     InvalidSetting {
@@ -82,6 +74,14 @@ impl EvalError {
         EvalError::InvalidSetting {
             name,
             reason: reason.into(),
+        }
+    }
+
+    /// A model error of the model named `model`.
+    pub(crate) fn model(model: &'static str) -> impl Fn(CgpdmError) -> Self {
+        move |source| EvalError::Model {
+            model: model.to_string(),
+            source,
         }
     }
 }

@@ -1,0 +1,444 @@
+//! The models every evaluation reports on the same folds, and their forecasters.
+//!
+//! - `cgpdm`: the model as learned;
+//! - `cgpdm-decoupled`: the same fit with every off-diagonal expert cut
+//!   ([`CouplingPreset::Decoupled`](crate::CouplingPreset::Decoupled), no refit);
+//! - `gpdm`: one monolithic GPDM over all the parts' columns with latent dimension Σ_m q_m — a
+//!   one-part CGPDM ([`gpdm_config`]; with one part eqn. 9 is a GPDM whose dynamics kernel has
+//!   a white term), fitted the same way, so it runs through the same inference and roll-out;
+//! - `mean-pose`: the training mean, held constant;
+//! - `nearest-neighbour`: from the held-out start, the training window of p consecutive frames
+//!   (within one sequence) nearest to the held-out frames in data space (sum of squared
+//!   differences), then the training frames that follow it; at the end of a training sequence
+//!   the last p frames replayed are matched again to the nearest window that has a successor.
+//!   Ties go to the earliest window.
+
+use faer::{Mat, MatRef};
+use optim::Optimizer;
+use serde::{Deserialize, Serialize};
+
+use super::EvalError;
+use super::heldout::Forecaster;
+use crate::{Cgpdm, CgpdmConfig, DynamicsKernels, InitialState, PartSpec, Rollout};
+
+/// One row of every evaluation table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Baseline {
+    /// The model as learned.
+    Cgpdm,
+    /// The same fit, all off-diagonal experts cut.
+    CgpdmDecoupled,
+    /// One monolithic GPDM over all columns.
+    Gpdm,
+    /// The training mean, held constant.
+    MeanPose,
+    /// Nearest-neighbour replay of the training frames.
+    NearestNeighbour,
+}
+
+impl Baseline {
+    /// Every row, in table order.
+    pub const ALL: [Baseline; 5] = [
+        Baseline::Cgpdm,
+        Baseline::CgpdmDecoupled,
+        Baseline::Gpdm,
+        Baseline::MeanPose,
+        Baseline::NearestNeighbour,
+    ];
+
+    /// The row's name in tables and CSV files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Baseline::Cgpdm => "cgpdm",
+            Baseline::CgpdmDecoupled => "cgpdm-decoupled",
+            Baseline::Gpdm => "gpdm",
+            Baseline::MeanPose => "mean-pose",
+            Baseline::NearestNeighbour => "nearest-neighbour",
+        }
+    }
+
+    /// The row named `name`.
+    pub fn from_name(name: &str) -> Option<Baseline> {
+        Baseline::ALL.into_iter().find(|b| b.name() == name)
+    }
+}
+
+/// The data columns the model observes, in part order (the columns of every forecast).
+pub fn model_columns(config: &CgpdmConfig) -> Vec<usize> {
+    config
+        .parts
+        .iter()
+        .flat_map(|p| p.columns.iter().copied())
+        .collect()
+}
+
+/// The settings of the `gpdm` baseline: one part `all` observing every part's columns (in part
+/// order) with latent dimension Σ_m q_m, the same order, priors, dynamics weight and initial
+/// coupling (σ² of the white term); the observation kernel of the parts if they all give the
+/// same one and it reads inputs of any width, else the default; the dynamics kernel of the
+/// config if it is one for every pair (else the first pair's, `PerPair`); scales learned if any
+/// part learns them.
+pub fn gpdm_config(config: &CgpdmConfig) -> CgpdmConfig {
+    let latent: usize = config.parts.iter().map(|p| p.latent_dim).sum();
+    let mut part = PartSpec::new("all", model_columns(config), latent);
+    let first = config
+        .parts
+        .first()
+        .and_then(|p| p.observation_kernel.clone());
+    if let Some(k) = first {
+        use gp_kernels::Kernel;
+        let same = config
+            .parts
+            .iter()
+            .all(|p| p.observation_kernel.as_ref() == Some(&k));
+        if same && k.input_dim().is_none() {
+            part.observation_kernel = Some(k);
+        }
+    }
+    part.scales = config.parts.iter().any(|p| p.scales);
+    let dynamics_kernels = match &config.dynamics_kernels {
+        DynamicsKernels::PerPair(rows) => rows
+            .first()
+            .and_then(|r| r.first())
+            .map_or(DynamicsKernels::Default, |k| {
+                DynamicsKernels::Same(k.clone())
+            }),
+        other => other.clone(),
+    };
+    CgpdmConfig {
+        parts: vec![part],
+        order: config.order,
+        dynamics_kernels,
+        initial_coupling: config.initial_coupling,
+        priors: config.priors,
+        dynamics_weight: config.dynamics_weight,
+    }
+}
+
+/// A fitted model (any number of parts) forecasting from latent points inferred for the
+/// held-out frames; its forecasts have the parts' columns in part order.
+#[derive(Debug)]
+pub struct ModelForecaster<'a> {
+    model: &'a Cgpdm,
+    latents: Vec<Mat<f64>>,
+}
+
+impl<'a> ModelForecaster<'a> {
+    /// Infers the latent points of every held-out frame (`held_out`: frames × the training
+    /// data's columns) with `inference` ([`Cgpdm::infer_latents`]).
+    ///
+    /// # Errors
+    /// An inference failure.
+    pub fn new(
+        model: &'a Cgpdm,
+        held_out: MatRef<'_, f64>,
+        inference: &Optimizer,
+    ) -> Result<Self, crate::CgpdmError> {
+        let latents = model.infer_latents(held_out, inference)?;
+        Ok(Self { model, latents })
+    }
+
+    /// The same model with the latent points of another (for example the decoupled copy of
+    /// the model whose latents were inferred: the observation GPs are the same).
+    pub fn with_model<'b>(&self, model: &'b Cgpdm) -> ModelForecaster<'b> {
+        ModelForecaster {
+            model,
+            latents: self.latents.clone(),
+        }
+    }
+
+    /// The inferred latent points of every part (T × q_m).
+    pub fn latents(&self) -> &[Mat<f64>] {
+        &self.latents
+    }
+
+    fn start(&self, t: usize) -> Vec<InitialState> {
+        let p = self.model.order();
+        self.latents
+            .iter()
+            .map(|x| InitialState::Latent(x.subrows(t - p, p).to_owned()))
+            .collect()
+    }
+
+    /// The observations of rows `from..` of a roll-out, parts side by side.
+    fn observations(r: &Rollout, from: usize) -> Mat<f64> {
+        let rows = r.n_frames() - from;
+        let width: usize = r.observations.iter().map(Mat::ncols).sum();
+        let mut out = Mat::zeros(rows, width);
+        let mut at = 0;
+        for o in &r.observations {
+            out.as_mut()
+                .submatrix_mut(0, at, rows, o.ncols())
+                .copy_from(o.as_ref().subrows(from, rows));
+            at += o.ncols();
+        }
+        out
+    }
+}
+
+impl Forecaster for ModelForecaster<'_> {
+    fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
+        let p = self.model.order();
+        let r = self
+            .model
+            .rollout_mean(&self.start(t), p + k)
+            .map_err(|source| EvalError::Model {
+                model: "forecast".into(),
+                source,
+            })?;
+        Ok(Self::observations(&r, p))
+    }
+
+    fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
+        let r = self
+            .model
+            .rollout_mean(&self.start(self.model.order()), frames)
+            .map_err(|source| EvalError::Model {
+                model: "roll-out".into(),
+                source,
+            })?;
+        Ok(Self::observations(&r, 0))
+    }
+}
+
+/// The training mean, held constant.
+#[derive(Debug, Clone)]
+pub struct MeanPose {
+    mean: Vec<f64>,
+}
+
+impl MeanPose {
+    /// The column means of `training` (frames × C).
+    pub fn new(training: MatRef<'_, f64>) -> Self {
+        let n = training.nrows().max(1) as f64;
+        let mean = (0..training.ncols())
+            .map(|j| (0..training.nrows()).map(|i| training[(i, j)]).sum::<f64>() / n)
+            .collect();
+        Self { mean }
+    }
+
+    fn frames(&self, k: usize) -> Mat<f64> {
+        Mat::from_fn(k, self.mean.len(), |_, j| self.mean[j])
+    }
+}
+
+impl Forecaster for MeanPose {
+    fn ahead(&self, _t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
+        Ok(self.frames(k))
+    }
+
+    fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
+        Ok(self.frames(frames))
+    }
+}
+
+/// Nearest-neighbour replay of the training frames (see the module documentation).
+#[derive(Debug, Clone)]
+pub struct NearestNeighbour<'a> {
+    training: MatRef<'a, f64>,
+    target: MatRef<'a, f64>,
+    order: usize,
+    /// Last rows j of the windows that may be matched (window j−p+1..=j inside one sequence,
+    /// j + 1 in it too), in order.
+    candidates: Vec<usize>,
+    /// One past the last row of the sequence of each training row.
+    sequence_end: Vec<usize>,
+}
+
+impl<'a> NearestNeighbour<'a> {
+    /// Replays `training` (frames × C, sequences of `lengths`) for the held-out `target`
+    /// (frames × C) with windows of `order` frames.
+    ///
+    /// # Errors
+    /// Lengths that do not add up, an order of 0, columns that differ, or no training window
+    /// with a successor.
+    pub fn new(
+        training: MatRef<'a, f64>,
+        lengths: &[usize],
+        target: MatRef<'a, f64>,
+        order: usize,
+    ) -> Result<Self, EvalError> {
+        if lengths.iter().sum::<usize>() != training.nrows() {
+            return Err(EvalError::input(
+                "nearest-neighbour",
+                format!(
+                    "sequence lengths {lengths:?} do not split {} training frames",
+                    training.nrows()
+                ),
+            ));
+        }
+        if order == 0 || training.ncols() != target.ncols() {
+            return Err(EvalError::input(
+                "nearest-neighbour",
+                format!(
+                    "order {order}, {} training and {} held-out columns",
+                    training.ncols(),
+                    target.ncols()
+                ),
+            ));
+        }
+        let mut candidates = Vec::new();
+        let mut sequence_end = Vec::with_capacity(training.nrows());
+        let mut start = 0;
+        for &len in lengths {
+            sequence_end.extend(std::iter::repeat_n(start + len, len));
+            if len > order {
+                candidates.extend(start + order - 1..start + len - 1);
+            }
+            start += len;
+        }
+        if candidates.is_empty() {
+            return Err(EvalError::input(
+                "nearest-neighbour",
+                format!("no training sequence has more than {order} frames"),
+            ));
+        }
+        Ok(Self {
+            training,
+            target,
+            order,
+            candidates,
+            sequence_end,
+        })
+    }
+
+    /// The candidate window nearest to `window` (order × C).
+    fn nearest(&self, window: MatRef<'_, f64>) -> usize {
+        let (p, c) = (self.order, self.training.ncols());
+        let mut best = (f64::INFINITY, self.candidates[0]);
+        for &j in &self.candidates {
+            let mut d = 0.0;
+            for i in 0..p {
+                let row = j + 1 - p + i;
+                for col in 0..c {
+                    d += (window[(i, col)] - self.training[(row, col)]).powi(2);
+                }
+            }
+            if d < best.0 {
+                best = (d, j);
+            }
+        }
+        best.1
+    }
+
+    /// `k` frames replayed after the held-out frames `past` (order × C).
+    fn replay(&self, past: MatRef<'_, f64>, k: usize) -> Mat<f64> {
+        let (p, c) = (self.order, self.training.ncols());
+        let mut out = Mat::zeros(k, c);
+        let mut j = self.nearest(past);
+        for filled in 0..k {
+            j += 1;
+            for col in 0..c {
+                out[(filled, col)] = self.training[(j, col)];
+            }
+            if j + 1 == self.sequence_end[j] && filled + 1 < k {
+                // The last p frames so far (from the past where fewer were replayed).
+                let window = Mat::from_fn(p, c, |i, col| {
+                    let back = p - i; // 1 = the frame just replayed
+                    if back <= filled + 1 {
+                        out[(filled + 1 - back, col)]
+                    } else {
+                        past[(p - (back - filled - 1), col)]
+                    }
+                });
+                j = self.nearest(window.as_ref());
+            }
+        }
+        out
+    }
+}
+
+impl Forecaster for NearestNeighbour<'_> {
+    fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
+        let p = self.order;
+        Ok(self.replay(self.target.subrows(t - p, p), k))
+    }
+
+    fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
+        let p = self.order.min(frames);
+        let mut out = Mat::zeros(frames, self.target.ncols());
+        out.as_mut()
+            .subrows_mut(0, p)
+            .copy_from(self.target.subrows(0, p));
+        if frames > p {
+            let rest = self.replay(self.target.subrows(0, self.order), frames - p);
+            out.as_mut()
+                .subrows_mut(p, frames - p)
+                .copy_from(rest.as_ref());
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluate::dtw::Band;
+    use crate::evaluate::heldout::held_out_errors;
+
+    fn walk(n: usize, phase: f64) -> Mat<f64> {
+        Mat::from_fn(n, 3, |t, j| ((t as f64) * 0.35 + phase + j as f64).sin())
+    }
+
+    #[test]
+    fn nearest_neighbour_on_a_training_sequence_has_no_error() {
+        for order in [1, 2] {
+            let a = walk(30, 0.0);
+            let b = walk(25, 1.3);
+            let train = Mat::from_fn(
+                55,
+                3,
+                |i, j| if i < 30 { a[(i, j)] } else { b[(i - 30, j)] },
+            );
+            let nn = NearestNeighbour::new(train.as_ref(), &[30, 25], b.as_ref(), order).unwrap();
+            let roll = nn.rollout(25).unwrap();
+            let e =
+                held_out_errors(&nn, b.as_ref(), order, 5, Band::default(), roll.as_ref()).unwrap();
+            for v in [e.step1, e.step_k, e.rollout, e.dtw] {
+                assert!(v.mse < 1e-20, "order {order}: {e:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_neighbour_wraps_at_a_sequence_end() {
+        // One training sequence: a ramp 0..10 in one column. Replaying from frame 7 reaches the
+        // end after 2 frames, then matches the last frames (8, 9) again to the nearest window
+        // with a successor (7, 8) and continues with 9, then again 9 … .
+        let train = Mat::from_fn(10, 1, |i, _| i as f64);
+        let target = Mat::from_fn(4, 1, |i, _| 6.0 + i as f64);
+        let nn = NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 2).unwrap();
+        let roll = nn.rollout(6).unwrap();
+        let got: Vec<f64> = (0..6).map(|i| roll[(i, 0)]).collect();
+        assert_eq!(got, vec![6.0, 7.0, 8.0, 9.0, 9.0, 9.0]);
+        let ahead = nn.ahead(3, 2).unwrap();
+        assert_eq!((ahead[(0, 0)], ahead[(1, 0)]), (9.0, 9.0));
+        assert!(NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 0).is_err());
+        assert!(NearestNeighbour::new(train.as_ref(), &[9], target.as_ref(), 1).is_err());
+        assert!(NearestNeighbour::new(train.as_ref(), &[5, 5], target.as_ref(), 5).is_err());
+    }
+
+    #[test]
+    fn mean_pose_and_the_gpdm_settings() {
+        let y = walk(20, 0.0);
+        let m = MeanPose::new(y.as_ref());
+        let f = m.ahead(3, 2).unwrap();
+        let mean0 = (0..20).map(|i| y[(i, 0)]).sum::<f64>() / 20.0;
+        assert!((f[(1, 0)] - mean0).abs() < 1e-15);
+        let config = CgpdmConfig::new(vec![
+            PartSpec::new("a", vec![2, 0], 2),
+            PartSpec::new("b", vec![5], 1).with_scales(),
+        ])
+        .with_order(1);
+        let g = gpdm_config(&config);
+        assert_eq!(g.parts.len(), 1);
+        assert_eq!(g.parts[0].columns, vec![2, 0, 5]);
+        assert_eq!(g.parts[0].latent_dim, 3);
+        assert!(g.parts[0].scales);
+        assert_eq!(g.order, 1);
+        assert_eq!(model_columns(&config), vec![2, 0, 5]);
+        for b in Baseline::ALL {
+            assert_eq!(Baseline::from_name(b.name()), Some(b));
+        }
+    }
+}

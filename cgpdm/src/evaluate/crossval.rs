@@ -1,0 +1,467 @@
+//! Cross-validation: every fold, every model of [`Baseline::ALL`], the held-out errors and the
+//! motion-quality measures of each.
+//!
+//! For each fold ([`super::folds`]) the CGPDM and the `gpdm` baseline are built from the
+//! training rows only and fitted with the same [`FitOptions`]; the decoupled model is the
+//! fitted CGPDM with its off-diagonal experts cut; `mean-pose` and `nearest-neighbour` read the
+//! training rows. Each model then gets the held-out errors of [`super::heldout`] and the
+//! measures of [`super::measures`] on one free roll-out from the held-out start of
+//! max(T, `quality_seconds`/frame time) frames (errors on its first T frames, the measures on
+//! all of it), against the fold's training data. The measures' column groups are the model's
+//! parts (for every model, also the one-part `gpdm` and the baselines) plus the extra groups.
+//! Nothing here is random: the same data and settings give the same numbers (fit times aside).
+
+use std::time::Instant;
+
+use faer::{Mat, MatRef};
+use optim::{Optimizer, ScgOptions};
+use serde::{Deserialize, Serialize};
+
+use super::EvalError;
+use super::baselines::{
+    Baseline, MeanPose, ModelForecaster, NearestNeighbour, gpdm_config, model_columns,
+};
+use super::dtw::Band;
+use super::folds::{self, Fold, FoldPlan};
+use super::heldout::{Forecaster, HeldOutErrors, held_out_errors};
+use super::measures::{ColumnGroup, Quality, QualityReference, QualitySettings, RootColumns};
+use super::table::Summary;
+use crate::{Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, FitReport};
+
+/// What to evaluate and how.
+#[derive(Debug, Clone)]
+pub struct EvalSettings {
+    /// How to split the data into folds.
+    pub folds: FoldPlan,
+    /// The horizon K (frames) of the K-step error and of mse@K; `None`: one second.
+    pub horizon: Option<usize>,
+    /// Seconds per frame.
+    pub frame_time: f64,
+    /// The free roll-out measured by the quality measures lasts at least this long (seconds;
+    /// default 20).
+    pub quality_seconds: f64,
+    /// The DTW band (default 10% of the held-out length).
+    pub band: Band,
+    /// Settings of the quality measures.
+    pub quality: QualitySettings,
+    /// Extra named column groups (data columns, all observed by the model).
+    pub groups: Vec<ColumnGroup>,
+    /// The root's columns in the data, if it has a root (ignored where the model does not
+    /// observe them).
+    pub root: Option<RootColumns>,
+    /// The optimiser of the latent inference for held-out frames (default SCG, at most 100
+    /// iterations per frame).
+    pub inference: Optimizer,
+    /// The rows of the table (default every [`Baseline`], in table order).
+    pub models: Vec<Baseline>,
+}
+
+impl EvalSettings {
+    /// The default settings for data with `frame_time` seconds per frame.
+    pub fn new(frame_time: f64) -> Self {
+        Self {
+            folds: FoldPlan::default(),
+            horizon: None,
+            frame_time,
+            quality_seconds: 20.0,
+            band: Band::default(),
+            quality: QualitySettings::default(),
+            groups: Vec::new(),
+            root: None,
+            inference: Optimizer::Scg(ScgOptions {
+                max_iterations: 100,
+                ..ScgOptions::default()
+            }),
+            models: Baseline::ALL.to_vec(),
+        }
+    }
+
+    /// The horizon in frames: the one set, or one second (at least 1 frame).
+    pub fn horizon_frames(&self) -> usize {
+        self.horizon
+            .unwrap_or_else(|| (1.0 / self.frame_time).round().max(1.0) as usize)
+    }
+
+    fn check(&self) -> Result<(), EvalError> {
+        if !(self.frame_time.is_finite() && self.frame_time > 0.0) {
+            return Err(EvalError::setting(
+                "frame_time",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.frame_time
+                ),
+            ));
+        }
+        if self.horizon == Some(0) {
+            return Err(EvalError::setting("horizon", "must be at least 1 frame"));
+        }
+        if !(self.quality_seconds.is_finite() && self.quality_seconds >= 0.0) {
+            return Err(EvalError::setting(
+                "quality_seconds",
+                format!("must be finite and ≥ 0, got {}", self.quality_seconds),
+            ));
+        }
+        if self.models.is_empty() {
+            return Err(EvalError::setting("models", "no model to evaluate"));
+        }
+        self.quality.check()
+    }
+}
+
+/// How a model's fit went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitSummary {
+    /// Optimiser iterations.
+    pub iterations: usize,
+    /// Why the optimiser stopped.
+    pub stop: String,
+    /// Negative log posterior at the end.
+    pub final_objective: f64,
+}
+
+impl FitSummary {
+    fn of(r: &FitReport) -> Self {
+        Self {
+            iterations: r.optim.iterations,
+            stop: format!("{:?}", r.optim.stop),
+            final_objective: r.final_value,
+        }
+    }
+}
+
+/// The scores of one model on one fold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelScore {
+    /// The row name ([`Baseline::name`]).
+    pub model: String,
+    /// The held-out errors.
+    pub errors: HeldOutErrors,
+    /// The quality measures of the free roll-out.
+    pub quality: Quality,
+    /// Seconds spent fitting (the decoupled model reports its CGPDM's fit; 0 for
+    /// `mean-pose` and `nearest-neighbour`, which have nothing to fit).
+    pub fit_seconds: f64,
+    /// The fit, for the models that are fitted.
+    pub fit: Option<FitSummary>,
+    /// Seconds spent on latent inference, errors and measures.
+    pub eval_seconds: f64,
+}
+
+/// The scores of every model on one fold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FoldScores {
+    /// The fold.
+    pub fold: Fold,
+    /// One entry per model, in table order.
+    pub models: Vec<ModelScore>,
+}
+
+/// A whole cross-validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// The horizon K (frames).
+    pub horizon: usize,
+    /// Seconds per frame.
+    pub frame_time: f64,
+    /// Every fold's scores.
+    pub folds: Vec<FoldScores>,
+    /// Mean ± s.d. over the folds.
+    pub summary: Summary,
+}
+
+/// What a cross-validation reports while it runs.
+#[derive(Debug, Clone, Copy)]
+pub enum Progress<'a> {
+    /// A fold starts.
+    Fold {
+        /// The fold.
+        fold: &'a Fold,
+        /// Number of folds.
+        of: usize,
+    },
+    /// A model starts (fitting, or scoring for the models without a fit).
+    Model {
+        /// The fold's index.
+        fold: usize,
+        /// The model.
+        model: Baseline,
+    },
+    /// A model is scored.
+    Scored {
+        /// The fold's index.
+        fold: usize,
+        /// Its scores.
+        score: &'a ModelScore,
+    },
+}
+
+/// Cross-validates the CGPDM of `config` and every baseline on `y` (frames × columns, stacked
+/// from sequences of `lengths`), fitting with `fit` (see the module documentation).
+///
+/// # Errors
+/// Invalid settings or folds ([`folds::split`]), a model that cannot be built or fitted on a
+/// fold's training data, or a failure while scoring.
+pub fn cross_validate(
+    y: MatRef<'_, f64>,
+    lengths: &[usize],
+    config: &CgpdmConfig,
+    fit: &FitOptions,
+    settings: &EvalSettings,
+    progress: &mut dyn FnMut(Progress<'_>),
+) -> Result<Evaluation, EvalError> {
+    settings.check()?;
+    if lengths.iter().sum::<usize>() != y.nrows() {
+        return Err(EvalError::input(
+            "sequences",
+            format!(
+                "lengths {lengths:?} do not add up to the data's {} frames",
+                y.nrows()
+            ),
+        ));
+    }
+    let folds = folds::split(lengths, settings.folds, config.order)?;
+    let mut out = Vec::with_capacity(folds.len());
+    for fold in folds.iter() {
+        progress(Progress::Fold {
+            fold,
+            of: folds.len(),
+        });
+        let train = fold.training_data(y);
+        let held_out = fold.held_out_data(y);
+        let models = evaluate_fold(
+            fold.index,
+            train.as_ref(),
+            &fold.training_lengths(),
+            held_out.as_ref(),
+            config,
+            fit,
+            settings,
+            progress,
+        )?;
+        out.push(FoldScores {
+            fold: fold.clone(),
+            models,
+        });
+    }
+    let summary = Summary::new(&out, settings.horizon_frames());
+    Ok(Evaluation {
+        horizon: settings.horizon_frames(),
+        frame_time: settings.frame_time,
+        folds: out,
+        summary,
+    })
+}
+
+/// Scores every model of `settings.models` on one fold: trained on `train` (frames × the data's
+/// columns, sequences of `train_lengths`), scored on `held_out` (frames × the same columns).
+/// The held-out rows are never passed to a fit.
+///
+/// # Errors
+/// As [`cross_validate`].
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_fold(
+    fold: usize,
+    train: MatRef<'_, f64>,
+    train_lengths: &[usize],
+    held_out: MatRef<'_, f64>,
+    config: &CgpdmConfig,
+    fit: &FitOptions,
+    settings: &EvalSettings,
+    progress: &mut dyn FnMut(Progress<'_>),
+) -> Result<Vec<ModelScore>, EvalError> {
+    settings.check()?;
+    let columns = model_columns(config);
+    if let Some(&c) = columns.iter().find(|&&c| c >= train.ncols()) {
+        return Err(EvalError::input(
+            "model columns",
+            format!("column {c} out of range ({} columns)", train.ncols()),
+        ));
+    }
+    if held_out.ncols() != train.ncols() {
+        return Err(EvalError::input(
+            "held-out data",
+            format!(
+                "{} columns, the training data has {}",
+                held_out.ncols(),
+                train.ncols()
+            ),
+        ));
+    }
+    let pick =
+        |x: MatRef<'_, f64>| Mat::from_fn(x.nrows(), columns.len(), |i, k| x[(i, columns[k])]);
+    let train_c = pick(train);
+    let target = pick(held_out);
+    let position = |c: usize| columns.iter().position(|&j| j == c);
+    let mut parts = Vec::with_capacity(config.parts.len());
+    let mut at = 0;
+    for p in &config.parts {
+        parts.push(ColumnGroup::new(
+            p.name.clone(),
+            (at..at + p.columns.len()).collect(),
+        ));
+        at += p.columns.len();
+    }
+    let groups = settings
+        .groups
+        .iter()
+        .map(|g| {
+            let cols = g
+                .columns
+                .iter()
+                .map(|&c| {
+                    position(c).ok_or_else(|| {
+                        EvalError::input(
+                            format!("column group `{}`", g.name),
+                            format!("data column {c} is observed by no part"),
+                        )
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(ColumnGroup::new(g.name.clone(), cols))
+        })
+        .collect::<Result<Vec<_>, EvalError>>()?;
+    let root = settings.root.and_then(|r| {
+        Some(RootColumns {
+            height: position(r.height)?,
+            heading_rate: position(r.heading_rate)?,
+        })
+    });
+    let reference = QualityReference::new(
+        train_c.as_ref(),
+        train_lengths,
+        &parts,
+        &groups,
+        root,
+        settings.frame_time,
+        settings.quality,
+    )?;
+    let order = config.order;
+    let horizon = settings.horizon_frames();
+    let t_len = held_out.nrows();
+    let frames = t_len.max((settings.quality_seconds / settings.frame_time).round() as usize);
+    let score = |name: Baseline,
+                 f: &dyn Forecaster,
+                 started: Instant,
+                 fit_seconds: f64,
+                 fit: Option<FitSummary>|
+     -> Result<ModelScore, EvalError> {
+        let rollout = f.rollout(frames)?;
+        let errors = held_out_errors(
+            f,
+            target.as_ref(),
+            order,
+            horizon,
+            settings.band,
+            rollout.as_ref(),
+        )?;
+        let quality = reference.measure(rollout.as_ref())?;
+        Ok(ModelScore {
+            model: name.name().to_string(),
+            errors,
+            quality,
+            fit_seconds,
+            fit,
+            eval_seconds: started.elapsed().as_secs_f64(),
+        })
+    };
+    let fit_model =
+        |name: Baseline, config: CgpdmConfig| -> Result<(Cgpdm, FitReport, f64), EvalError> {
+            let err = EvalError::model(name.name());
+            let started = Instant::now();
+            let mut model = Cgpdm::new(train, train_lengths, config).map_err(&err)?;
+            let report = model.fit(fit, &mut ()).map_err(&err)?;
+            Ok((model, report, started.elapsed().as_secs_f64()))
+        };
+    let want = |b: Baseline| settings.models.contains(&b);
+    let mut scores = Vec::new();
+    let push =
+        |s: ModelScore, scores: &mut Vec<ModelScore>, progress: &mut dyn FnMut(Progress<'_>)| {
+            progress(Progress::Scored { fold, score: &s });
+            scores.push(s);
+        };
+    if want(Baseline::Cgpdm) || want(Baseline::CgpdmDecoupled) {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::Cgpdm,
+        });
+        let (model, report, seconds) = fit_model(Baseline::Cgpdm, config.clone())?;
+        let started = Instant::now();
+        let forecaster = ModelForecaster::new(&model, held_out, &settings.inference)
+            .map_err(EvalError::model("cgpdm"))?;
+        let inference_seconds = started.elapsed().as_secs_f64();
+        let summary = FitSummary::of(&report);
+        if want(Baseline::Cgpdm) {
+            let s = score(
+                Baseline::Cgpdm,
+                &forecaster,
+                started,
+                seconds,
+                Some(summary.clone()),
+            )?;
+            push(s, &mut scores, progress);
+        }
+        if want(Baseline::CgpdmDecoupled) {
+            progress(Progress::Model {
+                fold,
+                model: Baseline::CgpdmDecoupled,
+            });
+            let started = Instant::now();
+            let mut decoupled = model.clone();
+            decoupled
+                .apply_preset(CouplingPreset::Decoupled)
+                .map_err(EvalError::model("cgpdm-decoupled"))?;
+            // Same observation GPs, so the same inferred latents.
+            let f = forecaster.with_model(&decoupled);
+            let mut s = score(
+                Baseline::CgpdmDecoupled,
+                &f,
+                started,
+                seconds,
+                Some(summary),
+            )?;
+            s.eval_seconds += inference_seconds;
+            push(s, &mut scores, progress);
+        }
+    }
+    if want(Baseline::Gpdm) {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::Gpdm,
+        });
+        let (model, report, seconds) = fit_model(Baseline::Gpdm, gpdm_config(config))?;
+        let started = Instant::now();
+        let forecaster = ModelForecaster::new(&model, held_out, &settings.inference)
+            .map_err(EvalError::model("gpdm"))?;
+        let s = score(
+            Baseline::Gpdm,
+            &forecaster,
+            started,
+            seconds,
+            Some(FitSummary::of(&report)),
+        )?;
+        push(s, &mut scores, progress);
+    }
+    if want(Baseline::MeanPose) {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::MeanPose,
+        });
+        let started = Instant::now();
+        let f = MeanPose::new(train_c.as_ref());
+        let s = score(Baseline::MeanPose, &f, started, 0.0, None)?;
+        push(s, &mut scores, progress);
+    }
+    if want(Baseline::NearestNeighbour) {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::NearestNeighbour,
+        });
+        let started = Instant::now();
+        let f = NearestNeighbour::new(train_c.as_ref(), train_lengths, target.as_ref(), order)?;
+        let s = score(Baseline::NearestNeighbour, &f, started, 0.0, None)?;
+        push(s, &mut scores, progress);
+    }
+    // Table order, whatever order the settings list them in.
+    scores.sort_by_key(|s| Baseline::ALL.iter().position(|b| b.name() == s.model));
+    Ok(scores)
+}

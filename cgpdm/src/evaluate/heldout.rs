@@ -1,0 +1,246 @@
+//! Held-out error of a forecaster on one held-out sequence y_0..y_{T−1} (T × C, the model's
+//! columns), for dynamics of order p and a horizon of K frames:
+//!
+//! ```text
+//! k-step error   e_k  = mean over t = p..T−K and the C columns of (ŷ_{t+k−1 | y_{<t}} − y_{t+k−1})²,
+//!                       for k = 1 and k = K (the same starting frames t for both)
+//! mse@K               = mean over t = p..p+K−1 and the columns of (ŷ_t − y_t)², ŷ the free
+//!                       roll-out from the first p frames
+//! DTW-MSE             = the DTW-aligned MSE ([`super::dtw`]) of the free roll-out's frames p..T
+//!                       against y_p..y_{T−1}
+//! relative            = error / v,  v = 1/C Σ_c var_t(y_tc)   (1.0: no better than the held-out
+//!                       sequence's own mean)
+//! ```
+//!
+//! ŷ_{t+k−1 | y_{<t}} is the forecaster's k-th frame ahead from the held-out frames before t
+//! (for a model: from the latent points inferred for frames t−p..t−1, see
+//! [`crate::Cgpdm::infer_latents`]). The roll-out's first p frames are the start, not a
+//! prediction, and are left out of mse@K and DTW-MSE.
+
+use faer::{Mat, MatRef};
+use serde::{Deserialize, Serialize};
+
+use super::EvalError;
+use super::dtw::{Band, dtw};
+use super::measures::check_finite;
+
+/// Something that predicts a held-out sequence from its own past (a model or a baseline).
+pub trait Forecaster {
+    /// The frames t..t+k (k × C) predicted from the held-out frames before t (t ≥ order).
+    ///
+    /// # Errors
+    /// A model failure (for example a non-finite generated point).
+    fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError>;
+
+    /// A free roll-out of `frames` frames (`frames × C`) from the held-out sequence's first
+    /// `order` frames; its first `order` rows are the start.
+    ///
+    /// # Errors
+    /// A model failure.
+    fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError>;
+}
+
+/// One error, in data units and as a fraction of the held-out data's variance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ErrorValue {
+    /// Mean squared error (data units squared).
+    pub mse: f64,
+    /// `mse` / the held-out data's mean column variance.
+    pub relative: f64,
+}
+
+/// The held-out errors of one forecaster on one sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HeldOutErrors {
+    /// One-step-ahead error.
+    pub step1: ErrorValue,
+    /// K-step-ahead error.
+    pub step_k: ErrorValue,
+    /// MSE of the free roll-out over its first K predicted frames.
+    pub rollout: ErrorValue,
+    /// DTW-MSE of the free roll-out over the whole held-out sequence.
+    pub dtw: ErrorValue,
+}
+
+/// Mean column variance of `y`.
+fn mean_variance(y: MatRef<'_, f64>) -> f64 {
+    let n = y.nrows() as f64;
+    let mut total = 0.0;
+    for j in 0..y.ncols() {
+        let c = y.col(j);
+        let mean = (0..y.nrows()).map(|i| c[i]).sum::<f64>() / n;
+        total += (0..y.nrows()).map(|i| (c[i] - mean).powi(2)).sum::<f64>() / n;
+    }
+    total / y.ncols() as f64
+}
+
+/// The held-out errors (see the module documentation) of `forecaster` on `target` (T × C) for
+/// order `order` and horizon `horizon`, where `rollout` is the forecaster's free roll-out of
+/// at least T frames (only its first T are compared).
+///
+/// # Errors
+/// A horizon of 0 or longer than the T − order predicted frames, a roll-out shorter than T or
+/// with other columns, non-finite values, a held-out sequence that is constant, or a
+/// forecaster failure.
+pub fn held_out_errors(
+    forecaster: &dyn Forecaster,
+    target: MatRef<'_, f64>,
+    order: usize,
+    horizon: usize,
+    band: Band,
+    rollout: MatRef<'_, f64>,
+) -> Result<HeldOutErrors, EvalError> {
+    let (t_len, c) = (target.nrows(), target.ncols());
+    if horizon == 0 {
+        return Err(EvalError::setting("horizon", "must be at least 1 frame"));
+    }
+    if t_len < order + horizon {
+        return Err(EvalError::setting(
+            "horizon",
+            format!(
+                "{horizon} frames ahead needs a held-out sequence of at least order + horizon = {} frames, this one has {t_len}",
+                order + horizon
+            ),
+        ));
+    }
+    if rollout.nrows() < t_len || rollout.ncols() != c {
+        return Err(EvalError::input(
+            "roll-out",
+            format!(
+                "{}×{} for a held-out sequence of {t_len}×{c}",
+                rollout.nrows(),
+                rollout.ncols()
+            ),
+        ));
+    }
+    check_finite("held-out data", target)?;
+    check_finite("roll-out", rollout.subrows(0, t_len))?;
+    let v = mean_variance(target);
+    if v.is_nan() || v <= 0.0 {
+        return Err(EvalError::input(
+            "held-out data",
+            "is constant (no variance to compare errors with)",
+        ));
+    }
+    let value = |mse: f64| ErrorValue {
+        mse,
+        relative: mse / v,
+    };
+    let sq = |a: MatRef<'_, f64>, i: usize, t: usize| -> f64 {
+        (0..c).map(|j| (a[(i, j)] - target[(t, j)]).powi(2)).sum()
+    };
+    let (mut e1, mut ek, mut count) = (0.0, 0.0, 0usize);
+    for t in order..=t_len - horizon {
+        let ahead = forecaster.ahead(t, horizon)?;
+        check_finite("prediction", ahead.as_ref())?;
+        e1 += sq(ahead.as_ref(), 0, t);
+        ek += sq(ahead.as_ref(), horizon - 1, t + horizon - 1);
+        count += 1;
+    }
+    let denom = (count * c) as f64;
+    let free: f64 = (order..order + horizon)
+        .map(|t| sq(rollout, t, t))
+        .sum::<f64>()
+        / (horizon * c) as f64;
+    let aligned = dtw(
+        rollout.subrows(order, t_len - order),
+        target.subrows(order, t_len - order),
+        band,
+    )?;
+    Ok(HeldOutErrors {
+        step1: value(e1 / denom),
+        step_k: value(ek / denom),
+        rollout: value(free),
+        dtw: value(aligned.mse),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Predicts the truth shifted by a constant.
+    struct Offset<'a> {
+        truth: MatRef<'a, f64>,
+        offset: f64,
+    }
+
+    impl Forecaster for Offset<'_> {
+        fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
+            Ok(Mat::from_fn(k, self.truth.ncols(), |i, j| {
+                self.truth[(t + i, j)] + self.offset
+            }))
+        }
+        fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
+            Ok(Mat::from_fn(frames, self.truth.ncols(), |i, j| {
+                self.truth[(i.min(self.truth.nrows() - 1), j)] + self.offset
+            }))
+        }
+    }
+
+    #[test]
+    fn errors_of_a_known_offset_and_of_the_mean() {
+        let y = Mat::from_fn(40, 2, |t, j| ((t as f64) * 0.4 + j as f64).sin());
+        let f = Offset {
+            truth: y.as_ref(),
+            offset: 0.5,
+        };
+        let roll = f.rollout(60).unwrap();
+        let e = held_out_errors(&f, y.as_ref(), 2, 5, Band::default(), roll.as_ref()).unwrap();
+        for v in [e.step1, e.step_k, e.rollout] {
+            assert!((v.mse - 0.25).abs() < 1e-12, "{v:?}");
+            assert!((v.relative - 0.25 / mean_variance(y.as_ref())).abs() < 1e-12);
+        }
+        // DTW can only lower a constant offset's cost.
+        assert!(e.dtw.mse <= 0.25 + 1e-12);
+        // Predicting the held-out mean: relative error 1 for the roll-out over the whole.
+        let mean: Vec<f64> = (0..2)
+            .map(|j| (0..40).map(|t| y[(t, j)]).sum::<f64>() / 40.0)
+            .collect();
+        let flat = Mat::from_fn(40, 2, |_, j| mean[j]);
+        let f = Offset {
+            truth: flat.as_ref(),
+            offset: 0.0,
+        };
+        let e = held_out_errors(&f, y.as_ref(), 0, 40, Band::Frames(0), flat.as_ref()).unwrap();
+        assert!((e.rollout.relative - 1.0).abs() < 1e-12, "{e:?}");
+        assert!((e.dtw.relative - 1.0).abs() < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn bad_horizons_and_inputs_are_errors() {
+        let y = Mat::from_fn(10, 2, |t, j| (t + j) as f64);
+        let f = Offset {
+            truth: y.as_ref(),
+            offset: 0.0,
+        };
+        let roll = f.rollout(10).unwrap();
+        let run = |order, horizon, roll: MatRef<'_, f64>| {
+            held_out_errors(&f, y.as_ref(), order, horizon, Band::default(), roll)
+        };
+        assert!(run(2, 0, roll.as_ref()).is_err());
+        let e = run(2, 9, roll.as_ref()).unwrap_err();
+        assert!(
+            e.to_string().contains("at least order + horizon = 11"),
+            "{e}"
+        );
+        assert!(run(2, 8, roll.as_ref()).is_ok());
+        assert!(run(2, 3, roll.subrows(0, 9)).is_err());
+        let constant = Mat::from_fn(10, 2, |_, _| 1.0);
+        let g = Offset {
+            truth: constant.as_ref(),
+            offset: 0.0,
+        };
+        assert!(
+            held_out_errors(
+                &g,
+                constant.as_ref(),
+                1,
+                2,
+                Band::default(),
+                constant.as_ref()
+            )
+            .is_err()
+        );
+    }
+}

@@ -969,3 +969,94 @@ fn constant_csv_columns_are_left_out() {
     ]);
     assert!(e.contains("part `b`: every column is constant"), "{e}");
 }
+
+#[test]
+fn evaluate_prints_every_model_and_writes_the_table() {
+    let dir = workdir("evaluate");
+    let csv = dir.join("toy.csv");
+    let rows = write_toy_csv(&csv);
+    let table = dir.join("table.csv");
+    let common = [
+        "evaluate",
+        s(&csv),
+        "--sequence-column",
+        "trial",
+        "--part",
+        "a=a1,a2,a3",
+        "--part",
+        "b=b1,b2,b3",
+        "--latent",
+        "1",
+        "--iterations",
+        "10",
+        "--frame-time",
+        "0.1",
+    ];
+    let mut args = common.to_vec();
+    args.extend(["--horizon", "5", "-o", s(&table)]);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for model in [
+        "cgpdm",
+        "cgpdm-decoupled",
+        "gpdm",
+        "mean-pose",
+        "nearest-neighbour",
+    ] {
+        assert!(
+            out.lines()
+                .any(|l| l.split_whitespace().next() == Some(model)),
+            "no row {model}: {out}"
+        );
+    }
+    assert!(
+        out.contains("mse@5") && out.contains("dtw") && out.contains("amp_a"),
+        "{out}"
+    );
+    // A progress line per fold and model (two sequences: leave one out).
+    let err = stderr(&o);
+    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 5), "{err}");
+    let text = std::fs::read_to_string(&table).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[..2], ["model", "folds"]);
+    assert!(header.contains(&"dtw_mean") && header.contains(&"fit_s_sd"));
+    assert_eq!(text.lines().count(), 6);
+    // JSON keeps every fold.
+    let js = dir.join("table.json");
+    let mut args = common.to_vec();
+    args.extend(["--quiet", "-o", s(&js)]);
+    ok(&args);
+    assert_eq!(json(&js)["folds"].as_array().unwrap().len(), 2);
+
+    // Bad settings: one line, exit status 1, nothing written.
+    for (extra, says) in [
+        (&["--folds", "1"][..], "at least 2 folds"),
+        (&["--horizon", "0"][..], "at least 1 frame"),
+        (&["--horizon", "-3"][..], "at least 1 frame"),
+        (&["--horizon", "39"][..], "horizon"),
+        (&["-o", "table.txt"][..], ".csv or .json"),
+    ] {
+        let mut args = common.to_vec();
+        args.extend(extra);
+        let e = fails(&args);
+        assert!(e.contains(says), "{extra:?}: {e}");
+    }
+    let mut args = common.to_vec();
+    args.extend(["-o", s(&csv)]);
+    let e = fails(&args);
+    assert!(e.contains("one of the recordings"), "{e}");
+    // A single sequence of 40 frames in 11 folds of 3 frames (order 2 needs 4).
+    let single = dir.join("single.csv");
+    let mut text = String::from("a1,a2,a3,b1,b2,b3\n");
+    for r in rows.iter().take(40) {
+        let r: Vec<String> = r.iter().map(f64::to_string).collect();
+        text.push_str(&(r.join(",") + "\n"));
+    }
+    std::fs::write(&single, text).unwrap();
+    let mut args = common.to_vec();
+    args.retain(|a| *a != "--sequence-column" && *a != "trial");
+    args[1] = s(&single);
+    let e = fails(&[&args[..], &["--folds", "11"]].concat());
+    assert!(e.contains("fold 0") && e.contains("use fewer folds"), "{e}");
+}

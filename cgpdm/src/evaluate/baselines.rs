@@ -10,8 +10,11 @@
 //! - `nearest-neighbour`: from the held-out start, the training window of p consecutive frames
 //!   (within one sequence) nearest to the held-out frames in data space (sum of squared
 //!   differences), then the training frames that follow it; at the end of a training sequence
-//!   the last p frames replayed are matched again to the nearest window that has a successor.
-//!   Ties go to the earliest window.
+//!   the last p frames replayed are matched again, to the nearest window that is followed by at
+//!   least `min_run` frames of its sequence (the evaluation uses the horizon K: one second by
+//!   default), so that the replay jumps back to a similar pose instead of sticking to the
+//!   window just before the end; if no window has that many successors, any window with a
+//!   successor. Ties go to the earliest window.
 
 use faer::{Mat, MatRef};
 use optim::Optimizer;
@@ -241,13 +244,16 @@ pub struct NearestNeighbour<'a> {
     /// Last rows j of the windows that may be matched (window j−p+1..=j inside one sequence,
     /// j + 1 in it too), in order.
     candidates: Vec<usize>,
+    /// The candidates followed by at least `min_run` frames (for matches at a sequence end).
+    long_runs: Vec<usize>,
     /// One past the last row of the sequence of each training row.
     sequence_end: Vec<usize>,
 }
 
 impl<'a> NearestNeighbour<'a> {
     /// Replays `training` (frames × C, sequences of `lengths`) for the held-out `target`
-    /// (frames × C) with windows of `order` frames.
+    /// (frames × C) with windows of `order` frames, jumping at a sequence end to a window
+    /// followed by at least `min_run` frames (see the module documentation).
     ///
     /// # Errors
     /// Lengths that do not add up, an order of 0, columns that differ, or no training window
@@ -257,6 +263,7 @@ impl<'a> NearestNeighbour<'a> {
         lengths: &[usize],
         target: MatRef<'a, f64>,
         order: usize,
+        min_run: usize,
     ) -> Result<Self, EvalError> {
         if lengths.iter().sum::<usize>() != training.nrows() {
             return Err(EvalError::input(
@@ -293,20 +300,29 @@ impl<'a> NearestNeighbour<'a> {
                 format!("no training sequence has more than {order} frames"),
             ));
         }
+        let mut long_runs: Vec<usize> = candidates
+            .iter()
+            .copied()
+            .filter(|&j| j + min_run < sequence_end[j])
+            .collect();
+        if long_runs.is_empty() {
+            long_runs.clone_from(&candidates);
+        }
         Ok(Self {
             training,
             target,
             order,
             candidates,
+            long_runs,
             sequence_end,
         })
     }
 
-    /// The candidate window nearest to `window` (order × C).
-    fn nearest(&self, window: MatRef<'_, f64>) -> usize {
+    /// The window among `candidates` nearest to `window` (order × C).
+    fn nearest(&self, window: MatRef<'_, f64>, candidates: &[usize]) -> usize {
         let (p, c) = (self.order, self.training.ncols());
-        let mut best = (f64::INFINITY, self.candidates[0]);
-        for &j in &self.candidates {
+        let mut best = (f64::INFINITY, candidates[0]);
+        for &j in candidates {
             let mut d = 0.0;
             for i in 0..p {
                 let row = j + 1 - p + i;
@@ -325,7 +341,7 @@ impl<'a> NearestNeighbour<'a> {
     fn replay(&self, past: MatRef<'_, f64>, k: usize) -> Mat<f64> {
         let (p, c) = (self.order, self.training.ncols());
         let mut out = Mat::zeros(k, c);
-        let mut j = self.nearest(past);
+        let mut j = self.nearest(past, &self.candidates);
         for filled in 0..k {
             j += 1;
             for col in 0..c {
@@ -341,7 +357,7 @@ impl<'a> NearestNeighbour<'a> {
                         past[(p - (back - filled - 1), col)]
                     }
                 });
-                j = self.nearest(window.as_ref());
+                j = self.nearest(window.as_ref(), &self.long_runs);
             }
         }
         out
@@ -390,7 +406,8 @@ mod tests {
                 3,
                 |i, j| if i < 30 { a[(i, j)] } else { b[(i - 30, j)] },
             );
-            let nn = NearestNeighbour::new(train.as_ref(), &[30, 25], b.as_ref(), order).unwrap();
+            let nn =
+                NearestNeighbour::new(train.as_ref(), &[30, 25], b.as_ref(), order, 5).unwrap();
             let roll = nn.rollout(25).unwrap();
             let e =
                 held_out_errors(&nn, b.as_ref(), order, 5, Band::default(), roll.as_ref()).unwrap();
@@ -404,18 +421,25 @@ mod tests {
     fn nearest_neighbour_wraps_at_a_sequence_end() {
         // One training sequence: a ramp 0..10 in one column. Replaying from frame 7 reaches the
         // end after 2 frames, then matches the last frames (8, 9) again to the nearest window
-        // with a successor (7, 8) and continues with 9, then again 9 … .
+        // followed by at least 3 frames, (5, 6), and replays 7, 8, 9 again, and so on.
         let train = Mat::from_fn(10, 1, |i, _| i as f64);
         let target = Mat::from_fn(4, 1, |i, _| 6.0 + i as f64);
-        let nn = NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 2).unwrap();
+        let nn = NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 2, 3).unwrap();
+        let roll = nn.rollout(8).unwrap();
+        let got: Vec<f64> = (0..8).map(|i| roll[(i, 0)]).collect();
+        assert_eq!(got, vec![6.0, 7.0, 8.0, 9.0, 7.0, 8.0, 9.0, 7.0]);
+        let ahead = nn.ahead(3, 3).unwrap();
+        assert_eq!(
+            (ahead[(0, 0)], ahead[(1, 0)], ahead[(2, 0)]),
+            (9.0, 7.0, 8.0)
+        );
+        // Without a window followed by 20 frames, any window with a successor: (7, 8).
+        let nn = NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 2, 20).unwrap();
         let roll = nn.rollout(6).unwrap();
-        let got: Vec<f64> = (0..6).map(|i| roll[(i, 0)]).collect();
-        assert_eq!(got, vec![6.0, 7.0, 8.0, 9.0, 9.0, 9.0]);
-        let ahead = nn.ahead(3, 2).unwrap();
-        assert_eq!((ahead[(0, 0)], ahead[(1, 0)]), (9.0, 9.0));
-        assert!(NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 0).is_err());
-        assert!(NearestNeighbour::new(train.as_ref(), &[9], target.as_ref(), 1).is_err());
-        assert!(NearestNeighbour::new(train.as_ref(), &[5, 5], target.as_ref(), 5).is_err());
+        assert_eq!(roll[(5, 0)], 9.0);
+        assert!(NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 0, 1).is_err());
+        assert!(NearestNeighbour::new(train.as_ref(), &[9], target.as_ref(), 1, 1).is_err());
+        assert!(NearestNeighbour::new(train.as_ref(), &[5, 5], target.as_ref(), 5, 1).is_err());
     }
 
     #[test]

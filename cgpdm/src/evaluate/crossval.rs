@@ -195,6 +195,38 @@ pub enum Progress<'a> {
     },
 }
 
+/// The folds of sequences of `lengths` frames for dynamics of order `order`, checked against
+/// the settings (every held-out fold must hold order + horizon frames), before anything is
+/// fitted.
+///
+/// # Errors
+/// Invalid settings, [`folds::split`]'s errors, or a fold shorter than order + horizon
+/// (naming it).
+pub fn plan_folds(
+    lengths: &[usize],
+    order: usize,
+    settings: &EvalSettings,
+) -> Result<Vec<Fold>, EvalError> {
+    settings.check()?;
+    let folds = folds::split(lengths, settings.folds, order)?;
+    let horizon = settings.horizon_frames();
+    if let Some(f) = folds.iter().find(|f| f.frames.len() < order + horizon) {
+        return Err(EvalError::setting(
+            "horizon",
+            format!(
+                "{horizon} frames ahead needs held-out folds of at least order + horizon = {} frames; fold {} (frames {}..{} of sequence {}) has {}",
+                order + horizon,
+                f.index,
+                f.frames.start,
+                f.frames.end,
+                f.sequence,
+                f.frames.len()
+            ),
+        ));
+    }
+    Ok(folds)
+}
+
 /// Cross-validates the CGPDM of `config` and every baseline on `y` (frames × columns, stacked
 /// from sequences of `lengths`), fitting with `fit` (see the module documentation).
 ///
@@ -219,7 +251,7 @@ pub fn cross_validate(
             ),
         ));
     }
-    let folds = folds::split(lengths, settings.folds, config.order)?;
+    let folds = plan_folds(lengths, config.order, settings)?;
     let mut out = Vec::with_capacity(folds.len());
     for fold in folds.iter() {
         progress(Progress::Fold {
@@ -457,7 +489,13 @@ pub fn evaluate_fold(
             model: Baseline::NearestNeighbour,
         });
         let started = Instant::now();
-        let f = NearestNeighbour::new(train_c.as_ref(), train_lengths, target.as_ref(), order)?;
+        let f = NearestNeighbour::new(
+            train_c.as_ref(),
+            train_lengths,
+            target.as_ref(),
+            order,
+            horizon,
+        )?;
         let s = score(Baseline::NearestNeighbour, &f, started, 0.0, None)?;
         push(s, &mut scores, progress);
     }

@@ -5,6 +5,7 @@
 //! cgpdm fit walk.bvh [--part upper=JOINTS… --part lower=JOINTS…] [--latent 3] [--order 2]
 //!     [--iterations N] [--downsample K] -o model.json
 //! cgpdm inspect model.json
+//! cgpdm evaluate walk.bvh … [fit's options] [--folds 4] [--horizon K] [-o table.csv|table.json]
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
 //!     [--seed S] [--stochastic] -o out.bvh|out.csv
 //! ```
@@ -12,6 +13,7 @@
 //! Every error is one line on stderr and a non-zero exit status (1 for bad input, 2 for
 //! arguments that do not parse).
 
+mod evaluate;
 mod fit;
 mod generate;
 mod input;
@@ -68,6 +70,9 @@ enum Command {
     Inspect(InspectArgs),
     /// Generate frames from a model (BVH for BVH-trained models, CSV for any).
     Generate(GenerateArgs),
+    /// Cross-validate the model `fit` would learn against baselines (held-out errors and
+    /// motion-quality measures, mean ± s.d. over folds).
+    Evaluate(EvaluateArgs),
 }
 
 /// What to learn from: the recordings, how they are read and how they are split into parts
@@ -131,6 +136,33 @@ pub struct FitArgs {
     /// Where to write the model (JSON).
     #[arg(short, long, value_name = "MODEL.json")]
     pub output: PathBuf,
+}
+
+/// Arguments of `cgpdm evaluate`.
+#[derive(Args)]
+pub struct EvaluateArgs {
+    /// The recordings and parts.
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// The model.
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Contiguous folds of a single sequence (with two or more sequences, each is left out in
+    /// turn).
+    #[arg(long, default_value_t = 4, value_name = "K")]
+    pub folds: usize,
+    /// Horizon in frames of the K-step-ahead error and of mse@K (default: one second).
+    #[arg(long, value_name = "K", allow_negative_numbers = true)]
+    pub horizon: Option<i64>,
+    /// An extra column group measured like a part: NAME=JOINTS (as --part); repeatable.
+    #[arg(long = "group", value_name = "NAME=JOINTS")]
+    pub groups: Vec<String>,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Also write the table: .csv (mean and s.d. per column) or .json (every fold).
+    #[arg(short, long, value_name = "TABLE.csv|TABLE.json")]
+    pub output: Option<PathBuf>,
 }
 
 /// Arguments of `cgpdm inspect`.
@@ -226,6 +258,7 @@ fn main() -> ExitCode {
         Command::Fit(a) => fit::run(&a),
         Command::Inspect(a) => inspect::run(&a),
         Command::Generate(a) => generate::run(&a),
+        Command::Evaluate(a) => evaluate::run(&a),
     });
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,

@@ -1,0 +1,209 @@
+//! `cgpdm evaluate`: cross-validation of the model `fit` would learn, next to the baselines,
+//! through [`cgpdm::evaluate::cross_validate`].
+
+use std::path::{Path, PathBuf};
+
+use cgpdm::FitOptions;
+use cgpdm::evaluate::{
+    ColumnGroup, EvalSettings, FoldPlan, Progress, RootColumns, cross_validate, plan_folds, table,
+};
+
+use crate::input::Recording;
+use crate::prepare::{self, Training};
+use crate::{CliError, EvaluateArgs};
+
+/// The output format, from `-o`'s extension.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Format {
+    Csv,
+    Json,
+}
+
+fn output_format(path: &Path, recordings: &[PathBuf]) -> Result<Format, CliError> {
+    let format = match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("csv") => Format::Csv,
+        Some("json") => Format::Json,
+        _ => {
+            return Err(CliError::new(format!(
+                "-o {}: the table must end in .csv or .json",
+                path.display()
+            )));
+        }
+    };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            return Err(CliError::new(format!(
+                "-o {}: directory {} does not exist",
+                path.display(),
+                dir.display()
+            )));
+        }
+    }
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => a == b,
+    };
+    if let Some(r) = recordings.iter().find(|r| same(r, path)) {
+        return Err(CliError::new(format!(
+            "-o {}: that is one of the recordings ({}); it would be overwritten",
+            path.display(),
+            r.display()
+        )));
+    }
+    Ok(format)
+}
+
+/// The root's height and heading-rate columns of BVH data (`Hips.py`, `Hips.vyaw`).
+fn root_columns(rec: &Recording) -> Option<RootColumns> {
+    let root = &rec.skeleton.as_ref()?.joints.first()?.name;
+    let find = |pred: &dyn Fn(&str) -> bool| {
+        rec.names.iter().position(|n| {
+            n.strip_prefix(root.as_str())
+                .and_then(|s| s.strip_prefix('.'))
+                .is_some_and(pred)
+        })
+    };
+    Some(RootColumns {
+        height: find(&|c| c.len() == 2 && c.starts_with('p'))?,
+        heading_rate: find(&|c| c == "vyaw")?,
+    })
+}
+
+/// Runs `cgpdm evaluate`.
+pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
+    prepare::check_model_args(&args.model)?;
+    if args.folds < 2 {
+        return Err(CliError::new(format!(
+            "--folds {}: cross-validation needs at least 2 folds",
+            args.folds
+        )));
+    }
+    let horizon = match args.horizon {
+        None => None,
+        Some(h) if h >= 1 => Some(h as usize),
+        Some(h) => {
+            return Err(CliError::new(format!(
+                "--horizon {h}: the horizon must be at least 1 frame"
+            )));
+        }
+    };
+    let format = args
+        .output
+        .as_deref()
+        .map(|o| output_format(o, &args.data.recordings))
+        .transpose()?;
+    let mut training = prepare::read_training(&args.data, args.model.order)?;
+    let config = prepare::config(&args.model, &training.split, &mut training.notes);
+    let Training {
+        rec,
+        split,
+        notes,
+        y,
+        ..
+    } = &training;
+    let quiet = args.quiet;
+    let say = |s: &str| {
+        if !quiet {
+            eprintln!("cgpdm: {s}");
+        }
+    };
+    let mut settings = EvalSettings::new(rec.frame_time);
+    settings.folds = FoldPlan::Auto { folds: args.folds };
+    settings.horizon = horizon;
+    settings.root = root_columns(rec);
+    if !args.groups.is_empty() {
+        let (groups, _) = prepare::choose_parts(rec, &args.groups)?;
+        settings.groups = groups
+            .names
+            .into_iter()
+            .zip(groups.columns)
+            .map(|(n, c)| ColumnGroup::new(n, c))
+            .collect();
+    }
+    // Every fold checked before anything is printed or fitted.
+    plan_folds(&rec.sequence_lengths, config.order, &settings)
+        .map_err(|e| CliError::new(e.to_string()))?;
+    for n in rec.notes.iter().chain(notes) {
+        say(n);
+    }
+    say(&format!(
+        "evaluating {} parts ({}) on {} frames in {} sequence(s), order {}, up to {} iterations per fit, horizon {} frames",
+        split.names.len(),
+        split.names.join(", "),
+        y.nrows(),
+        rec.sequence_lengths.len(),
+        args.model.order,
+        args.model.iterations,
+        settings.horizon_frames()
+    ));
+    let names = &rec.sequence_names;
+    let mut progress = |p: Progress<'_>| {
+        if quiet {
+            return;
+        }
+        match p {
+            Progress::Fold { fold, of } => eprintln!(
+                "cgpdm: fold {}/{of}: holding out frames {}..{} of {} ({} frames), training on {} sequence(s) of {} frames",
+                fold.index + 1,
+                fold.frames.start,
+                fold.frames.end,
+                names.get(fold.sequence).map_or("?", String::as_str),
+                fold.frames.len(),
+                fold.training.len(),
+                fold.training_lengths().iter().sum::<usize>()
+            ),
+            Progress::Model { .. } => {}
+            Progress::Scored { fold, score } => {
+                let fit = score.fit.as_ref().map_or(String::new(), |f| {
+                    format!(
+                        "fitted in {:.1} s ({} iterations), ",
+                        score.fit_seconds, f.iterations
+                    )
+                });
+                eprintln!(
+                    "cgpdm: fold {} {}: {fit}dtw {} ({} of the variance), mse@K {}, scored in {:.1} s",
+                    fold + 1,
+                    score.model,
+                    table::format_value(score.errors.dtw.mse),
+                    table::format_value(score.errors.dtw.relative),
+                    table::format_value(score.errors.rollout.mse),
+                    score.eval_seconds
+                );
+            }
+        }
+    };
+    let eval = cross_validate(
+        y.as_ref(),
+        &rec.sequence_lengths,
+        &config,
+        &FitOptions::scg(args.model.iterations),
+        &settings,
+        &mut progress,
+    )
+    .map_err(|e| CliError::new(e.to_string()))?;
+    let shown = eval.summary.headline_columns(eval.horizon);
+    let shown: Vec<&str> = shown.iter().map(String::as_str).collect();
+    println!(
+        "{} fold(s), horizon K = {} frames ({:.2} s); mean ± s.d. over folds; _rel: fraction of the held-out variance",
+        eval.folds.len(),
+        eval.horizon,
+        eval.horizon as f64 * rec.frame_time
+    );
+    print!("{}", eval.summary.to_text(&shown));
+    if let (Some(path), Some(format)) = (&args.output, format) {
+        let text = match format {
+            Format::Csv => eval.summary.to_csv(),
+            Format::Json => serde_json::to_string_pretty(&eval)
+                .map_err(|e| CliError::new(format!("cannot encode the evaluation: {e}")))?,
+        };
+        std::fs::write(path, text)
+            .map_err(|e| CliError::new(format!("{}: cannot write: {e}", path.display())))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}

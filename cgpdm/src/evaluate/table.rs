@@ -197,8 +197,9 @@ impl Summary {
         out
     }
 
-    /// The table as aligned text, columns `shown` (all when empty), each `mean ± s.d.`.
-    pub fn to_text(&self, shown: &[&str]) -> String {
+    /// The header and the rows of columns `shown` (all when empty), each cell `mean ± s.d.`
+    /// (with `(n/folds)` where fewer folds than all have a value, `—` where none has).
+    pub fn cells(&self, shown: &[&str]) -> (Vec<String>, Vec<Vec<String>>) {
         let cols: Vec<usize> = if shown.is_empty() {
             (0..self.columns.len()).collect()
         } else {
@@ -207,25 +208,34 @@ impl Summary {
                 .filter_map(|s| self.columns.iter().position(|c| c == s))
                 .collect()
         };
-        let mut cells: Vec<Vec<String>> = vec![
-            std::iter::once("model".to_string())
-                .chain(cols.iter().map(|&c| self.columns[c].clone()))
-                .collect(),
-        ];
-        for r in &self.rows {
-            let mut row = vec![r.model.clone()];
-            for &c in &cols {
-                row.push(r.values[c].map_or("—".into(), |s| {
-                    let text = format!("{} ± {}", format_value(s.mean), format_value(s.sd));
-                    if s.n < r.folds {
-                        format!("{text} ({}/{})", s.n, r.folds)
-                    } else {
-                        text
-                    }
-                }));
-            }
-            cells.push(row);
-        }
+        let header = std::iter::once("model".to_string())
+            .chain(cols.iter().map(|&c| self.columns[c].clone()))
+            .collect();
+        let rows = self
+            .rows
+            .iter()
+            .map(|r| {
+                std::iter::once(r.model.clone())
+                    .chain(cols.iter().map(|&c| {
+                        r.values[c].map_or("—".into(), |s| {
+                            let text = format!("{} ± {}", format_value(s.mean), format_value(s.sd));
+                            if s.n < r.folds {
+                                format!("{text} ({}/{})", s.n, r.folds)
+                            } else {
+                                text
+                            }
+                        })
+                    }))
+                    .collect()
+            })
+            .collect();
+        (header, rows)
+    }
+
+    /// The table as aligned text, columns `shown` (all when empty; see [`Summary::cells`]).
+    pub fn to_text(&self, shown: &[&str]) -> String {
+        let (header, rows) = self.cells(shown);
+        let cells: Vec<Vec<String>> = std::iter::once(header).chain(rows).collect();
         let widths: Vec<usize> = (0..cells[0].len())
             .map(|j| {
                 cells

@@ -1,4 +1,4 @@
-//! `cargo xtask paper [toy|walking|treadmill|sync|page|all] [--out DIR]`: reproduces the
+//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|all] [--out DIR]`: reproduces the
 //! paper's experiments from the data shipped in `data/` into one folder (default
 //! `target/paper/`), with a progress line per stage, a `report.md` and a summary of where the
 //! time went.
@@ -9,10 +9,14 @@
 //!   a)–f) as BVH ([`walking`]);
 //! - `treadmill`: the same pipeline on the treadmill C3D's Plug-in Gait angles ([`treadmill`]);
 //! - `sync`: the phase difference between upper and lower body in b), c), f) ([`walking`]);
-//! - `page`: the HTML page that plays a)–f) side by side ([`walking`]).
+//! - `page`: the HTML page that plays a)–f) side by side ([`walking`]);
+//! - `evaluation`: cross-validated held-out errors and motion quality of the walking and
+//!   treadmill models next to the baselines, and against the number of fit iterations
+//!   ([`evaluation`]).
 //!
 //! `sync` and `page` need the walking model: asking for either runs `walking` too.
 
+pub mod evaluation;
 pub mod mocap;
 pub mod toy;
 pub mod treadmill;
@@ -39,16 +43,19 @@ pub enum Stage {
     Sync,
     /// The HTML page.
     Page,
+    /// Cross-validation of the walking and treadmill models.
+    Evaluation,
 }
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 5] = [
+    pub const ALL: [Stage; 6] = [
         Stage::Toy,
         Stage::Walking,
         Stage::Treadmill,
         Stage::Sync,
         Stage::Page,
+        Stage::Evaluation,
     ];
 
     fn parse(s: &str) -> Option<Vec<Stage>> {
@@ -58,6 +65,7 @@ impl Stage {
             "treadmill" => vec![Stage::Treadmill],
             "sync" => vec![Stage::Sync],
             "page" => vec![Stage::Page],
+            "evaluation" => vec![Stage::Evaluation],
             "all" => Stage::ALL.to_vec(),
             _ => return None,
         })
@@ -88,7 +96,7 @@ pub fn parse_args(args: &[String]) -> Result<Args, String> {
             stages.extend(s);
         } else {
             return Err(format!(
-                "unknown stage `{a}` (stages: toy walking treadmill sync page all)"
+                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation all)"
             ));
         }
     }
@@ -165,6 +173,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 let r = timer.run("page (HTML player)", |t| walking::page(w, out, t))?;
                 report.append(&r);
             }
+            Stage::Evaluation => {
+                let r = timer.run("evaluation (cross-validation)", |t| evaluation::run(out, t))?;
+                report.append(&r);
+            }
         }
     }
     let summary = timer.summary();
@@ -194,6 +206,10 @@ mod tests {
         let a = parse_args(&strings(&["sync", "toy", "--out", "/tmp/x"])).unwrap();
         assert_eq!(a.stages, vec![Stage::Toy, Stage::Walking, Stage::Sync]);
         assert_eq!(a.out, PathBuf::from("/tmp/x"));
+        assert_eq!(
+            parse_args(&strings(&["evaluation"])).unwrap().stages,
+            vec![Stage::Evaluation]
+        );
         assert!(parse_args(&strings(&["fig9"])).is_err());
         assert!(parse_args(&strings(&["--out"])).is_err());
     }

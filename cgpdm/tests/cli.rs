@@ -131,28 +131,26 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// The sequences and parts of the toy CSV.
+const TOY_PARTS: [&str; 6] = [
+    "--sequence-column",
+    "trial",
+    "--part",
+    "a=a1,a2,a3",
+    "--part",
+    "b=b1,b2,b3",
+];
+
 /// Fits the toy CSV and returns (directory, model path, training rows).
 fn fit_toy(test: &str) -> (PathBuf, PathBuf, Vec<Vec<f64>>) {
     let dir = workdir(test);
     let csv = dir.join("toy.csv");
     let rows = write_toy_csv(&csv);
     let model = dir.join("toy.json");
-    let out = ok(&[
-        "fit",
-        s(&csv),
-        "--sequence-column",
-        "trial",
-        "--part",
-        "a=a1,a2,a3",
-        "--part",
-        "b=b1,b2,b3",
-        "--latent",
-        "2",
-        "--iterations",
-        "40",
-        "-o",
-        s(&model),
-    ]);
+    let mut args = vec!["fit", s(&csv)];
+    args.extend(TOY_PARTS);
+    args.extend(["--latent", "2", "--iterations", "40", "-o", s(&model)]);
+    let out = ok(&args);
     assert!(out.contains("objective"), "{out}");
     (dir, model, rows)
 }
@@ -976,22 +974,9 @@ fn evaluate_prints_every_model_and_writes_the_table() {
     let csv = dir.join("toy.csv");
     let rows = write_toy_csv(&csv);
     let table = dir.join("table.csv");
-    let common = [
-        "evaluate",
-        s(&csv),
-        "--sequence-column",
-        "trial",
-        "--part",
-        "a=a1,a2,a3",
-        "--part",
-        "b=b1,b2,b3",
-        "--latent",
-        "1",
-        "--iterations",
-        "10",
-        "--frame-time",
-        "0.1",
-    ];
+    let mut common = vec!["evaluate", s(&csv)];
+    common.extend(TOY_PARTS);
+    common.extend(["--latent", "1", "--iterations", "10", "--frame-time", "0.1"]);
     let mut args = common.to_vec();
     args.extend(["--horizon", "5", "-o", s(&table)]);
     let o = run(&args);

@@ -9,7 +9,7 @@ use cgpdm::evaluate::{
 };
 
 use crate::input::Recording;
-use crate::prepare::{self, Training};
+use crate::prepare;
 use crate::{CliError, EvaluateArgs};
 
 /// The output format, from `-o`'s extension.
@@ -99,13 +99,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         .transpose()?;
     let mut training = prepare::read_training(&args.data, args.model.order)?;
     let config = prepare::config(&args.model, &training.split, &mut training.notes);
-    let Training {
-        rec,
-        split,
-        notes,
-        y,
-        ..
-    } = &training;
+    let (rec, y) = (&training.rec, &training.y);
     let quiet = args.quiet;
     let say = |s: &str| {
         if !quiet {
@@ -128,13 +122,13 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     // Every fold checked before anything is printed or fitted.
     plan_folds(&rec.sequence_lengths, config.order, &settings)
         .map_err(|e| CliError::new(e.to_string()))?;
-    for n in rec.notes.iter().chain(notes) {
+    for n in rec.notes.iter().chain(&training.notes) {
         say(n);
     }
     say(&format!(
         "evaluating {} parts ({}) on {} frames in {} sequence(s), order {}, up to {} iterations per fit, horizon {} frames",
-        split.names.len(),
-        split.names.join(", "),
+        training.split.names.len(),
+        training.split.names.join(", "),
         y.nrows(),
         rec.sequence_lengths.len(),
         args.model.order,

@@ -510,7 +510,7 @@ fn write_report(rep: &mut Report, sections: &[(&Case, Evaluation, Vec<IterationP
         rep.paragraph(&format!(
             "Against the number of SCG iterations (`evaluation_iterations.csv`; \"own rule\": \
              SCG's convergence test with its default tolerances tol_x = tol_f = 1e-8, capped at \
-             {OWN_RULE_CAP} iterations; the `learn` work may change that rule):"
+             {OWN_RULE_CAP} iterations; this row follows whatever stopping rule SCG has):"
         ));
         rep.table(
             &[

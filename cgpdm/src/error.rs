@@ -139,13 +139,35 @@ pub enum CgpdmError {
     #[error("saved model: {0}")]
     BadSavedModel(String),
     /// A saved model of a format version this library does not read.
-    #[error("saved model has format version {found}; this library reads version {supported}")]
+    #[error("saved model has format version {found}; this library reads versions 1 to {supported}")]
     UnknownFormatVersion {
         /// Version in the file.
         found: u32,
         /// Version this library reads.
         supported: u32,
     },
+    /// Column names or means that do not fit the training matrix (see [`crate::columns`]).
+    #[error("columns: {0}")]
+    BadColumns(String),
+    /// Every column of a part is constant (see [`crate::drop_constant_columns`]).
+    #[error("part {part}: every column is constant (standard deviation below {min_std:e})")]
+    ConstantPart {
+        /// The part.
+        part: usize,
+        /// The threshold.
+        min_std: f64,
+    },
+    /// A part name the model does not have.
+    #[error("unknown part `{name}` (the model's parts: {})", parts.join(", "))]
+    UnknownPart {
+        /// The name asked for.
+        name: String,
+        /// The model's part names.
+        parts: Vec<String>,
+    },
+    /// A roll-out whose parts or shapes are not those of the model it is put back with.
+    #[error("roll-out does not fit the model: {0}")]
+    RolloutMismatch(String),
     /// A file could not be read or written.
     #[error("{path}: {source}")]
     File {

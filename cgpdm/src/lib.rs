@@ -43,6 +43,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod columns;
 mod config;
 mod coupling;
 mod error;
@@ -60,6 +61,7 @@ pub mod rollout;
 pub mod save;
 pub mod toy;
 
+pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use config::{
     CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
     default_observation_kernel,
@@ -72,4 +74,4 @@ pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
 pub use rollout::{InitialState, Rollout};
-pub use save::{SavedCgpdm, SavedPart};
+pub use save::{SavedCgpdm, SavedColumns, SavedPart};

@@ -9,6 +9,7 @@ use gpdm::Sequences;
 use gpdm::lagged::LaggedIndex;
 use gplvm::Threads;
 
+use crate::columns::Columns;
 use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
 use crate::layout::{Layout, Learn};
 use crate::predict::Predictor;
@@ -116,6 +117,8 @@ pub struct Cgpdm {
     pub(crate) predictor: Predictor,
     /// Threads an objective evaluation may use (a runtime choice, not saved).
     pub(crate) threads: Threads,
+    /// Every column of the training matrix, used by a part or not.
+    pub(crate) columns: Columns,
 }
 
 fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
@@ -253,7 +256,7 @@ impl Cgpdm {
             }
         };
         let couplings = Couplings::uniform(n_parts, config.initial_coupling)?;
-        Self::assemble(
+        let mut model = Self::assemble(
             parts,
             dynamics,
             couplings.clone(),
@@ -263,7 +266,9 @@ impl Cgpdm {
             config.order,
             config.priors,
             config.dynamics_weight,
-        )
+        )?;
+        model.columns = Columns::of_matrix(y);
+        Ok(model)
     }
 
     /// Puts a model together from checked pieces and builds its predictor.
@@ -281,6 +286,11 @@ impl Cgpdm {
     ) -> Result<Self, CgpdmError> {
         let n_parts = parts.len();
         let n = sequences.n_total();
+        let parts_columns: Vec<(&[usize], &[f64])> = parts
+            .iter()
+            .map(|p| (p.columns.as_slice(), p.mean.as_slice()))
+            .collect();
+        let parts_columns = Columns::of_parts(&parts_columns);
         let mut blocks = Vec::with_capacity(n_parts);
         let mut at = 0;
         for part in &parts {
@@ -337,6 +347,7 @@ impl Cgpdm {
             blocks,
             predictor: Predictor::default(),
             threads: Threads::Available,
+            columns: parts_columns,
         };
         model.predictor = Predictor::build(&model)?;
         Ok(model)

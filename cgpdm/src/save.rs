@@ -4,12 +4,19 @@
 //! the shapes, every part's columns, data mean, centred data, latents, observation kernel and
 //! scales, the M×M dynamics kernels k_{m,r}, both the learned couplings and the couplings in
 //! use (as ln σ²_{m,r}, `null` for a cut expert), the sequence lengths, the order and the
-//! priors. Matrices are stored row by row. Numbers are written with serde_json's
+//! priors, and (since format version 2) the names and training means of all columns of the
+//! training matrix ([`crate::Columns`]), so that columns no part uses are held at their mean
+//! when a roll-out is put back into the full column set. Matrices are stored row by row. Numbers are written with serde_json's
 //! `float_roundtrip`, so a loaded model has bit-identical parameters and objective.
 //!
+//! Files of format version 1 (written before the column set was saved) still load: their
+//! columns are `0..=` the largest column a part uses, named `column{c}`, those no part uses held
+//! at 0. A version above [`FORMAT_VERSION`] is [`CgpdmError::UnknownFormatVersion`].
+//!
 //! Loading checks, before building anything, the tag, the version and that every array has the
-//! length its declared shape implies (overflow-checked); mismatches are
-//! [`CgpdmError::BadSavedModel`] or [`CgpdmError::UnknownFormatVersion`]. The assembled model
+//! length its declared shape implies (overflow-checked), and that every coupling's ln σ² is
+//! finite and within ±[`MAX_LN_COUPLING`]; mismatches are [`CgpdmError::BadSavedModel`] naming
+//! the field. The assembled model
 //! then goes through the same validation as a new one (kernels accept their inputs, couplings
 //! positive with at least one expert per part, sequences fit the frames) and its predictor is
 //! factorised.
@@ -23,12 +30,26 @@ use gpdm::lagged::LaggedIndex;
 use serde::{Deserialize, Serialize};
 
 use crate::model::{Part, check_priors};
-use crate::{Cgpdm, CgpdmError, Couplings, DynamicsWeight, Priors};
+use crate::{Cgpdm, CgpdmError, Columns, Couplings, DynamicsWeight, Priors};
 
 /// Format tag of a saved CGPDM.
 pub const FORMAT: &str = "cgpdm";
-/// Format version written and read by this library.
-pub const FORMAT_VERSION: u32 = 1;
+/// Format version written by this library (it reads versions 1 and 2).
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The largest |ln σ²_{m,r}| a saved coupling may have: σ² between e^-300 and e^300 (about
+/// 1e-130 to 1e130), so that every relative coupling σ²_rr/σ²_mr stays a finite number. A fit
+/// never comes near it; a value beyond it is a damaged file.
+pub const MAX_LN_COUPLING: f64 = 300.0;
+
+/// The serialised form of the column set ([`crate::Columns`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedColumns {
+    /// Names of all columns of the training matrix.
+    pub names: Vec<String>,
+    /// Training mean of each column.
+    pub means: Vec<f64>,
+}
 
 /// The serialised form of one part.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -77,6 +98,9 @@ pub struct SavedCgpdm {
     pub learned_couplings: Vec<Vec<Option<f64>>>,
     /// The couplings in use (after any modulation), same form.
     pub couplings: Vec<Vec<Option<f64>>>,
+    /// All columns of the training matrix (format version 2; absent in version 1 files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub columns: Option<SavedColumns>,
 }
 
 fn rows_of(m: MatRef<'_, f64>) -> Vec<f64> {
@@ -128,6 +152,15 @@ fn couplings_from(
     if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {
         return Err(bad(format!("{what} must be a {n_parts}x{n_parts} matrix")));
     }
+    for (m, row) in rows.iter().enumerate() {
+        for (r, v) in row.iter().enumerate() {
+            if let Some(v) = v.filter(|v| !v.is_finite() || v.abs() > MAX_LN_COUPLING) {
+                return Err(bad(format!(
+                    "{what}[{m}][{r}] = {v}: ln σ² must be finite and within ±{MAX_LN_COUPLING}"
+                )));
+            }
+        }
+    }
     Couplings::from_ln(n_parts, rows.into_iter().flatten().collect())
 }
 
@@ -166,6 +199,10 @@ impl Cgpdm {
                 .collect(),
             learned_couplings: coupling_rows(&self.learned),
             couplings: coupling_rows(&self.couplings),
+            columns: Some(SavedColumns {
+                names: self.columns.names.clone(),
+                means: self.columns.means.clone(),
+            }),
         }
     }
 
@@ -173,8 +210,9 @@ impl Cgpdm {
     ///
     /// # Errors
     /// [`CgpdmError::UnknownFormatVersion`]; [`CgpdmError::BadSavedModel`] on a wrong tag, a
-    /// shape mismatch or a non-finite number; and every error of building a model (invalid
-    /// kernels, couplings, sequences, a factorisation failure).
+    /// shape mismatch, a non-finite number or a coupling out of range; [`CgpdmError::BadColumns`]
+    /// for a column set that does not fit the parts; and every error of building a model
+    /// (invalid kernels, couplings, sequences, a factorisation failure).
     pub fn from_saved(s: SavedCgpdm) -> Result<Self, CgpdmError> {
         if s.format != FORMAT {
             return Err(bad(format!(
@@ -182,12 +220,22 @@ impl Cgpdm {
                 s.format
             )));
         }
-        if s.format_version != FORMAT_VERSION {
+        if !(1..=FORMAT_VERSION).contains(&s.format_version) {
             return Err(CgpdmError::UnknownFormatVersion {
                 found: s.format_version,
                 supported: FORMAT_VERSION,
             });
         }
+        let columns = match (s.format_version, s.columns) {
+            (1, _) => None,
+            (_, None) => {
+                return Err(bad(format!(
+                    "format version {} needs `columns`",
+                    s.format_version
+                )));
+            }
+            (_, Some(c)) => Some(Columns::new(c.names, c.means)?),
+        };
         let n_parts = s.parts.len();
         if n_parts == 0 {
             return Err(CgpdmError::NoParts);
@@ -270,7 +318,19 @@ impl Cgpdm {
         let dynamics: Vec<AnyKernel> = s.dynamics_kernels.into_iter().flatten().collect();
         let learned = couplings_from("learned_couplings", s.learned_couplings, n_parts)?;
         let couplings = couplings_from("couplings", s.couplings, n_parts)?;
-        Self::assemble(
+        if let Some(cols) = &columns {
+            if let Some((m, &c)) = parts
+                .iter()
+                .enumerate()
+                .find_map(|(m, p)| p.columns.iter().find(|&&c| c >= cols.len()).map(|c| (m, c)))
+            {
+                return Err(CgpdmError::BadColumns(format!(
+                    "part {m} uses column {c}, the file names {} columns",
+                    cols.len()
+                )));
+            }
+        }
+        let mut model = Self::assemble(
             parts,
             dynamics,
             couplings,
@@ -280,7 +340,11 @@ impl Cgpdm {
             s.order,
             s.priors,
             s.dynamics_weight,
-        )
+        )?;
+        if let Some(cols) = columns {
+            model.columns = cols;
+        }
+        Ok(model)
     }
 
     /// The model as a JSON string.
@@ -302,15 +366,19 @@ impl Cgpdm {
         Self::from_saved(s)
     }
 
-    /// Writes the model as JSON to `path`.
+    /// Writes the model as JSON to `path`: to a temporary file in the same directory, renamed
+    /// into place once complete, so an existing file is replaced whole or not at all
+    /// ([`gpdm::file::write_atomic`]).
     ///
     /// # Errors
     /// [`CgpdmError::File`] on a write failure (with the path).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), CgpdmError> {
         let path = path.as_ref();
-        std::fs::write(path, self.to_json()?).map_err(|source| CgpdmError::File {
-            path: path.display().to_string(),
-            source,
+        gpdm::file::write_atomic(path, self.to_json()?.as_bytes()).map_err(|source| {
+            CgpdmError::File {
+                path: path.display().to_string(),
+                source,
+            }
         })
     }
 

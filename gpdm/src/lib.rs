@@ -56,6 +56,7 @@
 
 pub mod dynamics;
 mod error;
+pub mod file;
 pub mod generate;
 pub mod lagged;
 pub mod model;

@@ -179,12 +179,13 @@ impl Gpdm {
         Self::from_saved(s)
     }
 
-    /// Writes the model as JSON to `path`.
+    /// Writes the model as JSON to `path`, atomically ([`crate::file::write_atomic`]: an
+    /// existing file is replaced whole or not at all).
     ///
     /// # Errors
     /// [`GpdmError::Io`] on a write failure.
     pub fn save(&self, path: &std::path::Path) -> Result<(), GpdmError> {
-        std::fs::write(path, self.to_json()?)
+        crate::file::write_atomic(path, self.to_json()?.as_bytes())
             .map_err(|e| GpdmError::Io(format!("{}: {e}", path.display())))
     }
 

@@ -10,8 +10,12 @@
 //!   `v = θu` (Grassia 1998), accurate near θ = 0 and θ = π, and unwrapping across frames.
 //! - [`motion`]: [`MotionData`](motion::MotionData), a frames × channels matrix of exponential
 //!   maps with the root as height, heading-frame velocity and heading rate, and its inverse.
-//! - [`parts`]: columns split into body parts by joint name (upper/lower for CMU, Vicon,
-//!   Mixamo naming).
+//! - [`parts`]: columns split into body parts: from the skeleton's structure, from marker-set
+//!   conventions, or by joint name.
+//! - [`recording`]: any recording (BVH, C3D angles or markers, CSV) as frames × named columns
+//!   with sequences, notes, glitch reports and a default split, and generated frames written
+//!   back as BVH, C3D markers or CSV ([`file::write_atomic`]: files are never left half
+//!   written).
 //!
 //! Readers never panic on their input and never allocate from an unchecked count: every
 //! malformed file is a typed error saying what and where.
@@ -73,7 +77,9 @@
 
 pub mod bvh;
 pub mod c3d;
+pub mod file;
 pub mod glitch;
 pub mod motion;
 pub mod parts;
+pub mod recording;
 pub mod rotation;

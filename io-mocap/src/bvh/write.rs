@@ -85,13 +85,14 @@ impl Bvh {
         out
     }
 
-    /// Writes [`Bvh::to_bvh_string`] to a file.
+    /// Writes [`Bvh::to_bvh_string`] to a file, atomically ([`crate::file::write_atomic`]: an
+    /// existing file is replaced whole or not at all).
     pub fn write_file(
         &self,
         path: impl AsRef<std::path::Path>,
         opts: &WriteOptions,
     ) -> std::io::Result<()> {
-        std::fs::write(path, self.to_bvh_string(opts))
+        crate::file::write_atomic(path.as_ref(), self.to_bvh_string(opts).as_bytes())
     }
 }
 

@@ -514,28 +514,13 @@ pub fn marker_data(c3d: &C3d, opts: &MarkerOptions) -> Result<MarkerData> {
             (MarkerRoot::Centroid, fr)
         }
     };
-    let rn = root.name();
     let h = horizontal_axes(up);
-    let lower = |a: Axis| a.letter().to_ascii_lowercase();
     let pelvis_root = matches!(root, MarkerRoot::Pelvis { .. });
-    let mut names = vec![
-        format!("{rn}.p{}", lower(up)),
-        format!("{rn}.v{}", lower(h[0])),
-        format!("{rn}.v{}", lower(h[1])),
-    ];
-    if pelvis_root {
-        names.extend([
-            format!("{rn}.vyaw"),
-            format!("{rn}.ex"),
-            format!("{rn}.ey"),
-            format!("{rn}.ez"),
-        ]);
-    }
-    for &k in &idx {
-        for c in ["x", "y", "z"] {
-            names.push(format!("{}.{c}", labels[k]));
-        }
-    }
+    let layout = MarkerLayout {
+        markers: idx.iter().map(|&k| labels[k].clone()).collect(),
+        root,
+    };
+    let names = layout.column_names(up);
     let mut headings: Vec<f64> = Vec::with_capacity(frames.len());
     let mut swings = Vec::with_capacity(frames.len());
     for (rot, _) in &frames {
@@ -585,8 +570,8 @@ pub fn marker_data(c3d: &C3d, opts: &MarkerOptions) -> Result<MarkerData> {
         })?;
     Ok(MarkerData {
         data,
-        markers: idx.iter().map(|&k| labels[k].clone()).collect(),
-        root,
+        markers: layout.markers,
+        root: layout.root,
         notes,
         first_frame: a,
     })
@@ -637,46 +622,79 @@ impl MarkerData {
         s
     }
 
+    /// The columns' layout: markers and root (what writing generated data back needs).
+    pub fn layout(&self) -> MarkerLayout {
+        MarkerLayout {
+            markers: self.markers.clone(),
+            root: self.root.clone(),
+        }
+    }
+
     /// Lab positions per frame of every kept marker for data with this layout (e.g.
-    /// generated), starting the root trajectory at `start`: the inverse of [`marker_data`].
+    /// generated), starting the root trajectory at `start`: the inverse of [`marker_data`]
+    /// ([`MarkerLayout::to_lab`]).
     pub fn to_lab(&self, data: &MotionData, start: &RootStart) -> Result<Vec<Vec<[f64; 3]>>> {
-        let col = |name: String| {
-            data.column_index(&name).ok_or(C3dError::MissingLabel {
-                kind: "column",
-                label: name,
-            })
-        };
+        self.layout().to_lab(data, start)
+    }
+}
+
+/// The layout of marker columns: which markers, in which order, relative to which root.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkerLayout {
+    /// The markers, in column order.
+    pub markers: Vec<String>,
+    /// The root they are relative to.
+    pub root: MarkerRoot,
+}
+
+impl MarkerLayout {
+    /// The column names of [`marker_data`] for this layout and lab up axis: the root's
+    /// (`ROOT.p{up}`, its two velocities, and for a pelvis root `vyaw`, `ex`, `ey`, `ez`), then
+    /// `MARKER.x/y/z` per marker.
+    pub fn column_names(&self, up: Axis) -> Vec<String> {
         let rn = self.root.name();
-        let up = start.up;
         let h = horizontal_axes(up);
         let lower = |a: Axis| a.letter().to_ascii_lowercase();
-        let pelvis_root = matches!(self.root, MarkerRoot::Pelvis { .. });
-        let c_h = col(format!("{rn}.p{}", lower(up)))?;
-        let c_v = [
-            col(format!("{rn}.v{}", lower(h[0])))?,
-            col(format!("{rn}.v{}", lower(h[1])))?,
+        let mut names = vec![
+            format!("{rn}.p{}", lower(up)),
+            format!("{rn}.v{}", lower(h[0])),
+            format!("{rn}.v{}", lower(h[1])),
         ];
-        let c_rot = if pelvis_root {
-            Some([
-                col(format!("{rn}.vyaw"))?,
-                col(format!("{rn}.ex"))?,
-                col(format!("{rn}.ey"))?,
-                col(format!("{rn}.ez"))?,
-            ])
-        } else {
-            None
-        };
-        let cm: Vec<[usize; 3]> = self
-            .markers
-            .iter()
-            .map(|m| {
-                Ok([
-                    col(format!("{m}.x"))?,
-                    col(format!("{m}.y"))?,
-                    col(format!("{m}.z"))?,
-                ])
+        if matches!(self.root, MarkerRoot::Pelvis { .. }) {
+            names.extend(["vyaw", "ex", "ey", "ez"].map(|c| format!("{rn}.{c}")));
+        }
+        for m in &self.markers {
+            for c in ["x", "y", "z"] {
+                names.push(format!("{m}.{c}"));
+            }
+        }
+        names
+    }
+
+    /// Lab positions per frame of every marker for data with this layout (e.g. generated),
+    /// starting the root trajectory at `start`: the inverse of [`marker_data`]. Columns are
+    /// found by name, so `data` may hold others besides.
+    pub fn to_lab(&self, data: &MotionData, start: &RootStart) -> Result<Vec<Vec<[f64; 3]>>> {
+        let up = start.up;
+        let cols: Vec<usize> = self
+            .column_names(up)
+            .into_iter()
+            .map(|name| {
+                data.column_index(&name).ok_or(C3dError::MissingLabel {
+                    kind: "column",
+                    label: name,
+                })
             })
             .collect::<Result<_>>()?;
+        // The root's columns first (3, or 7 for a pelvis root), then x, y, z per marker.
+        let pelvis_root = matches!(self.root, MarkerRoot::Pelvis { .. });
+        let (c_h, c_v) = (cols[0], [cols[1], cols[2]]);
+        let c_rot = pelvis_root.then(|| [cols[3], cols[4], cols[5], cols[6]]);
+        let first = if pelvis_root { 7 } else { 3 };
+        let cm: Vec<[usize; 3]> = cols[first..]
+            .chunks_exact(3)
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
         let n = data.frames();
         let vel: Vec<([f64; 2], f64)> = (0..n)
             .map(|t| {

@@ -20,6 +20,8 @@ pub enum Placement {
     /// A marker named by a marker-set convention (Plug-in Gait, Helen Hayes, IOR); the
     /// convention's segment is given.
     MarkerSet(String),
+    /// Placed by a naming rule (for example Plug-in Gait output names), which is given.
+    Name(String),
     /// A marker the conventions do not name, placed by its mean height relative to the pelvis
     /// (`height`, in the recording's unit, above the highest pelvis marker when positive).
     Height(f64),
@@ -33,6 +35,7 @@ impl std::fmt::Display for Placement {
             Placement::Spine => write!(f, "spine chain and above"),
             Placement::Ancestor(a) => write!(f, "as its ancestor `{a}`"),
             Placement::MarkerSet(s) => write!(f, "marker set: {s}"),
+            Placement::Name(s) => write!(f, "by name: {s}"),
             Placement::Height(h) => write!(f, "by height ({h:+.3} relative to the pelvis)"),
         }
     }

@@ -5,53 +5,104 @@
 //! alone, so it keeps its own.)
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` atomically: to a new hidden temporary file (`.XXXXXX.part`, via
-/// `tempfile`: a unique name, removed again if anything fails) in the same directory, flushed
-/// to disk, then renamed into place (an atomic replacement on one file system). A new file
-/// gets the permissions of any new file (0666 less the umask); a replaced one keeps its own.
+/// Writes `bytes` to `path` atomically ([`PendingFile`]: a temporary file beside it, renamed
+/// into place once complete).
 ///
 /// # Errors
 /// The I/O error of creating, writing or renaming the temporary file (the directory does not
 /// exist or is not writable, the destination is a directory); `path` is then untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let mut tmp = temporary_beside(path)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
+    let mut file = PendingFile::new(path)?;
+    file.write_all(bytes)?;
+    file.commit()
 }
 
-/// A new temporary file in `path`'s directory that will replace `path` (with its permissions if
-/// it exists): creating it is also the check that the directory exists and is writable.
+/// A file being written: a new hidden temporary file (`.XXXXXX.part`, via `tempfile`: a unique
+/// name) in the destination's directory, which [`PendingFile::commit`] flushes to disk and
+/// renames over the destination (an atomic replacement on one file system). Dropped without a
+/// commit (an error, a panic), it is removed and the destination stays as it was.
 ///
-/// # Errors
-/// The I/O error of creating it.
-pub fn temporary_beside(path: &Path) -> std::io::Result<tempfile::NamedTempFile> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(".").suffix(".part");
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        builder.permissions(std::fs::Permissions::from_mode(0o666));
-    }
-    let tmp = builder.tempfile_in(dir)?;
-    if let Ok(meta) = std::fs::metadata(path) {
-        if meta.is_file() {
-            tmp.as_file().set_permissions(meta.permissions())?;
+/// Creating one is also the check that the destination's directory exists and is writable, so a
+/// program can make every output pending before it starts any work. A new file gets the
+/// permissions of any new file (0666 less the umask); a replaced one keeps its own.
+#[derive(Debug)]
+pub struct PendingFile {
+    path: PathBuf,
+    tmp: tempfile::NamedTempFile,
+}
+
+impl PendingFile {
+    /// A pending replacement of `path`.
+    ///
+    /// # Errors
+    /// The I/O error of creating the temporary file (no such directory, not writable).
+    pub fn new(path: &Path) -> std::io::Result<PendingFile> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let mut builder = tempfile::Builder::new();
+        builder.prefix(".").suffix(".part");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            builder.permissions(std::fs::Permissions::from_mode(0o666));
         }
+        let tmp = builder.tempfile_in(dir)?;
+        if let Ok(meta) = std::fs::metadata(path) {
+            if meta.is_file() {
+                tmp.as_file().set_permissions(meta.permissions())?;
+            }
+        }
+        Ok(PendingFile {
+            path: path.to_path_buf(),
+            tmp,
+        })
     }
-    Ok(tmp)
+
+    /// The destination.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends `bytes` to the temporary file.
+    ///
+    /// # Errors
+    /// The write's I/O error.
+    pub fn write_all(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.tmp.write_all(bytes)
+    }
+
+    /// Flushes the temporary file to disk and renames it over the destination.
+    ///
+    /// # Errors
+    /// The I/O error of flushing or renaming (the temporary file is then removed).
+    pub fn commit(self) -> std::io::Result<()> {
+        self.tmp.as_file().sync_all()?;
+        self.tmp.persist(&self.path).map_err(|e| e.error)?;
+        Ok(())
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pending_file_dropped_without_commit_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.csv");
+        std::fs::write(&path, "old").unwrap();
+        let mut p = PendingFile::new(&path).unwrap();
+        p.write_all(b"half").unwrap();
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+        drop(p);
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert!(PendingFile::new(&dir.path().join("missing/out.csv")).is_err());
+    }
 
     #[test]
     fn a_failed_write_leaves_the_old_file_and_a_good_one_replaces_it() {

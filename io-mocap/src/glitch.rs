@@ -100,7 +100,7 @@ impl std::fmt::Display for GlitchReport {
             .collect();
         write!(f, "glitch {}", runs.join("; "))?;
         if self.suggested_skip > 0 {
-            write!(f, "; suggested skip: {} frames", self.suggested_skip)?;
+            write!(f, "; suggested skip: {} frame(s)", self.suggested_skip)?;
         }
         Ok(())
     }

@@ -535,6 +535,15 @@ fn read_c3d(path: &Path, opts: &ReadOptions) -> Result<Recording, RecordingError
         C3dContent::Angles | C3dContent::Auto if !angles.is_empty() => {
             read_c3d_angles(path, &file, &angles, opts)
         }
+        _ if c3d::markers::marker_labels(&file).is_empty() => Err(RecordingError::Invalid {
+            path: path.to_path_buf(),
+            message: format!(
+                "the C3D file holds no motion to learn: no Plug-in Gait angle outputs and no \
+                 marker trajectories ({} labelled points, {} analog channels)",
+                file.points.labels.iter().filter(|l| !l.is_empty()).count(),
+                file.analog.n_channels
+            ),
+        }),
         _ => read_c3d_markers(path, &file, opts),
     }
 }

@@ -168,7 +168,7 @@ fn csv_fit_inspect_generate() {
         file["model"]["sequence_lengths"],
         serde_json::json!([40, 40])
     );
-    let columns: Vec<&str> = file["columns"]
+    let columns: Vec<&str> = file["model"]["columns"]["names"]
         .as_array()
         .unwrap()
         .iter()
@@ -568,6 +568,549 @@ fn c3d_plug_in_gait_angles_fit_and_generate_csv() {
     assert!(e.contains("no skeleton") && e.contains(".csv"), "{e}");
 }
 
+/// Every class of recording in `data/`, read as a new user would: no options but a few
+/// iterations and down-sampling to keep the test fast. (file, how the data is read, extra
+/// reading option, down-sampling, output format of `generate`.)
+const CLASSES: [(&str, &str, &str, &str, &str); 8] = [
+    ("cmu_35_01_walk.bvh", "CMU cgspeed BVH", "", "12", "bvh"),
+    (
+        "assimp_cmu_01_01.bvh",
+        "CMU BVH, LFingers naming",
+        "",
+        "24",
+        "bvh",
+    ),
+    (
+        "bvhtools_rigify_6ch_first200.bvh",
+        "Blender Rigify, 6 channels",
+        "",
+        "4",
+        "bvh",
+    ),
+    (
+        "bvhtoolbox_freebvh_mixamo.bvh",
+        "Mixamo rig",
+        "",
+        "2",
+        "bvh",
+    ),
+    (
+        "bvhtoolbox_mocapbank.bvh",
+        "Biovision naming",
+        "",
+        "10",
+        "bvh",
+    ),
+    (
+        "gaitalytics_treadmill_walk_events.c3d",
+        "C3D angles (auto)",
+        "",
+        "20",
+        "csv",
+    ),
+    (
+        "gaitalytics_treadmill_walk_events.c3d",
+        "C3D markers",
+        "markers",
+        "20",
+        "c3d",
+    ),
+    (
+        "gaitalytics_treadmill_walk_events.c3d",
+        "C3D angles",
+        "angles",
+        "20",
+        "csv",
+    ),
+];
+
+/// The model of class `i` of [`CLASSES`], fitted once for every test that asks (2 iterations,
+/// no part options), with the stderr of the fit.
+fn class_model(i: usize) -> (PathBuf, String) {
+    use std::sync::{Mutex, OnceLock};
+    type Slot = Mutex<Option<(PathBuf, String)>>;
+    static MODELS: OnceLock<Vec<Slot>> = OnceLock::new();
+    let slots = MODELS.get_or_init(|| (0..CLASSES.len()).map(|_| Mutex::new(None)).collect());
+    let mut slot = slots[i].lock().unwrap();
+    if let Some(m) = slot.as_ref() {
+        return m.clone();
+    }
+    let (file, _, c3d, downsample, _) = CLASSES[i];
+    let dir = workdir(&format!("class{i}"));
+    let model = dir.join("model.json");
+    let src = data(file);
+    let mut args = vec![
+        "fit",
+        s(&src),
+        "--downsample",
+        downsample,
+        "--iterations",
+        "2",
+    ];
+    if !c3d.is_empty() {
+        args.extend(["--c3d", c3d]);
+    }
+    args.extend(["-o", s(&model)]);
+    let o = run(&args);
+    assert!(o.status.success(), "{file} {c3d}: {}", stderr(&o));
+    *slot = Some((model, stderr(&o)));
+    slot.clone().unwrap()
+}
+
+#[test]
+fn every_class_of_recording_fits_with_no_options_and_generates_back() {
+    for (i, &(file, class, c3d, _, ext)) in CLASSES.iter().enumerate() {
+        let (model, log) = class_model(i);
+        let text = ok(&["inspect", s(&model)]);
+        assert!(
+            text.contains("upper: ") && text.contains("lower: "),
+            "{class}: {text}"
+        );
+        let out = model.with_extension(ext);
+        ok(&["generate", s(&model), "--frames", "12", "-o", s(&out)]);
+        let csv = model.with_extension("csv");
+        ok(&["generate", s(&model), "--frames", "12", "-o", s(&csv)]);
+        let (header, rows) = read_csv(&csv);
+        assert_eq!(rows.len(), 12, "{class}");
+        assert!(rows.iter().flatten().all(|v| v.is_finite()), "{class}");
+        let names = &json(&model)["model"]["columns"]["names"];
+        assert_eq!(header.len(), names.as_array().unwrap().len(), "{class}");
+        match ext {
+            "bvh" => {
+                // The generated BVH has the recording's skeleton and reads back to the columns
+                // of the CSV of the same roll-out.
+                let original = io_mocap::bvh::Bvh::from_file(data(file)).unwrap();
+                let generated = io_mocap::bvh::Bvh::from_file(&out).unwrap();
+                assert_eq!(generated.frames(), 12, "{class}");
+                let names = |b: &io_mocap::bvh::Bvh| {
+                    b.skeleton()
+                        .joints
+                        .iter()
+                        .map(|j| (j.name.clone(), j.parent, j.channels.clone()))
+                        .collect::<Vec<_>>()
+                };
+                assert_eq!(names(&original), names(&generated), "{class}");
+                let back = io_mocap::motion::MotionData::from_bvh(&generated, &Default::default())
+                    .unwrap();
+                assert_eq!(back.names(), header.as_slice(), "{class}");
+                let worst = rows
+                    .iter()
+                    .take(11)
+                    .enumerate()
+                    .flat_map(|(t, r)| r.iter().enumerate().map(move |(j, v)| (t, j, *v)))
+                    .map(|(t, j, v)| (back.row(t)[j] - v).abs() / v.abs().max(1.0))
+                    .fold(0.0, f64::max);
+                assert!(worst < 1e-3, "{class}: BVH read back differs by {worst}");
+            }
+            "c3d" => {
+                // Generated markers as C3D: every marker of the model, in lab coordinates near
+                // the recording's (the root starts where the recording's does).
+                let back = io_mocap::c3d::read_c3d_file(&out).unwrap();
+                assert_eq!(back.points.n_frames, 12, "{class}");
+                let markers: Vec<&str> =
+                    header.iter().filter_map(|h| h.strip_suffix(".x")).collect();
+                assert_eq!(back.points.labels, markers, "{class}");
+                assert!((back.points.rate - 5.0).abs() < 1e-3, "100 Hz / 20");
+                let orig = io_mocap::c3d::read_c3d_file(data(file)).unwrap();
+                let k = orig.points.index_of("LKNE").unwrap();
+                let first = (0..orig.points.n_frames)
+                    .find_map(|f| orig.points.get(f, k))
+                    .unwrap();
+                let got = back
+                    .points
+                    .get(0, back.points.index_of("LKNE").unwrap())
+                    .unwrap();
+                let d: f32 = (0..3).map(|c| (got.xyz[c] - first.xyz[c]).powi(2)).sum();
+                assert!(
+                    d.sqrt() < 200.0,
+                    "LKNE starts {} mm from the recording's",
+                    d.sqrt()
+                );
+            }
+            _ => {
+                assert!(header.iter().any(|h| h == "LKnee.ex"), "{class}");
+                // No skeleton, no markers: only CSV.
+                for other in ["x.bvh", "x.c3d"] {
+                    let e = fails(&["generate", s(&model), "-o", s(&model.with_file_name(other))]);
+                    assert!(e.contains("write .csv instead"), "{class}: {e}");
+                }
+            }
+        }
+        if c3d == "markers" {
+            assert!(
+                text.contains("markers: C7") || text.contains(" markers: "),
+                "{text}"
+            );
+            let e = fails(&[
+                "generate",
+                s(&model),
+                "-o",
+                s(&model.with_file_name("x.bvh")),
+            ]);
+            assert!(
+                e.contains("no skeleton") && e.contains(".c3d or .csv"),
+                "{e}"
+            );
+        }
+        if file.starts_with("cmu_35") {
+            // The rest-pose frame 0 is reported, with the skip that drops it.
+            assert!(
+                log.contains("glitch frame 0 (") && log.contains("use --skip 1"),
+                "{log}"
+            );
+        }
+        if file.contains("rigify") {
+            // Position channels that repeat the OFFSET are constant columns, left out.
+            assert!(
+                log.contains("constant column(s) left out") && log.contains(".tx"),
+                "{log}"
+            );
+        }
+    }
+}
+
+#[test]
+fn show_parts_prints_the_split_joint_by_joint_and_part_takes_markers() {
+    // Structure, not names: the Biovision naming (Chest, LeftHip) and CMU's LFingers.
+    let out = ok(&["fit", s(&data("bvhtoolbox_mocapbank.bvh")), "--show-parts"]);
+    let line = |name: &str| {
+        out.lines()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("no line for {name}: {out}"))
+            .to_string()
+    };
+    assert!(line("Chest").contains("upper"), "{out}");
+    assert!(
+        line("LeftHip").contains("lower") && line("LeftHip").contains("leg chain"),
+        "{out}"
+    );
+    assert!(
+        line("Hips").contains("lower") && line("Hips").contains("root/pelvis"),
+        "{out}"
+    );
+    let out = ok(&[
+        "fit",
+        s(&data("assimp_cmu_01_01.bvh")),
+        "--show-parts",
+        "-q",
+    ]);
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("LFingers") && l.contains("upper")),
+        "{out}"
+    );
+    // Markers: marker-set conventions, and --part with marker names and prefixes.
+    let c3d = data("gaitalytics_treadmill_walk_events.c3d");
+    let out = ok(&["fit", s(&c3d), "--c3d", "markers", "--show-parts", "-q"]);
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("C7 ") && l.contains("upper") && l.contains("thorax")),
+        "{out}"
+    );
+    let out = ok(&[
+        "fit",
+        s(&c3d),
+        "--c3d",
+        "markers",
+        "--part",
+        "trunk=C7,T10,CLAV,STRN",
+        "--part",
+        "left=L*",
+        "--show-parts",
+        "-q",
+    ]);
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("LKNE ") && l.contains("left") && l.contains("--part left")),
+        "{out}"
+    );
+    assert!(
+        out.contains("columns in no part (held at their mean): PELVIS.pz"),
+        "{out}"
+    );
+    assert!(out.contains("RKNE.x"), "{out}");
+    let e = fails(&[
+        "fit",
+        s(&c3d),
+        "--c3d",
+        "markers",
+        "--part",
+        "a=NOSE",
+        "--show-parts",
+    ]);
+    assert!(e.contains("unknown marker `NOSE`"), "{e}");
+    // Angles asked of a file without them; no motion at all.
+    let e = fails(&[
+        "fit",
+        s(&data("biomdp_kistler_COP_int16.c3d")),
+        "--c3d",
+        "angles",
+        "--show-parts",
+    ]);
+    assert!(e.contains("no Plug-in Gait angle outputs"), "{e}");
+}
+
+#[test]
+fn lenient_frame_counts_glitches_and_translations_are_options() {
+    let dir = workdir("lenient");
+    let walk = data("cmu_35_01_walk.bvh");
+    // One frame fewer than `Frames:` declares: read with a note; --strict refuses.
+    let text = std::fs::read_to_string(&walk).unwrap();
+    let off = dir.join("off.bvh");
+    std::fs::write(&off, text.replace("Frames: 359", "Frames: 360")).unwrap();
+    let model = dir.join("off.json");
+    let args = [
+        "fit",
+        s(&off),
+        "--downsample",
+        "12",
+        "--iterations",
+        "2",
+        "-o",
+        s(&model),
+    ];
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("declares 360 frames"), "{}", stderr(&o));
+    let e = fails(&[&args[..], &["--strict"]].concat());
+    assert!(e.contains("360"), "{e}");
+    // --drop-glitches drops the rest-pose frame 0: 358 frames, every 12th kept.
+    let o = run(&[&args[..], &["--drop-glitches"]].concat());
+    assert!(
+        stderr(&o).contains("dropped 1 glitch frame(s)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(ok(&["inspect", s(&model)]).contains("frames: 30 in 1 sequence(s)"));
+    // --no-translations: the Rigify export's position channels are not columns at all.
+    let rigify = data("bvhtools_rigify_6ch_first200.bvh");
+    let m2 = dir.join("rigify.json");
+    let o = run(&[
+        "fit",
+        s(&rigify),
+        "--downsample",
+        "4",
+        "--iterations",
+        "2",
+        "--no-translations",
+        "-o",
+        s(&m2),
+    ]);
+    assert!(
+        o.status.success() && !stderr(&o).contains(".tx"),
+        "{}",
+        stderr(&o)
+    );
+    let names = json(&m2)["model"]["columns"]["names"].to_string();
+    assert!(
+        !names.contains(".tx") && names.contains("thigh.L.ex"),
+        "{names}"
+    );
+    let out = dir.join("rigify.bvh");
+    ok(&["generate", s(&m2), "--frames", "10", "-o", s(&out)]);
+    // The OFFSETs go into the position channels.
+    let back = io_mocap::bvh::Bvh::from_file(&out).unwrap();
+    let j = back.skeleton().joint_index("thigh.L").unwrap();
+    let joint = &back.skeleton().joints[j];
+    assert!(joint.has_translation());
+    assert_eq!(back.frame(3)[joint.first_channel], joint.offset[0]);
+}
+
+#[test]
+fn outputs_are_checked_first_and_never_lost() {
+    let (dir, model, _) = fit_toy("outputs");
+    let out = dir.join("out.csv");
+    std::fs::write(&out, "precious").unwrap();
+    let listing = || {
+        let mut v: Vec<String> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let before = listing();
+    // The latents go to a directory that does not exist: nothing is written, out.csv stays.
+    let e = fails(&[
+        "generate",
+        s(&model),
+        "--latents",
+        s(&dir.join("missing_dir/l.csv")),
+        "-o",
+        s(&out),
+    ]);
+    assert!(
+        e.contains("--latents") && e.contains("does not exist"),
+        "{e}"
+    );
+    // A failure after the outputs were checked (an unknown part) leaves them as they were too.
+    let e = fails(&["generate", s(&model), "--phase-shift", "c=2", "-o", s(&out)]);
+    assert!(e.contains("unknown part `c`"), "{e}");
+    let e = fails(&["generate", s(&model), "--latents", s(&out), "-o", s(&out)]);
+    assert!(e.contains("both name"), "{e}");
+    let e = fails(&["generate", s(&model), "-o", s(&model)]);
+    assert!(
+        e.contains("one of the inputs") || e.contains(".bvh, .c3d or .csv"),
+        "{e}"
+    );
+    // fit: the output is checked before the recordings are read.
+    let e = fails(&[
+        "fit",
+        s(&dir.join("nothing.bvh")),
+        "-o",
+        s(&dir.join("no/m.json")),
+    ]);
+    assert!(e.contains("-o") && e.contains("does not exist"), "{e}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "precious");
+    assert_eq!(
+        listing(),
+        before,
+        "no file appeared or went (temporary files included)"
+    );
+    // A good run replaces the file whole.
+    ok(&["generate", s(&model), "--frames", "5", "-o", s(&out)]);
+    assert_eq!(read_csv(&out).1.len(), 5);
+    assert_eq!(listing(), before);
+}
+
+#[test]
+fn csv_cells_and_byte_order_marks_are_handled_at_read_time() {
+    let dir = workdir("csvcells");
+    let f = dir.join("huge.csv");
+    std::fs::write(&f, "x,y\n1,2\n3,1e308\n4,5\n").unwrap();
+    let out = dir.join("m.json");
+    let e = fails(&["fit", s(&f), "--part", "p=x,y", "-o", s(&out)]);
+    assert!(
+        e.contains("huge.csv: line 3: data row 2, column `y`: `1e308`"),
+        "{e}"
+    );
+    std::fs::write(&f, "x,y\n1,2\n3,nan\n4,5\n").unwrap();
+    let e = fails(&["fit", s(&f), "--part", "p=x,y", "-o", s(&out)]);
+    assert!(e.contains("column `y`: `nan` is not finite"), "{e}");
+    // A spreadsheet's byte-order mark is not part of the first column's name.
+    let bom = dir.join("bom.csv");
+    let mut text = String::from("\u{feff}x,y\n");
+    for t in 0..12 {
+        text.push_str(&format!(
+            "{},{}\n",
+            (t as f64 * 0.5).sin(),
+            (t as f64 * 0.5).cos()
+        ));
+    }
+    std::fs::write(&bom, text).unwrap();
+    ok(&[
+        "fit",
+        s(&bom),
+        "--part",
+        "p=x,y",
+        "--latent",
+        "1",
+        "--iterations",
+        "2",
+        "-q",
+        "-o",
+        s(&out),
+    ]);
+    assert_eq!(
+        json(&out)["model"]["columns"]["names"],
+        serde_json::json!(["x", "y"])
+    );
+}
+
+/// A fitted BVH model file damaged one field at a time: each is refused by `inspect` (and so
+/// by every command) naming the field, instead of passing and failing later when BVH is
+/// written (or showing a coupling of 1e300 as 0).
+#[test]
+fn model_files_are_validated_at_load_naming_the_field() {
+    let (model, _) = class_model(0);
+    let original = json(&model);
+    let dir = workdir("validate");
+    let file = dir.join("damaged.json");
+    type Damage = Box<dyn Fn(&mut Value)>;
+    let cases: Vec<(&str, Damage)> = vec![
+        (
+            "skeleton.joints[3]",
+            Box::new(|v| v["skeleton"]["joints"][3]["parent"] = 7.into()),
+        ),
+        (
+            "unknown channel `Qrotation`",
+            Box::new(|v| v["skeleton"]["joints"][2]["channels"][0] = "Qrotation".into()),
+        ),
+        (
+            "the columns do not fit the skeleton",
+            Box::new(|v| v["skeleton"]["joints"][5]["name"] = "Elbow".into()),
+        ),
+        (
+            "the columns do not fit the skeleton",
+            Box::new(|v| {
+                // A leaf joint dropped from the skeleton.
+                let joints = v["skeleton"]["joints"].as_array_mut().unwrap();
+                let leaf = (0..joints.len())
+                    .rev()
+                    .find(|&j| !joints.iter().any(|o| o["parent"] == j))
+                    .unwrap();
+                joints.remove(leaf);
+            }),
+        ),
+        (
+            "root_start.up `Q`",
+            Box::new(|v| v["root_start"]["up"] = "Q".into()),
+        ),
+        (
+            "learned_couplings[0][1]",
+            Box::new(|v| v["model"]["learned_couplings"][0][1] = 1e300.into()),
+        ),
+        (
+            "needs `skeleton`",
+            Box::new(|v| {
+                v.as_object_mut().unwrap().remove("skeleton");
+            }),
+        ),
+        ("versions 1 and 2", Box::new(|v| v["version"] = 3.into())),
+    ];
+    for (says, damage) in cases {
+        let mut v = original.clone();
+        damage(&mut v);
+        std::fs::write(&file, v.to_string()).unwrap();
+        let e = fails(&["inspect", s(&file)]);
+        assert!(
+            e.contains("not a usable cgpdm model file") && e.contains(says),
+            "{says}: {e}"
+        );
+    }
+    // A version 1 file (columns and fixed columns in the wrapper) still loads and generates.
+    let mut v = original.clone();
+    let names = v["model"]["columns"]["names"].clone();
+    let means = v["model"]["columns"]["means"].as_array().unwrap().clone();
+    let used: Vec<u64> = v["model"]["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|p| {
+            p["columns"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c.as_u64().unwrap())
+        })
+        .collect();
+    let fixed: Vec<Value> = (0..means.len() as u64)
+        .filter(|c| !used.contains(c))
+        .map(|c| serde_json::json!({"column": c, "value": means[c as usize]}))
+        .collect();
+    v["version"] = 1.into();
+    v["columns"] = names;
+    v["fixed_columns"] = Value::Array(fixed);
+    v["model"]["format_version"] = 1.into();
+    v["model"].as_object_mut().unwrap().remove("columns");
+    std::fs::write(&file, v.to_string()).unwrap();
+    let a = dir.join("v1.csv");
+    let b = dir.join("v2.csv");
+    ok(&["generate", s(&file), "--frames", "6", "-o", s(&a)]);
+    ok(&["generate", s(&model), "--frames", "6", "-o", s(&b)]);
+    assert_eq!(read_csv(&a), read_csv(&b));
+}
+
 #[test]
 fn bad_input_is_one_line_and_a_non_zero_exit() {
     let (dir, model, _) = fit_toy("errors");
@@ -813,7 +1356,7 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
         "-o",
         s(&dir.join("no/such/dir/x.csv")),
     ]);
-    assert!(e.contains("cannot write"), "{e}");
+    assert!(e.contains("no/such/dir does not exist"), "{e}");
 }
 
 /// Every scalar of a small model file replaced by hostile values (negative, zero, huge, wrong
@@ -1030,7 +1573,7 @@ fn evaluate_prints_every_model_and_writes_the_table() {
     let mut args = common.to_vec();
     args.extend(["-o", s(&csv)]);
     let e = fails(&args);
-    assert!(e.contains("one of the recordings"), "{e}");
+    assert!(e.contains("one of the inputs"), "{e}");
     // A single sequence of 40 frames in 11 folds of 3 frames (order 2 needs 4).
     let single = dir.join("single.csv");
     let mut text = String::from("a1,a2,a3,b1,b2,b3\n");

@@ -1,66 +1,49 @@
 //! `cgpdm evaluate`: cross-validation of the model `fit` would learn, next to the baselines,
 //! through [`cgpdm::evaluate::cross_validate`].
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use cgpdm::FitOptions;
 use cgpdm::evaluate::{
     ColumnGroup, EvalSettings, FoldPlan, Progress, RootColumns, cross_validate, plan_folds, table,
 };
 
-use crate::input::Recording;
+use crate::input::{Format, Recording};
+use crate::output::Output;
 use crate::prepare;
 use crate::{CliError, EvaluateArgs};
 
-/// The output format, from `-o`'s extension.
+/// The table's format, from `-o`'s extension.
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Format {
+enum Table {
     Csv,
     Json,
 }
 
-fn output_format(path: &Path, recordings: &[PathBuf]) -> Result<Format, CliError> {
-    let format = match path
+fn output_format(path: &Path) -> Result<Table, CliError> {
+    match path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .as_deref()
     {
-        Some("csv") => Format::Csv,
-        Some("json") => Format::Json,
-        _ => {
-            return Err(CliError::new(format!(
-                "-o {}: the table must end in .csv or .json",
-                path.display()
-            )));
-        }
-    };
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(CliError::new(format!(
-                "-o {}: directory {} does not exist",
-                path.display(),
-                dir.display()
-            )));
-        }
+        Some("csv") => Ok(Table::Csv),
+        Some("json") => Ok(Table::Json),
+        _ => Err(CliError::new(format!(
+            "-o {}: the table must end in .csv or .json",
+            path.display()
+        ))),
     }
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(x), Ok(y)) => x == y,
-        _ => a == b,
-    };
-    if let Some(r) = recordings.iter().find(|r| same(r, path)) {
-        return Err(CliError::new(format!(
-            "-o {}: that is one of the recordings ({}); it would be overwritten",
-            path.display(),
-            r.display()
-        )));
-    }
-    Ok(format)
 }
 
-/// The root's height and heading-rate columns of BVH data (`Hips.py`, `Hips.vyaw`).
+/// The root's height and heading-rate columns of BVH data (`Hips.py`, `Hips.vyaw`) and of
+/// C3D markers with a pelvis root (`PELVIS.pz`, `PELVIS.vyaw`).
 fn root_columns(rec: &Recording) -> Option<RootColumns> {
-    let root = &rec.skeleton.as_ref()?.joints.first()?.name;
+    let root = match &rec.format {
+        Format::Bvh { skeleton, .. } => skeleton.joints.first()?.name.clone(),
+        Format::C3dMarkers { layout, .. } => layout.root.name().to_string(),
+        _ => return None,
+    };
     let find = |pred: &dyn Fn(&str) -> bool| {
         rec.names.iter().position(|n| {
             n.strip_prefix(root.as_str())
@@ -92,10 +75,13 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
             )));
         }
     };
-    let format = args
+    let output = args
         .output
         .as_deref()
-        .map(|o| output_format(o, &args.data.recordings))
+        .map(|o| {
+            let table = output_format(o)?;
+            Ok::<_, CliError>((table, Output::prepare("-o", o, &args.data.recordings)?))
+        })
         .transpose()?;
     let mut training = prepare::read_training(&args.data, args.model.order)?;
     let config = prepare::config(&args.model, &training.split, &mut training.notes);
@@ -189,15 +175,15 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         eval.horizon as f64 * rec.frame_time
     );
     print!("{}", eval.summary.to_text(&shown));
-    if let (Some(path), Some(format)) = (&args.output, format) {
-        let text = match format {
-            Format::Csv => eval.summary.to_csv(),
-            Format::Json => serde_json::to_string_pretty(&eval)
+    if let Some((table, out)) = output {
+        let text = match table {
+            Table::Csv => eval.summary.to_csv(),
+            Table::Json => serde_json::to_string_pretty(&eval)
                 .map_err(|e| CliError::new(format!("cannot encode the evaluation: {e}")))?,
         };
-        std::fs::write(path, text)
-            .map_err(|e| CliError::new(format!("{}: cannot write: {e}", path.display())))?;
-        println!("wrote {}", path.display());
+        let path = out.path().display().to_string();
+        Output::commit_all(vec![(out, text.into_bytes())])?;
+        println!("wrote {path}");
     }
     Ok(())
 }

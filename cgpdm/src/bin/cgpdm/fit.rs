@@ -7,8 +7,9 @@ use cgpdm::{Cgpdm, FitOptions, FitReport};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use optim::{Control, Progress};
 
-use crate::input::{SavedRootStart, SavedSkeleton};
+use crate::input::{SavedFormat, SavedKind};
 use crate::modelfile::{FitSummary, ModelFile, Source};
+use crate::output::Output;
 use crate::prepare::{self, Training};
 use crate::{CliError, FitArgs};
 
@@ -78,25 +79,34 @@ pub fn fit_with_progress(
 /// Runs `cgpdm fit`.
 pub fn run(args: &FitArgs) -> Result<(), CliError> {
     prepare::check_model_args(&args.model)?;
-    match args.output.extension().and_then(|e| e.to_str()) {
-        Some(e) if e.eq_ignore_ascii_case("json") => {}
-        _ => {
-            return Err(CliError::new(format!(
-                "-o {}: the model file must end in .json",
-                args.output.display()
-            )));
-        }
-    }
-    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            return Err(CliError::new(format!(
-                "-o {}: directory {} does not exist",
-                args.output.display(),
-                dir.display()
-            )));
-        }
-    }
+    let output = args
+        .output
+        .as_deref()
+        .map(|path| {
+            if !path
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+            {
+                return Err(CliError::new(format!(
+                    "-o {}: the model file must end in .json",
+                    path.display()
+                )));
+            }
+            Output::prepare("-o", path, &args.data.recordings)
+        })
+        .transpose()?;
     let mut training = prepare::read_training(&args.data, args.model.order)?;
+    if args.show_parts {
+        print!("{}", prepare::show_parts(&training, &args.data.parts));
+        if !args.quiet {
+            for n in training.rec.notes.iter().chain(&training.notes) {
+                eprintln!("cgpdm: {n}");
+            }
+        }
+        return Ok(());
+    }
+    let output = output.ok_or_else(|| CliError::new("-o MODEL.json is needed to fit"))?;
     let quiet = args.quiet;
     let say = |s: &str| {
         if !quiet {
@@ -111,6 +121,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         y,
     } = &training;
     let mut model = Cgpdm::new(y.as_ref(), &rec.sequence_lengths, config)
+        .and_then(|m| m.with_column_names(rec.names.clone()))
         .map_err(|e| CliError::new(e.to_string()))?;
     // Notes only once the input is known to be usable, so that an error stays alone on stderr.
     for n in rec.notes.iter().chain(notes) {
@@ -134,20 +145,20 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         args.model.iterations
     ));
     let (report, seconds) = fit_with_progress(&mut model, args.model.iterations, quiet)?;
+    let saved = SavedFormat::of(&rec.format);
     let file = ModelFile {
         format: crate::modelfile::FORMAT.into(),
         version: crate::modelfile::VERSION,
         source: Source {
-            kind: rec.kind,
+            kind: SavedKind::of(rec.kind),
             files: rec.files.iter().map(|f| f.display().to_string()).collect(),
             downsample: args.data.downsample,
             frame_time: rec.frame_time,
             sequence_names: rec.sequence_names.clone(),
         },
-        columns: rec.names.clone(),
-        fixed_columns: training.fixed_columns(),
-        skeleton: rec.skeleton.as_ref().map(SavedSkeleton::from_skeleton),
-        root_start: rec.root_start.as_ref().map(SavedRootStart::from_start),
+        skeleton: saved.skeleton,
+        root_start: saved.root_start,
+        markers: saved.markers,
         fit: Some(FitSummary {
             max_iterations: args.model.iterations,
             iterations: report.optim.iterations,
@@ -160,7 +171,8 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         }),
         model: model.to_saved(),
     };
-    file.save(&args.output)?;
+    let path = output.path().display().to_string();
+    Output::commit_all(vec![(output, file.to_bytes()?)])?;
     println!(
         "fitted in {seconds:.1} s: {} iterations ({:.1} it/s, {}), objective {:.4} -> {:.4}; wrote {}",
         report.optim.iterations,
@@ -172,7 +184,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         stop_name(report.optim.stop),
         report.initial_value,
         report.final_value,
-        args.output.display()
+        path
     );
     Ok(())
 }

@@ -1,16 +1,13 @@
 //! `cgpdm generate`.
 
-use std::fmt::Write as _;
-use std::path::Path;
-
-use cgpdm::{Cgpdm, CgpdmError, CouplingPreset, InitialState, Rollout};
-use io_mocap::bvh::WriteOptions;
-use io_mocap::motion::MotionData;
+use cgpdm::{Cgpdm, CgpdmError, CouplingPreset, InitialState};
+use io_mocap::recording::{Format, OutputKind};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
 use crate::input::Kind;
-use crate::modelfile::{self, ModelFile};
+use crate::modelfile;
+use crate::output::Output;
 use crate::{CliError, GenerateArgs, part_index};
 
 /// The longest roll-out `generate` writes (about 2.8 hours at 100 fps; the output of a full-body
@@ -33,8 +30,10 @@ pub enum CouplingStep {
     },
 }
 
-/// Parses one `--coupling` value (possibly several steps separated by `;`).
-pub fn parse_coupling(s: &str, names: &[&str]) -> Result<Vec<CouplingStep>, CliError> {
+/// Parses one `--coupling` value (possibly several steps separated by `;`), parts named as in
+/// `model`.
+pub fn parse_coupling(s: &str, model: &Cgpdm) -> Result<Vec<CouplingStep>, CliError> {
+    let names: Vec<&str> = model.parts().iter().map(|p| p.name()).collect();
     let mut steps = Vec::new();
     for item in s.split(';').map(str::trim).filter(|t| !t.is_empty()) {
         let bad = |why: String| CliError::new(format!("--coupling `{item}`: {why}"));
@@ -53,8 +52,8 @@ pub fn parse_coupling(s: &str, names: &[&str]) -> Result<Vec<CouplingStep>, CliE
             }
             CouplingStep::Preset(CouplingPreset::ScaleOffDiagonal(s))
         } else if let Some((driver, driven)) = item.split_once("-drives-") {
-            let driver = part_index(names, driver).map_err(|e| bad(e.0))?;
-            let driven = part_index(names, driven).map_err(|e| bad(e.0))?;
+            let driver = part_index(model, driver).map_err(|e| bad(e.0))?;
+            let driven = part_index(model, driven).map_err(|e| bad(e.0))?;
             if driver == driven {
                 return Err(bad(
                     "a part cannot drive itself in this preset (use `decoupled`)".into(),
@@ -68,8 +67,8 @@ pub fn parse_coupling(s: &str, names: &[&str]) -> Result<Vec<CouplingStep>, CliE
                         .into(),
                 )
             })?;
-            let m = part_index(names, m).map_err(|e| bad(e.0))?;
-            let r = part_index(names, r).map_err(|e| bad(e.0))?;
+            let m = part_index(model, m).map_err(|e| bad(e.0))?;
+            let r = part_index(model, r).map_err(|e| bad(e.0))?;
             let weight: f64 = w
                 .trim()
                 .parse()
@@ -121,7 +120,7 @@ pub fn apply_couplings(model: &mut Cgpdm, values: &[String]) -> Result<(), CliEr
     let names: Vec<String> = model.parts().iter().map(|p| p.name().to_string()).collect();
     let names: Vec<&str> = names.iter().map(String::as_str).collect();
     for v in values {
-        for step in parse_coupling(v, &names)? {
+        for step in parse_coupling(v, &*model)? {
             let r = match step {
                 CouplingStep::Preset(p) => model.apply_preset(p),
                 // Weight 0 cuts the expert, whatever the other couplings into r are.
@@ -138,66 +137,38 @@ pub fn apply_couplings(model: &mut Cgpdm, values: &[String]) -> Result<(), CliEr
     Ok(())
 }
 
-/// The full frames × columns matrix of a roll-out (unmodelled columns at their mean).
-pub fn assemble(file: &ModelFile, model: &Cgpdm, out: &Rollout) -> Vec<f64> {
-    let c = file.columns.len();
-    let t = out.n_frames();
-    let mut values = vec![0.0; t * c];
-    for f in &file.fixed_columns {
-        for i in 0..t {
-            values[i * c + f.column] = f.value;
-        }
-    }
-    for (m, part) in model.parts().iter().enumerate() {
-        let y = &out.observations[m];
-        for (j, &col) in part.columns().iter().enumerate() {
-            for i in 0..t {
-                values[i * c + col] = y[(i, j)];
-            }
-        }
-    }
-    values
-}
-
-fn write_csv(path: &Path, names: &[String], values: &[f64]) -> Result<(), CliError> {
-    let c = names.len();
-    let mut s = names.join(",");
-    s.push('\n');
-    for row in values.chunks(c.max(1)) {
-        for (j, v) in row.iter().enumerate() {
-            if j > 0 {
-                s.push(',');
-            }
-            let _ = write!(s, "{v}");
-        }
-        s.push('\n');
-    }
-    std::fs::write(path, s)
-        .map_err(|e| CliError::new(format!("{}: cannot write: {e}", path.display())))
-}
-
 /// Runs `cgpdm generate`.
 pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
-    let ext = args
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .unwrap_or_default();
-    if ext != "bvh" && ext != "csv" {
-        return Err(CliError::new(format!(
-            "-o {}: the output must end in .bvh or .csv",
-            args.output.display()
-        )));
-    }
-    let modelfile::Loaded { file, mut model } = modelfile::load(&args.model)?;
-    if ext == "bvh" && file.skeleton.is_none() {
-        return Err(CliError::new(format!(
-            "-o {}: this model was fitted on {} data and has no skeleton to write BVH with; write .csv instead",
-            args.output.display(),
-            file.source.kind.name()
-        )));
-    }
+    // Every output checked (and made pending) before anything else.
+    let kind = OutputKind::of(&args.output).map_err(|e| CliError::new(format!("-o {e}")))?;
+    let inputs = [args.model.clone()];
+    let out = Output::prepare("-o", &args.output, &inputs)?;
+    let latents_out = match &args.latents {
+        Some(path) => {
+            if OutputKind::of(path).ok() != Some(OutputKind::Csv) {
+                return Err(CliError::new(format!(
+                    "--latents {}: the latents file must end in .csv",
+                    path.display()
+                )));
+            }
+            Some(Output::prepare("--latents", path, &inputs)?)
+        }
+        None => None,
+    };
+    Output::distinct(
+        &[Some(&out), latents_out.as_ref()]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>(),
+    )?;
+    let modelfile::Loaded {
+        file,
+        mut model,
+        format,
+    } = modelfile::load(&args.model)?;
+    format
+        .check_output(kind)
+        .map_err(|e| CliError::new(format!("-o {}: {e}", args.output.display())))?;
     let order = model.order();
     if args.frames > MAX_FRAMES {
         return Err(CliError::new(format!(
@@ -212,7 +183,6 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         )));
     }
     let names: Vec<String> = model.parts().iter().map(|p| p.name().to_string()).collect();
-    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let n_seq = file.model.sequence_lengths.len();
     let sequence = match file
         .source
@@ -239,7 +209,7 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         let (p, f) = s
             .split_once('=')
             .ok_or_else(|| CliError::new(format!("--phase-shift `{s}`: expected PART=FRAMES")))?;
-        let m = part_index(&name_refs, p)
+        let m = part_index(&model, p)
             .map_err(|e| CliError::new(format!("--phase-shift `{s}`: {}", e.0)))?;
         let frames: usize = f.trim().parse().map_err(|_| {
             CliError::new(format!(
@@ -260,49 +230,51 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         .iter()
         .map(|&frame| InitialState::FromTraining { sequence, frame })
         .collect();
-    let out = if args.stochastic {
+    let rollout = if args.stochastic {
         let mut rng = StdRng::seed_from_u64(args.seed);
         model.rollout_stochastic(&initial, args.frames, &mut rng)
     } else {
         model.rollout_mean(&initial, args.frames)
     }
     .map_err(|e| CliError::new(format!("generating: {e}")))?;
-    let values = assemble(&file, &model, &out);
-    if ext == "csv" {
-        write_csv(&args.output, &file.columns, &values)?;
-    } else {
-        let (Some(sk), Some(start)) = (&file.skeleton, file.root_start) else {
-            return Err(CliError::new("the model has no skeleton"));
-        };
-        let skeleton = sk.to_skeleton()?;
-        let start = start.to_start()?;
-        let data = MotionData::new(file.columns.clone(), file.source.frame_time, values, start)
-            .map_err(|e| CliError::new(format!("generated motion: {e}")))?;
-        let bvh = data
-            .to_bvh(&skeleton, &start)
-            .map_err(|e| CliError::new(format!("writing BVH: {e}")))?;
-        bvh.write_file(&args.output, &WriteOptions { decimals: Some(6) })
-            .map_err(|e| CliError::new(format!("{}: cannot write: {e}", args.output.display())))?;
-    }
-    if let Some(path) = &args.latents {
+    let values = rollout
+        .to_rows(&model)
+        .map_err(|e| CliError::new(format!("generating: {e}")))?;
+    let encode_err = |e: io_mocap::recording::RecordingError| {
+        CliError::new(format!("-o {}: {e}", args.output.display()))
+    };
+    let motion = format
+        .encode(
+            kind,
+            model.columns().names(),
+            file.source.frame_time,
+            &values,
+        )
+        .map_err(encode_err)?;
+    let mut files = vec![(out, motion)];
+    if let Some(lat_out) = latents_out {
         let mut cols = Vec::new();
         for (m, part) in model.parts().iter().enumerate() {
-            for k in 0..out.latents[m].ncols() {
+            for k in 0..rollout.latents[m].ncols() {
                 cols.push(format!("{}.x{}", part.name(), k + 1));
             }
         }
-        let t = out.n_frames();
+        let t = rollout.n_frames();
         let mut lat = Vec::with_capacity(t * cols.len());
         for i in 0..t {
-            for x in &out.latents {
+            for x in &rollout.latents {
                 for k in 0..x.ncols() {
                     lat.push(x[(i, k)]);
                 }
             }
         }
-        write_csv(path, &cols, &lat)?;
+        let bytes = Format::Csv
+            .encode(OutputKind::Csv, &cols, file.source.frame_time, &lat)
+            .map_err(encode_err)?;
+        files.push((lat_out, bytes));
     }
-    let kind = if file.source.kind == Kind::Csv {
+    Output::commit_all(files)?;
+    let what = if file.source.kind.kind() == Kind::Csv {
         "frames"
     } else {
         "frames of motion"
@@ -327,8 +299,8 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         })
         .collect();
     println!(
-        "wrote {} {kind} to {} ({}, sequence {sequence}{}; relative coupling {})",
-        out.n_frames(),
+        "wrote {} {what} to {} ({}, sequence {sequence}{}; relative coupling {})",
+        rollout.n_frames(),
         args.output.display(),
         if args.stochastic {
             format!("stochastic, seed {}", args.seed)

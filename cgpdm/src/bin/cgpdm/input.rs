@@ -1,53 +1,70 @@
-//! Reading recordings (BVH, C3D, CSV) into one frames × columns matrix with column names,
-//! sequence boundaries and what `generate` needs to write the same format back.
+//! Recordings for the command line: the data options as io-mocap's reading options
+//! ([`io_mocap::recording`] reads every kind into one frames × named columns matrix), and
+//! serialisable copies of what writing a recording's format back needs (the BVH skeleton, the
+//! root start, the marker layout), validated when a model file is loaded.
 
-use std::path::{Path, PathBuf};
-
-use io_mocap::bvh::{Bvh, Channel, Joint, Skeleton};
-use io_mocap::c3d::{self, C3d};
-use io_mocap::motion::{MotionData, MotionOptions, RootStart};
+use io_mocap::bvh::{Channel, Joint, Skeleton};
+use io_mocap::c3d::markers::{MarkerLayout, MarkerRoot};
+use io_mocap::motion::RootStart;
+use io_mocap::recording::C3dContent;
+pub use io_mocap::recording::{Format, ReadOptions, Recording, RecordingKind as Kind};
 use io_mocap::rotation::Axis;
 use serde::{Deserialize, Serialize};
 
-use crate::CliError;
+use crate::{C3dArg, CliError, DataArgs};
 
-/// What kind of file a recording is (from its extension).
+/// The reading options of the data arguments.
+pub fn read_options(data: &DataArgs) -> ReadOptions {
+    ReadOptions {
+        downsample: data.downsample,
+        skip: data.skip,
+        strict: data.strict,
+        drop_glitches: data.drop_glitches,
+        translations: !data.no_translations,
+        c3d: match data.c3d {
+            C3dArg::Auto => C3dContent::Auto,
+            C3dArg::Angles => C3dContent::Angles,
+            C3dArg::Markers => C3dContent::Markers,
+        },
+        sequence_column: data.sequence_column.clone(),
+        frame_time: data.frame_time,
+        ..ReadOptions::default()
+    }
+}
+
+/// The kind of recording as the model file names it (`c3d` for C3D angles, as in the first
+/// version of the file).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Kind {
-    /// Biovision hierarchy: joint rotations as exponential maps plus root velocities.
+#[serde(rename_all = "kebab-case")]
+pub enum SavedKind {
+    /// BVH.
     Bvh,
-    /// C3D with Plug-in Gait angle outputs, as exponential maps.
+    /// C3D Plug-in Gait angles.
     C3d,
-    /// Any time series: header row of column names, one row per frame.
+    /// C3D markers.
+    C3dMarkers,
+    /// CSV.
     Csv,
 }
 
-impl Kind {
-    /// The kind of `path`, from its extension.
-    pub fn of(path: &Path) -> Result<Kind, CliError> {
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(str::to_ascii_lowercase)
-            .unwrap_or_default();
-        match ext.as_str() {
-            "bvh" => Ok(Kind::Bvh),
-            "c3d" => Ok(Kind::C3d),
-            "csv" => Ok(Kind::Csv),
-            _ => Err(CliError::new(format!(
-                "{}: not a recording this program reads (expected a .bvh, .c3d or .csv file)",
-                path.display()
-            ))),
+impl SavedKind {
+    /// The saved name of `kind`.
+    pub fn of(kind: Kind) -> Self {
+        match kind {
+            Kind::Bvh => SavedKind::Bvh,
+            Kind::C3dAngles => SavedKind::C3d,
+            Kind::C3dMarkers => SavedKind::C3dMarkers,
+            Kind::Csv => SavedKind::Csv,
         }
     }
 
-    /// Lower-case name.
-    pub fn name(self) -> &'static str {
+    /// io-mocap's kind.
+    pub fn kind(self) -> Kind {
         match self {
-            Kind::Bvh => "BVH",
-            Kind::C3d => "C3D",
-            Kind::Csv => "CSV",
+            SavedKind::Bvh => Kind::Bvh,
+            SavedKind::C3d => Kind::C3dAngles,
+            SavedKind::C3dMarkers => Kind::C3dMarkers,
+            SavedKind::Csv => Kind::Csv,
         }
     }
 }
@@ -74,6 +91,10 @@ pub struct SavedJoint {
     pub end_site: Option<[f64; 3]>,
 }
 
+fn field(msg: String) -> CliError {
+    CliError::new(msg)
+}
+
 impl SavedSkeleton {
     /// The serialisable copy of `sk`.
     pub fn from_skeleton(sk: &Skeleton) -> Self {
@@ -92,30 +113,46 @@ impl SavedSkeleton {
         }
     }
 
-    /// Back to an io-mocap skeleton, with each joint's `first_channel` (the channels of the
-    /// joints before it; `MotionData::to_bvh` reads it).
+    /// Back to an io-mocap skeleton, checked field by field: a root first and only there, every
+    /// parent before its child, known channel names, finite offsets, no name twice. Each
+    /// joint's `first_channel` is the count of the channels before it.
     pub fn to_skeleton(&self) -> Result<Skeleton, CliError> {
         let mut joints = Vec::with_capacity(self.joints.len());
         let mut first_channel = 0;
+        if self.joints.is_empty() {
+            return Err(field("skeleton.joints is empty".into()));
+        }
         for (i, j) in self.joints.iter().enumerate() {
-            if let Some(p) = j.parent {
-                if p >= i {
-                    return Err(CliError::new(format!(
-                        "model file: skeleton joint `{}` has parent {p}, which does not come before it",
-                        j.name
-                    )));
+            let at = |what: String| field(format!("skeleton.joints[{i}] (`{}`): {what}", j.name));
+            match (i, j.parent) {
+                (0, None) => {}
+                (0, Some(p)) => return Err(at(format!("the root has parent {p}"))),
+                (_, None) => return Err(at("a second root (parent null)".into())),
+                (_, Some(p)) if p >= i => {
+                    return Err(at(format!("parent {p} does not come before the joint")));
                 }
+                _ => {}
+            }
+            if let Some(k) = self.joints[..i].iter().position(|o| o.name == j.name) {
+                return Err(at(format!("the same name as joint {k}")));
+            }
+            if j.name.trim().is_empty() {
+                return Err(at("empty name".into()));
+            }
+            if !j
+                .offset
+                .iter()
+                .chain(j.end_site.iter().flatten())
+                .all(|v| v.is_finite())
+            {
+                return Err(at("an offset is not finite".into()));
             }
             let channels = j
                 .channels
                 .iter()
                 .map(|c| {
-                    Channel::from_name(c.as_bytes()).ok_or_else(|| {
-                        CliError::new(format!(
-                            "model file: skeleton joint `{}` has an unknown channel `{c}`",
-                            j.name
-                        ))
-                    })
+                    Channel::from_name(c.as_bytes())
+                        .ok_or_else(|| at(format!("unknown channel `{c}`")))
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             let n_channels = channels.len();
@@ -133,7 +170,8 @@ impl SavedSkeleton {
     }
 }
 
-/// Where the root trajectory of generated BVH starts (io-mocap's [`RootStart`], serialisable).
+/// Where the root trajectory of generated motion starts (io-mocap's [`RootStart`],
+/// serialisable).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SavedRootStart {
     /// Horizontal position.
@@ -154,14 +192,15 @@ impl SavedRootStart {
         }
     }
 
-    /// Back to io-mocap's type.
+    /// Back to io-mocap's type, checked.
     pub fn to_start(self) -> Result<RootStart, CliError> {
-        let up = Axis::from_char(self.up).ok_or_else(|| {
-            CliError::new(format!(
-                "model file: root start up axis `{}` is not X, Y or Z",
-                self.up
-            ))
-        })?;
+        let up = Axis::from_char(self.up)
+            .ok_or_else(|| field(format!("root_start.up `{}` is not X, Y or Z", self.up)))?;
+        if !(self.position.iter().all(|v| v.is_finite()) && self.heading.is_finite()) {
+            return Err(field(
+                "root_start: position or heading is not finite".into(),
+            ));
+        }
         Ok(RootStart {
             position: self.position,
             heading: self.heading,
@@ -170,418 +209,171 @@ impl SavedRootStart {
     }
 }
 
-/// One or several recordings of the same kind as a single frames × columns matrix.
-#[derive(Debug, Clone)]
-pub struct Recording {
-    /// The kind of all the files.
-    pub kind: Kind,
-    /// The files read.
-    pub files: Vec<PathBuf>,
-    /// Column names.
-    pub names: Vec<String>,
-    /// Row-major values, frames × names.len().
-    pub values: Vec<f64>,
-    /// Frames of each sequence (adding up to the number of rows).
-    pub sequence_lengths: Vec<usize>,
-    /// A name for each sequence (file name, plus the sequence-column value for CSV).
-    pub sequence_names: Vec<String>,
-    /// Seconds per frame after down-sampling.
-    pub frame_time: f64,
-    /// The skeleton (BVH only).
-    pub skeleton: Option<Skeleton>,
-    /// The first recording's root start (BVH only).
-    pub root_start: Option<RootStart>,
-    /// Notes for the user (frames dropped and why).
-    pub notes: Vec<String>,
+/// The marker layout of a model fitted on C3D markers (io-mocap's [`MarkerLayout`] and the
+/// position unit, serialisable).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedMarkers {
+    /// The markers, in column order.
+    pub markers: Vec<String>,
+    /// The pelvis markers of the root frame (left and right anterior, the posterior ones), or
+    /// `None` for a centroid root.
+    pub pelvis: Option<(String, String, Vec<String>)>,
+    /// POINT:UNITS of the recording (for example `mm`).
+    pub units: String,
 }
 
-impl Recording {
-    /// Number of frames (rows).
-    pub fn frames(&self) -> usize {
-        self.values.len().checked_div(self.names.len()).unwrap_or(0)
-    }
-}
-
-/// Options for reading.
-#[derive(Debug, Clone)]
-pub struct ReadOptions {
-    /// Keep every k-th frame.
-    pub downsample: usize,
-    /// Frames dropped at the start of every recording (before down-sampling).
-    pub skip: usize,
-    /// CSV: the column naming the sequence of each row.
-    pub sequence_column: Option<String>,
-    /// CSV: seconds per frame of the input (before down-sampling).
-    pub frame_time: f64,
-}
-
-/// Reads all `files` (they must be of one kind, and BVH/C3D files must have the same columns).
-pub fn read_recordings(files: &[PathBuf], opts: &ReadOptions) -> Result<Recording, CliError> {
-    let first = files
-        .first()
-        .ok_or_else(|| CliError::new("no recording given"))?;
-    let kind = Kind::of(first)?;
-    for f in files {
-        let k = Kind::of(f)?;
-        if k != kind {
-            return Err(CliError::new(format!(
-                "{}: a {} file among {} files (all recordings must be of one kind)",
-                f.display(),
-                k.name(),
-                kind.name()
-            )));
+impl SavedMarkers {
+    /// The serialisable copy.
+    pub fn from_layout(layout: &MarkerLayout, units: &str) -> Self {
+        SavedMarkers {
+            markers: layout.markers.clone(),
+            pelvis: match &layout.root {
+                MarkerRoot::Pelvis { left, right, back } => {
+                    Some((left.clone(), right.clone(), back.clone()))
+                }
+                MarkerRoot::Centroid => None,
+            },
+            units: units.to_string(),
         }
     }
-    let mut rec: Option<Recording> = None;
-    for f in files {
-        let one = match kind {
-            Kind::Bvh => read_bvh(f, opts.downsample, opts.skip)?,
-            Kind::C3d => read_c3d(f, opts.downsample, opts.skip)?,
-            Kind::Csv => read_csv(f, opts)?,
-        };
-        rec = Some(match rec {
-            None => one,
-            Some(mut acc) => {
-                if acc.names != one.names {
-                    let diff = one
-                        .names
-                        .iter()
-                        .find(|n| !acc.names.contains(n))
-                        .or_else(|| acc.names.iter().find(|n| !one.names.contains(n)));
-                    return Err(CliError::new(format!(
-                        "{}: its columns differ from those of {}{}",
-                        f.display(),
-                        acc.files[0].display(),
-                        diff.map_or(" (same names, other order)".to_string(), |d| format!(
-                            " (`{d}`)"
-                        ))
+
+    /// Back to io-mocap's layout, checked: markers named once each, the pelvis markers among
+    /// them.
+    pub fn to_layout(&self) -> Result<MarkerLayout, CliError> {
+        for (i, m) in self.markers.iter().enumerate() {
+            if m.is_empty() || self.markers[..i].contains(m) {
+                return Err(field(format!(
+                    "markers.markers[{i}] `{m}` is empty or given twice"
+                )));
+            }
+        }
+        let root = match &self.pelvis {
+            None => MarkerRoot::Centroid,
+            Some((left, right, back)) => {
+                if let Some(m) = [left, right]
+                    .into_iter()
+                    .chain(back)
+                    .find(|m| !self.markers.contains(m))
+                {
+                    return Err(field(format!(
+                        "markers.pelvis names `{m}`, which is not one of the markers"
                     )));
                 }
-                if let (Some(a), Some(b)) = (&acc.skeleton, &one.skeleton) {
-                    if a.joints.len() != b.joints.len()
-                        || a.joints
-                            .iter()
-                            .zip(&b.joints)
-                            .any(|(x, y)| x.name != y.name || x.parent != y.parent)
-                    {
-                        return Err(CliError::new(format!(
-                            "{}: its skeleton differs from that of {}",
-                            f.display(),
-                            acc.files[0].display()
-                        )));
+                if back.is_empty() || back.len() > 2 {
+                    return Err(field(
+                        "markers.pelvis needs one or two posterior markers".into(),
+                    ));
+                }
+                MarkerRoot::Pelvis {
+                    left: left.clone(),
+                    right: right.clone(),
+                    back: back.clone(),
+                }
+            }
+        };
+        Ok(MarkerLayout {
+            markers: self.markers.clone(),
+            root,
+        })
+    }
+}
+
+/// What the model file keeps of a recording's [`Format`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SavedFormat {
+    /// The skeleton (BVH).
+    pub skeleton: Option<SavedSkeleton>,
+    /// The root start (BVH, C3D markers).
+    pub root_start: Option<SavedRootStart>,
+    /// The marker layout (C3D markers).
+    pub markers: Option<SavedMarkers>,
+}
+
+impl SavedFormat {
+    /// The serialisable parts of `format`.
+    pub fn of(format: &Format) -> Self {
+        match format {
+            Format::Bvh { skeleton, start } => SavedFormat {
+                skeleton: Some(SavedSkeleton::from_skeleton(skeleton)),
+                root_start: Some(SavedRootStart::from_start(start)),
+                markers: None,
+            },
+            Format::C3dMarkers {
+                layout,
+                start,
+                units,
+            } => SavedFormat {
+                skeleton: None,
+                root_start: Some(SavedRootStart::from_start(start)),
+                markers: Some(SavedMarkers::from_layout(layout, units)),
+            },
+            Format::C3dAngles | Format::Csv => SavedFormat::default(),
+        }
+    }
+
+    /// The format of a recording of `kind` from these parts, checked: exactly the parts the
+    /// kind needs, each valid.
+    pub fn to_format(&self, kind: Kind) -> Result<Format, CliError> {
+        let need = |what: &str| field(format!("a model of {} data needs `{what}`", kind.name()));
+        let extra = |what: &str| {
+            field(format!(
+                "`{what}` does not belong to a model of {} data",
+                kind.name()
+            ))
+        };
+        match kind {
+            Kind::Bvh => {
+                if self.markers.is_some() {
+                    return Err(extra("markers"));
+                }
+                Ok(Format::Bvh {
+                    skeleton: self
+                        .skeleton
+                        .as_ref()
+                        .ok_or_else(|| need("skeleton"))?
+                        .to_skeleton()?,
+                    start: self
+                        .root_start
+                        .ok_or_else(|| need("root_start"))?
+                        .to_start()?,
+                })
+            }
+            Kind::C3dMarkers => {
+                if self.skeleton.is_some() {
+                    return Err(extra("skeleton"));
+                }
+                let m = self.markers.as_ref().ok_or_else(|| need("markers"))?;
+                Ok(Format::C3dMarkers {
+                    layout: m.to_layout()?,
+                    start: self
+                        .root_start
+                        .ok_or_else(|| need("root_start"))?
+                        .to_start()?,
+                    units: m.units.clone(),
+                })
+            }
+            Kind::C3dAngles | Kind::Csv => {
+                for (present, what) in [
+                    (self.skeleton.is_some(), "skeleton"),
+                    (self.root_start.is_some(), "root_start"),
+                    (self.markers.is_some(), "markers"),
+                ] {
+                    if present {
+                        return Err(extra(what));
                     }
                 }
-                if (acc.frame_time - one.frame_time).abs()
-                    > 1e-9 * acc.frame_time.max(one.frame_time)
-                {
-                    acc.notes.push(format!(
-                        "{} has frame time {} s, the model uses {} s from {}",
-                        f.display(),
-                        one.frame_time,
-                        acc.frame_time,
-                        acc.files[0].display()
-                    ));
-                }
-                acc.files.extend(one.files);
-                acc.values.extend(one.values);
-                acc.sequence_lengths.extend(one.sequence_lengths);
-                acc.sequence_names.extend(one.sequence_names);
-                acc.notes.extend(one.notes);
-                acc
+                Ok(if kind == Kind::Csv {
+                    Format::Csv
+                } else {
+                    Format::C3dAngles
+                })
             }
-        });
+        }
     }
-    rec.ok_or_else(|| CliError::new("no recording given"))
 }
 
-fn file_name(path: &Path) -> String {
-    path.file_name().map_or_else(
-        || path.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    )
-}
-
-fn read_bvh(path: &Path, downsample: usize, skip: usize) -> Result<Recording, CliError> {
-    let mut bvh = Bvh::from_file(path)
-        .map_err(|e| CliError::new(format!("{}: not a readable BVH file: {e}", path.display())))?;
-    if skip > 0 {
-        if skip >= bvh.frames() {
-            return Err(CliError::new(format!(
-                "{}: --skip {skip} drops all of its {} frames",
-                path.display(),
-                bvh.frames()
-            )));
-        }
-        let c = bvh.channels();
-        bvh = Bvh::new(
-            bvh.skeleton().clone(),
-            bvh.frame_time(),
-            bvh.values()[skip * c..].to_vec(),
-        )
-        .map_err(|e| CliError::new(format!("{}: {e}", path.display())))?;
-    }
-    let data = MotionData::from_bvh(
-        &bvh,
-        &MotionOptions {
-            downsample,
-            ..MotionOptions::default()
-        },
-    )
-    .map_err(|e| CliError::new(format!("{}: {e}", path.display())))?;
-    Ok(Recording {
-        kind: Kind::Bvh,
-        files: vec![path.to_path_buf()],
-        names: data.names().to_vec(),
-        values: data.values().to_vec(),
-        sequence_lengths: vec![data.frames()],
-        sequence_names: vec![file_name(path)],
-        frame_time: data.frame_time(),
-        skeleton: Some(bvh.skeleton().clone()),
-        root_start: Some(data.start()),
-        notes: Vec::new(),
-    })
-}
-
-fn read_c3d(path: &Path, downsample: usize, skip: usize) -> Result<Recording, CliError> {
-    let c3d: C3d = c3d::read_c3d_file(path)
-        .map_err(|e| CliError::new(format!("{}: not a readable C3D file: {e}", path.display())))?;
-    let rotations = c3d::angles::plug_in_gait_expmaps(&c3d)
-        .map_err(|e| CliError::new(format!("{}: {e}", path.display())))?;
-    if rotations.is_empty() {
-        return Err(CliError::new(format!(
-            "{}: the C3D file has no Plug-in Gait angle outputs (points named …Angles)",
-            path.display()
-        )));
-    }
-    let n = rotations.iter().map(|r| r.expmaps.len()).min().unwrap_or(0);
-    if skip >= n {
-        return Err(CliError::new(format!(
-            "{}: --skip {skip} drops all of its {n} frames",
-            path.display()
-        )));
-    }
-    // The longest run of frames (after the skipped ones) in which every angle output is present.
-    let (mut best, mut start) = ((0usize, 0usize), None::<usize>);
-    for t in skip..=n {
-        let ok = t < n && rotations.iter().all(|r| r.expmaps[t].is_some());
-        match (ok, start) {
-            (true, None) => start = Some(t),
-            (false, Some(s)) => {
-                if t - s > best.1 - best.0 {
-                    best = (s, t);
-                }
-                start = None;
-            }
-            _ => {}
-        }
-    }
-    let (a, b) = best;
-    if b <= a {
-        return Err(CliError::new(format!(
-            "{}: no frame has all angle outputs present",
-            path.display()
-        )));
-    }
-    let mut notes = Vec::new();
-    if a > skip || b < n {
-        notes.push(format!(
-            "{}: kept frames {a}..{b} of {n}, the longest run in which every angle output is present",
-            path.display()
-        ));
-    }
-    let step = downsample.max(1);
-    let mut names = Vec::with_capacity(3 * rotations.len());
-    for r in &rotations {
-        for c in ["ex", "ey", "ez"] {
-            names.push(format!("{}.{c}", r.joint));
-        }
-    }
-    let mut values = Vec::new();
-    let mut frames = 0;
-    for t in (a..b).step_by(step) {
-        for r in &rotations {
-            // Present by the choice of the run.
-            let e = r.expmaps[t].unwrap_or([f64::NAN; 3]);
-            values.extend_from_slice(&e);
-        }
-        frames += 1;
-    }
-    let rate = f64::from(c3d.points.rate);
-    let frame_time = if rate.is_finite() && rate > 0.0 {
-        step as f64 / rate
-    } else {
-        step as f64 / 100.0
-    };
-    Ok(Recording {
-        kind: Kind::C3d,
-        files: vec![path.to_path_buf()],
-        names,
-        values,
-        sequence_lengths: vec![frames],
-        sequence_names: vec![file_name(path)],
-        frame_time,
-        skeleton: None,
-        root_start: None,
-        notes,
-    })
-}
-
-fn read_csv(path: &Path, opts: &ReadOptions) -> Result<Recording, CliError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::new(format!("{}: cannot read: {e}", path.display())))?;
-    let at =
-        |line: usize, msg: String| CliError::new(format!("{} line {line}: {msg}", path.display()));
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let (header_line, header) = lines.next().ok_or_else(|| {
-        CliError::new(format!(
-            "{}: empty CSV file (no header row)",
-            path.display()
-        ))
-    })?;
-    let all_names: Vec<String> = header
-        .split(',')
-        .map(|s| s.trim().trim_matches('"').to_string())
-        .collect();
-    for (i, n) in all_names.iter().enumerate() {
-        if n.is_empty() {
-            return Err(at(
-                header_line,
-                format!("header column {} has no name", i + 1),
-            ));
-        }
-        if all_names[..i].contains(n) {
-            return Err(at(header_line, format!("header names column `{n}` twice")));
-        }
-    }
-    let seq_col = match &opts.sequence_column {
-        Some(s) => Some(all_names.iter().position(|n| n == s).ok_or_else(|| {
-            at(
-                header_line,
-                format!(
-                    "no sequence column `{s}` (columns: {})",
-                    all_names.join(", ")
-                ),
-            )
-        })?),
-        None => None,
-    };
-    let names: Vec<String> = all_names
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| Some(*i) != seq_col)
-        .map(|(_, n)| n.clone())
-        .collect();
-    if names.is_empty() {
-        return Err(at(header_line, "no data columns".into()));
-    }
-    let base = file_name(path);
-    // Rows of each contiguous sequence.
-    let mut seqs: Vec<(String, Vec<Vec<f64>>, usize)> = Vec::new();
-    let mut skipped: Vec<(String, usize)> = Vec::new();
-    for (line, l) in lines {
-        let fields: Vec<&str> = l.split(',').map(str::trim).collect();
-        if fields.len() != all_names.len() {
-            return Err(at(
-                line,
-                format!(
-                    "{} fields, the header has {}",
-                    fields.len(),
-                    all_names.len()
-                ),
-            ));
-        }
-        let key = seq_col.map_or(String::new(), |c| fields[c].trim_matches('"').to_string());
-        let mut row = Vec::with_capacity(names.len());
-        for (i, f) in fields.iter().enumerate() {
-            if Some(i) == seq_col {
-                continue;
-            }
-            let v: f64 = f.parse().map_err(|_| {
-                at(
-                    line,
-                    format!("column `{}`: `{f}` is not a number", all_names[i]),
-                )
-            })?;
-            if !v.is_finite() {
-                return Err(at(
-                    line,
-                    format!("column `{}`: `{f}` is not finite", all_names[i]),
-                ));
-            }
-            row.push(v);
-        }
-        // --skip drops the first rows of every sequence.
-        match skipped.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, n)) if *n < opts.skip => {
-                *n += 1;
-                continue;
-            }
-            Some(_) => {}
-            None if opts.skip > 0 => {
-                skipped.push((key, 1));
-                continue;
-            }
-            None => {}
-        }
-        match seqs.last_mut() {
-            Some((k, rows, _)) if *k == key => rows.push(row),
-            _ => {
-                if let Some((_, _, first)) = seqs.iter().find(|(k, _, _)| *k == key) {
-                    return Err(at(
-                        line,
-                        format!(
-                            "sequence `{key}` continues here after other sequences (it started at line {first}); \
-                             the rows of a sequence must be contiguous"
-                        ),
-                    ));
-                }
-                seqs.push((key, vec![row], line));
-            }
-        }
-    }
-    if seqs.is_empty() {
-        return Err(CliError::new(format!(
-            "{}: no data rows after the header",
-            path.display()
-        )));
-    }
-    let step = opts.downsample.max(1);
-    let mut values = Vec::new();
-    let mut lengths = Vec::new();
-    let mut seq_names = Vec::new();
-    for (key, rows, _) in seqs {
-        let mut n = 0;
-        for row in rows.iter().step_by(step) {
-            values.extend_from_slice(row);
-            n += 1;
-        }
-        lengths.push(n);
-        seq_names.push(if seq_col.is_some() {
-            format!("{base}:{key}")
-        } else {
-            base.clone()
-        });
-    }
-    Ok(Recording {
-        kind: Kind::Csv,
-        files: vec![path.to_path_buf()],
-        names,
-        values,
-        sequence_lengths: lengths,
-        sequence_names: seq_names,
-        frame_time: opts.frame_time * step as f64,
-        skeleton: None,
-        root_start: None,
-        notes: Vec::new(),
-    })
-}
-
-/// The joint of a column name: the text before the last `.` (BVH and C3D columns are
-/// `Joint.component`).
+/// The joint (or marker) of a column name: the text before the last `.` (BVH and C3D columns
+/// are `Item.component`).
 pub fn joint_of(column: &str) -> &str {
     io_mocap::parts::joint_of_column(column)
 }

@@ -46,7 +46,7 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
         "model {}: CGPDM of {} {} recording(s) ({})",
         args.model.display(),
         src.files.len(),
-        src.kind.name(),
+        src.kind.kind().name(),
         src.files.join(", ")
     ));
     if src.downsample > 1 {
@@ -68,33 +68,33 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     ));
     out.push_str(&format!("dynamics order: {}\n", model.order()));
     out.push_str(&format!("parts: {}\n", model.n_parts()));
+    let kind = src.kind.kind();
+    let names = model.columns().names();
     for part in model.parts() {
-        let cols: Vec<&str> = part
-            .columns()
-            .iter()
-            .map(|&c| file.columns[c].as_str())
-            .collect();
-        let (what, mut items): (&str, Vec<&str>) = if src.kind == Kind::Csv {
-            ("columns", cols.clone())
+        let cols: Vec<&str> = part.columns().iter().map(|&c| names[c].as_str()).collect();
+        let mut items: Vec<&str> = if kind == Kind::Csv {
+            cols.clone()
         } else {
-            ("joints", cols.iter().map(|c| input::joint_of(c)).collect())
+            cols.iter().map(|c| input::joint_of(c)).collect()
         };
         items.dedup();
         out.push_str(&format!(
-            "  {}: {} data dimensions, latent dimension {}, {} {what}: {}\n",
+            "  {}: {} data dimensions, latent dimension {}, {} {}s: {}\n",
             part.name(),
             part.data_dim(),
             part.latent_dim(),
             items.len(),
+            kind.item(),
             items.join(", ")
         ));
     }
-    if !file.fixed_columns.is_empty() {
+    let unused = model.unused_columns();
+    if !unused.is_empty() {
         out.push_str(&format!(
             "columns in no part (held at their mean): {}\n",
-            file.fixed_columns
+            unused
                 .iter()
-                .map(|f| file.columns[f.column].as_str())
+                .map(|&c| names[c].as_str())
                 .collect::<Vec<_>>()
                 .join(", ")
         ));

@@ -7,8 +7,13 @@
 //! cgpdm inspect model.json
 //! cgpdm evaluate walk.bvh … [fit's options] [--folds 4] [--horizon K] [-o table.csv|table.json]
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
-//!     [--seed S] [--stochastic] -o out.bvh|out.csv
+//!     [--seed S] [--stochastic] -o out.bvh|out.c3d|out.csv
+//! cgpdm fit RECORDING… --show-parts    # the default split, joint by joint (or marker by marker)
 //! ```
+//!
+//! Every output path is checked before any work is done, and every file is written to a
+//! temporary file beside it and renamed into place: an error or a killed run leaves existing
+//! files as they were.
 //!
 //! Every error is one line on stderr and a non-zero exit status (1 for bad input, 2 for
 //! arguments that do not parse).
@@ -19,6 +24,7 @@ mod generate;
 mod input;
 mod inspect;
 mod modelfile;
+mod output;
 mod prepare;
 
 use std::path::PathBuf;
@@ -68,7 +74,8 @@ enum Command {
     Fit(FitArgs),
     /// Print a model's parts, sizes, objective and relative coupling matrix.
     Inspect(InspectArgs),
-    /// Generate frames from a model (BVH for BVH-trained models, CSV for any).
+    /// Generate frames from a model (BVH for BVH-trained models, C3D for marker-trained models,
+    /// CSV for any).
     Generate(GenerateArgs),
     /// Cross-validate the model `fit` would learn against baselines (held-out errors and
     /// motion-quality measures, mean ± s.d. over folds).
@@ -83,18 +90,41 @@ pub struct DataArgs {
     /// CSV sequence column) is one training sequence.
     #[arg(required = true, value_name = "RECORDING")]
     pub recordings: Vec<PathBuf>,
-    /// A part of the model: NAME=J1,J2,… with joint names (BVH, C3D) or column names (CSV); a
-    /// trailing `*` matches a prefix (`upper=Left*`). Repeat for each part. Without --part,
-    /// BVH and C3D recordings are split into upper and lower body by joint name.
+    /// A part of the model: NAME=J1,J2,… with joint names (BVH, C3D angles), marker names
+    /// (C3D markers; `PELVIS` or `CENTROID` is the root) or column names (CSV); a trailing `*`
+    /// matches a prefix (`upper=Left*`). Repeat for each part. Without --part, BVH recordings
+    /// are split into upper and lower body by the skeleton's structure (legs and pelvis; spine
+    /// and everything above it), C3D markers by marker-set conventions (else by height) and
+    /// C3D angles by Plug-in Gait names; --show-parts prints the split.
     #[arg(long = "part", value_name = "NAME=JOINTS")]
     pub parts: Vec<String>,
     /// Keep every K-th frame (120 fps motion capture: 4 gives 30 fps).
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub downsample: usize,
     /// Drop the first N frames of every recording (or CSV sequence) before down-sampling; CMU
-    /// BVH files of the cgspeed conversion start with a T-pose frame: use --skip 1.
+    /// BVH files of the cgspeed conversion start with a rest-pose frame: use --skip 1 (fit
+    /// reports such glitch frames and suggests the skip).
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub skip: usize,
+    /// BVH: drop the glitch frames found (frames that jump far from their neighbours and come
+    /// back, such as a rest pose at the start); without it they are only reported.
+    #[arg(long)]
+    pub drop_glitches: bool,
+    /// BVH: a motion block with more or fewer frames than `Frames:` declares is an error
+    /// (without it the frames present are read, with a note).
+    #[arg(long)]
+    pub strict: bool,
+    /// BVH: leave out the translation columns of position channels below the root (exports
+    /// with six channels on every joint); generated BVH then writes each joint's OFFSET there.
+    /// Without it, varying translations are modelled and constant ones left out as constant
+    /// columns.
+    #[arg(long)]
+    pub no_translations: bool,
+    /// C3D: learn from the Plug-in Gait angle outputs or from the marker trajectories
+    /// (positions relative to the pelvis, gaps up to 0.1 s interpolated). auto: the angles when
+    /// the file has them, else the markers.
+    #[arg(long, value_enum, default_value_t = C3dArg::Auto, value_name = "auto|angles|markers")]
+    pub c3d: C3dArg,
     /// CSV: the column that names the sequence of each row (rows of a sequence contiguous).
     #[arg(long, value_name = "NAME")]
     pub sequence_column: Option<String>,
@@ -105,6 +135,17 @@ pub struct DataArgs {
     /// is below this; constant channels (joints that never move) make the likelihood degenerate.
     #[arg(long, default_value_t = 1e-6, value_name = "S")]
     pub min_std: f64,
+}
+
+/// `--c3d`: which content of a C3D file is learned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum C3dArg {
+    /// Angle outputs when present, else markers.
+    Auto,
+    /// Plug-in Gait angle outputs.
+    Angles,
+    /// Marker trajectories.
+    Markers,
 }
 
 /// The model and how it is learned (shared by `fit` and every command that fits models).
@@ -133,9 +174,18 @@ pub struct FitArgs {
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Print the parts joint by joint (marker by marker, column by column) with the reason for
+    /// each placement, and stop without fitting.
+    #[arg(long)]
+    pub show_parts: bool,
     /// Where to write the model (JSON).
-    #[arg(short, long, value_name = "MODEL.json")]
-    pub output: PathBuf,
+    #[arg(
+        short,
+        long,
+        value_name = "MODEL.json",
+        required_unless_present = "show_parts"
+    )]
+    pub output: Option<PathBuf>,
 }
 
 /// Arguments of `cgpdm evaluate`.
@@ -203,8 +253,9 @@ pub struct GenerateArgs {
     /// Also write the latent trajectories of every part as CSV.
     #[arg(long, value_name = "LATENTS.csv")]
     pub latents: Option<PathBuf>,
-    /// Where to write the motion: .bvh (models fitted on BVH) or .csv.
-    #[arg(short, long, value_name = "OUT.bvh|OUT.csv")]
+    /// Where to write the motion: .bvh (models fitted on BVH), .c3d (marker positions, models
+    /// fitted on C3D markers) or .csv (any model: its columns).
+    #[arg(short, long, value_name = "OUT.bvh|OUT.c3d|OUT.csv")]
     pub output: PathBuf,
 }
 
@@ -270,19 +321,11 @@ fn main() -> ExitCode {
     }
 }
 
-/// Resolves a part given by name or index.
-pub fn part_index(names: &[&str], s: &str) -> Result<usize, CliError> {
+/// Resolves a part given by name ([`cgpdm::Cgpdm::part_index`]) or index.
+pub fn part_index(model: &cgpdm::Cgpdm, s: &str) -> Result<usize, CliError> {
     let s = s.trim();
-    if let Some(i) = names.iter().position(|n| *n == s) {
-        return Ok(i);
-    }
-    if let Ok(i) = s.parse::<usize>() {
-        if i < names.len() {
-            return Ok(i);
-        }
-    }
-    Err(CliError::new(format!(
-        "unknown part `{s}` (the model's parts: {})",
-        names.join(", ")
-    )))
+    model.part_index(s).or_else(|e| match s.parse::<usize>() {
+        Ok(i) if i < model.n_parts() => Ok(i),
+        _ => Err(CliError::new(e.to_string())),
+    })
 }

@@ -1,25 +1,34 @@
-//! The model file `cgpdm fit` writes: the library's saved model ([`cgpdm::SavedCgpdm`]) inside a
-//! wrapper that adds what the command line needs to write motion back (column names, the
-//! skeleton, the root start, values of columns no part models) and a summary of the fit.
+//! The model file `cgpdm fit` writes: the library's saved model ([`cgpdm::SavedCgpdm`], which
+//! holds the training matrix's column names and means) inside a wrapper that adds what the
+//! command line needs to write motion back in the recording's format (the BVH skeleton, the
+//! root start, the marker layout) and a summary of the fit.
+//!
+//! Version 2 (written now) leaves the column set to the library's model; version 1 files (with
+//! `columns` and `fixed_columns` in the wrapper) still load. Everything is checked at load,
+//! naming the field: the library's model (shapes, finite numbers, couplings in range), the
+//! skeleton (parents, channels, names), the root start (up axis), the marker layout, and that
+//! the model's columns are those the skeleton or marker layout writes (a renamed or dropped
+//! joint is found here, not when BVH is written).
 
 use std::path::Path;
 
-use cgpdm::{Cgpdm, SavedCgpdm};
+use cgpdm::{Cgpdm, SavedCgpdm, SavedColumns};
+use io_mocap::recording::Format;
 use serde::{Deserialize, Serialize};
 
 use crate::CliError;
-use crate::input::{Kind, SavedRootStart, SavedSkeleton};
+use crate::input::{SavedFormat, SavedKind, SavedMarkers, SavedRootStart, SavedSkeleton};
 
 /// Format tag of the wrapper.
 pub const FORMAT: &str = "cgpdm-cli-model";
-/// Version of the wrapper written by this program.
-pub const VERSION: u32 = 1;
+/// Version of the wrapper written by this program (it reads versions 1 and 2).
+pub const VERSION: u32 = 2;
 
 /// Where the training data came from.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Source {
     /// Kind of the recordings.
-    pub kind: Kind,
+    pub kind: SavedKind,
     /// File names as given.
     pub files: Vec<String>,
     /// Down-sampling factor (every k-th frame kept).
@@ -28,15 +37,6 @@ pub struct Source {
     pub frame_time: f64,
     /// Name of each training sequence.
     pub sequence_names: Vec<String>,
-}
-
-/// A column of the recording that no part models: generated motion holds its training mean.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct FixedColumn {
-    /// Index into [`ModelFile::columns`].
-    pub column: usize,
-    /// Training mean.
-    pub value: f64,
 }
 
 /// What the fit did.
@@ -60,7 +60,7 @@ pub struct FitSummary {
     pub free_parameters: usize,
 }
 
-/// The whole file.
+/// The whole file (version 2).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ModelFile {
     /// Always [`FORMAT`].
@@ -69,40 +69,106 @@ pub struct ModelFile {
     pub version: u32,
     /// The training data's origin.
     pub source: Source,
-    /// Names of all columns of the training matrix (the library's part columns index these).
-    pub columns: Vec<String>,
-    /// Columns no part models.
-    pub fixed_columns: Vec<FixedColumn>,
     /// BVH skeleton (BVH recordings only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub skeleton: Option<SavedSkeleton>,
-    /// Where generated BVH starts (BVH recordings only).
+    /// Where generated motion starts (BVH and C3D marker recordings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub root_start: Option<SavedRootStart>,
+    /// The marker layout (C3D marker recordings only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub markers: Option<SavedMarkers>,
     /// The fit.
     pub fit: Option<FitSummary>,
-    /// The library's saved model.
+    /// The library's saved model (with the column set).
     pub model: SavedCgpdm,
 }
 
-/// A loaded model file: the wrapper and the model built from it.
+/// A column of a version 1 file that no part models, with its training mean.
+#[derive(Debug, Clone, Deserialize)]
+struct FixedColumn {
+    column: usize,
+    value: f64,
+}
+
+/// A version 1 file: the column names and the unmodelled columns' means in the wrapper.
+#[derive(Debug, Clone, Deserialize)]
+struct ModelFileV1 {
+    source: Source,
+    columns: Vec<String>,
+    fixed_columns: Vec<FixedColumn>,
+    skeleton: Option<SavedSkeleton>,
+    root_start: Option<SavedRootStart>,
+    fit: Option<FitSummary>,
+    model: SavedCgpdm,
+}
+
+impl ModelFileV1 {
+    /// The same model as a version 2 file: the column set moves into the library's model.
+    fn upgrade(self) -> Result<ModelFile, String> {
+        let n = self.columns.len();
+        let mut means: Vec<Option<f64>> = vec![None; n];
+        for (i, f) in self.fixed_columns.iter().enumerate() {
+            if f.column >= n || !f.value.is_finite() {
+                return Err(format!(
+                    "fixed_columns[{i}]: column {} of {n}, value {}",
+                    f.column, f.value
+                ));
+            }
+            means[f.column] = Some(f.value);
+        }
+        for (m, p) in self.model.parts.iter().enumerate() {
+            for (&c, &v) in p.columns.iter().zip(&p.mean) {
+                let slot = means.get_mut(c).ok_or_else(|| {
+                    format!("part {m} uses column {c}, the file names {n} columns")
+                })?;
+                *slot = Some(v);
+            }
+        }
+        let means = means
+            .iter()
+            .enumerate()
+            .map(|(c, m)| m.ok_or_else(|| format!("column {c} is in no part and not fixed")))
+            .collect::<Result<Vec<f64>, String>>()?;
+        let mut model = self.model;
+        model.format_version = model.format_version.max(2);
+        model.columns = Some(SavedColumns {
+            names: self.columns,
+            means,
+        });
+        Ok(ModelFile {
+            format: FORMAT.into(),
+            version: VERSION,
+            source: self.source,
+            skeleton: self.skeleton,
+            root_start: self.root_start,
+            markers: None,
+            fit: self.fit,
+            model,
+        })
+    }
+}
+
+/// A loaded model file: the wrapper, the model built from it and the recording's format.
 pub struct Loaded {
     /// The wrapper.
     pub file: ModelFile,
     /// The model.
     pub model: Cgpdm,
+    /// How generated frames are written back.
+    pub format: Format,
 }
 
 impl ModelFile {
-    /// Writes the file as compact JSON (bit-exact numbers).
-    pub fn save(&self, path: &Path) -> Result<(), CliError> {
-        let text = serde_json::to_string(self)
-            .map_err(|e| CliError::new(format!("cannot encode the model as JSON: {e}")))?;
-        std::fs::write(path, text)
-            .map_err(|e| CliError::new(format!("{}: cannot write: {e}", path.display())))
+    /// The file as compact JSON (bit-exact numbers).
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CliError> {
+        serde_json::to_vec(self)
+            .map_err(|e| CliError::new(format!("cannot encode the model as JSON: {e}")))
     }
 }
 
-/// Reads a model file: the wrapper written by `cgpdm fit`, or a bare model saved by the
-/// library (`Cgpdm::save`), which gets generic column names and no skeleton.
+/// Reads a model file: the wrapper written by `cgpdm fit` (version 1 or 2), or a bare model
+/// saved by the library (`Cgpdm::save`), which is taken as a CSV model of its columns.
 pub fn load(path: &Path) -> Result<Loaded, CliError> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| CliError::new(format!("{}: cannot read: {e}", path.display())))?;
@@ -120,16 +186,22 @@ pub fn load(path: &Path) -> Result<Loaded, CliError> {
         .unwrap_or("")
         .to_string();
     let file = if format == FORMAT {
-        let version = value
-            .get("version")
-            .and_then(serde_json::Value::as_u64)
-            .unwrap_or(0);
-        if version != u64::from(VERSION) {
-            return Err(corrupt(format!(
-                "file version {version}, this program reads version {VERSION}"
-            )));
+        let version = value.get("version").and_then(serde_json::Value::as_u64);
+        match version {
+            Some(2) => {
+                serde_json::from_value::<ModelFile>(value).map_err(|e| corrupt(e.to_string()))?
+            }
+            Some(1) => serde_json::from_value::<ModelFileV1>(value)
+                .map_err(|e| corrupt(e.to_string()))?
+                .upgrade()
+                .map_err(corrupt)?,
+            other => {
+                return Err(corrupt(format!(
+                    "file version {}, this program reads versions 1 and {VERSION}",
+                    other.map_or("(none)".to_string(), |v| v.to_string())
+                )));
+            }
         }
-        serde_json::from_value::<ModelFile>(value).map_err(|e| corrupt(e.to_string()))?
     } else if format == cgpdm::save::FORMAT {
         let model: SavedCgpdm =
             serde_json::from_value(value).map_err(|e| corrupt(e.to_string()))?;
@@ -141,81 +213,53 @@ pub fn load(path: &Path) -> Result<Loaded, CliError> {
         )));
     };
     let model = Cgpdm::from_saved(file.model.clone()).map_err(|e| corrupt(e.to_string()))?;
-    let n_cols = file.columns.len();
-    for (m, part) in model.parts().iter().enumerate() {
-        if let Some(&c) = part.columns().iter().find(|&&c| c >= n_cols) {
-            return Err(corrupt(format!(
-                "part {m} uses column {c}, the file names {n_cols} columns"
-            )));
-        }
+    let kind = file.source.kind.kind();
+    let format = SavedFormat {
+        skeleton: file.skeleton.clone(),
+        root_start: file.root_start,
+        markers: file.markers.clone(),
     }
-    if let Some(f) = file
-        .fixed_columns
-        .iter()
-        .find(|f| f.column >= n_cols || !f.value.is_finite())
-    {
-        return Err(corrupt(format!(
-            "fixed column {} is out of range or not finite",
-            f.column
-        )));
-    }
+    .to_format(kind)
+    .map_err(|e| corrupt(e.0))?;
+    format
+        .check_columns(model.columns().names())
+        .map_err(|e| corrupt(e.to_string()))?;
     if file.source.sequence_names.len() != file.model.sequence_lengths.len() {
         return Err(corrupt(format!(
-            "{} sequence names for {} sequences",
+            "source.sequence_names: {} names for {} sequences",
             file.source.sequence_names.len(),
             file.model.sequence_lengths.len()
         )));
     }
     if !(file.source.frame_time.is_finite() && file.source.frame_time > 0.0) {
         return Err(corrupt(format!(
-            "frame time {} is not a positive number",
+            "source.frame_time {} is not a positive number",
             file.source.frame_time
         )));
     }
-    if file.skeleton.is_some() != file.root_start.is_some() {
-        return Err(corrupt(
-            "a skeleton needs a root start and the other way round".into(),
-        ));
-    }
-    Ok(Loaded { file, model })
+    Ok(Loaded {
+        file,
+        model,
+        format,
+    })
 }
 
-/// A wrapper for a bare library model: columns named `part.1`, `part.2`, ….
+/// A wrapper for a bare library model: a CSV model of its columns.
 fn bare(path: &Path, model: SavedCgpdm) -> ModelFile {
-    let n_cols = model
-        .parts
-        .iter()
-        .flat_map(|p| p.columns.iter())
-        .map(|&c| c + 1)
-        .max()
-        .unwrap_or(0);
-    let mut columns: Vec<String> = (0..n_cols).map(|c| format!("column{c}")).collect();
-    let mut used = vec![false; n_cols];
-    for p in &model.parts {
-        for (j, &c) in p.columns.iter().enumerate() {
-            columns[c] = format!("{}.{}", p.name, j + 1);
-            used[c] = true;
-        }
-    }
-    let fixed_columns = (0..n_cols)
-        .filter(|&c| !used[c])
-        .map(|column| FixedColumn { column, value: 0.0 })
-        .collect();
     let n_seq = model.sequence_lengths.len();
     ModelFile {
         format: FORMAT.into(),
         version: VERSION,
         source: Source {
-            kind: Kind::Csv,
+            kind: SavedKind::Csv,
             files: vec![path.display().to_string()],
             downsample: 1,
             frame_time: 1.0,
             sequence_names: (0..n_seq).map(|s| format!("sequence {s}")).collect(),
         },
-        columns,
-        fixed_columns,
         skeleton: None,
         root_start: None,
+        markers: None,
         fit: None,
         model,
     }

@@ -2,12 +2,11 @@
 //! the recordings, choose the parts, leave out constant columns, build the configuration.
 //! Shared by `fit` and every command that fits models.
 
-use cgpdm::{CgpdmConfig, PartSpec};
+use cgpdm::{CgpdmConfig, CgpdmError, PartSpec};
 use faer::Mat;
-use io_mocap::parts::PartSplit;
+use io_mocap::parts::{ItemPart, ItemSplit, Placement};
 
 use crate::input::{self, Kind, ReadOptions, Recording};
-use crate::modelfile::FixedColumn;
 use crate::{CliError, DataArgs, ModelArgs};
 
 /// The columns of each part, by name.
@@ -18,19 +17,22 @@ pub struct Split {
     pub columns: Vec<Vec<usize>>,
 }
 
-/// The parts from `--part NAME=ITEMS` (joint names for BVH/C3D, column names for CSV), or the
-/// default upper/lower split by joint name.
+/// The parts from `--part NAME=ITEMS` (joint or marker names for BVH/C3D, column names for
+/// CSV), or the recording's default upper/lower split (from the skeleton for BVH, marker-set
+/// conventions for C3D markers, Plug-in Gait names for C3D angles).
 pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<String>), CliError> {
     let mut notes = Vec::new();
     if specs.is_empty() {
-        if rec.kind == Kind::Csv {
+        let Some(default) = &rec.default_split else {
             return Err(CliError::new(
                 "a CSV recording needs its parts: --part NAME=COLUMN,COLUMN,… (at least one)",
             ));
-        }
-        let parts = PartSplit::upper_lower().assign(&rec.names).map_err(|e| {
+        };
+        // The default splits place every item of the recording they came from.
+        let parts = default.assign(&rec.names).map_err(|e| {
             CliError::new(format!(
-                "default upper/lower split: {e}; give the parts with --part NAME=JOINTS"
+                "default split: {e}; give the parts with --part NAME={}S",
+                rec.kind.item().to_uppercase()
             ))
         })?;
         let mut split = Split {
@@ -40,7 +42,8 @@ pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<Str
         for (name, cols) in parts.names.into_iter().zip(parts.columns) {
             if cols.is_empty() {
                 notes.push(format!(
-                    "default split: no joint of the recording belongs to part `{name}`; left out"
+                    "default split: no {} of the recording belongs to part `{name}`; left out",
+                    rec.kind.item()
                 ));
             } else {
                 split.names.push(name);
@@ -50,7 +53,7 @@ pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<Str
         return Ok((split, notes));
     }
     let by_joint = rec.kind != Kind::Csv;
-    let what = if by_joint { "joint" } else { "column" };
+    let what = rec.kind.item();
     let key = |c: &str| {
         if by_joint {
             input::joint_of(c).to_string()
@@ -156,49 +159,124 @@ pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<Str
     Ok((split, notes))
 }
 
-/// Removes from every part the columns whose standard deviation is below `min_std`.
+/// Removes from every part the columns whose standard deviation is below `min_std`
+/// ([`cgpdm::drop_constant_columns`]), with a note naming them.
 fn drop_constant(
     rec: &Recording,
+    y: &Mat<f64>,
     split: &mut Split,
     notes: &mut Vec<String>,
     min_std: f64,
 ) -> Result<(), CliError> {
-    if !(min_std.is_finite() && min_std >= 0.0) {
-        return Err(CliError::new("--min-std must be a number ≥ 0"));
-    }
-    let n = rec.frames();
-    let c = rec.names.len();
-    let std = |j: usize| {
-        let mean = (0..n).map(|i| rec.values[i * c + j]).sum::<f64>() / n.max(1) as f64;
-        let var = (0..n)
-            .map(|i| (rec.values[i * c + j] - mean).powi(2))
-            .sum::<f64>()
-            / n.max(1) as f64;
-        var.sqrt()
-    };
-    let mut dropped = Vec::new();
-    for (name, cols) in split.names.iter().zip(split.columns.iter_mut()) {
-        cols.retain(|&j| {
-            let keep = std(j) >= min_std;
-            if !keep {
-                dropped.push(rec.names[j].clone());
-            }
-            keep
-        });
-        if cols.is_empty() {
-            return Err(CliError::new(format!(
-                "part `{name}`: every column is constant (standard deviation below --min-std {min_std})"
-            )));
-        }
-    }
+    let dropped =
+        cgpdm::drop_constant_columns(y.as_ref(), &mut split.columns, min_std).map_err(|e| {
+            CliError::new(match e {
+                CgpdmError::ConstantPart { part, .. } => format!(
+                    "part `{}`: every column is constant (standard deviation below --min-std {min_std})",
+                    split.names[part]
+                ),
+                other => other.to_string(),
+            })
+        })?;
     if !dropped.is_empty() {
+        let names: Vec<&str> = dropped
+            .iter()
+            .map(|d| rec.names[d.column].as_str())
+            .collect();
         notes.push(format!(
             "{} constant column(s) left out (s.d. < {min_std:e}; held at their value): {}",
             dropped.len(),
-            dropped.join(", ")
+            names.join(", ")
         ));
     }
     Ok(())
+}
+
+/// The parts item by item (joint, marker or column) with the reason for each placement, for
+/// `fit --show-parts`: the recording's default split as it explains itself, or the `--part`
+/// options; items in no part and constant columns left out are listed after.
+pub fn show_parts(training: &Training, specs: &[String]) -> String {
+    let rec = &training.rec;
+    let item_of = |c: usize| {
+        if rec.kind == Kind::Csv {
+            rec.names[c].as_str()
+        } else {
+            input::joint_of(&rec.names[c])
+        }
+    };
+    let split = match (&rec.default_split, specs.is_empty()) {
+        (Some(default), true) => default.clone(),
+        _ => {
+            let mut items: Vec<ItemPart> = Vec::new();
+            for (p, (name, cols)) in training
+                .split
+                .names
+                .iter()
+                .zip(&training.split.columns)
+                .enumerate()
+            {
+                for &c in cols {
+                    if !items.iter().any(|i| i.item == item_of(c)) {
+                        items.push(ItemPart {
+                            item: item_of(c).to_string(),
+                            part: p,
+                            placement: Placement::Name(format!("--part {name}")),
+                        });
+                    }
+                }
+            }
+            ItemSplit {
+                part_names: training.split.names.clone(),
+                items,
+            }
+        }
+    };
+    let mut out = format!(
+        "parts of {} ({} data): {}\n",
+        rec.files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        rec.kind.name(),
+        split
+            .part_names
+            .iter()
+            .map(|n| {
+                let cols = training
+                    .split
+                    .names
+                    .iter()
+                    .position(|m| m == n)
+                    .map_or(0, |p| training.split.columns[p].len());
+                format!(
+                    "{n} ({} of {} {}s, {cols} columns)",
+                    split
+                        .items_of(split.part_names.iter().position(|m| m == n).unwrap_or(0))
+                        .len(),
+                    split.items.len(),
+                    rec.kind.item()
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    out.push_str(&split.to_string());
+    let mut used = vec![false; rec.names.len()];
+    for &c in training.split.columns.iter().flatten() {
+        used[c] = true;
+    }
+    let unused: Vec<&str> = (0..rec.names.len())
+        .filter(|&c| !used[c])
+        .map(|c| rec.names[c].as_str())
+        .collect();
+    if !unused.is_empty() {
+        out.push_str(&format!(
+            "columns in no part (held at their mean): {}\n",
+            unused.join(", ")
+        ));
+    }
+    out
 }
 
 /// Training data ready for a model: the recordings, the parts' columns, the notes to show
@@ -212,27 +290,6 @@ pub struct Training {
     pub notes: Vec<String>,
     /// All columns of the recordings, frames × columns.
     pub y: Mat<f64>,
-}
-
-impl Training {
-    /// The columns used by no part, with their training means (generated motion holds them).
-    pub fn fixed_columns(&self) -> Vec<FixedColumn> {
-        let n = self.rec.frames();
-        let c = self.rec.names.len();
-        let mut used = vec![false; c];
-        for cols in &self.split.columns {
-            for &j in cols {
-                used[j] = true;
-            }
-        }
-        (0..c)
-            .filter(|&j| !used[j])
-            .map(|j| FixedColumn {
-                column: j,
-                value: (0..n).map(|i| self.rec.values[i * c + j]).sum::<f64>() / n as f64,
-            })
-            .collect()
-    }
 }
 
 /// Checks the model options (before any file is read).
@@ -267,7 +324,7 @@ pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError
         if let Some(f) = data
             .recordings
             .iter()
-            .find(|f| input::Kind::of(f).ok() != Some(Kind::Csv))
+            .find(|f| !f.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")))
         {
             return Err(CliError::new(format!(
                 "--sequence-column is for CSV recordings, not {}",
@@ -275,13 +332,12 @@ pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError
             )));
         }
     }
-    let opts = ReadOptions {
-        downsample: data.downsample,
-        skip: data.skip,
-        sequence_column: data.sequence_column.clone(),
-        frame_time: data.frame_time,
-    };
-    let rec = input::read_recordings(&data.recordings, &opts)?;
+    if !(data.min_std.is_finite() && data.min_std >= 0.0) {
+        return Err(CliError::new("--min-std must be a number ≥ 0"));
+    }
+    let opts: ReadOptions = input::read_options(data);
+    let rec = io_mocap::recording::read_recordings(&data.recordings, &opts)
+        .map_err(|e| CliError::new(e.to_string()))?;
     for (s, (&len, name)) in rec
         .sequence_lengths
         .iter()
@@ -297,10 +353,23 @@ pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError
         }
     }
     let (mut split, mut notes) = choose_parts(&rec, &data.parts)?;
-    drop_constant(&rec, &mut split, &mut notes, data.min_std)?;
+    for g in rec.glitches.iter().filter(|g| !g.dropped) {
+        let skip = g.report.suggested_skip;
+        notes.push(format!(
+            "{}: {}; {}",
+            g.file.display(),
+            g.report,
+            if skip > 0 {
+                format!("use --skip {skip} (or --drop-glitches to drop every glitch frame)")
+            } else {
+                "--drop-glitches drops them".to_string()
+            }
+        ));
+    }
     let n = rec.frames();
     let c = rec.names.len();
     let y = Mat::from_fn(n, c, |i, j| rec.values[i * c + j]);
+    drop_constant(&rec, &y, &mut split, &mut notes, data.min_std)?;
     Ok(Training {
         rec,
         split,

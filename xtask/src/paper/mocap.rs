@@ -56,21 +56,19 @@ impl Dataset {
     }
 
     /// Removes from every part the columns whose standard deviation is below `min_std`
-    /// (constant channels carry nothing a GP can learn and only add to the observation noise).
-    pub fn drop_constant_columns(&mut self, min_std: f64) {
-        let stds = self.stds();
-        for cols in &mut self.part_columns {
-            cols.retain(|&j| {
-                let keep = stds[j] >= min_std;
-                if !keep {
-                    self.excluded.push((
-                        self.names[j].clone(),
-                        format!("constant (s.d. {:.1e} < {min_std:.0e})", stds[j]),
-                    ));
-                }
-                keep
-            });
+    /// ([`cgpdm::drop_constant_columns`]: constant channels carry nothing a GP can learn and
+    /// only add to the observation noise), noting each in `excluded`.
+    pub fn drop_constant_columns(&mut self, min_std: f64) -> Result<(), String> {
+        let dropped =
+            cgpdm::drop_constant_columns(self.y.as_ref(), &mut self.part_columns, min_std)
+                .map_err(|e| format!("leaving out constant columns: {e}"))?;
+        for d in dropped {
+            self.excluded.push((
+                self.names[d.column].clone(),
+                format!("constant (s.d. {:.1e} < {min_std:.0e})", d.std),
+            ));
         }
+        Ok(())
     }
 
     /// Number of frames.
@@ -246,7 +244,7 @@ mod tests {
         };
         // s.d. of 0..9 is sqrt(8.25).
         assert!((ds.stds()[0] - 8.25_f64.sqrt()).abs() < 1e-12);
-        ds.drop_constant_columns(1e-6);
+        ds.drop_constant_columns(1e-6).unwrap();
         assert_eq!(ds.part_columns, vec![vec![0], vec![2]]);
         assert_eq!(ds.excluded.len(), 1);
         assert_eq!(ds.excluded[0].0, "B.ex");

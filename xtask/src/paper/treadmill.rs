@@ -105,7 +105,7 @@ pub fn load() -> Result<(Dataset, usize, usize), String> {
         part_columns: parts.columns,
         excluded: Vec::new(),
     };
-    ds.drop_constant_columns(1e-6);
+    ds.drop_constant_columns(1e-6)?;
     Ok((ds, start, n_all))
 }
 

@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use cgpdm::evaluate::phase::{self as sync, PhasePlane, SyncResult, TOLERANCE_FRACTION};
-use cgpdm::{CouplingPreset, InitialState, Rollout};
+use cgpdm::{Cgpdm, CouplingPreset, InitialState, Rollout};
 use faer::Mat;
 use io_mocap::bvh::{Bvh, Pose, Skeleton, WriteOptions};
 use io_mocap::motion::{MotionData, MotionOptions, RootStart};
@@ -169,28 +169,21 @@ pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
         part_columns,
         excluded,
     };
-    ds.drop_constant_columns(1e-6);
+    ds.drop_constant_columns(1e-6)?;
     Ok((ds, skeleton, start))
 }
 
-/// Puts a roll-out's observations back into the full column set (left-out columns at their
-/// training mean) as motion data.
-pub fn to_motion(ds: &Dataset, rollout: &Rollout, start: RootStart) -> Result<MotionData, String> {
-    let c = ds.names.len();
-    let t_max = rollout.n_frames();
-    let means = ds.means();
-    let mut values = Vec::with_capacity(t_max * c);
-    for _ in 0..t_max {
-        values.extend_from_slice(&means);
-    }
-    for (m, cols) in ds.part_columns.iter().enumerate() {
-        let obs = &rollout.observations[m];
-        for t in 0..t_max {
-            for (k, &j) in cols.iter().enumerate() {
-                values[t * c + j] = obs[(t, k)];
-            }
-        }
-    }
+/// Puts a roll-out of `model` (fitted on `ds`) back into the full column set as motion data
+/// ([`Rollout::to_rows`]: left-out columns at their training mean).
+pub fn to_motion(
+    ds: &Dataset,
+    model: &Cgpdm,
+    rollout: &Rollout,
+    start: RootStart,
+) -> Result<MotionData, String> {
+    let values = rollout
+        .to_rows(model)
+        .map_err(|e| format!("generated motion: {e}"))?;
     MotionData::new(ds.names.clone(), ds.frame_time, values, start)
         .map_err(|e| format!("generated motion: {e}"))
 }
@@ -292,7 +285,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
                 .model
                 .rollout_mean(&initial, GENERATED_FRAMES)
                 .map_err(|e| format!("motion {key}: {e}"))?;
-            let md = to_motion(&ds, &rollout, start)?;
+            let md = to_motion(&ds, &learned.model, &rollout, start)?;
             let bvh = md
                 .to_bvh(&skeleton, &start)
                 .map_err(|e| format!("motion {key}: {e}"))?;
@@ -949,7 +942,8 @@ mod tests {
                 .map(|cols| Mat::from_fn(n, cols.len(), |t, k| ds.y[(t, cols[k])]))
                 .collect(),
         };
-        let md = to_motion(&ds, &rollout, start).unwrap();
+        let model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, mocap::config(&ds, 3)).unwrap();
+        let md = to_motion(&ds, &model, &rollout, start).unwrap();
         let means = ds.means();
         let modelled: Vec<usize> = ds.part_columns.concat();
         for t in 0..n {

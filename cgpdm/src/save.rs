@@ -367,19 +367,26 @@ impl Cgpdm {
     }
 
     /// Writes the model as JSON to `path`: to a temporary file in the same directory, renamed
-    /// into place once complete, so an existing file is replaced whole or not at all
-    /// ([`gpdm::file::write_atomic`]).
+    /// into place once complete (`atomic_write_file`), so an existing file is replaced whole or
+    /// not at all, keeping its permissions.
     ///
     /// # Errors
     /// [`CgpdmError::File`] on a write failure (with the path).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), CgpdmError> {
+        use std::io::Write;
         let path = path.as_ref();
-        gpdm::file::write_atomic(path, self.to_json()?.as_bytes()).map_err(|source| {
-            CgpdmError::File {
+        let json = self.to_json()?;
+        // A directory is refused before a temporary file exists (a failed rename would leave it).
+        let open = |p: &Path| match p.is_dir() {
+            true => Err(std::io::Error::from(std::io::ErrorKind::IsADirectory)),
+            false => atomic_write_file::AtomicWriteFile::open(p),
+        };
+        open(path)
+            .and_then(|mut f| f.write_all(json.as_bytes()).and_then(|()| f.commit()))
+            .map_err(|source| CgpdmError::File {
                 path: path.display().to_string(),
                 source,
-            }
-        })
+            })
     }
 
     /// Reads a model from a JSON file written by [`Cgpdm::save`].

@@ -154,3 +154,34 @@ fn dynamics_weight_is_saved_and_old_files_read_as_unit() {
         back.objective_value().unwrap().to_bits()
     );
 }
+
+#[test]
+fn saving_replaces_a_file_whole_or_leaves_it() {
+    let dir = std::env::temp_dir().join(format!("cgpdm-save-atomic-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    let path = dir.join("model.json");
+    std::fs::write(&path, "old").unwrap();
+    let model = sample_model();
+    // A directory, or a path in a directory that does not exist: an error, nothing written.
+    for bad in [dir.join("sub"), dir.join("missing/model.json")] {
+        assert!(matches!(model.save(&bad), Err(CgpdmError::File { .. })));
+    }
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
+    model.save(&path).unwrap();
+    assert_eq!(
+        Cgpdm::load(&path)
+            .unwrap()
+            .objective_value()
+            .unwrap()
+            .to_bits(),
+        model.objective_value().unwrap().to_bits()
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["model.json", "sub"], "no temporary file is left");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

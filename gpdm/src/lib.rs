@@ -56,7 +56,6 @@
 
 pub mod dynamics;
 mod error;
-pub mod file;
 pub mod generate;
 pub mod lagged;
 pub mod model;

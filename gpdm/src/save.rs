@@ -179,13 +179,22 @@ impl Gpdm {
         Self::from_saved(s)
     }
 
-    /// Writes the model as JSON to `path`, atomically ([`crate::file::write_atomic`]: an
-    /// existing file is replaced whole or not at all).
+    /// Writes the model as JSON to `path`, atomically: to a temporary file in the same
+    /// directory, renamed into place once complete (`atomic_write_file`), so an existing file
+    /// is replaced whole or not at all, keeping its permissions.
     ///
     /// # Errors
     /// [`GpdmError::Io`] on a write failure.
     pub fn save(&self, path: &std::path::Path) -> Result<(), GpdmError> {
-        crate::file::write_atomic(path, self.to_json()?.as_bytes())
+        use std::io::Write;
+        let json = self.to_json()?;
+        // A directory is refused before a temporary file exists (a failed rename would leave it).
+        let open = |p: &std::path::Path| match p.is_dir() {
+            true => Err(std::io::Error::from(std::io::ErrorKind::IsADirectory)),
+            false => atomic_write_file::AtomicWriteFile::open(p),
+        };
+        open(path)
+            .and_then(|mut f| f.write_all(json.as_bytes()).and_then(|()| f.commit()))
             .map_err(|e| GpdmError::Io(format!("{}: {e}", path.display())))
     }
 

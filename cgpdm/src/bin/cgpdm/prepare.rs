@@ -9,13 +9,9 @@ use io_mocap::parts::{ItemPart, ItemSplit, Placement};
 use crate::input::{self, Kind, ReadOptions, Recording};
 use crate::{CliError, DataArgs, ModelArgs};
 
-/// The columns of each part, by name.
-pub struct Split {
-    /// Part names.
-    pub names: Vec<String>,
-    /// Column indices of each part.
-    pub columns: Vec<Vec<usize>>,
-}
+/// The columns of each part, by name (io-mocap's [`Parts`](io_mocap::parts::Parts): part names
+/// and the column indices of each).
+pub type Split = io_mocap::parts::Parts;
 
 /// The parts from `--part NAME=ITEMS` (joint or marker names for BVH/C3D, column names for
 /// CSV), or the recording's default upper/lower split (from the skeleton for BVH, marker-set

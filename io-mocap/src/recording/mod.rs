@@ -635,7 +635,11 @@ fn thin_points(points: &Points, skip: usize, step: usize, rate: f64) -> Points {
     let kept: Vec<usize> = (skip..points.n_frames).step_by(step).collect();
     let mut samples = Vec::with_capacity(kept.len() * np);
     for &f in &kept {
-        samples.extend_from_slice(&points.samples[f * np..(f + 1) * np]);
+        // A frame the samples do not hold (only in a hand-made `Points`) is missing throughout.
+        match points.samples.get(f * np..(f + 1) * np) {
+            Some(frame) => samples.extend_from_slice(frame),
+            None => samples.extend(std::iter::repeat_n(None, np)),
+        }
     }
     Points {
         n_frames: kept.len(),

@@ -5,6 +5,8 @@
 //!   by line searches or by function evaluations ([`Length`]).
 //! - [`scg`]: Møller's scaled conjugate gradients as in Netlab's `scg.m`.
 //! - [`Optimizer`]: one value selecting either, for models that take "an optimiser".
+//! - [`Convergence`]: an optional stopping rule for both, over a window of iterations
+//!   (relative change of the objective, RMS gradient).
 //!
 //! Objectives are any `FnMut(&[f64], &mut [f64]) -> f64` (value returned, gradient written)
 //! or an implementation of [`Objective`]. A non-finite value or gradient means "not allowed
@@ -33,6 +35,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod convergence;
 mod error;
 mod evaluator;
 mod minimize;
@@ -41,6 +44,7 @@ mod optimizer;
 mod scg;
 mod vector;
 
+pub use convergence::Convergence;
 pub use error::OptimError;
 pub use minimize::{Length, MinimizeOptions, minimize};
 pub use objective::{Control, Objective, Observer, Progress, Report, StopReason};

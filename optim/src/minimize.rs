@@ -1,9 +1,10 @@
 //! Rasmussen's `minimize.m`: Polak-Ribière conjugate gradients with a Wolfe-Powell line
 //! search by cubic extrapolation and quadratic/cubic interpolation.
 
+use crate::convergence::Monitor;
 use crate::evaluator::Evaluator;
 use crate::vector::{dot, negate_into, scale_sub, step_into};
-use crate::{Control, Objective, Observer, OptimError, Progress, Report, StopReason};
+use crate::{Control, Convergence, Objective, Observer, OptimError, Progress, Report, StopReason};
 
 /// Don't re-evaluate within `INT` times the current bracket of its ends.
 const INT: f64 = 0.1;
@@ -36,14 +37,18 @@ pub struct MinimizeOptions {
     /// minimize.m's `red`: the first line search tries the step `red / (1 + |∇f(x0)|²)`
     /// along −∇f(x0), i.e. the value is expected to drop by about `red`. Positive, finite.
     pub reduction: f64,
+    /// A windowed convergence rule tested after every line search ([`Convergence`]; `None`:
+    /// run to the limit unless the line search fails or the gradient vanishes).
+    pub convergence: Option<Convergence>,
 }
 
 impl Default for MinimizeOptions {
-    /// 100 line searches, `reduction` 1.
+    /// 100 line searches, `reduction` 1, no convergence rule.
     fn default() -> Self {
         MinimizeOptions {
             length: Length::LineSearches(100),
             reduction: 1.0,
+            convergence: None,
         }
     }
 }
@@ -62,6 +67,7 @@ impl MinimizeOptions {
         MinimizeOptions {
             length,
             reduction: 1.0,
+            convergence: None,
         }
     }
 
@@ -109,12 +115,14 @@ struct Buffers {
 /// The observer is called after every line search. Stops with
 /// [`StopReason::MaxIterations`] / [`StopReason::MaxEvaluations`] at the limit,
 /// [`StopReason::ZeroGradient`] when the gradient is exactly zero (at once if it is zero at
-/// `x0`), [`StopReason::LineSearchFailed`] after two failed line searches in a row, or
+/// `x0`), [`StopReason::RelativeChange`] / [`StopReason::SmallGradient`] by the rule
+/// `convergence`, [`StopReason::LineSearchFailed`] after two failed line searches in a row, or
 /// [`StopReason::Observer`].
 ///
 /// # Errors
 /// [`OptimError`] if `x0` is empty or not finite, f or ∇f is not finite at `x0`, or
-/// `reduction` is not positive and finite, or the limit is `Evaluations(0)`.
+/// `reduction` is not positive and finite, the limit is `Evaluations(0)`, or the convergence
+/// rule is invalid ([`Convergence::check`]).
 pub fn minimize<F, O>(
     f: &mut F,
     x0: &[f64],
@@ -160,6 +168,7 @@ where
         df3: vec![0.0; n],
     };
     let (mut ev, mut f0) = Evaluator::start(f, x0, &mut b.df0)?;
+    let mut monitor = Monitor::new(opts.convergence, f0)?;
     let mut trace = vec![f0];
     // `i` is minimize.m's run-length counter: line searches or evaluations.
     let mut i: usize = usize::from(count_evaluations);
@@ -324,6 +333,9 @@ where
                 }
             }
             trace.push(f0);
+            if finished.is_none() {
+                finished = monitor.after_iteration(ev.best_value(), &b.df0);
+            }
             let progress = Progress {
                 iteration: iterations,
                 evaluations: ev.evaluations(),

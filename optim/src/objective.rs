@@ -73,12 +73,34 @@ pub enum StopReason {
     MaxEvaluations,
     /// Converged: the step and the change in value fell below the tolerances (SCG).
     Converged,
+    /// Converged by the windowed rule of [`crate::Convergence`]: the best value fell by less
+    /// than the relative tolerance over the window.
+    RelativeChange,
+    /// Converged by the gradient test of [`crate::Convergence`]: the RMS gradient fell below its
+    /// tolerance.
+    SmallGradient,
     /// The gradient vanished (exactly, or below machine precision).
     ZeroGradient,
     /// The line search failed twice in a row, or no progress is possible (minimize.m's exit).
     LineSearchFailed,
     /// The observer asked to stop.
     Observer,
+}
+
+impl StopReason {
+    /// Whether the run stopped because it converged ([`StopReason::Converged`],
+    /// [`StopReason::RelativeChange`], [`StopReason::SmallGradient`] or
+    /// [`StopReason::ZeroGradient`]) rather than at a limit, a failed line search or the
+    /// observer's request.
+    pub fn is_converged(self) -> bool {
+        matches!(
+            self,
+            StopReason::Converged
+                | StopReason::RelativeChange
+                | StopReason::SmallGradient
+                | StopReason::ZeroGradient
+        )
+    }
 }
 
 /// The outcome of an optimisation run.

@@ -1,8 +1,9 @@
 //! Møller's scaled conjugate gradients, as in Netlab's `scg.m`.
 
+use crate::convergence::Monitor;
 use crate::evaluator::Evaluator;
 use crate::vector::{dot, negate_into, scale_sub, step_into};
-use crate::{Control, Objective, Observer, OptimError, Progress, Report, StopReason};
+use crate::{Control, Convergence, Objective, Observer, OptimError, Progress, Report, StopReason};
 
 /// Step of the finite-difference Hessian-vector product: σ = σ₀/|d|.
 const SIGMA0: f64 = 1.0e-4;
@@ -22,16 +23,20 @@ pub struct ScgOptions {
     pub tol_x: f64,
     /// ... and the change of value `|Δf|` of that step below `tol_f` (scg.m's `options(3)`).
     pub tol_f: f64,
+    /// A windowed convergence rule tested after every iteration ([`Convergence`]; `None`:
+    /// only the tests above).
+    pub convergence: Option<Convergence>,
 }
 
 impl Default for ScgOptions {
     /// 1000 iterations, `tol_x` = 1e-8, `tol_f` = 1e-8 (Netlab's defaults are 1e-4: tighter
-    /// here because GP objectives are flat near their optima).
+    /// here because GP objectives are flat near their optima), no windowed rule.
     fn default() -> Self {
         ScgOptions {
             max_iterations: 1000,
             tol_x: 1e-8,
             tol_f: 1e-8,
+            convergence: None,
         }
     }
 }
@@ -65,14 +70,16 @@ struct Buffers {
 /// the step). The returned point is the best one evaluated.
 ///
 /// Stops with [`StopReason::Converged`] when an accepted step has `max |α d| < tol_x` and
-/// `|Δf| < tol_f` (both, as scg.m), [`StopReason::ZeroGradient`] when κ = |d|² falls below
+/// `|Δf| < tol_f` (both, as scg.m), [`StopReason::RelativeChange`] or
+/// [`StopReason::SmallGradient`] by the rule `convergence` (tested after every iteration, with
+/// the gradient at the current point), [`StopReason::ZeroGradient`] when κ = |d|² falls below
 /// machine epsilon (as scg.m; at once if ∇f(x0) is that small) or the gradient is exactly
 /// zero, [`StopReason::MaxIterations`], or [`StopReason::Observer`]. The observer is called
 /// after every iteration.
 ///
 /// # Errors
 /// [`OptimError`] if `x0` is empty or not finite, f or ∇f is not finite at `x0`, or a
-/// tolerance is negative or NaN.
+/// tolerance is negative or NaN, or the convergence rule is invalid ([`Convergence::check`]).
 pub fn scg<F, O>(
     f: &mut F,
     x0: &[f64],
@@ -107,6 +114,7 @@ where
         grad_trial: vec![0.0; n],
     };
     let (mut ev, mut f_old) = Evaluator::start(f, x0, &mut b.grad_new)?;
+    let mut monitor = Monitor::new(opts.convergence, f_old)?;
     let mut trace = vec![f_old];
     let mut iterations = 0;
 
@@ -169,6 +177,9 @@ where
                 }
             }
             trace.push(f_old);
+            if finished.is_none() {
+                finished = monitor.after_iteration(ev.best_value(), &b.grad_new);
+            }
             if finished.is_none() {
                 if comparison < 0.25 {
                     beta = (4.0 * beta).min(BETA_MAX);

@@ -71,7 +71,7 @@ fn invalid_options_are_errors() {
     }
     let opt = Optimizer::Minimize(MinimizeOptions {
         length: Length::Evaluations(0),
-        reduction: 1.0,
+        ..MinimizeOptions::default()
     });
     assert!(matches!(
         opt.run(&mut rosenbrock, &x0, &mut ()).unwrap_err(),

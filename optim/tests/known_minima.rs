@@ -22,6 +22,7 @@ fn optimisers() -> [(&'static str, Optimizer); 2] {
                 max_iterations: 20_000,
                 tol_x: 1e-12,
                 tol_f: 1e-16,
+                ..ScgOptions::default()
             }),
         ),
     ]

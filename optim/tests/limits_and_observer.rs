@@ -170,6 +170,7 @@ fn nan_boundary_from_many_starts_never_poisons_the_result() {
                     max_iterations: 2000,
                     tol_x: 1e-12,
                     tol_f: 1e-16,
+                    ..ScgOptions::default()
                 }),
             ),
         ] {

@@ -18,6 +18,8 @@ pub fn stop_name(s: optim::StopReason) -> &'static str {
         MaxIterations => "iteration limit reached",
         MaxEvaluations => "evaluation limit reached",
         Converged => "converged",
+        RelativeChange => "converged: relative change of the objective below tolerance",
+        SmallGradient => "converged: RMS gradient below tolerance",
         ZeroGradient => "zero gradient",
         LineSearchFailed => "no further progress possible",
         Observer => "stopped by the observer",

@@ -61,10 +61,13 @@ pub enum DynamicsKernels {
     PerPair(Vec<Vec<AnyKernel>>),
 }
 
-/// Priors of the negative log posterior besides the Gaussian process terms.
+/// Priors of the negative log posterior besides the Gaussian process terms, and the guards
+/// against the collapse of the dynamics noise.
 ///
 /// ```text
 /// L_prior = Σ_m Σ_{initial rows i} ( ½|x^m_i|²/ε² + q_m/2 ln 2πε² )  +  Σ_i c_i θ_i   (if `hyperprior`)
+///         + Σ_r Σ_{s ∈ S_r} b·v_r/s                                                   (if `noise_prior` b > 0)
+///         + Σ_r κ q_r N/2 (v_r − 1 − ln v_r)                                          (if `scale_prior` κ > 0)
 /// ```
 ///
 /// The first term is the Gaussian prior N(0, ε² I) on the first `order` latent points of every
@@ -74,57 +77,88 @@ pub enum DynamicsKernels {
 /// (α = ℓ⁻²), −1 for a white-noise variance (α = σ⁻²), and −1 for every coupling variance
 /// σ²_{m,r} (the noise variance of a Gaussian expert, eqn. 7). It is the MAP in Wang's α,
 /// without the Jacobian of the log parameterisation (see [`gplvm::prior`]).
+///
+/// The third is a **noise prior scaled to the latent variance**: S_r holds every coupling
+/// variance σ²_{m,r} into part r and every free white-noise variance of its experts k_{m,r},
+/// and v_r = (1/(N q_r)) Σ_{i,j} (x^r_{ij} − x̄^r_j)² is the variance of part r's latents (a
+/// function of the latents, differentiated). With the hyperprior's ln s it is, per variance, an
+/// inverse-gamma prior (shape 0, scale b·v_r) in the log parameterisation: it lets a noise
+/// variance be large but charges b·v_r/s as it falls below b·v_r, so the dynamics noise cannot
+/// collapse relative to the size of the latent trajectories.
+///
+/// The fourth is a **prior on the scale of the latents** (a Gamma-type prior on each part's
+/// latent variance v_r with its mode at 1, the variance of the PCA initialisation): without it
+/// the MAP objective is unbounded below along the scale of the latents. Shrinking X^r by c
+/// while the dynamics kernel's amplitudes, noise and length-scales follow (and the observation
+/// length-scale with them) leaves every term unchanged except the dynamics log-determinant,
+/// which falls by q_r N_out ln(1/c), and Wang's hyperprior, which rises by only a few ln(1/c):
+/// the latents shrink and the dynamics noise with them, without end (the collapse of long
+/// fits). The term's −κ q_r N/2 ln v_r outweighs the q_r N_out/2 ln v_r gained for κ ≥ 1
+/// (N ≥ N_out); it is the GPLVM's N(0, I) prior on the latents, ½ Σ|x|², less the part that
+/// pulls them towards 0, and plays the role of the entropy of the latents in a variational
+/// bound that integrates them out.
+///
+/// `noise_floor` ρ is a **floor on each K_r's noise relative to its signal**: K_r gets
+/// ν_r I added, ν_r = ρ · mean_i (K_r − σ_r² I)_ii (the experts' prior variance on the training
+/// inputs), in training and prediction alike (see [`crate::poe`]). It keeps every part's
+/// dynamics noise at least a fraction ρ of its signal variance whatever the learned
+/// σ²_{m,r} and expert noise do.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Priors {
     /// ε², the variance of the Gaussian prior on the initial latent points.
     pub initial_variance: f64,
     /// Add Wang's hyperprior Σ_i c_i θ_i over the free hyperparameters and coupling variances.
     pub hyperprior: bool,
+    /// b ≥ 0 of the noise prior b·v_r/s (0: off; absent in files written before it existed).
+    #[serde(default)]
+    pub noise_prior: f64,
+    /// ρ ≥ 0 of the dynamics noise floor (0: off; absent in older files).
+    #[serde(default)]
+    pub noise_floor: f64,
+    /// κ ≥ 0 of the latent-scale prior (0: off; absent in older files).
+    #[serde(default)]
+    pub scale_prior: f64,
 }
 
-impl Default for Priors {
-    fn default() -> Self {
+impl Priors {
+    /// The priors of the paper's model as this library first implemented it (ε² = 1, Wang's
+    /// hyperprior, no noise prior, no floor, no scale prior): the fits that let the latents
+    /// and the dynamics noise collapse.
+    pub fn legacy() -> Self {
         Self {
             initial_variance: 1.0,
             hyperprior: true,
+            noise_prior: 0.0,
+            noise_floor: 0.0,
+            scale_prior: 0.0,
         }
     }
 }
 
-/// Weight λ_r of part r's dynamics term in the negative log posterior.
+impl Default for Priors {
+    fn default() -> Self {
+        Self::legacy()
+    }
+}
+
+/// Weight λ_r of part r's dynamics term in the negative log posterior (the `gpdm` crate's
+/// [`gpdm::DynamicsWeight`], applied per part).
 ///
 /// ```text
 /// L = Σ_r L_Y^r + Σ_r λ_r L_X^r + priors,
 /// L_X^r = q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) + N_out q_r/2 ln 2π     (eqns. 8-9)
 /// ```
 ///
-/// `Balanced` is Wang et al.'s *balanced GPDM* (Wang, Fleet & Hertzmann 2008, §4.1) applied per
-/// part: λ_r = D_r/q_r, with D_r the number of data columns of part r and q_r its latent
-/// dimension, so that the dynamics term of each part weighs as much as its observation term
-/// although it models q_r instead of D_r dimensions. This is exactly
-/// [`gpdm::DynamicsWeight`]'s definition (the weight multiplies the whole dynamics term,
-/// including its normalising constant, and hence its gradients with respect to the latents,
-/// the expert hyperparameters and the coupling variances); with one part a balanced CGPDM is a
-/// balanced GPDM. The initial-state prior and the hyperprior are not weighted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub enum DynamicsWeight {
-    /// λ_r = 1 for every part (the plain CGPDM of the paper).
-    #[default]
-    Unit,
-    /// λ_r = D_r/q_r (balanced, per part).
-    Balanced,
-}
-
-impl DynamicsWeight {
-    /// λ for a part with `data_dim` = D_r data columns and `latent_dim` = q_r latent dimensions
-    /// (q_r ≥ 1 in any valid model; 0 is read as 1).
-    pub fn value(&self, data_dim: usize, latent_dim: usize) -> f64 {
-        match self {
-            DynamicsWeight::Unit => 1.0,
-            DynamicsWeight::Balanced => data_dim as f64 / latent_dim.max(1) as f64,
-        }
-    }
-}
+/// `Unit`: λ_r = 1 (the paper's CGPDM). `Balanced` is Wang et al.'s *balanced GPDM* (Wang,
+/// Fleet & Hertzmann 2008, §4.1) per part: λ_r = D_r/q_r, with D_r the number of data columns
+/// of part r and q_r its latent dimension, so that the dynamics term of each part weighs as
+/// much as its observation term although it models q_r instead of D_r dimensions. `Custom(λ)`:
+/// the same λ > 0 for every part (for example a stage of an annealed fit, see
+/// [`crate::FitOptions::anneal`]). The weight multiplies the whole dynamics term, including its
+/// normalising constant, and hence its gradients with respect to the latents, the expert
+/// hyperparameters and the coupling variances; with one part a balanced CGPDM is a balanced
+/// GPDM. The initial-state prior and the hyperprior are not weighted.
+pub use gpdm::DynamicsWeight;
 
 /// All settings of a CGPDM.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

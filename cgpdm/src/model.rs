@@ -279,6 +279,7 @@ impl Cgpdm {
         priors: Priors,
         dynamics_weight: DynamicsWeight,
     ) -> Result<Self, CgpdmError> {
+        check_dynamics_weight(dynamics_weight)?;
         let n_parts = parts.len();
         let n = sequences.n_total();
         let mut blocks = Vec::with_capacity(n_parts);
@@ -386,6 +387,17 @@ impl Cgpdm {
     /// The dynamics weight setting.
     pub fn dynamics_weight(&self) -> DynamicsWeight {
         self.dynamics_weight
+    }
+
+    /// Sets the dynamics weight for later objectives and fits (for example the stages of an
+    /// annealed fit); nothing else changes.
+    ///
+    /// # Errors
+    /// A custom weight that is not positive and finite.
+    pub fn set_dynamics_weight(&mut self, weight: DynamicsWeight) -> Result<(), CgpdmError> {
+        check_dynamics_weight(weight)?;
+        self.dynamics_weight = weight;
+        Ok(())
     }
 
     /// λ_r, the weight of part `r`'s dynamics term (1, or D_r/q_r when balanced); 1 for a part
@@ -589,12 +601,34 @@ impl Cgpdm {
     }
 }
 
+fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {
+    if let DynamicsWeight::Custom(l) = w {
+        if !(l.is_finite() && l > 0.0) {
+            return Err(CgpdmError::Format(format!(
+                "the dynamics weight must be positive and finite, got {l}"
+            )));
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
     if !(p.initial_variance > 0.0 && p.initial_variance.is_finite()) {
         return Err(CgpdmError::Format(format!(
             "initial-state prior variance must be positive and finite, got {}",
             p.initial_variance
         )));
+    }
+    for (name, v) in [
+        ("noise prior", p.noise_prior),
+        ("noise floor", p.noise_floor),
+        ("scale prior", p.scale_prior),
+    ] {
+        if !(v >= 0.0 && v.is_finite()) {
+            return Err(CgpdmError::Format(format!(
+                "the {name} must be a finite number ≥ 0, got {v}"
+            )));
+        }
     }
     Ok(())
 }

@@ -5,6 +5,7 @@
 //!   + Σ_r λ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) + N_out q_r/2 ln 2π ]   (eqns. 8-9)
 //!   + Σ_r Σ_{initial rows i} ( ½|x^r_i|²/ε² + q_r/2 ln 2πε² )                       (eqn. 5)
 //!   + Σ_i c_i θ_i                          (Wang's p(α) ∝ 1/α, optional; see [`crate::Priors`])
+//!   + Σ_r [ κ q_r N/2 (v_r − 1 − ln v_r) + Σ_{s ∈ S_r} b v_r/s ]   (latent-scale and noise priors, optional)
 //!   + constants (N D_r/2 ln 2π)
 //! ```
 //!
@@ -50,6 +51,11 @@ pub(crate) struct Evaluator {
     dynamics: DynamicsWork,
     /// (full index, c_i) of every non-zero hyperprior coefficient.
     hyper: Vec<(usize, f64)>,
+    /// Per part r, the full indices of the log variances of S_r in the noise prior (coupling
+    /// variances into r and free expert white variances).
+    noise: Vec<Vec<usize>>,
+    /// Column means of each part's latents (scratch of the latent-variance priors).
+    means: Vec<Vec<f64>>,
     /// Largest jitter added in the last evaluation.
     pub(crate) jitter: f64,
 }
@@ -171,6 +177,12 @@ impl Evaluator {
                 scratch: vec![0.0; n_parts],
             },
             hyper: hyperprior_coefficients(model),
+            noise: noise_prior_indices(model),
+            means: model
+                .parts
+                .iter()
+                .map(|p| vec![0.0; p.latent_dim()])
+                .collect(),
             jitter: 0.0,
         })
     }
@@ -249,6 +261,48 @@ impl Evaluator {
         for &(i, c) in &self.hyper {
             value += c * theta[i];
             grad[i] += c;
+        }
+
+        // Priors on the latent variance v_r of each part (see `crate::Priors`): the noise prior
+        // Σ_{s ∈ S_r} b v_r / s and the scale prior κ q_r N/2 (v_r − 1 − ln v_r).
+        let (b, kappa) = (model.priors.noise_prior, model.priors.scale_prior);
+        if b > 0.0 || kappa > 0.0 {
+            for r in 0..n_parts {
+                let x = &self.x[r];
+                let (rows, q) = (x.nrows(), x.ncols());
+                let count = (rows * q) as f64;
+                let means = &mut self.means[r];
+                let mut v = 0.0;
+                for (j, mean) in means.iter_mut().enumerate() {
+                    *mean = (0..rows).map(|i| x[(i, j)]).sum::<f64>() / rows as f64;
+                    v += (0..rows).map(|i| (x[(i, j)] - *mean).powi(2)).sum::<f64>();
+                }
+                v /= count;
+                // dv accumulates ∂L/∂v_r.
+                let mut dv = 0.0;
+                for &i in &self.noise[r] {
+                    let inv = (-theta[i]).exp();
+                    value += b * v * inv;
+                    grad[i] -= b * v * inv;
+                    dv += b * inv;
+                }
+                if kappa > 0.0 {
+                    if v <= 0.0 {
+                        return Err(CgpdmError::NonFiniteObjective(format!(
+                            "the latents of part {r} have no variance (scale prior)"
+                        )));
+                    }
+                    let c = 0.5 * kappa * count;
+                    value += c * (v - 1.0 - v.ln());
+                    dv += c * (1.0 - 1.0 / v);
+                }
+                // ∂v_r/∂x_ij = 2 (x_ij − x̄_j)/(N q).
+                for (j, mean) in means.iter().enumerate() {
+                    for i in 0..rows {
+                        self.dx[r][(i, j)] += dv * 2.0 * (x[(i, j)] - mean) / count;
+                    }
+                }
+            }
         }
 
         for m in 0..n_parts {
@@ -379,6 +433,9 @@ impl DynamicsWork {
                     place: place(),
                     source,
                 })?;
+            let poe_variance = couplings.poe_variance(r);
+            let rho = model.priors.noise_floor;
+            crate::poe::add_noise_floor(self.k.as_mut(), poe_variance, rho);
             let eval = self.terms[r]
                 .evaluate_lower(
                     self.k.as_ref(),
@@ -397,6 +454,8 @@ impl DynamicsWork {
             if lambda != 1.0 {
                 gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), lambda);
             }
+            let floor_correction =
+                crate::poe::noise_floor_gradient(self.dl_dk.as_mut(), poe_variance, rho);
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
             poe.full()
@@ -410,6 +469,7 @@ impl DynamicsWork {
                     place: place(),
                     source,
                 })?;
+            d_full[0] += floor_correction;
             poe.split_gradient(
                 d_full,
                 couplings,
@@ -474,6 +534,35 @@ fn hyperprior_coefficients(model: &Cgpdm) -> Vec<(usize, f64)> {
             let c = wang.coefficients(&model.dynamics[m * n_parts + r]);
             out.extend(layout.dynamics_pair(m, r).zip(c).filter(|(_, c)| *c != 0.0));
             out.push((layout.coupling_index(m, r), -1.0));
+        }
+    }
+    out
+}
+
+/// Per part r, the full indices of the log variances the noise prior charges (see
+/// [`crate::Priors`]): ln σ²_{m,r} of every active expert m and every free white-noise variance
+/// of k_{m,r}. Empty lists when the prior is off.
+fn noise_prior_indices(model: &Cgpdm) -> Vec<Vec<usize>> {
+    let n_parts = model.n_parts();
+    let mut out = vec![Vec::new(); n_parts];
+    if model.priors.noise_prior == 0.0 {
+        return out;
+    }
+    let layout = &model.layout;
+    for (r, list) in out.iter_mut().enumerate() {
+        for m in 0..n_parts {
+            if !model.couplings.is_active(m, r) {
+                continue;
+            }
+            list.push(layout.coupling_index(m, r));
+            let k = &model.dynamics[m * n_parts + r];
+            let names = k.param_names();
+            let fixed = k.fixed_mask();
+            for ((i, name), f) in layout.dynamics_pair(m, r).zip(names).zip(fixed) {
+                if !f && name.ends_with("white.variance") {
+                    list.push(i);
+                }
+            }
         }
     }
     out

@@ -32,6 +32,8 @@ pub(crate) struct DynamicsCache {
     pub(crate) alpha: Mat<f64>,
     /// Jitter the factorisation needed.
     pub(crate) jitter: f64,
+    /// The noise floor ν_r added to K_r's diagonal (0 without a floor).
+    pub(crate) floor: f64,
 }
 
 /// Factorised observation GP of one part.
@@ -139,6 +141,11 @@ impl Predictor {
                 place: format!("product-of-experts dynamics kernel of part {r}"),
                 source,
             })?;
+        let floor = crate::poe::add_noise_floor(
+            k.as_mut(),
+            model.couplings.poe_variance(r),
+            model.priors.noise_floor,
+        );
         let q = model.parts[r].latent_dim();
         let mut term = GaussianTerm::new(n_out, q);
         let place = || format!("dynamics GP of part {r}");
@@ -162,6 +169,7 @@ impl Predictor {
             chol: term.chol().to_owned(),
             alpha,
             jitter,
+            floor,
         })
     }
 
@@ -234,20 +242,35 @@ impl Cgpdm {
 
     /// The Gram matrix K_r of part r's product-of-experts dynamics kernel on the training
     /// inputs, with the couplings in use (eqn. 8):
-    /// K_r = σ_r² I + σ_r⁴ Σ_m K_{m,r}/σ⁴_{m,r}, (K_{m,r})_{ij} = k_{m,r}(z^m_i, z^m_j).
+    /// K_r = σ_r² I + σ_r⁴ Σ_m K_{m,r}/σ⁴_{m,r}, (K_{m,r})_{ij} = k_{m,r}(z^m_i, z^m_j),
+    /// plus the noise floor ν_r I when the model has one ([`crate::Priors::noise_floor`]).
     ///
     /// # Errors
     /// [`CgpdmError::PartIndex`] for r ≥ M, or a kernel failure.
     pub fn dynamics_gram(&self, r: usize) -> Result<Mat<f64>, CgpdmError> {
         self.part(r)?;
-        self.predictor.dynamics[r]
+        let d = &self.predictor.dynamics[r];
+        let mut k = d
             .poe
             .full()
             .gram(self.predictor.z.as_ref())
             .map_err(|source| CgpdmError::Kernel {
                 place: format!("product-of-experts dynamics kernel of part {r}"),
                 source,
-            })
+            })?;
+        for i in 0..k.nrows() {
+            k[(i, i)] += d.floor;
+        }
+        Ok(k)
+    }
+
+    /// The noise floor ν_r on K_r's diagonal (0 without a floor; see [`crate::poe`]).
+    ///
+    /// # Errors
+    /// [`CgpdmError::PartIndex`] for r ≥ M.
+    pub fn noise_floor(&self, r: usize) -> Result<f64, CgpdmError> {
+        self.part(r)?;
+        Ok(self.predictor.dynamics[r].floor)
     }
 
     /// The largest diagonal jitter that any factorisation of the model's predictor needed

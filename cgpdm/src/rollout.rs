@@ -214,7 +214,7 @@ impl Cgpdm {
                         }
                         solve_lower_triangular_in_place(d.chol.as_ref(), v.as_mut(), Par::Seq);
                         let explained: f64 = (0..n_out).map(|i| v[(i, 0)] * v[(i, 0)]).sum();
-                        (diag[0] - explained).max(0.0).sqrt()
+                        (diag[0] + d.floor - explained).max(0.0).sqrt()
                     }
                 };
                 let q = d.alpha.ncols();

@@ -65,7 +65,7 @@ fn building_rejects_bad_settings() {
     ));
     let e = new(CgpdmConfig::new(two_parts()).with_priors(Priors {
         initial_variance: 0.0,
-        hyperprior: true,
+        ..Priors::legacy()
     }));
     assert!(matches!(e, CgpdmError::Format(_)), "{e}");
     // An ARD kernel that reads more columns than the lagged input of part 0 has (2·1).

@@ -51,6 +51,7 @@ fn check_weighted(
         .with_priors(cgpdm::Priors {
             initial_variance: 0.8,
             hyperprior,
+            ..cgpdm::Priors::legacy()
         });
     let mut c = Cgpdm::new(y.as_ref(), lengths, config).unwrap();
 

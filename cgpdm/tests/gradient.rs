@@ -2,7 +2,7 @@
 
 mod common;
 
-use cgpdm::{Cgpdm, DynamicsWeight, Learn};
+use cgpdm::{Cgpdm, DynamicsWeight, Learn, Priors};
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
@@ -37,6 +37,74 @@ fn gradient_two_parts_order_two_two_sequences() {
     let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 11);
     let worst = check_gradient(&model, Learn::All);
     assert!(worst < 1e-5);
+}
+
+#[test]
+fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
+    // Each guard alone and both together, balanced, so that every chain rule (ν_r through the
+    // experts, the couplings and the latents; b v_r / s through the latents) is exercised.
+    for (prior, floor, scale) in [
+        (0.3, 0.0, 0.0),
+        (0.0, 0.05, 0.0),
+        (0.0, 0.0, 1.5),
+        (0.2, 0.1, 1.0),
+    ] {
+        let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 19, |c| {
+            c.with_dynamics_weight(DynamicsWeight::Balanced)
+                .with_priors(Priors {
+                    noise_prior: prior,
+                    noise_floor: floor,
+                    scale_prior: scale,
+                    ..Priors::legacy()
+                })
+        });
+        let worst = check_gradient(&model, Learn::All);
+        assert!(
+            worst < 1e-5,
+            "prior {prior}, floor {floor}, scale {scale}: {worst}"
+        );
+        // The guards change the objective (they are not silently off).
+        let plain =
+            common::random_model_weighted(&[3, 2], 2, &[7, 6], 2, 19, DynamicsWeight::Balanced);
+        let (v, p) = (
+            model.objective_value().unwrap(),
+            plain.objective_value().unwrap(),
+        );
+        assert!((v - p).abs() > 1e-6 * (1.0 + p.abs()), "{v} vs {p}");
+    }
+}
+
+#[test]
+fn the_noise_floor_is_the_stated_fraction_of_the_signal() {
+    let rho = 0.07;
+    let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 23, |c| {
+        c.with_priors(Priors {
+            noise_floor: rho,
+            ..Priors::legacy()
+        })
+    });
+    let plain = common::random_model(&[3, 2], 2, &[7, 6], 2, 23);
+    for r in 0..2 {
+        let (k, k0) = (
+            model.dynamics_gram(r).unwrap(),
+            plain.dynamics_gram(r).unwrap(),
+        );
+        let n = k.nrows();
+        let s2 = model.couplings().poe_variance(r);
+        let signal = (0..n).map(|i| k0[(i, i)]).sum::<f64>() / n as f64 - s2;
+        let nu = model.noise_floor(r).unwrap();
+        assert!(
+            (nu - rho * signal).abs() < 1e-12 * signal,
+            "{nu} vs {}",
+            rho * signal
+        );
+        for i in 0..n {
+            for j in 0..n {
+                let want = k0[(i, j)] + if i == j { nu } else { 0.0 };
+                assert!((k[(i, j)] - want).abs() < 1e-12);
+            }
+        }
+    }
 }
 
 #[test]

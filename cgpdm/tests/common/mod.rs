@@ -36,6 +36,20 @@ pub fn random_model_weighted(
     seed: u64,
     weight: DynamicsWeight,
 ) -> Cgpdm {
+    random_model_with(dims, q, lengths, order, seed, |c| {
+        c.with_dynamics_weight(weight)
+    })
+}
+
+/// [`random_model`] with its configuration changed by `settings` before the model is built.
+pub fn random_model_with(
+    dims: &[usize],
+    q: usize,
+    lengths: &[usize],
+    order: usize,
+    seed: u64,
+    settings: impl FnOnce(CgpdmConfig) -> CgpdmConfig,
+) -> Cgpdm {
     let n: usize = lengths.iter().sum();
     let y = random_data(n, dims, seed);
     let mut at = 0;
@@ -49,9 +63,7 @@ pub fn random_model_weighted(
             if m == 0 { spec.with_scales() } else { spec }
         })
         .collect();
-    let config = CgpdmConfig::new(parts)
-        .with_order(order)
-        .with_dynamics_weight(weight);
+    let config = settings(CgpdmConfig::new(parts).with_order(order));
     let mut model = Cgpdm::new(y.as_ref(), lengths, config).expect("model");
     let mut rng = StdRng::seed_from_u64(seed + 1);
     let mut theta = model.params();

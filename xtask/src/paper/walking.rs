@@ -91,13 +91,19 @@ pub struct Walking {
 
 /// Reads the trials, converts them to exponential maps and splits the columns into parts.
 pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
+    load_trials(&TRIALS)
+}
+
+/// [`load`] for any CMU BVH trials in `data/` (each one training sequence; they must share
+/// their channels).
+pub fn load_trials(trials: &[&str]) -> Result<(Dataset, Skeleton, RootStart), String> {
     let mut names: Option<Vec<String>> = None;
     let mut values = Vec::new();
     let mut lengths = Vec::new();
     let mut skeleton = None;
     let mut start = RootStart::default();
     let mut frame_time = 0.0;
-    for trial in TRIALS {
+    for &trial in trials {
         let path = data_file(trial);
         let raw = Bvh::from_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         // Frame 0 of the cgspeed conversions is the rest pose (zero joint angles), not walking.
@@ -126,7 +132,7 @@ pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
             Some(n) if n.as_slice() != md.names() => {
                 return Err(format!(
                     "{trial}: its channels differ from those of {}",
-                    TRIALS[0]
+                    trials[0]
                 ));
             }
             Some(_) => {}

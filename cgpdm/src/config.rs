@@ -98,11 +98,13 @@ pub enum DynamicsKernels {
 /// pulls them towards 0, and plays the role of the entropy of the latents in a variational
 /// bound that integrates them out.
 ///
-/// `noise_floor` ρ is a **floor on each K_r's noise relative to its signal**: K_r gets
-/// ν_r I added, ν_r = ρ · mean_i (K_r − σ_r² I)_ii (the experts' prior variance on the training
-/// inputs), in training and prediction alike (see [`crate::poe`]). It keeps every part's
-/// dynamics noise at least a fraction ρ of its signal variance whatever the learned
-/// σ²_{m,r} and expert noise do.
+/// `noise_floor` ρ is a **floor on each K_r's noise relative to its signal**: K_r gets ν_r I
+/// added, ν_r = ρ v_r, in training and prediction alike (see [`crate::poe`]), where v_r is the
+/// variance of the latents the dynamics of part r predicts. It keeps every part's dynamics
+/// noise at least a fraction ρ of the variance of its signal whatever the learned σ²_{m,r} and
+/// expert noise do. (A floor relative to the experts' prior variance instead, ρ · mean
+/// diag(K_r − σ_r² I), was tried first: the experts' amplitudes then shrink with the noise and
+/// the floor with them.)
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Priors {
     /// ε², the variance of the Gaussian prior on the initial latent points.

@@ -1,14 +1,26 @@
 //! Joint MAP learning of a CGPDM with `optim` (SCG by default).
 
-use optim::{Observer, Optimizer, Report, ScgOptions};
+use optim::{Convergence, Observer, Optimizer, Report, ScgOptions};
 
 use crate::layout::Learn;
 use crate::{Cgpdm, CgpdmError};
 
+/// The default iteration cap of a fit: a safety net; fits are meant to stop by
+/// [`default_convergence`] long before it.
+pub const DEFAULT_MAX_ITERATIONS: usize = 5000;
+
+/// The default convergence rule of a fit: stop when the best negative log posterior fell by at
+/// most 10⁻⁵ of its magnitude over the last 100 SCG iterations (see [`optim::Convergence`];
+/// for the CMU walks, |L| ≈ 1.5·10⁴–3·10⁴, that is less than 0.15–0.3 nats in 100 iterations).
+pub fn default_convergence() -> Convergence {
+    Convergence::relative(100, 1e-5)
+}
+
 /// How to fit.
 #[derive(Debug, Clone)]
 pub struct FitOptions {
-    /// The optimiser and its limits (default: SCG with [`ScgOptions::default`]).
+    /// The optimiser and its limits (default: SCG with at most [`DEFAULT_MAX_ITERATIONS`]
+    /// iterations and the rule [`default_convergence`]).
     pub optimizer: Optimizer,
     /// Which parameters are learned (default: all, jointly).
     pub learn: Learn,
@@ -16,19 +28,31 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        Self {
-            optimizer: Optimizer::Scg(ScgOptions::default()),
-            learn: Learn::All,
-        }
+        Self::scg(DEFAULT_MAX_ITERATIONS)
     }
 }
 
 impl FitOptions {
-    /// SCG with at most `iterations` iterations, learning everything.
+    /// SCG with at most `iterations` iterations and the convergence rule
+    /// [`default_convergence`], learning everything.
     pub fn scg(iterations: usize) -> Self {
+        Self::with_rule(iterations, Some(default_convergence()))
+    }
+
+    /// SCG that runs to exactly `iterations` iterations unless scg.m's own test
+    /// ([`ScgOptions::tol_x`], [`ScgOptions::tol_f`]) stops it: no windowed convergence rule.
+    /// This is how fits were run before the rule existed (the old behaviour, which relies on
+    /// stopping early).
+    pub fn scg_fixed(iterations: usize) -> Self {
+        Self::with_rule(iterations, None)
+    }
+
+    /// SCG with at most `iterations` iterations and the convergence rule `rule`.
+    pub fn with_rule(iterations: usize, rule: Option<Convergence>) -> Self {
         Self {
             optimizer: Optimizer::Scg(ScgOptions {
                 max_iterations: iterations,
+                convergence: rule,
                 ..ScgOptions::default()
             }),
             learn: Learn::All,
@@ -41,11 +65,21 @@ impl FitOptions {
         self.learn = learn;
         self
     }
+
+    /// The convergence rule of the optimiser, if any.
+    pub fn convergence(&self) -> Option<Convergence> {
+        match &self.optimizer {
+            Optimizer::Scg(o) => o.convergence,
+            Optimizer::Minimize(o) => o.convergence,
+        }
+    }
 }
 
 /// What a fit did.
 #[derive(Debug, Clone)]
 pub struct FitReport {
+    /// The convergence rule the fit ran with (`None`: none, it ran to its cap).
+    pub convergence: Option<Convergence>,
     /// The optimiser's report (trace, counts, why it stopped) over the free parameters.
     pub optim: Report,
     /// Negative log posterior before the fit.
@@ -56,6 +90,34 @@ pub struct FitReport {
     pub n_free: usize,
     /// Largest diagonal jitter the final model's factorisations needed (0 if none).
     pub jitter: f64,
+}
+
+impl FitReport {
+    /// Whether the fit stopped by a convergence test rather than at its iteration cap.
+    pub fn converged(&self) -> bool {
+        self.optim.stop.is_converged()
+    }
+
+    /// Why the fit stopped, for people: `"converged: relative change of the objective ≤ 1e-5
+    /// over 100 iterations"`, `"converged: scg.m's step and value tolerances"`, `"converged:
+    /// zero gradient"`, `"iteration limit"` and so on.
+    pub fn stop_description(&self) -> String {
+        use optim::StopReason::*;
+        match self.optim.stop {
+            RelativeChange | SmallGradient => format!(
+                "converged: {}",
+                self.convergence
+                    .map(|c| c.describe(self.optim.stop))
+                    .unwrap_or_else(|| format!("{:?}", self.optim.stop))
+            ),
+            Converged => "converged: step and change of value below scg's tolerances".into(),
+            ZeroGradient => "converged: zero gradient".into(),
+            MaxIterations => "iteration limit".into(),
+            MaxEvaluations => "evaluation limit".into(),
+            LineSearchFailed => "no further progress possible (line search failed)".into(),
+            Observer => "stopped by the observer".into(),
+        }
+    }
 }
 
 impl Cgpdm {
@@ -107,6 +169,7 @@ impl Cgpdm {
         }
         let final_value = self.objective_value()?;
         Ok(FitReport {
+            convergence: options.convergence(),
             optim: report,
             initial_value,
             final_value,

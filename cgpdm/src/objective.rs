@@ -54,8 +54,10 @@ pub(crate) struct Evaluator {
     /// Per part r, the full indices of the log variances of S_r in the noise prior (coupling
     /// variances into r and free expert white variances).
     noise: Vec<Vec<usize>>,
-    /// Column means of each part's latents (scratch of the latent-variance priors).
+    /// Column means of each part's latents and their variance v_r (for the noise floor and
+    /// the latent-variance priors).
     means: Vec<Vec<f64>>,
+    variance: Vec<f64>,
     /// Largest jitter added in the last evaluation.
     pub(crate) jitter: f64,
 }
@@ -89,6 +91,10 @@ struct DynamicsWork {
     lambda: Vec<f64>,
     d_poe: Vec<Vec<f64>>,
     scratch: Vec<f64>,
+    /// ν_r, the noise floor of each part (set by the caller before an evaluation).
+    floor: Vec<f64>,
+    /// ∂L/∂ν_r of the last evaluation.
+    d_floor: Vec<f64>,
 }
 
 /// Value and largest jitter of one half of an evaluation.
@@ -175,6 +181,8 @@ impl Evaluator {
                 ),
                 lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
                 scratch: vec![0.0; n_parts],
+                floor: vec![0.0; n_parts],
+                d_floor: vec![0.0; n_parts],
             },
             hyper: hyperprior_coefficients(model),
             noise: noise_prior_indices(model),
@@ -183,6 +191,7 @@ impl Evaluator {
                 .iter()
                 .map(|p| vec![0.0; p.latent_dim()])
                 .collect(),
+            variance: vec![0.0; n_parts],
             jitter: 0.0,
         })
     }
@@ -221,6 +230,18 @@ impl Evaluator {
                     }
                     self.couplings.set_ln_active(m, r, v);
                 }
+            }
+        }
+
+        // The variance v_r of each part's latents (for the noise floor ν_r = ρ v_r and the
+        // latent-variance priors).
+        let rho = model.priors.noise_floor;
+        let needs_v = rho > 0.0 || model.priors.noise_prior > 0.0 || model.priors.scale_prior > 0.0;
+        if needs_v {
+            for m in 0..n_parts {
+                self.variance[m] =
+                    crate::init::latent_variance(self.x[m].as_ref(), &mut self.means[m]);
+                self.dynamics.floor[m] = rho * self.variance[m];
             }
         }
 
@@ -263,23 +284,19 @@ impl Evaluator {
             grad[i] += c;
         }
 
-        // Priors on the latent variance v_r of each part (see `crate::Priors`): the noise prior
+        // Terms in the latent variance v_r of each part (see `crate::Priors`): the noise floor
+        // ν_r = ρ v_r (its ∂L/∂ν_r came from the dynamics half), the noise prior
         // Σ_{s ∈ S_r} b v_r / s and the scale prior κ q_r N/2 (v_r − 1 − ln v_r).
         let (b, kappa) = (model.priors.noise_prior, model.priors.scale_prior);
-        if b > 0.0 || kappa > 0.0 {
+        if needs_v {
             for r in 0..n_parts {
                 let x = &self.x[r];
                 let (rows, q) = (x.nrows(), x.ncols());
                 let count = (rows * q) as f64;
-                let means = &mut self.means[r];
-                let mut v = 0.0;
-                for (j, mean) in means.iter_mut().enumerate() {
-                    *mean = (0..rows).map(|i| x[(i, j)]).sum::<f64>() / rows as f64;
-                    v += (0..rows).map(|i| (x[(i, j)] - *mean).powi(2)).sum::<f64>();
-                }
-                v /= count;
-                // dv accumulates ∂L/∂v_r.
-                let mut dv = 0.0;
+                let means = &self.means[r];
+                let v = self.variance[r];
+                // dv accumulates ∂L/∂v_r, starting with the floor's ∂L/∂ν_r · ρ.
+                let mut dv = rho * self.dynamics.d_floor[r];
                 for &i in &self.noise[r] {
                     let inv = (-theta[i]).exp();
                     value += b * v * inv;
@@ -433,9 +450,7 @@ impl DynamicsWork {
                     place: place(),
                     source,
                 })?;
-            let poe_variance = couplings.poe_variance(r);
-            let rho = model.priors.noise_floor;
-            crate::poe::add_noise_floor(self.k.as_mut(), poe_variance, rho);
+            crate::poe::add_to_diagonal(self.k.as_mut(), self.floor[r]);
             let eval = self.terms[r]
                 .evaluate_lower(
                     self.k.as_ref(),
@@ -454,8 +469,12 @@ impl DynamicsWork {
             if lambda != 1.0 {
                 gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), lambda);
             }
-            let floor_correction =
-                crate::poe::noise_floor_gradient(self.dl_dk.as_mut(), poe_variance, rho);
+            // ∂L/∂ν_r = tr(∂L/∂K_r) (λ_r included); chain-ruled to the latents by the caller.
+            self.d_floor[r] = if self.floor[r] > 0.0 {
+                (0..self.dl_dk.nrows()).map(|i| self.dl_dk[(i, i)]).sum()
+            } else {
+                0.0
+            };
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
             poe.full()
@@ -469,7 +488,6 @@ impl DynamicsWork {
                     place: place(),
                     source,
                 })?;
-            d_full[0] += floor_correction;
             poe.split_gradient(
                 d_full,
                 couplings,

@@ -17,10 +17,9 @@
 //! are chain-ruled to ln σ²_{m,r} by [`Couplings::backprop_column`].
 //!
 //! **Noise floor** ([`crate::Priors::noise_floor`] ρ > 0): the Gram matrix used in training and
-//! prediction is K_r + ν_r I with ν_r = ρ · mean_i (K_r − σ_r² I)_ii, the experts' mean prior
-//! variance on the training inputs ([`add_noise_floor`]). ν_r depends on the experts'
-//! hyperparameters, the couplings and (for non-stationary experts) the latents; its gradient
-//! reaches them through [`noise_floor_gradient`].
+//! prediction is K_r + ν_r I with ν_r = ρ v_r, v_r the variance of part r's latents (the signal
+//! the dynamics predicts); ν_r depends on the latents only, and its gradient reaches them as
+//! tr(∂L/∂K_r) · ρ ∂v_r/∂X^r ([`add_to_diagonal`]).
 
 use std::ops::Range;
 
@@ -188,36 +187,12 @@ impl PoeKernel {
     }
 }
 
-/// Adds the noise floor ν = ρ · (mean_i K_ii − σ_r²) to the diagonal of `k`, the PoE Gram matrix
-/// of a part whose PoE variance is `poe_variance` (only the diagonal is read and written), and
-/// returns ν (0 when ρ = 0).
-pub fn add_noise_floor(mut k: MatMut<'_, f64>, poe_variance: f64, rho: f64) -> f64 {
-    let n = k.nrows();
-    if rho == 0.0 || n == 0 {
-        return 0.0;
+/// Adds `nu` to the diagonal of `k` (the noise floor ν_r of [`crate::Priors::noise_floor`]; only
+/// the diagonal is touched, nothing happens for ν = 0).
+pub fn add_to_diagonal(mut k: MatMut<'_, f64>, nu: f64) {
+    if nu != 0.0 {
+        for i in 0..k.nrows().min(k.ncols()) {
+            k[(i, i)] += nu;
+        }
     }
-    let mean = (0..n).map(|i| k[(i, i)]).sum::<f64>() / n as f64 - poe_variance;
-    let nu = rho * mean.max(0.0);
-    for i in 0..n {
-        k[(i, i)] += nu;
-    }
-    nu
-}
-
-/// The floor's part of the chain rule. Given G = ∂L/∂(K_r + ν I) in `dl_dk` (symmetric; only
-/// the diagonal is read and written), adds c = ρ tr(G)/n to its diagonal, so that back-propagating
-/// it through the PoE kernel also carries ∂L/∂ν · ∂ν/∂K_ii to every parameter of K_r; and returns
-/// the correction to add to ∂L/∂ln σ_r² (the kernel's white variance, which ν excludes):
-/// −ρ tr(G) σ_r². Nothing happens (and 0 is returned) when ρ = 0.
-pub fn noise_floor_gradient(mut dl_dk: MatMut<'_, f64>, poe_variance: f64, rho: f64) -> f64 {
-    let n = dl_dk.nrows();
-    if rho == 0.0 || n == 0 {
-        return 0.0;
-    }
-    let trace: f64 = (0..n).map(|i| dl_dk[(i, i)]).sum();
-    let c = rho * trace / n as f64;
-    for i in 0..n {
-        dl_dk[(i, i)] += c;
-    }
-    -rho * trace * poe_variance
 }

@@ -141,11 +141,10 @@ impl Predictor {
                 place: format!("product-of-experts dynamics kernel of part {r}"),
                 source,
             })?;
-        let floor = crate::poe::add_noise_floor(
-            k.as_mut(),
-            model.couplings.poe_variance(r),
-            model.priors.noise_floor,
-        );
+        let latents = model.parts[r].latents.as_ref();
+        let mut means = vec![0.0; latents.ncols()];
+        let floor = model.priors.noise_floor * crate::init::latent_variance(latents, &mut means);
+        crate::poe::add_to_diagonal(k.as_mut(), floor);
         let q = model.parts[r].latent_dim();
         let mut term = GaussianTerm::new(n_out, q);
         let place = || format!("dynamics GP of part {r}");
@@ -264,7 +263,7 @@ impl Cgpdm {
         Ok(k)
     }
 
-    /// The noise floor ν_r on K_r's diagonal (0 without a floor; see [`crate::poe`]).
+    /// The noise floor ν_r = ρ v_r on K_r's diagonal (0 without a floor; see [`crate::poe`]).
     ///
     /// # Errors
     /// [`CgpdmError::PartIndex`] for r ≥ M.

@@ -75,7 +75,7 @@ fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
 }
 
 #[test]
-fn the_noise_floor_is_the_stated_fraction_of_the_signal() {
+fn the_noise_floor_is_the_stated_fraction_of_the_latent_variance() {
     let rho = 0.07;
     let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 23, |c| {
         c.with_priors(Priors {
@@ -89,17 +89,20 @@ fn the_noise_floor_is_the_stated_fraction_of_the_signal() {
             model.dynamics_gram(r).unwrap(),
             plain.dynamics_gram(r).unwrap(),
         );
-        let n = k.nrows();
-        let s2 = model.couplings().poe_variance(r);
-        let signal = (0..n).map(|i| k0[(i, i)]).sum::<f64>() / n as f64 - s2;
+        // v_r from the latents by an independent two-pass formula.
+        let x = model.parts()[r].latents();
+        let (n, q) = (x.nrows(), x.ncols());
+        let mut v = 0.0;
+        for j in 0..q {
+            let col: Vec<f64> = (0..n).map(|i| x[(i, j)]).collect();
+            let mean = col.iter().sum::<f64>() / n as f64;
+            v += col.iter().map(|c| (c - mean) * (c - mean)).sum::<f64>();
+        }
+        v /= (n * q) as f64;
         let nu = model.noise_floor(r).unwrap();
-        assert!(
-            (nu - rho * signal).abs() < 1e-12 * signal,
-            "{nu} vs {}",
-            rho * signal
-        );
-        for i in 0..n {
-            for j in 0..n {
+        assert!((nu - rho * v).abs() < 1e-12 * v, "{nu} vs {}", rho * v);
+        for i in 0..k.nrows() {
+            for j in 0..k.ncols() {
                 let want = k0[(i, j)] + if i == j { nu } else { 0.0 };
                 assert!((k[(i, j)] - want).abs() < 1e-12);
             }

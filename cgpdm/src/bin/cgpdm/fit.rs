@@ -12,28 +12,18 @@ use crate::modelfile::{FitSummary, ModelFile, Source};
 use crate::prepare::{self, Training};
 use crate::{CliError, FitArgs};
 
-pub fn stop_name(s: optim::StopReason) -> &'static str {
-    use optim::StopReason::*;
-    match s {
-        MaxIterations => "iteration limit reached",
-        MaxEvaluations => "evaluation limit reached",
-        Converged => "converged",
-        RelativeChange => "converged: relative change of the objective below tolerance",
-        SmallGradient => "converged: RMS gradient below tolerance",
-        ZeroGradient => "zero gradient",
-        LineSearchFailed => "no further progress possible",
-        Observer => "stopped by the observer",
-    }
-}
-
-/// Fits `model` by SCG with at most `iterations` iterations, showing progress on stderr unless
-/// `quiet` (a bar on a terminal, else a plain line every tenth of the iterations). Returns the
-/// fit report and the seconds it took.
+/// Fits `model` with `options` (SCG with an iteration cap and usually a convergence rule),
+/// showing progress on stderr unless `quiet` (a bar on a terminal, else a plain line every
+/// 100 iterations). Returns the fit report and the seconds it took.
 pub fn fit_with_progress(
     model: &mut Cgpdm,
-    iterations: usize,
+    options: &FitOptions,
     quiet: bool,
 ) -> Result<(FitReport, f64), CliError> {
+    let iterations = match &options.optimizer {
+        optim::Optimizer::Scg(o) => o.max_iterations,
+        optim::Optimizer::Minimize(_) => 0,
+    };
     let started = Instant::now();
     let fancy = !quiet && std::io::stderr().is_terminal();
     let bar = if fancy {
@@ -49,8 +39,9 @@ pub fn fit_with_progress(
     } else {
         ProgressBar::hidden()
     };
-    // Without a terminal (logs, CI): a plain line every tenth of the iterations.
-    let every = (iterations / 10).max(1);
+    // Without a terminal (logs, CI): a plain line every 100 iterations (or every tenth of a
+    // smaller cap).
+    let every = (iterations / 10).clamp(1, 100);
     let mut last_line = 0usize;
     let mut observer = |p: &Progress<'_>| {
         let it = p.iteration;
@@ -71,7 +62,7 @@ pub fn fit_with_progress(
         Control::Continue
     };
     let report = model
-        .fit(&FitOptions::scg(iterations), &mut observer)
+        .fit(options, &mut observer)
         .map_err(|e| CliError::new(e.to_string()))?;
     bar.finish_and_clear();
     Ok((report, started.elapsed().as_secs_f64()))
@@ -105,7 +96,10 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
             eprintln!("cgpdm: {s}");
         }
     };
-    let config = prepare::config(&args.model, &training.split, &mut training.notes);
+    let mut notes = std::mem::take(&mut training.notes);
+    let config = prepare::config(&args.model, &training, &mut notes)?;
+    training.notes = notes;
+    let options = prepare::fit_options(&args.model);
     let Training {
         rec,
         split,
@@ -119,8 +113,20 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         say(n);
     }
     let (n, c) = (y.nrows(), y.ncols());
+    let rule = match options.convergence() {
+        Some(r) => format!(
+            "until the objective changes by less than {:e} of itself over {} iterations, at most {}",
+            r.relative_change,
+            r.window,
+            prepare::iteration_cap(&args.model)
+        ),
+        None => format!(
+            "{} iterations (no convergence rule)",
+            prepare::iteration_cap(&args.model)
+        ),
+    };
     say(&format!(
-        "fitting {} parts ({}) to {n} frames in {} sequence(s) of {} ({} columns), order {}, up to {} iterations",
+        "fitting {} parts ({}) to {n} frames in {} sequence(s) of {} ({} columns), order {}, {rule}",
         split.names.len(),
         split
             .names
@@ -132,10 +138,9 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         rec.sequence_lengths.len(),
         rec.kind.name(),
         c,
-        args.model.order,
-        args.model.iterations
+        args.model.order
     ));
-    let (report, seconds) = fit_with_progress(&mut model, args.model.iterations, quiet)?;
+    let (report, seconds) = fit_with_progress(&mut model, &options, quiet)?;
     let file = ModelFile {
         format: crate::modelfile::FORMAT.into(),
         version: crate::modelfile::VERSION,
@@ -151,12 +156,20 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         skeleton: rec.skeleton.as_ref().map(SavedSkeleton::from_skeleton),
         root_start: rec.root_start.as_ref().map(SavedRootStart::from_start),
         fit: Some(FitSummary {
-            max_iterations: args.model.iterations,
+            max_iterations: prepare::iteration_cap(&args.model),
             iterations: report.optim.iterations,
             evaluations: report.optim.evaluations,
             initial_objective: report.initial_value,
             final_objective: report.final_value,
-            stop: stop_name(report.optim.stop).to_string(),
+            stop: report.stop_description(),
+            converged: report.converged(),
+            convergence: report.convergence.map(|r| {
+                format!(
+                    "relative change ≤ {:e} over {} iterations",
+                    r.relative_change, r.window
+                )
+            }),
+            legacy: args.model.legacy,
             seconds,
             free_parameters: report.n_free,
         }),
@@ -171,7 +184,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         } else {
             0.0
         },
-        stop_name(report.optim.stop),
+        report.stop_description(),
         report.initial_value,
         report.final_value,
         args.output.display()

@@ -3,7 +3,8 @@
 //!
 //! ```text
 //! cgpdm fit walk.bvh [--part upper=JOINTS… --part lower=JOINTS…] [--latent 3] [--order 2]
-//!     [--iterations N] [--downsample K] -o model.json
+//!     [--iterations N] [--tolerance F --window W] [--dynamics-kernel rbf+linear+white]
+//!     [--downsample K] [--legacy] -o model.json
 //! cgpdm inspect model.json
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
 //!     [--seed S] [--stochastic] -o out.bvh|out.csv
@@ -105,15 +106,59 @@ pub struct DataArgs {
 /// The model and how it is learned (shared by `fit` and every command that fits models).
 #[derive(Args, Clone)]
 pub struct ModelArgs {
-    /// Latent dimension of every part.
-    #[arg(long, default_value_t = 3)]
-    pub latent: usize,
+    /// Latent dimension of every part. Default: 3 for BVH and C3D recordings (the paper's); for
+    /// CSV, each part's own from the PCA spectrum of its columns: the smallest q whose leading
+    /// q components explain 95 % of the part's variance, at most (columns − 1).
+    #[arg(long)]
+    pub latent: Option<usize>,
     /// Dynamics order (1 or 2).
     #[arg(long, default_value_t = 2)]
     pub order: usize,
-    /// Maximum number of optimiser (SCG) iterations.
-    #[arg(long, default_value_t = 200)]
-    pub iterations: usize,
+    /// Iteration cap of the optimiser (SCG). Default: 5000 (200 with --legacy); a fit normally
+    /// stops earlier, by the convergence rule (--tolerance, --window).
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Convergence rule: stop when the objective fell by at most this fraction of its
+    /// magnitude over the last --window iterations (0: run to the iteration cap).
+    #[arg(long, default_value_t = 1e-5, value_name = "FRACTION")]
+    pub tolerance: f64,
+    /// Window of the convergence rule, in iterations.
+    #[arg(long, default_value_t = 100, value_name = "ITERATIONS")]
+    pub window: usize,
+    /// Dynamics kernel k_mr of every pair of parts: terms joined by `+`, from rbf, linear,
+    /// white, bias, matern32, matern52 (the paper: rbf+linear+white for walking, rbf+linear
+    /// for the toy examples).
+    #[arg(long, default_value = "rbf+linear+white", value_name = "TERMS")]
+    pub dynamics_kernel: String,
+    /// Keep the dynamics kernels' hyperparameters fixed at their initial values (unit variances
+    /// and length-scale, white 0.01), in the manner of Wang, Fleet & Hertzmann (2008); only the
+    /// latents, observation kernels and couplings are learned.
+    #[arg(long)]
+    pub fix_dynamics: bool,
+    /// Weight of each part's dynamics term: `unit`, `balanced` (D/q, Wang et al.'s balanced
+    /// GPDM) or a positive number.
+    #[arg(long, default_value = "unit", value_name = "WEIGHT")]
+    pub dynamics_weight: String,
+    /// Floor ρ on each part's dynamics noise, relative to the variance of its latents
+    /// (0: none). Default: the library's (`cgpdm::Priors::default`).
+    #[arg(long, value_name = "RHO")]
+    pub noise_floor: Option<f64>,
+    /// Strength κ of the prior that keeps each part's latent variance near 1 (0: none).
+    /// Default: the library's.
+    #[arg(long, value_name = "KAPPA")]
+    pub scale_prior: Option<f64>,
+    /// Strength b of the inverse-gamma prior b·v/s on the coupling and dynamics noise variances
+    /// s, scaled to the latent variance v (0: none). Default: the library's.
+    #[arg(long, value_name = "B")]
+    pub noise_prior: Option<f64>,
+    /// Wang et al.'s hyperprior p(α) ∝ 1/α on the kernel hyperparameters and couplings: `on`
+    /// or `off`. Default: the library's.
+    #[arg(long, value_name = "on|off")]
+    pub hyperprior: Option<String>,
+    /// The settings of the first releases: Wang's hyperprior, no noise floor or scale prior, no
+    /// convergence rule (the fit runs to --iterations, default 200). Later options still apply.
+    #[arg(long)]
+    pub legacy: bool,
 }
 
 /// Arguments of `cgpdm fit`.

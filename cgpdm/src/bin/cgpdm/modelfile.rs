@@ -52,8 +52,18 @@ pub struct FitSummary {
     pub initial_objective: f64,
     /// Negative log posterior after the fit.
     pub final_objective: f64,
-    /// Why the optimiser stopped.
+    /// Why the optimiser stopped (`converged: …` or `iteration limit`, …).
     pub stop: String,
+    /// Whether it stopped by a convergence test (absent in older files: false).
+    #[serde(default)]
+    pub converged: bool,
+    /// The convergence rule it ran with (`None`: none; absent in older files).
+    #[serde(default)]
+    pub convergence: Option<String>,
+    /// Fitted with `--legacy` (absent in older files: false). The model's own settings (priors,
+    /// kernels and their fixed parameters, dynamics weight) are in [`ModelFile::model`].
+    #[serde(default)]
+    pub legacy: bool,
     /// Wall-clock seconds of the fit.
     pub seconds: f64,
     /// Number of free parameters.

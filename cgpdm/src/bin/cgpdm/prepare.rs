@@ -2,9 +2,11 @@
 //! the recordings, choose the parts, leave out constant columns, build the configuration.
 //! Shared by `fit` and every command that fits models.
 
-use cgpdm::{CgpdmConfig, PartSpec};
+use cgpdm::{CgpdmConfig, DynamicsKernels, DynamicsWeight, FitOptions, PartSpec, Priors};
 use faer::Mat;
+use gp_kernels::AnyKernel;
 use io_mocap::parts::PartSplit;
+use optim::Convergence;
 
 use crate::input::{self, Kind, ReadOptions, Recording};
 use crate::modelfile::FixedColumn;
@@ -237,10 +239,10 @@ impl Training {
 
 /// Checks the model options (before any file is read).
 pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
-    if model.latent == 0 {
+    if model.latent == Some(0) {
         return Err(CliError::new("--latent must be at least 1"));
     }
-    if model.iterations == 0 {
+    if model.iterations == Some(0) {
         return Err(CliError::new("--iterations must be at least 1"));
     }
     if !(1..=2).contains(&model.order) {
@@ -249,7 +251,129 @@ pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
             model.order
         )));
     }
+    if !(model.tolerance.is_finite() && model.tolerance >= 0.0) {
+        return Err(CliError::new(format!(
+            "--tolerance {}: must be a number ≥ 0 (0 runs to the iteration cap)",
+            model.tolerance
+        )));
+    }
+    if model.window == 0 {
+        return Err(CliError::new("--window must be at least 1 iteration"));
+    }
+    for (name, v) in [
+        ("--noise-floor", model.noise_floor),
+        ("--scale-prior", model.scale_prior),
+        ("--noise-prior", model.noise_prior),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(CliError::new(format!("{name} {v}: must be a number ≥ 0")));
+            }
+        }
+    }
+    dynamics_kernel(&model.dynamics_kernel, model.fix_dynamics)?;
+    dynamics_weight(&model.dynamics_weight)?;
+    priors(model)?;
     Ok(())
+}
+
+/// The dynamics kernel of `--dynamics-kernel`: terms joined by `+` (rbf, linear, white, bias,
+/// matern32, matern52, each at its default initial values), all fixed with `--fix-dynamics`.
+pub fn dynamics_kernel(spec: &str, fixed: bool) -> Result<AnyKernel, CliError> {
+    const NAMES: &str = "rbf, linear, white, bias, matern32, matern52";
+    let mut terms = Vec::new();
+    for name in spec.split('+').map(str::trim) {
+        terms.push(match name.to_ascii_lowercase().as_str() {
+            "rbf" => AnyKernel::rbf(1.0, 1.0),
+            "linear" => AnyKernel::linear(1.0),
+            "white" => AnyKernel::white(0.01),
+            "bias" => AnyKernel::bias(0.1),
+            "matern32" => AnyKernel::matern32(1.0, 1.0),
+            "matern52" => AnyKernel::matern52(1.0, 1.0),
+            "" => {
+                return Err(CliError::new(format!(
+                    "--dynamics-kernel `{spec}`: an empty term (terms: {NAMES}, joined by +)"
+                )));
+            }
+            other => {
+                return Err(CliError::new(format!(
+                    "--dynamics-kernel `{spec}`: unknown term `{other}` (terms: {NAMES}, joined by +)"
+                )));
+            }
+        });
+    }
+    let mut kernel = if terms.len() == 1 {
+        terms.remove(0)
+    } else {
+        AnyKernel::sum(terms)
+    };
+    if fixed {
+        kernel.fix_all(true);
+    }
+    Ok(kernel)
+}
+
+/// The dynamics weight of `--dynamics-weight`.
+pub fn dynamics_weight(spec: &str) -> Result<DynamicsWeight, CliError> {
+    match spec.trim() {
+        "unit" => Ok(DynamicsWeight::Unit),
+        "balanced" => Ok(DynamicsWeight::Balanced),
+        other => match other.parse::<f64>() {
+            Ok(l) if l.is_finite() && l > 0.0 => Ok(DynamicsWeight::Custom(l)),
+            _ => Err(CliError::new(format!(
+                "--dynamics-weight `{spec}`: expected unit, balanced or a positive number"
+            ))),
+        },
+    }
+}
+
+/// The priors: the library's defaults (or [`Priors::legacy`] with `--legacy`), with the
+/// options given.
+pub fn priors(model: &ModelArgs) -> Result<Priors, CliError> {
+    let mut p = if model.legacy {
+        Priors::legacy()
+    } else {
+        Priors::default()
+    };
+    if let Some(v) = model.noise_floor {
+        p.noise_floor = v;
+    }
+    if let Some(v) = model.scale_prior {
+        p.scale_prior = v;
+    }
+    if let Some(v) = model.noise_prior {
+        p.noise_prior = v;
+    }
+    if let Some(h) = &model.hyperprior {
+        p.hyperprior = match h.trim() {
+            "on" => true,
+            "off" => false,
+            other => {
+                return Err(CliError::new(format!(
+                    "--hyperprior `{other}`: expected on or off"
+                )));
+            }
+        };
+    }
+    Ok(p)
+}
+
+/// The iteration cap: `--iterations`, else 200 with `--legacy` and
+/// [`cgpdm::DEFAULT_MAX_ITERATIONS`] otherwise.
+pub fn iteration_cap(model: &ModelArgs) -> usize {
+    model.iterations.unwrap_or(if model.legacy {
+        200
+    } else {
+        cgpdm::DEFAULT_MAX_ITERATIONS
+    })
+}
+
+/// How to fit: SCG with the iteration cap and the convergence rule (none with `--legacy`, unless
+/// --tolerance or --window were given; none with `--tolerance 0`).
+pub fn fit_options(model: &ModelArgs) -> FitOptions {
+    let rule = (model.tolerance > 0.0 && !model.legacy)
+        .then(|| Convergence::relative(model.window, model.tolerance));
+    FitOptions::with_rule(iteration_cap(model), rule)
 }
 
 /// Reads the recordings of `data`, checks that every sequence is long enough for dynamics of
@@ -309,30 +433,53 @@ pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError
     })
 }
 
-/// The model configuration for the parts of `split` with the options `model`; a part with
-/// fewer columns than `--latent` gets a smaller latent space (with a note in `notes`).
-pub fn config(model: &ModelArgs, split: &Split, notes: &mut Vec<String>) -> CgpdmConfig {
-    let specs: Vec<PartSpec> = split
-        .names
-        .iter()
-        .zip(&split.columns)
-        .map(|(name, cols)| {
-            PartSpec::new(
-                name.clone(),
-                cols.clone(),
-                model.latent.min(cols.len()).max(1),
-            )
-        })
-        .collect();
-    for (spec, name) in specs.iter().zip(&split.names) {
-        if spec.latent_dim < model.latent {
-            notes.push(format!(
-                "part `{name}` has only {} columns: its latent dimension is {} instead of {}",
-                spec.columns.len(),
-                spec.latent_dim,
-                model.latent
-            ));
-        }
+/// The model configuration for the parts of `split` with the options `model`: the latent
+/// dimension of `--latent` (capped at a part's columns, with a note), else 3 for BVH and C3D
+/// and, for CSV, each part's from its PCA spectrum ([`cgpdm::latent_dim_from_spectrum`], noted);
+/// the dynamics kernel, weight and priors of the options.
+pub fn config(
+    model: &ModelArgs,
+    training: &Training,
+    notes: &mut Vec<String>,
+) -> Result<CgpdmConfig, CliError> {
+    let split = &training.split;
+    let mut specs = Vec::new();
+    for (name, cols) in split.names.iter().zip(&split.columns) {
+        let q = match model.latent {
+            Some(q) => {
+                let capped = q.min(cols.len()).max(1);
+                if capped < q {
+                    notes.push(format!(
+                        "part `{name}` has only {} columns: its latent dimension is {capped} instead of {q}",
+                        cols.len()
+                    ));
+                }
+                capped
+            }
+            None if training.rec.kind == Kind::Csv => {
+                let n = training.y.nrows();
+                let y = Mat::from_fn(n, cols.len(), |i, j| training.y[(i, cols[j])]);
+                let q =
+                    cgpdm::latent_dim_from_spectrum(y.as_ref(), cgpdm::LATENT_VARIANCE_FRACTION);
+                notes.push(format!(
+                    "part `{name}`: latent dimension {q} from the PCA spectrum of its {} columns \
+                     (95 % of the variance; --latent sets it)",
+                    cols.len()
+                ));
+                q
+            }
+            None => DEFAULT_MOCAP_LATENT.min(cols.len()).max(1),
+        };
+        specs.push(PartSpec::new(name.clone(), cols.clone(), q));
     }
-    CgpdmConfig::new(specs).with_order(model.order)
+    let kernel = dynamics_kernel(&model.dynamics_kernel, model.fix_dynamics)?;
+    Ok(CgpdmConfig::new(specs)
+        .with_order(model.order)
+        .with_dynamics_kernels(DynamicsKernels::Same(kernel))
+        .with_dynamics_weight(dynamics_weight(&model.dynamics_weight)?)
+        .with_priors(priors(model)?))
 }
+
+/// Latent dimension of every part of a BVH or C3D recording when --latent is not given (the
+/// paper's 3).
+pub const DEFAULT_MOCAP_LATENT: usize = 3;

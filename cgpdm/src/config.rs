@@ -52,7 +52,7 @@ impl PartSpec {
 /// Which dynamics kernel k_{m,r} each ordered pair of parts gets.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum DynamicsKernels {
-    /// Every pair gets a copy of [`default_dynamics_kernel`] (RBF + linear + white).
+    /// Every pair gets a copy of [`default_dynamics_kernel`] (RBF + linear + white, fixed).
     Default,
     /// Every pair gets a copy of this kernel (it must accept inputs of any width, or of the
     /// width p·q_m of every part).
@@ -138,8 +138,18 @@ impl Priors {
 }
 
 impl Default for Priors {
+    /// The recommended priors: ε² = 1, no hyperprior (Wang's p(α) ∝ 1/α is improper: it drives
+    /// any hyperparameter the likelihood does not hold towards 0 or ∞ without end), the
+    /// latent-scale prior κ = 3 and the noise floor ρ = 0.03, no noise prior. See the crate's
+    /// README (learning that converges) for the measurements behind these values.
     fn default() -> Self {
-        Self::legacy()
+        Self {
+            initial_variance: 1.0,
+            hyperprior: false,
+            noise_prior: 0.0,
+            noise_floor: 0.0,
+            scale_prior: 3.0,
+        }
     }
 }
 
@@ -194,6 +204,16 @@ impl CgpdmConfig {
         }
     }
 
+    /// The settings of the first releases: second order, [`learned_dynamics_kernel`] for every
+    /// pair, [`Priors::legacy`] (Wang's hyperprior, no scale prior, no noise floor). Fitted
+    /// long, these let the latents and the dynamics noise collapse; kept so that old results
+    /// can be reproduced.
+    pub fn legacy(parts: Vec<PartSpec>) -> Self {
+        Self::new(parts)
+            .with_dynamics_kernels(DynamicsKernels::Same(learned_dynamics_kernel()))
+            .with_priors(Priors::legacy())
+    }
+
     /// The same settings with dynamics order `order`.
     #[must_use]
     pub fn with_order(mut self, order: usize) -> Self {
@@ -239,8 +259,21 @@ pub fn default_observation_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.01)
 }
 
-/// The default dynamics kernel of every pair, as in the paper: RBF(variance 1, length-scale 1)
-/// + linear(1) + white(0.01), isotropic, so it reads lagged inputs of any width.
+/// The default dynamics kernel of every pair: the paper's RBF(variance 1, length-scale 1)
+/// + linear(1) + white(0.01), isotropic, so it reads lagged inputs of any width, with every
+/// hyperparameter **fixed** (Wang, Fleet & Hertzmann 2008 fix the dynamics hyperparameters
+/// for the same reason): on latents whose variance the scale prior keeps near 1
+/// ([`crate::Priors::scale_prior`]) these values give smooth dynamics whose noise cannot
+/// collapse, and the couplings are still learned. [`learned_dynamics_kernel`] is the same
+/// kernel with its hyperparameters learned (the first releases' default).
 pub fn default_dynamics_kernel() -> AnyKernel {
+    let mut k = learned_dynamics_kernel();
+    k.fix_all(true);
+    k
+}
+
+/// RBF(1, 1) + linear(1) + white(0.01) with every hyperparameter learned (the default dynamics
+/// kernel of the first releases; see [`CgpdmConfig::legacy`]).
+pub fn learned_dynamics_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(1.0) + AnyKernel::white(0.01)
 }

@@ -60,7 +60,7 @@ pub mod toy;
 
 pub use config::{
     CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
-    default_observation_kernel,
+    default_observation_kernel, learned_dynamics_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;

@@ -969,3 +969,118 @@ fn constant_csv_columns_are_left_out() {
     ]);
     assert!(e.contains("part `b`: every column is constant"), "{e}");
 }
+
+/// Fig. 3's toy data (50 steps, three parts of three waves, amplitudes 1, 2, 3, phases 2πj/3
+/// apart; row a: frequencies 2, 3, 5; row b: 2, 3, 3 with F one radian after E) with Gaussian
+/// noise of s.d. `sd` (Box-Muller on a fixed generator seeded with `seed`), as CSV.
+fn write_fig3_csv(path: &Path, same_ef: bool, sd: f64, seed: u64) {
+    let (freq, phase) = if same_ef {
+        ([2.0, 3.0, 3.0], [0.0, 0.0, 1.0])
+    } else {
+        ([2.0, 3.0, 5.0], [0.0, 0.0, 0.0])
+    };
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut uniform = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let mut text = String::from("D0,D1,D2,E0,E1,E2,F0,F1,F2\n");
+    let tau = 2.0 * std::f64::consts::PI;
+    for t in 0..50 {
+        let mut row = Vec::new();
+        for m in 0..3 {
+            for j in 0..3 {
+                let ph = tau * freq[m] * t as f64 / 50.0 + phase[m] + tau * j as f64 / 3.0;
+                let gauss = (-2.0 * uniform().ln()).sqrt() * (tau * uniform()).cos();
+                row.push(format!("{}", (j + 1) as f64 * ph.sin() + sd * gauss));
+            }
+        }
+        text.push_str(&row.join(","));
+        text.push('\n');
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// The relative coupling matrix σ²_rr/σ²_mr of a model file's learned couplings.
+fn relative_couplings(model: &Path) -> Vec<Vec<f64>> {
+    let v = json(model);
+    let ln: Vec<Vec<f64>> = v["model"]["learned_couplings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|row| {
+            row.as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        })
+        .collect();
+    (0..3)
+        .map(|m| (0..3).map(|r| (ln[r][r] - ln[m][r]).exp()).collect())
+        .collect()
+}
+
+/// With nothing but the parts, a CSV fit of the toy picks 2-D latents per part from the PCA
+/// spectrum, converges, and learns Fig. 3's pattern: no coupling between parts of different
+/// frequencies (row a), the same-frequency pair E, F coupled far more strongly than D is to
+/// either (row b), at the paper's noise and at 2.5 times it.
+#[test]
+fn fig3_toy_from_csv_with_only_the_parts() {
+    let dir = workdir("fig3csv");
+    for (same_ef, sd, seed) in [(false, 0.1, 1), (true, 0.1, 1), (true, 0.25, 2)] {
+        let csv = dir.join(format!("toy_{same_ef}_{sd}.csv"));
+        write_fig3_csv(&csv, same_ef, sd, seed);
+        let model = dir.join(format!("toy_{same_ef}_{sd}.json"));
+        let o = run(&[
+            "fit",
+            s(&csv),
+            "--part",
+            "D=D0,D1,D2",
+            "--part",
+            "E=E0,E1,E2",
+            "--part",
+            "F=F0,F1,F2",
+            "-o",
+            s(&model),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let err = stderr(&o);
+        for part in ["D", "E", "F"] {
+            assert!(
+                err.contains(&format!(
+                    "part `{part}`: latent dimension 2 from the PCA spectrum"
+                )),
+                "{err}"
+            );
+        }
+        let file = json(&model);
+        assert_eq!(file["model"]["parts"][0]["latent_dim"], 2);
+        let rel = relative_couplings(&model);
+        let case = format!(
+            "row {}, noise {sd}: {rel:?}",
+            if same_ef { "b" } else { "a" }
+        );
+        if same_ef {
+            let (d, e, f) = (0, 1, 2);
+            assert!(rel[e][f] > 10.0 * rel[d][f], "E->F vs D->F, {case}");
+            assert!(rel[e][f] > 0.5, "E->F is not strong, {case}");
+            assert!(rel[f][e] > 10.0 * rel[d][e], "F->E vs D->E, {case}");
+        } else {
+            for m in 0..3 {
+                for r in 0..3 {
+                    if m != r {
+                        assert!(rel[m][r] < 0.1, "{m}->{r}, {case}");
+                    }
+                }
+            }
+        }
+        let stop = file["fit"]["stop"].as_str().unwrap();
+        assert!(
+            stop.starts_with("converged") || stop == "iteration limit",
+            "{stop}"
+        );
+    }
+}

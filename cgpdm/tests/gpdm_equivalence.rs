@@ -194,7 +194,8 @@ fn balanced_objective_is_linear_in_the_weight() {
     let (d, q, n) = (4, 2, 12);
     let y = common::random_data(n, &[d], 6);
     let build = |balanced: bool| {
-        let config = CgpdmConfig::new(vec![PartSpec::new("only", (0..d).collect(), q)])
+        // The first releases' settings: Wang's hyperprior, as in the GPDM below.
+        let config = CgpdmConfig::legacy(vec![PartSpec::new("only", (0..d).collect(), q)])
             .with_order(2)
             .with_dynamics_weight(if balanced {
                 cgpdm::DynamicsWeight::Balanced

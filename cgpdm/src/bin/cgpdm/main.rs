@@ -130,11 +130,12 @@ pub struct ModelArgs {
     /// for the toy examples).
     #[arg(long, default_value = "rbf+linear+white", value_name = "TERMS")]
     pub dynamics_kernel: String,
-    /// Keep the dynamics kernels' hyperparameters fixed at their initial values (unit variances
-    /// and length-scale, white 0.01), in the manner of Wang, Fleet & Hertzmann (2008); only the
-    /// latents, observation kernels and couplings are learned.
+    /// Learn the dynamics kernels' hyperparameters too. By default they stay fixed at their
+    /// initial values (unit variances and length-scale, white 0.01), in the manner of Wang,
+    /// Fleet & Hertzmann (2008), and only the latents, observation kernels and couplings are
+    /// learned (learned dynamics hyperparameters let the dynamics noise collapse in long fits).
     #[arg(long)]
-    pub fix_dynamics: bool,
+    pub learn_dynamics: bool,
     /// Weight of each part's dynamics term: `unit`, `balanced` (D/q, Wang et al.'s balanced
     /// GPDM) or a positive number.
     #[arg(long, default_value = "unit", value_name = "WEIGHT")]
@@ -155,8 +156,9 @@ pub struct ModelArgs {
     /// or `off`. Default: the library's.
     #[arg(long, value_name = "on|off")]
     pub hyperprior: Option<String>,
-    /// The settings of the first releases: Wang's hyperprior, no noise floor or scale prior, no
-    /// convergence rule (the fit runs to --iterations, default 200). Later options still apply.
+    /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
+    /// no scale prior or noise floor, no convergence rule (the fit runs to --iterations,
+    /// default 200). Later options still apply.
     #[arg(long)]
     pub legacy: bool,
 }

@@ -271,14 +271,20 @@ pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
             }
         }
     }
-    dynamics_kernel(&model.dynamics_kernel, model.fix_dynamics)?;
+    dynamics_kernel(&model.dynamics_kernel, fixed_dynamics(model))?;
     dynamics_weight(&model.dynamics_weight)?;
     priors(model)?;
     Ok(())
 }
 
+/// Whether the dynamics hyperparameters stay fixed: by default, not with `--learn-dynamics` or
+/// `--legacy`.
+pub fn fixed_dynamics(model: &ModelArgs) -> bool {
+    !(model.learn_dynamics || model.legacy)
+}
+
 /// The dynamics kernel of `--dynamics-kernel`: terms joined by `+` (rbf, linear, white, bias,
-/// matern32, matern52, each at its default initial values), all fixed with `--fix-dynamics`.
+/// matern32, matern52, each at its default initial values), all fixed when `fixed`.
 pub fn dynamics_kernel(spec: &str, fixed: bool) -> Result<AnyKernel, CliError> {
     const NAMES: &str = "rbf, linear, white, bias, matern32, matern52";
     let mut terms = Vec::new();
@@ -472,7 +478,7 @@ pub fn config(
         };
         specs.push(PartSpec::new(name.clone(), cols.clone(), q));
     }
-    let kernel = dynamics_kernel(&model.dynamics_kernel, model.fix_dynamics)?;
+    let kernel = dynamics_kernel(&model.dynamics_kernel, fixed_dynamics(model))?;
     Ok(CgpdmConfig::new(specs)
         .with_order(model.order)
         .with_dynamics_kernels(DynamicsKernels::Same(kernel))

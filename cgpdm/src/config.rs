@@ -259,8 +259,8 @@ pub fn default_observation_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.01)
 }
 
-/// The default dynamics kernel of every pair: the paper's RBF(variance 1, length-scale 1)
-/// + linear(1) + white(0.01), isotropic, so it reads lagged inputs of any width, with every
+/// The default dynamics kernel of every pair: the paper's RBF(variance 1, length-scale 1) +
+/// linear(1) + white(0.01), isotropic, so it reads lagged inputs of any width, with every
 /// hyperparameter **fixed** (Wang, Fleet & Hertzmann 2008 fix the dynamics hyperparameters
 /// for the same reason): on latents whose variance the scale prior keeps near 1
 /// ([`crate::Priors::scale_prior`]) these values give smooth dynamics whose noise cannot

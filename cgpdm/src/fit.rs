@@ -10,10 +10,12 @@ use crate::{Cgpdm, CgpdmError};
 pub const DEFAULT_MAX_ITERATIONS: usize = 5000;
 
 /// The default convergence rule of a fit: stop when the best negative log posterior fell by at
-/// most 10⁻⁵ of its magnitude over the last 100 SCG iterations (see [`optim::Convergence`];
-/// for the CMU walks, |L| ≈ 1.5·10⁴–3·10⁴, that is less than 0.15–0.3 nats in 100 iterations).
+/// most 10⁻⁴ of its magnitude over the last 100 SCG iterations (see [`optim::Convergence`];
+/// for the CMU walks and the treadmill recording, |L| ≈ 1.8·10⁴–3.2·10⁴, that is less than
+/// 2–3 nats in 100 iterations; they stop after 860 and 2500 iterations). At 10⁻⁵ the treadmill
+/// fit still creeps on at 5000 iterations (1.3 nats per 100) with the same roll-outs.
 pub fn default_convergence() -> Convergence {
-    Convergence::relative(100, 1e-5)
+    Convergence::relative(100, 1e-4)
 }
 
 /// How to fit.
@@ -98,7 +100,7 @@ impl FitReport {
         self.optim.stop.is_converged()
     }
 
-    /// Why the fit stopped, for people: `"converged: relative change of the objective ≤ 1e-5
+    /// Why the fit stopped, for people: `"converged: relative change of the objective ≤ 1e-4
     /// over 100 iterations"`, `"converged: scg.m's step and value tolerances"`, `"converged:
     /// zero gradient"`, `"iteration limit"` and so on.
     pub fn stop_description(&self) -> String {

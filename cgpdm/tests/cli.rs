@@ -1069,10 +1069,10 @@ fn fig3_toy_from_csv_with_only_the_parts() {
             assert!(rel[e][f] > 0.5, "E->F is not strong, {case}");
             assert!(rel[f][e] > 10.0 * rel[d][e], "F->E vs D->E, {case}");
         } else {
-            for m in 0..3 {
-                for r in 0..3 {
+            for (m, row) in rel.iter().enumerate() {
+                for (r, v) in row.iter().enumerate() {
                     if m != r {
-                        assert!(rel[m][r] < 0.1, "{m}->{r}, {case}");
+                        assert!(*v < 0.1, "{m}->{r}, {case}");
                     }
                 }
             }

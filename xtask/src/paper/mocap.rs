@@ -1,7 +1,7 @@
 //! The pipeline shared by the walking (BVH) and treadmill (C3D) experiments: a data matrix of
 //! exponential maps with named columns, split into an upper and a lower part, a two-part CGPDM
-//! (3-D latents per part, RBF + linear + white dynamics, order 2) fitted jointly, its coupling
-//! matrix and its latent trajectories.
+//! (3-D latents per part, RBF + linear + white dynamics, order 2) fitted jointly to convergence,
+//! its coupling matrix, its latent trajectories and the stability of its couplings.
 
 use std::time::Instant;
 
@@ -87,7 +87,8 @@ pub fn config(ds: &Dataset, latent_dim: usize) -> CgpdmConfig {
         .zip(&ds.part_columns)
         .map(|(n, c)| PartSpec::new(n.clone(), c.clone(), latent_dim))
         .collect();
-    // Default dynamics kernels: RBF + linear + white for every pair (the paper's choice).
+    // Default dynamics kernels: RBF + linear + white for every pair (the paper's choice), with
+    // the library's default settings (fixed dynamics hyperparameters, latent-scale prior).
     CgpdmConfig::new(parts).with_order(2)
 }
 
@@ -102,17 +103,26 @@ pub struct Learned {
     pub seconds: f64,
 }
 
-/// Builds and fits the model with SCG for at most `iterations` iterations, printing a
-/// progress line every `every` iterations.
-pub fn fit(ds: &Dataset, latent_dim: usize, iterations: usize) -> Result<Learned, String> {
+/// Builds and fits the model with `options` (the library's default: SCG until the default
+/// convergence rule holds, at most `cgpdm::DEFAULT_MAX_ITERATIONS`), printing a progress line
+/// every 100 iterations. With `seed`, the PCA initialisation of the latents is perturbed by
+/// N(0, 0.1²) noise drawn from that seed first (for the stability study).
+pub fn fit(
+    ds: &Dataset,
+    latent_dim: usize,
+    options: &FitOptions,
+    seed: Option<u64>,
+) -> Result<Learned, String> {
     let mut model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, config(ds, latent_dim))
         .map_err(|e| format!("building the model: {e}"))?;
+    if let Some(seed) = seed {
+        perturb_latents(&mut model, seed)?;
+    }
     let t0 = Instant::now();
-    let every = (iterations / 10).max(1);
     let mut observer = |p: &Progress<'_>| {
-        if p.iteration % every == 0 {
+        if p.iteration % 100 == 0 {
             eprintln!(
-                "        iteration {:>4}/{iterations}: objective {:.3}, {:.2} s/iteration",
+                "        iteration {:>4}: objective {:.3}, {:.3} s/iteration",
                 p.iteration,
                 p.value,
                 t0.elapsed().as_secs_f64() / p.iteration.max(1) as f64
@@ -121,13 +131,143 @@ pub fn fit(ds: &Dataset, latent_dim: usize, iterations: usize) -> Result<Learned
         Control::Continue
     };
     let report = model
-        .fit(&FitOptions::scg(iterations), &mut observer)
+        .fit(options, &mut observer)
         .map_err(|e| format!("fitting the model: {e}"))?;
     Ok(Learned {
         model,
         report,
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// Adds N(0, 0.1²) noise (seeded) to every latent coordinate of `model`.
+fn perturb_latents(model: &mut Cgpdm, seed: u64) -> Result<(), String> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let mut theta = model.params();
+    for m in 0..model.n_parts() {
+        for i in model.layout().latents(m) {
+            let e: f64 = rng.sample(rand_distr::StandardNormal);
+            theta[i] += 0.1 * e;
+        }
+    }
+    model.set_params(&theta).map_err(|e| e.to_string())
+}
+
+/// S.d. of a part's roll-out over frames `rows` over the s.d. of its training data, both over
+/// all of the part's columns together (√ of the summed column variances).
+pub fn amplitude_ratio(
+    rollout: faer::MatRef<'_, f64>,
+    rows: std::ops::Range<usize>,
+    training: faer::MatRef<'_, f64>,
+) -> f64 {
+    let total_sd = |y: faer::MatRef<'_, f64>, rows: std::ops::Range<usize>| {
+        let n = rows.len().max(1) as f64;
+        let mut total = 0.0;
+        for j in 0..y.ncols() {
+            let mean = rows.clone().map(|i| y[(i, j)]).sum::<f64>() / n;
+            total += rows
+                .clone()
+                .map(|i| (y[(i, j)] - mean).powi(2))
+                .sum::<f64>()
+                / n;
+        }
+        total.sqrt()
+    };
+    total_sd(rollout, rows) / total_sd(training, 0..training.nrows())
+}
+
+/// The stability study of a recording: the default fit from the PCA start, from five perturbed
+/// starts (seeds 1-5), and once without the convergence rule for twice the iterations the
+/// default fit took; per fit its iterations, why it stopped, the off-diagonal relative
+/// couplings and the 600-frame mean roll-out's amplitude ratio per part (frames 450-600, as
+/// learned and decoupled). Returns the report rows and the spread (largest / smallest) of each
+/// off-diagonal coupling over all seven fits.
+pub fn stability(
+    ds: &Dataset,
+    latent_dim: usize,
+    base: &Learned,
+) -> Result<(Vec<Vec<String>>, Vec<f64>), String> {
+    use cgpdm::{CouplingPreset, InitialState};
+    let n_parts = ds.part_names.len();
+    let twice = FitOptions::scg_fixed(2 * base.report.optim.iterations.max(1));
+    let mut fits: Vec<(String, Learned)> = Vec::new();
+    for seed in 1..=5u64 {
+        eprintln!("      seed {seed}");
+        fits.push((
+            format!("seed {seed}"),
+            fit(ds, latent_dim, &FitOptions::default(), Some(seed))?,
+        ));
+    }
+    eprintln!("      twice the iterations");
+    fits.push((
+        format!(
+            "PCA start, {} iterations, no rule",
+            2 * base.report.optim.iterations
+        ),
+        fit(ds, latent_dim, &twice, None)?,
+    ));
+    let mut rows = Vec::new();
+    let mut offdiag: Vec<Vec<f64>> = Vec::new();
+    let mut all: Vec<(&str, &Learned)> = vec![("PCA start (the fit above)", base)];
+    all.extend(fits.iter().map(|(n, l)| (n.as_str(), l)));
+    for (name, l) in all {
+        let rel = l.model.learned_couplings().relative_matrix();
+        let off: Vec<f64> = rel
+            .iter()
+            .enumerate()
+            .flat_map(|(m, row)| {
+                row.iter()
+                    .enumerate()
+                    .filter(move |(r, _)| *r != m)
+                    .map(|(_, v)| *v)
+            })
+            .collect();
+        let mut model = l.model.clone();
+        let mut amps = Vec::new();
+        for preset in [CouplingPreset::AsLearned, CouplingPreset::Decoupled] {
+            model.apply_preset(preset).map_err(|e| e.to_string())?;
+            let start = vec![InitialState::training_start(0); n_parts];
+            let ro = model.rollout_mean(&start, 600).map_err(|e| e.to_string())?;
+            let a: Vec<String> = (0..n_parts)
+                .map(|p| {
+                    format!(
+                        "{:.2}",
+                        amplitude_ratio(
+                            ro.observations[p].as_ref(),
+                            450..600,
+                            model.parts()[p].data()
+                        )
+                    )
+                })
+                .collect();
+            amps.push(a.join(" / "));
+        }
+        rows.push(vec![
+            name.to_string(),
+            l.report.optim.iterations.to_string(),
+            l.report.stop_description(),
+            off.iter()
+                .map(|v| crate::plot::format_number(*v))
+                .collect::<Vec<_>>()
+                .join(", "),
+            amps[0].clone(),
+            amps[1].clone(),
+        ]);
+        offdiag.push(off);
+    }
+    let spread = (0..offdiag[0].len())
+        .map(|k| {
+            let (lo, hi) = offdiag
+                .iter()
+                .map(|o| o[k])
+                .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+                    (lo.min(v), hi.max(v))
+                });
+            hi / lo
+        })
+        .collect();
+    Ok((rows, spread))
 }
 
 /// The coupling matrix as a heat-map panel.

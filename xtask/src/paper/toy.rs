@@ -119,7 +119,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         let l = &LETTERS[k];
         rep.paragraph(&format!(
             "Row {} ({}-{}): relative coupling σ²_rr/σ²_mr (row m drives column r), \
-             `fig3_toy_coupling_{}.csv`; objective {:.1} → {:.1} in {} iterations ({:?}); \
+             `fig3_toy_coupling_{}.csv`; objective {:.1} → {:.1} in {} iterations ({}); \
              reproduction RMSE per part (steps 0-49 vs the noisy data) {}.",
             k + 1,
             l[0],
@@ -128,7 +128,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             res.report.initial_value,
             res.report.final_value,
             res.report.optim.iterations,
-            res.report.optim.stop,
+            res.report.stop_description(),
             res.reproduction_rmse
                 .iter()
                 .map(|v| format!("{v:.3}"))

@@ -34,8 +34,8 @@ pub const LABELS: [&str; 9] = [
 pub const DOWNSAMPLE: usize = 4;
 /// At most this many (down-sampled) frames are learned.
 pub const MAX_FRAMES: usize = 200;
-/// SCG iterations.
-pub const ITERATIONS: usize = 300;
+/// Iteration cap (the fit stops earlier by the library's default convergence rule).
+pub const ITERATIONS: usize = cgpdm::DEFAULT_MAX_ITERATIONS;
 /// Latent dimension per part.
 pub const LATENT_DIM: usize = 3;
 
@@ -114,10 +114,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     let (ds, start, n_all) = timer.step("read C3D and Plug-in Gait angles", load)?;
     let learned = timer.step(
         &format!(
-            "fit two-part CGPDM ({} frames, {ITERATIONS} SCG iterations)",
+            "fit two-part CGPDM ({} frames, SCG to convergence, at most {ITERATIONS} iterations)",
             ds.frames()
         ),
-        || mocap::fit(&ds, LATENT_DIM, ITERATIONS),
+        || mocap::fit(&ds, LATENT_DIM, &cgpdm::FitOptions::scg(ITERATIONS), None),
     )?;
     let relative = learned.model.learned_couplings().relative_matrix();
     matrix_table("from\\to", &ds.part_names, &relative.concat())
@@ -166,9 +166,9 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
          ankles YZX); the longest run of frames with every output present starts at frame \
          {start}; **down-sampled by {DOWNSAMPLE}** to {:.0} Hz, first {} frames used (one \
          sequence). Parts: {}. Right pelvis, spine and thorax outputs mirror the left ones and \
-         are not used. Model and fit as for walking (3-D latents, order 2, RBF + linear + white \
-         dynamics), {ITERATIONS} SCG iterations: objective {:.1} → {:.1} ({} iterations, {:?}, \
-         {:.0} s).",
+         are not used. Model and fit as for walking (3-D latents, order 2, fixed RBF + linear + \
+         white dynamics, latent-scale prior, SCG to the default convergence rule, at most \
+         {ITERATIONS} iterations): objective {:.1} → {:.1} ({} iterations, {}, {:.0} s).",
         1.0 / (ds.frame_time / DOWNSAMPLE as f64),
         1.0 / ds.frame_time,
         ds.frames(),
@@ -176,7 +176,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         learned.report.initial_value,
         learned.report.final_value,
         learned.report.optim.iterations,
-        learned.report.optim.stop,
+        learned.report.stop_description(),
         learned.seconds
     ));
     let mut header = vec!["from \\ to".to_string()];

@@ -27,8 +27,8 @@ pub const TRIALS: [&str; 2] = ["cmu_35_01_walk.bvh", "cmu_35_02_walk.bvh"];
 pub const DOWNSAMPLE: usize = 4;
 /// Latent dimension of each part (the paper's 3).
 pub const LATENT_DIM: usize = 3;
-/// SCG iterations of the joint fit.
-pub const ITERATIONS: usize = 600;
+/// Iteration cap of the joint fit (it stops earlier by the library's default convergence rule).
+pub const ITERATIONS: usize = cgpdm::DEFAULT_MAX_ITERATIONS;
 /// Frames of every generated motion (10 s at 30 fps).
 pub const GENERATED_FRAMES: usize = 300;
 /// Phase shift of b), c), f): the upper body starts this many (down-sampled) frames later in
@@ -270,10 +270,14 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         .ok_or("no lower part")?;
     let mut learned = timer.step(
         &format!(
-            "fit two-part CGPDM ({} frames, {ITERATIONS} SCG iterations)",
+            "fit two-part CGPDM ({} frames, SCG to convergence, at most {ITERATIONS} iterations)",
             ds.frames()
         ),
-        || mocap::fit(&ds, LATENT_DIM, ITERATIONS),
+        || mocap::fit(&ds, LATENT_DIM, &cgpdm::FitOptions::scg(ITERATIONS), None),
+    )?;
+    let (stability_rows, spread) = timer.step(
+        "stability: seeds 1-5 and twice the iterations (7 fits)",
+        || mocap::stability(&ds, LATENT_DIM, &learned),
     )?;
     let relative = learned.model.learned_couplings().relative_matrix();
     let variances = learned.model.learned_couplings().variance_matrix();
@@ -394,18 +398,41 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     ));
     rep.paragraph(&format!(
         "Model: 3-D latents per part (PCA initialisation), order 2, RBF + linear + white \
-         dynamics kernel for each of the four pairs, RBF + bias + white observation kernels, \
-         joint MAP fit of all latents, kernel parameters and coupling variances with SCG, \
-         {ITERATIONS} iterations: objective {:.1} → {:.1} ({} iterations, {:?}, {:.0} s). The \
-         iteration count is a setting, not convergence: SCG is stopped early. Much longer fits \
-         (2000 iterations) gave a lower objective but mean roll-outs that stop walking after \
-         a few steps (the familiar GPDM over-fit of latents and dynamics noise).",
+         dynamics kernel for each of the four pairs with its hyperparameters fixed (variances \
+         1, length-scale 1, white 0.01: the library's default since issue 11, in the manner of \
+         Wang, Fleet & Hertzmann 2008), RBF + bias + white observation kernels, the \
+         latent-scale prior (κ = 3) and no hyperprior; joint MAP fit of all latents, \
+         observation kernel parameters and coupling variances with SCG until the default \
+         convergence rule holds (relative change of the objective ≤ 1e-4 over 100 \
+         iterations, at most {ITERATIONS}): objective {:.1} → {:.1}, **{} iterations, {}** \
+         ({:.0} s).",
         learned.report.initial_value,
         learned.report.final_value,
         learned.report.optim.iterations,
-        learned.report.optim.stop,
+        learned.report.stop_description(),
         learned.seconds
     ));
+    rep.paragraph(&format!(
+        "Stability of the learned couplings: the same fit from five perturbed starts (PCA \
+         latents plus N(0, 0.1²) noise, seeds 1-5) and once from the PCA start without the \
+         rule for twice the iterations. Off-diagonal relative couplings in the order \
+         upper→lower, lower→upper; amplitude: s.d. of each part's 600-frame mean roll-out over \
+         frames 450-600 over its training s.d. (upper / lower). Spread (largest / smallest over \
+         the seven fits): upper→lower {:.1}×, lower→upper {:.1}×.",
+        spread.first().copied().unwrap_or(f64::NAN),
+        spread.get(1).copied().unwrap_or(f64::NAN)
+    ));
+    rep.table(
+        &[
+            "fit",
+            "iterations",
+            "stopped by",
+            "relative couplings (u→l, l→u)",
+            "amplitude as learned",
+            "amplitude decoupled",
+        ],
+        &stability_rows,
+    );
     let mut header = vec!["from \\ to".to_string()];
     header.extend(ds.part_names.iter().cloned());
     rep.paragraph(
@@ -416,7 +443,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     rep.paragraph("Coupling variances σ²_mr (`walking_coupling_variances.csv`):");
     rep.table(&header, &labelled_matrix_rows(&variances, &ds.part_names));
     rep.paragraph(
-        "Is the one-sided coupling an artefact? In eqn. 9 the factor σ_r⁴/σ⁴_mr multiplies \
+        "(The study below was made with the first releases' settings, `CgpdmConfig::legacy`: \
+         learned dynamics hyperparameters, Wang's hyperprior, no scale prior, fits stopped at \
+         a fixed iteration count.) \
+         Is the one-sided coupling an artefact? In eqn. 9 the factor σ_r⁴/σ⁴_mr multiplies \
          k_mr, whose own amplitudes are learned too, so the likelihood alone cannot tell the \
          expert weight from the amplitude (one flat direction per part r; only the hyperprior \
          sees it). We refitted with settings changed one at a time (same data, 600 iterations \

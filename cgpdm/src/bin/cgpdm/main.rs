@@ -120,7 +120,7 @@ pub struct ModelArgs {
     pub iterations: Option<usize>,
     /// Convergence rule: stop when the objective fell by at most this fraction of its
     /// magnitude over the last --window iterations (0: run to the iteration cap).
-    #[arg(long, default_value_t = 1e-5, value_name = "FRACTION")]
+    #[arg(long, default_value_t = 1e-4, value_name = "FRACTION")]
     pub tolerance: f64,
     /// Window of the convergence rule, in iterations.
     #[arg(long, default_value_t = 100, value_name = "ITERATIONS")]

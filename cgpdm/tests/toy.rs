@@ -1,16 +1,16 @@
 //! The toy experiment of Fig. 3 (section 5 of the paper), rows (a) and (b), with the noise seed 1.
 //!
 //! Seed dependence (checked with `cargo run --release -p cgpdm --example toy -- SEED` for noise
-//! seeds 1-5, 300 SCG iterations each; the fit itself is deterministic for a given seed):
+//! seeds 1-5, 300 SCG iterations each, with the library's defaults and the toy's noise floor;
+//! the fit itself is deterministic for a given seed):
 //! * row a: every off-diagonal relative coupling is below 0.01 for all five seeds;
 //! * row b: E -> F exceeds D -> F by more than 10× and F -> E exceeds D -> E by more than 10×
-//!   for all five seeds, but *which* of the two same-frequency parts drives the other is
-//!   seed-dependent (both explain the data equally well): E -> F is 6.5, 0.028, 47, 110, 0.014
-//!   and F -> E is 552, 5.3, 0.12, 55, 237 for seeds 1-5, so the absolute bound E -> F > 0.5
+//!   for all five seeds, but *which* of the two same-frequency parts drives the other more is
+//!   seed-dependent (both explain the data equally well): E -> F is 2.1, 0.35, 3.1, 1.6, 0.010
+//!   and F -> E is 772, 3.2, 2.0, 248, 194 for seeds 1-5, so the absolute bound E -> F > 0.5
 //!   asserted below holds for seeds 1, 3 and 4 only;
-//! * generation: the reproduction RMSE is below 0.11 for every seed and row, but for seed 2,
-//!   row a, part 0's continuation grows (RMS ratio 1.5), so the continuation bounds below hold
-//!   for seeds 1, 3, 4 and 5 only.
+//! * generation: the reproduction RMSE is below 0.13 and the continuation RMS ratio within
+//!   0.83-1.02 for every seed and row, the continuation RMSE against the clean waves below 0.23.
 //!
 //! The test therefore uses seed 1.
 

@@ -26,6 +26,11 @@ pub struct FitOptions {
     pub optimizer: Optimizer,
     /// Which parameters are learned (default: all, jointly).
     pub learn: Learn,
+    /// Annealing of the dynamics weight: before the fit at the model's own weight, one fit
+    /// (with the same optimiser, cap and rule) at each of these weights λ in turn, as
+    /// [`crate::DynamicsWeight::Custom`] (default: none). Weights below 1 let the latents
+    /// first follow the data and only then the dynamics.
+    pub anneal: Vec<f64>,
 }
 
 impl Default for FitOptions {
@@ -58,6 +63,7 @@ impl FitOptions {
                 ..ScgOptions::default()
             }),
             learn: Learn::All,
+            anneal: Vec::new(),
         }
     }
 
@@ -65,6 +71,13 @@ impl FitOptions {
     #[must_use]
     pub fn with_learn(mut self, learn: Learn) -> Self {
         self.learn = learn;
+        self
+    }
+
+    /// The same options with the annealing stages `weights` (see [`FitOptions::anneal`]).
+    #[must_use]
+    pub fn with_anneal(mut self, weights: Vec<f64>) -> Self {
+        self.anneal = weights;
         self
     }
 
@@ -77,9 +90,23 @@ impl FitOptions {
     }
 }
 
+/// One annealing stage of a fit: its weight, its iterations and why it stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnnealStage {
+    /// The dynamics weight λ of the stage.
+    pub weight: f64,
+    /// Iterations of the stage.
+    pub iterations: usize,
+    /// Why the stage stopped.
+    pub stop: optim::StopReason,
+}
+
 /// What a fit did.
 #[derive(Debug, Clone)]
 pub struct FitReport {
+    /// The annealing stages before the final fit (empty without annealing); `optim` is the
+    /// final fit's.
+    pub anneal: Vec<AnnealStage>,
     /// The convergence rule the fit ran with (`None`: none, it ran to its cap).
     pub convergence: Option<Convergence>,
     /// The optimiser's report (trace, counts, why it stopped) over the free parameters.
@@ -131,7 +158,46 @@ impl Cgpdm {
     /// # Errors
     /// An objective that fails at the start (for example a matrix that is not positive definite
     /// even with the largest jitter), or an optimiser error.
+    ///
+    /// With [`FitOptions::anneal`], the model is first fitted at each annealing weight in turn
+    /// and then at its own weight, which it keeps; the report's `initial_value` is the
+    /// objective at the start at the model's own weight.
     pub fn fit(
+        &mut self,
+        options: &FitOptions,
+        observer: &mut impl Observer,
+    ) -> Result<FitReport, CgpdmError> {
+        if options.anneal.is_empty() {
+            return self.fit_stage(options, observer);
+        }
+        let own = self.dynamics_weight;
+        let initial_value = self.objective_value()?;
+        let mut stages = Vec::with_capacity(options.anneal.len());
+        for &weight in &options.anneal {
+            self.set_dynamics_weight(crate::DynamicsWeight::Custom(weight))?;
+            let r = self.fit_stage(options, observer);
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => {
+                    self.dynamics_weight = own;
+                    return Err(e);
+                }
+            };
+            stages.push(AnnealStage {
+                weight,
+                iterations: r.optim.iterations,
+                stop: r.optim.stop,
+            });
+        }
+        self.dynamics_weight = own;
+        let mut report = self.fit_stage(options, observer)?;
+        report.initial_value = initial_value;
+        report.anneal = stages;
+        Ok(report)
+    }
+
+    /// One fit at the model's current dynamics weight (the body of [`Cgpdm::fit`]).
+    fn fit_stage(
         &mut self,
         options: &FitOptions,
         observer: &mut impl Observer,
@@ -171,6 +237,7 @@ impl Cgpdm {
         }
         let final_value = self.objective_value()?;
         Ok(FitReport {
+            anneal: Vec::new(),
             convergence: options.convergence(),
             optim: report,
             initial_value,

@@ -64,7 +64,7 @@ pub use config::{
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
-pub use fit::{DEFAULT_MAX_ITERATIONS, FitOptions, FitReport, default_convergence};
+pub use fit::{AnnealStage, DEFAULT_MAX_ITERATIONS, FitOptions, FitReport, default_convergence};
 pub use init::{LATENT_VARIANCE_FRACTION, latent_dim_from_spectrum};
 pub use layout::{Layout, Learn};
 pub use model::{Cgpdm, Part};

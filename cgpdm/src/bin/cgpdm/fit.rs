@@ -170,12 +170,25 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
                 )
             }),
             legacy: args.model.legacy,
+            anneal: report
+                .anneal
+                .iter()
+                .map(|a| (a.weight, a.iterations))
+                .collect(),
             seconds,
             free_parameters: report.n_free,
         }),
         model: model.to_saved(),
     };
     file.save(&args.output)?;
+    if !report.anneal.is_empty() && !quiet {
+        let stages: Vec<String> = report
+            .anneal
+            .iter()
+            .map(|a| format!("weight {}: {} iterations", a.weight, a.iterations))
+            .collect();
+        eprintln!("cgpdm: annealing stages: {}", stages.join(", "));
+    }
     println!(
         "fitted in {seconds:.1} s: {} iterations ({:.1} it/s, {}), objective {:.4} -> {:.4}; wrote {}",
         report.optim.iterations,

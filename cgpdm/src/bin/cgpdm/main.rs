@@ -156,6 +156,10 @@ pub struct ModelArgs {
     /// or `off`. Default: the library's.
     #[arg(long, value_name = "on|off")]
     pub hyperprior: Option<String>,
+    /// Anneal the dynamics weight: fit at each of these weights in turn (for example
+    /// `0.1,0.3`), then at the model's own weight (each stage with the same cap and rule).
+    #[arg(long, value_delimiter = ',', value_name = "W,W,…")]
+    pub anneal: Vec<f64>,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
     /// no scale prior or noise floor, no convergence rule (the fit runs to --iterations,
     /// default 200). Later options still apply.

@@ -64,6 +64,9 @@ pub struct FitSummary {
     /// kernels and their fixed parameters, dynamics weight) are in [`ModelFile::model`].
     #[serde(default)]
     pub legacy: bool,
+    /// The annealing stages before the final fit: (weight, iterations) (absent in older files).
+    #[serde(default)]
+    pub anneal: Vec<(f64, usize)>,
     /// Wall-clock seconds of the fit.
     pub seconds: f64,
     /// Number of free parameters.

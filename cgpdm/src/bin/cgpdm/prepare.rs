@@ -271,6 +271,11 @@ pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
             }
         }
     }
+    if let Some(w) = model.anneal.iter().find(|w| !(w.is_finite() && **w > 0.0)) {
+        return Err(CliError::new(format!(
+            "--anneal {w}: every annealing weight must be a positive number"
+        )));
+    }
     dynamics_kernel(&model.dynamics_kernel, fixed_dynamics(model))?;
     dynamics_weight(&model.dynamics_weight)?;
     priors(model)?;
@@ -379,7 +384,7 @@ pub fn iteration_cap(model: &ModelArgs) -> usize {
 pub fn fit_options(model: &ModelArgs) -> FitOptions {
     let rule = (model.tolerance > 0.0 && !model.legacy)
         .then(|| Convergence::relative(model.window, model.tolerance));
-    FitOptions::with_rule(iteration_cap(model), rule)
+    FitOptions::with_rule(iteration_cap(model), rule).with_anneal(model.anneal.clone())
 }
 
 /// Reads the recordings of `data`, checks that every sequence is long enough for dynamics of

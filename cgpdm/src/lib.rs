@@ -46,7 +46,9 @@
 mod config;
 mod coupling;
 mod error;
+pub mod evaluate;
 mod fit;
+pub mod infer;
 mod init;
 pub mod layout;
 mod model;

@@ -154,34 +154,49 @@ fn perturb_latents(model: &mut Cgpdm, seed: u64) -> Result<(), String> {
     model.set_params(&theta).map_err(|e| e.to_string())
 }
 
-/// S.d. of a part's roll-out over frames `rows` over the s.d. of its training data, both over
-/// all of the part's columns together (√ of the summed column variances).
-pub fn amplitude_ratio(
-    rollout: faer::MatRef<'_, f64>,
-    rows: std::ops::Range<usize>,
-    training: faer::MatRef<'_, f64>,
-) -> f64 {
-    let total_sd = |y: faer::MatRef<'_, f64>, rows: std::ops::Range<usize>| {
-        let n = rows.len().max(1) as f64;
-        let mut total = 0.0;
-        for j in 0..y.ncols() {
-            let mean = rows.clone().map(|i| y[(i, j)]).sum::<f64>() / n;
-            total += rows
-                .clone()
-                .map(|i| (y[(i, j)] - mean).powi(2))
-                .sum::<f64>()
-                / n;
-        }
-        total.sqrt()
-    };
-    total_sd(rollout, rows) / total_sd(training, 0..training.nrows())
+/// Amplitude ratio and period ratio of every part of a roll-out (`cgpdm::evaluate`'s measures:
+/// the last quarter of the roll-out against the part's training data, all its columns as one
+/// group), formatted `amplitude (period)`.
+pub fn part_quality(
+    model: &Cgpdm,
+    rollout: &cgpdm::Rollout,
+    lengths: &[usize],
+    frame_time: f64,
+) -> Result<Vec<String>, String> {
+    use cgpdm::evaluate::{ColumnGroup, QualityReference, QualitySettings};
+    model
+        .parts()
+        .iter()
+        .zip(&rollout.observations)
+        .map(|(part, obs)| {
+            let group = ColumnGroup::new(part.name(), (0..part.data_dim()).collect());
+            let reference = QualityReference::new(
+                part.data(),
+                lengths,
+                &[group],
+                &[],
+                None,
+                frame_time,
+                QualitySettings::default(),
+            )
+            .map_err(|e| e.to_string())?;
+            let q = reference.measure(obs.as_ref()).map_err(|e| e.to_string())?;
+            let g = &q.groups[0];
+            Ok(format!(
+                "{:.2} ({})",
+                g.amplitude,
+                g.period_ratio
+                    .map_or("–".to_string(), |r| format!("{r:.2}"))
+            ))
+        })
+        .collect()
 }
 
 /// The stability study of a recording: the default fit from the PCA start, from five perturbed
 /// starts (seeds 1-5), and once without the convergence rule for twice the iterations the
 /// default fit took; per fit its iterations, why it stopped, the off-diagonal relative
-/// couplings and the 600-frame mean roll-out's amplitude ratio per part (frames 450-600, as
-/// learned and decoupled). Returns the report rows and the spread (largest / smallest) of each
+/// couplings and the 600-frame mean roll-out's amplitude and period ratio per part (frames
+/// 450-600, as learned and decoupled; [`part_quality`]). Returns the report rows and the spread (largest / smallest) of each
 /// off-diagonal coupling over all seven fits.
 pub fn stability(
     ds: &Dataset,
@@ -229,19 +244,7 @@ pub fn stability(
             model.apply_preset(preset).map_err(|e| e.to_string())?;
             let start = vec![InitialState::training_start(0); n_parts];
             let ro = model.rollout_mean(&start, 600).map_err(|e| e.to_string())?;
-            let a: Vec<String> = (0..n_parts)
-                .map(|p| {
-                    format!(
-                        "{:.2}",
-                        amplitude_ratio(
-                            ro.observations[p].as_ref(),
-                            450..600,
-                            model.parts()[p].data()
-                        )
-                    )
-                })
-                .collect();
-            amps.push(a.join(" / "));
+            amps.push(part_quality(&model, &ro, &ds.lengths, ds.frame_time)?.join(" / "));
         }
         rows.push(vec![
             name.to_string(),

@@ -416,8 +416,9 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         "Stability of the learned couplings: the same fit from five perturbed starts (PCA \
          latents plus N(0, 0.1²) noise, seeds 1-5) and once from the PCA start without the \
          rule for twice the iterations. Off-diagonal relative couplings in the order \
-         upper→lower, lower→upper; amplitude: s.d. of each part's 600-frame mean roll-out over \
-         frames 450-600 over its training s.d. (upper / lower). Spread (largest / smallest over \
+         upper→lower, lower→upper; amplitude ratio (period ratio) of each part's 600-frame \
+         mean roll-out over frames 450-600 against its training data, upper / lower \
+         (`cgpdm::evaluate` measures). Spread (largest / smallest over \
          the seven fits): upper→lower {:.1}×, lower→upper {:.1}×.",
         spread.first().copied().unwrap_or(f64::NAN),
         spread.get(1).copied().unwrap_or(f64::NAN)
@@ -428,8 +429,8 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
             "iterations",
             "stopped by",
             "relative couplings (u→l, l→u)",
-            "amplitude as learned",
-            "amplitude decoupled",
+            "amplitude (period) as learned",
+            "amplitude (period) decoupled",
         ],
         &stability_rows,
     );

@@ -32,6 +32,12 @@ fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
     worst
 }
 
+/// Asserts that two models' objectives differ by more than `rel` of the second's magnitude.
+fn assert_objectives_differ(a: &Cgpdm, b: &Cgpdm, rel: f64) {
+    let (va, vb) = (a.objective_value().unwrap(), b.objective_value().unwrap());
+    assert!((va - vb).abs() > rel * (1.0 + vb.abs()), "{va} vs {vb}");
+}
+
 #[test]
 fn gradient_two_parts_order_two_two_sequences() {
     let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 11);
@@ -66,11 +72,7 @@ fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
         // The guards change the objective (they are not silently off).
         let plain =
             common::random_model_weighted(&[3, 2], 2, &[7, 6], 2, 19, DynamicsWeight::Balanced);
-        let (v, p) = (
-            model.objective_value().unwrap(),
-            plain.objective_value().unwrap(),
-        );
-        assert!((v - p).abs() > 1e-6 * (1.0 + p.abs()), "{v} vs {p}");
+        assert_objectives_differ(&model, &plain, 1e-6);
     }
 }
 
@@ -122,11 +124,7 @@ fn gradient_balanced_two_parts_order_two() {
     // The weight really changes the objective: the same parameters, unweighted, differ.
     let unit = common::random_model(&dims, 2, &[8, 7], 2, 13);
     assert_eq!(unit.params(), model.params());
-    let (vb, vu) = (
-        model.objective_value().unwrap(),
-        unit.objective_value().unwrap(),
-    );
-    assert!((vb - vu).abs() > 1e-3 * (1.0 + vu.abs()), "{vb} vs {vu}");
+    assert_objectives_differ(&model, &unit, 1e-3);
 }
 
 #[test]

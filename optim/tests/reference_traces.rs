@@ -299,6 +299,7 @@ fn run_ours(run: &Run) -> Ours {
                 max_iterations: run.length as usize,
                 tol_x: run.tol_x,
                 tol_f: run.tol_f,
+                convergence: None,
             };
             scg(&mut logged, &run.x0, &opts, &mut observer)
         }

@@ -16,7 +16,6 @@ use rand_distr::StandardNormal;
 
 use crate::{
     Cgpdm, CgpdmConfig, CgpdmError, DynamicsKernels, FitOptions, FitReport, InitialState, PartSpec,
-    Priors,
 };
 
 /// Number of time steps of the toy data.
@@ -91,15 +90,9 @@ pub fn toy_dynamics_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(1.0)
 }
 
-/// The noise floor of the toy experiment: a tenth of the default ([`crate::Priors::default`]).
-/// The toy's waves are clean and a floor regularises the dynamics towards smaller predictions:
-/// with the default 0.03 the 50-frame continuation of row a decays to 0.78 of the amplitude of
-/// the reproduction (1.00 with this value), while the couplings keep the pattern of Fig. 3.
-pub const TOY_NOISE_FLOOR: f64 = 0.003;
-
 /// The model of the toy experiment: three parts (`"A"`, `"B"`, `"C"` of three columns each),
-/// 2-D latents, order 2, [`toy_dynamics_kernel`] for every pair, the default priors with the
-/// noise floor [`TOY_NOISE_FLOOR`].
+/// 2-D latents, order 2, [`toy_dynamics_kernel`] (hyperparameters learned) for every pair, the
+/// default priors.
 pub fn toy_config() -> CgpdmConfig {
     let parts = (0..3)
         .map(|m| PartSpec::new(["P1", "P2", "P3"][m], vec![3 * m, 3 * m + 1, 3 * m + 2], 2))
@@ -107,10 +100,6 @@ pub fn toy_config() -> CgpdmConfig {
     CgpdmConfig::new(parts)
         .with_order(2)
         .with_dynamics_kernels(DynamicsKernels::Same(toy_dynamics_kernel()))
-        .with_priors(Priors {
-            noise_floor: TOY_NOISE_FLOOR,
-            ..Priors::default()
-        })
 }
 
 /// Default number of SCG iterations of the toy fit.

@@ -1,16 +1,17 @@
 //! The toy experiment of Fig. 3 (section 5 of the paper), rows (a) and (b), with the noise seed 1.
 //!
 //! Seed dependence (checked with `cargo run --release -p cgpdm --example toy -- SEED` for noise
-//! seeds 1-5, 300 SCG iterations each, with the library's defaults and the toy's noise floor;
-//! the fit itself is deterministic for a given seed):
+//! seeds 1-5, 300 SCG iterations each, with the library's default priors; the fit itself is
+//! deterministic for a given seed):
 //! * row a: every off-diagonal relative coupling is below 0.01 for all five seeds;
 //! * row b: E -> F exceeds D -> F by more than 10× and F -> E exceeds D -> E by more than 10×
 //!   for all five seeds, but *which* of the two same-frequency parts drives the other more is
-//!   seed-dependent (both explain the data equally well): E -> F is 2.1, 0.35, 3.1, 1.6, 0.010
-//!   and F -> E is 772, 3.2, 2.0, 248, 194 for seeds 1-5, so the absolute bound E -> F > 0.5
+//!   seed-dependent (both explain the data equally well): E -> F is 3.8, 0.031, 23, 125, 0.029
+//!   and F -> E is 358, 5.0, 0.16, 89, 150 for seeds 1-5, so the absolute bound E -> F > 0.5
 //!   asserted below holds for seeds 1, 3 and 4 only;
-//! * generation: the reproduction RMSE is below 0.13 and the continuation RMS ratio within
-//!   0.83-1.02 for every seed and row, the continuation RMSE against the clean waves below 0.23.
+//! * generation: the reproduction RMSE is below 0.11 and the continuation RMS ratio within
+//!   0.95-1.05 for every seed and row, but for seed 2, row a, the continuation drifts in phase
+//!   (RMSE against the clean waves 0.94), so that bound holds for seeds 1, 3, 4 and 5 only.
 //!
 //! The test therefore uses seed 1.
 

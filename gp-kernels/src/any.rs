@@ -274,6 +274,22 @@ impl Eval for AnyKernel {
     ) -> Result<f64, KernelError> {
         dispatch!(self, k => k.backprop_cross(a, b, g, alpha, dtheta, da))
     }
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.backprop_diag(x, g, alpha, dtheta, dx))
+    }
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.white_variance())
+    }
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.backprop_white_variance(alpha, dtheta))
+    }
 }
 
 /// Checks every entry of an input matrix for NaN/infinity.
@@ -500,6 +516,38 @@ impl Kernel for AnyKernel {
         dx: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
         self.checked_backprop_gram(x, dl_dk, dtheta, dx, Part::Full)
+    }
+
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        dl_ddiag: &[f64],
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(x, None)?;
+        let name = Eval::name(self);
+        let n = x.nrows();
+        check_shape(name, "dl_ddiag", (dl_ddiag.len(), 1), (n, 1))?;
+        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_diag(self, x, dl_ddiag, 1.0, dtheta, dx).map(|_| ())
+    }
+
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        self.validate()?;
+        Eval::white_variance(self)
+    }
+
+    fn backprop_white_variance(
+        &self,
+        dl_dvariance: f64,
+        dtheta: &mut [f64],
+    ) -> Result<(), KernelError> {
+        self.validate()?;
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_white_variance(self, dl_dvariance, dtheta).map(|_| ())
     }
 
     fn backprop_cross(

@@ -134,6 +134,19 @@ impl Eval for Bias {
         Ok(())
     }
 
+    fn backprop_diag(
+        &self,
+        _x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let d = alpha * self.variance() * g.iter().sum::<f64>();
+        dtheta[0] += d;
+        Ok(d)
+    }
+
     fn backprop_gram(
         &self,
         _x: MatRef<'_, f64>,

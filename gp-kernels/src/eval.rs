@@ -94,6 +94,31 @@ pub(crate) trait Eval {
         dx: MatMut<'_, f64>,
         part: Part,
     ) -> Result<f64, KernelError>;
+    /// Adds dL/dθ and dL/dX for L depending on the diagonal d_i = k(x_i, x_i) through
+    /// dL/dd = `alpha * g` (length N); returns `<alpha * g, d>`.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError>;
+    /// σ² of the white-noise part σ² δ_ij of the kernel; an error when the δ part is not a
+    /// constant variance (white noise inside a product). The default, for the kernels
+    /// without a δ part, is 0.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        Ok(0.0)
+    }
+    /// Adds `alpha · ∂σ²/∂θ` (σ² of [`Eval::white_variance`]) to `dtheta`; returns
+    /// `alpha · σ²`. The default, for the kernels without a δ part, adds nothing.
+    fn backprop_white_variance(
+        &self,
+        _alpha: f64,
+        _dtheta: &mut [f64],
+    ) -> Result<f64, KernelError> {
+        Ok(0.0)
+    }
     /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA only.
     fn backprop_cross(
         &self,

@@ -99,6 +99,49 @@ pub trait Kernel {
         da: MatMut<'_, f64>,
     ) -> Result<(), KernelError>;
 
+    /// Back-propagates dL/dd through the diagonal d_i = k(x_i, x_i) (`dl_ddiag`, length N),
+    /// adding dL/dθ to `dtheta` and dL/dX to `dx` (N×width of X).
+    ///
+    /// # Errors
+    /// As [`Kernel::backprop_gram`].
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        dl_ddiag: &[f64],
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<(), KernelError>;
+
+    /// The variance σ² of the kernel's white-noise part: the kernel splits as
+    /// k(x, x') = k_signal(x, x') + σ² δ, where δ is 1 on the diagonal of a Gram matrix and 0
+    /// elsewhere (see [`crate::White`]). So for any X,
+    ///
+    /// ```text
+    /// gram(X) = cross(X, X) + σ² I,     diag(X) = diag(cross(X, X)) + σ²,
+    /// ```
+    ///
+    /// and a cross matrix never holds the δ part. σ² sums the white terms of sums, times
+    /// the factors of scalings; it is 0 for a kernel without white noise. A sparse Gaussian
+    /// process bound takes σ² as its noise and the cross matrices as its signal, which makes
+    /// every kernel of this crate sparse through the same back-propagation.
+    ///
+    /// # Errors
+    /// [`KernelError::Invalid`] for white noise inside a product (its δ part δ_ij k(x_i, x_i)
+    /// is not a constant variance); parameter errors as [`Kernel::gram_into`].
+    fn white_variance(&self) -> Result<f64, KernelError>;
+
+    /// Back-propagates dL/dσ² of the white variance ([`Kernel::white_variance`]), adding
+    /// dL/dθ = dL/dσ² · ∂σ²/∂θ to `dtheta`.
+    ///
+    /// # Errors
+    /// As [`Kernel::white_variance`], and [`KernelError::ParamLength`] on a `dtheta` of the
+    /// wrong length.
+    fn backprop_white_variance(
+        &self,
+        dl_dvariance: f64,
+        dtheta: &mut [f64],
+    ) -> Result<(), KernelError>;
+
     // ---- provided conveniences -------------------------------------------------
 
     /// The lower triangle (diagonal included) of the Gram matrix, written into `out`

@@ -217,6 +217,38 @@ impl Eval for Linear {
         Ok(())
     }
 
+    /// d_i = Σ_c v_c x_ic²: ∂/∂ln v_c = Σ_i g_i v_c x_ic², ∂/∂x_ic = 2 g_i v_c x_ic.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        let v = self.variances();
+        let mut total = 0.0;
+        for c in 0..x.ncols() {
+            let vc = alpha * if self.ard { v[c] } else { v[0] };
+            let mut s = 0.0;
+            for (i, &gi) in g.iter().enumerate() {
+                let xi = x[(i, c)];
+                s += gi * xi * xi;
+                dx[(i, c)] += 2.0 * vc * gi * xi;
+            }
+            let s = vc * s;
+            total += s;
+            if self.ard {
+                dtheta[c] += s;
+            }
+        }
+        if !self.ard {
+            dtheta[0] += total;
+        }
+        Ok(total)
+    }
+
     fn backprop_gram(
         &self,
         x: MatRef<'_, f64>,

@@ -186,6 +186,31 @@ impl Eval for OnColumns {
         Ok(dot)
     }
 
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let xs = self.select(x)?;
+        let mut d = Mat::zeros(xs.nrows(), xs.ncols());
+        let dot = self
+            .inner
+            .backprop_diag(xs.as_ref(), g, alpha, dtheta, d.as_mut())?;
+        self.scatter(&d, dx);
+        Ok(dot)
+    }
+
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        self.inner.white_variance()
+    }
+
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        self.inner.backprop_white_variance(alpha, dtheta)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,

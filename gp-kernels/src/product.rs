@@ -188,6 +188,69 @@ impl Eval for Product {
         }
     }
 
+    /// d = Π_t d_t: factor t gets dL/dd_t = g ∘ Π_{s≠t} d_s.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let n = x.nrows();
+        let mut ds = Vec::with_capacity(self.terms.len());
+        for term in &self.terms {
+            let mut d = vec![0.0; n];
+            term.add_diag(x, 1.0, &mut d)?;
+            ds.push(d);
+        }
+        let mut h = vec![0.0; n];
+        let mut dot = 0.0;
+        let mut off = 0;
+        for (t, term) in self.terms.iter().enumerate() {
+            for (i, hi) in h.iter_mut().enumerate() {
+                let mut v = alpha * g[i];
+                for (s, d) in ds.iter().enumerate() {
+                    if s != t {
+                        v *= d[i];
+                    }
+                }
+                *hi = v;
+                if t == 0 {
+                    dot += v * ds[0][i];
+                }
+            }
+            let np = term.n_params();
+            term.backprop_diag(x, &h, 1.0, &mut dtheta[off..off + np], dx.as_mut())?;
+            off += np;
+        }
+        Ok(dot)
+    }
+
+    /// 0 when no factor has a white part. A white factor δ_ij times k makes the δ part
+    /// δ_ij k(x_i, x_i), which is not a constant variance in general: an error.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        for term in &self.terms {
+            if term.white_variance()? != 0.0 {
+                return Err(KernelError::Invalid {
+                    kernel: NAME,
+                    reason: "white noise inside a product is not a constant noise variance \
+                             (put the white term in a sum)"
+                        .into(),
+                });
+            }
+        }
+        Ok(0.0)
+    }
+
+    fn backprop_white_variance(
+        &self,
+        _alpha: f64,
+        _dtheta: &mut [f64],
+    ) -> Result<f64, KernelError> {
+        self.white_variance().map(|_| 0.0)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,

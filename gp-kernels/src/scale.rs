@@ -149,6 +149,34 @@ impl Eval for Scale {
         Ok(dot)
     }
 
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let dot = self
+            .inner
+            .backprop_diag(x, g, alpha * self.factor(), &mut dtheta[1..], dx)?;
+        dtheta[0] += dot;
+        Ok(dot)
+    }
+
+    /// σ² = c σ²_inner.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        Ok(self.factor() * self.inner.white_variance()?)
+    }
+
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        let dot = self
+            .inner
+            .backprop_white_variance(alpha * self.factor(), &mut dtheta[1..])?;
+        dtheta[0] += dot;
+        Ok(dot)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,

@@ -523,6 +523,21 @@ impl<P: Profile> Eval for Stationary<P> {
         Ok(())
     }
 
+    /// d_i = σ² for every input: only ∂/∂ln σ² is non-zero.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        let dot = alpha * self.variance() * g.iter().sum::<f64>();
+        dtheta[0] += dot;
+        Ok(dot)
+    }
+
     /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric; 2α g_ij
     /// for [`Part::Lower`]), column by column: s² for the whole column, then f and f' (one
     /// profile evaluation per pair), then dL/dZ and the length-scale sums; all sums are kept

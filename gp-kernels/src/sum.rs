@@ -190,6 +190,40 @@ impl Eval for Sum {
         Ok(dot)
     }
 
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let mut dot = 0.0;
+        let mut off = 0;
+        for t in &self.terms {
+            let n = t.n_params();
+            dot += t.backprop_diag(x, g, alpha, &mut dtheta[off..off + n], dx.as_mut())?;
+            off += n;
+        }
+        Ok(dot)
+    }
+
+    /// σ² = Σ_t σ²_t.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        self.terms.iter().map(|t| t.white_variance()).sum()
+    }
+
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        let mut dot = 0.0;
+        let mut off = 0;
+        for t in &self.terms {
+            let n = t.n_params();
+            dot += t.backprop_white_variance(alpha, &mut dtheta[off..off + n])?;
+            off += n;
+        }
+        Ok(dot)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,

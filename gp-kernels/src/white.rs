@@ -138,6 +138,30 @@ impl Eval for White {
         Ok(v * s)
     }
 
+    fn backprop_diag(
+        &self,
+        _x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let d = alpha * self.variance() * g.iter().sum::<f64>();
+        dtheta[0] += d;
+        Ok(d)
+    }
+
+    /// The whole kernel is its δ part.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        Ok(self.variance())
+    }
+
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        let d = alpha * self.variance();
+        dtheta[0] += d;
+        Ok(d)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,

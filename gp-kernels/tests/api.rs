@@ -209,6 +209,45 @@ fn non_finite_inputs_and_wrong_buffers() {
         k.diag_into(ok.as_ref(), &mut d),
         Err(KernelError::Shape { .. })
     ));
+    let (mut dtheta, mut dx) = (vec![0.0; 2], Mat::zeros(3, 2));
+    assert!(matches!(
+        k.backprop_diag(ok.as_ref(), &d, &mut dtheta, dx.as_mut()),
+        Err(KernelError::Shape {
+            what: "dl_ddiag",
+            ..
+        })
+    ));
+    assert!(matches!(
+        k.backprop_diag(x.as_ref(), &d, &mut dtheta, dx.as_mut()),
+        Err(KernelError::NonFiniteInput { row: 1, .. })
+    ));
+    assert!(matches!(
+        k.backprop_white_variance(1.0, &mut [0.0; 3]),
+        Err(KernelError::ParamLength { .. })
+    ));
+}
+
+#[test]
+fn white_variance_of_sums_scalings_and_products() {
+    let k = AnyKernel::rbf(1.0, 1.0)
+        + AnyKernel::white(0.25)
+        + AnyKernel::scale(3.0, AnyKernel::white(0.5) + AnyKernel::bias(2.0));
+    assert!((k.white_variance().unwrap() - 1.75).abs() < 1e-15);
+    assert_eq!(AnyKernel::linear(1.0).white_variance().unwrap(), 0.0);
+    let p = AnyKernel::rbf(1.0, 1.0) * (AnyKernel::bias(1.0) + AnyKernel::white(0.1));
+    assert!(matches!(
+        p.white_variance(),
+        Err(KernelError::Invalid {
+            kernel: "product",
+            ..
+        })
+    ));
+    let mut bad = AnyKernel::white(0.1);
+    let _ = bad.set_params(&[f64::NAN]);
+    assert!(
+        bad.white_variance().is_ok(),
+        "set_params refuses NaN, the kernel is unchanged"
+    );
 }
 
 #[test]

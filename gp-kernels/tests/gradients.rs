@@ -2,7 +2,9 @@
 
 mod common;
 
-use common::{check_cross_gradients, check_gram_gradients};
+use common::{
+    check_cross_gradients, check_diag_gradients, check_gram_gradients, check_white_gradient,
+};
 use faer::Mat;
 use gp_kernels::AnyKernel;
 
@@ -77,5 +79,29 @@ fn cross_gradients_match_central_differences() {
     for (name, k) in kernels() {
         check_cross_gradients(&k, a.as_ref(), b.as_ref(), g.as_ref(), 1e-5, 1e-6, 1e-8)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+#[test]
+fn diag_gradients_match_central_differences() {
+    let x = inputs(6, 3, 0.9);
+    let g: Vec<f64> = (0..6).map(|i| (i as f64 * 0.9).cos() + 0.2).collect();
+    for (name, k) in kernels() {
+        check_diag_gradients(&k, x.as_ref(), &g, 1e-5, 1e-6, 1e-8)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+#[test]
+fn white_variance_gradients_match_central_differences() {
+    // The product-of-experts shape of the CGPDM (eqn. 9): white + Σ scale(on_columns(k)).
+    let poe = AnyKernel::white(0.3)
+        + AnyKernel::scale_fixed(
+            0.6,
+            AnyKernel::on_columns(vec![0, 1], AnyKernel::rbf(1.0, 0.8)).unwrap(),
+        )
+        + AnyKernel::scale(1.7, AnyKernel::white(0.05) + AnyKernel::linear(0.4));
+    for (name, k) in kernels().into_iter().chain([("poe", poe)]) {
+        check_white_gradient(&k, 1e-5, 1e-7, 1e-12).unwrap_or_else(|e| panic!("{name}: {e}"));
     }
 }

@@ -3,7 +3,10 @@
 
 mod common;
 
-use common::{check_cross_gradients, check_gram_gradients};
+use common::{
+    check_cross_gradients, check_diag_gradients, check_gram_gradients, check_white_gradient,
+    loss_diag,
+};
 use faer::{Mat, MatRef, Side};
 use gp_kernels::{AnyKernel, Kernel};
 use proptest::prelude::*;
@@ -226,11 +229,62 @@ proptest! {
         assert_close(x_full.as_ref(), x_low.as_ref(), 1e-12 * scale)?;
     }
 
+    /// dL/dθ and dL/dX of L = Σ_i g_i k(x_i, x_i) against central differences, with the
+    /// tolerances of the Gram check (the absolute one scaled by Σ |g_i| |d_i|).
+    #[test]
+    fn diag_gradients_match_finite_differences((k, x, g) in case()) {
+        let w: Vec<f64> = (0..x.nrows()).map(|i| g[(i, 0)]).collect();
+        let abs_w: Vec<f64> = w.iter().map(|v| v.abs()).collect();
+        let scale = loss_diag(&k, x.as_ref(), &abs_w).abs();
+        let r = check_diag_gradients(&k, x.as_ref(), &w, 1e-5, 1e-6, 1e-8 * (1.0 + scale));
+        prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
+    }
+
+    /// The noise split: when the white variance σ² exists, Gram = cross(X, X) + σ² I and
+    /// diag = diag(cross(X, X)) + σ², σ² = 0 exactly for a tree without a white leaf, and
+    /// dσ²/dθ matches central differences; it is an error exactly when a white leaf sits
+    /// inside a product.
+    #[test]
+    fn white_split_is_exact((k, x, _g) in case()) {
+        let n = x.nrows();
+        match k.white_variance() {
+            Err(e) => prop_assert!(white_in_product(&k, false), "{e} for {k:?}"),
+            Ok(s2) => {
+                prop_assert!(!white_in_product(&k, false), "no error for {k:?}");
+                let has_white = serde_json::to_string(&k).unwrap().contains("\"white\"");
+                prop_assert_eq!(s2 == 0.0, !has_white);
+                let kk = k.gram(x.as_ref()).unwrap();
+                let kc = k.cross(x.as_ref(), x.as_ref()).unwrap();
+                let split = Mat::from_fn(n, n, |i, j| kc[(i, j)] + if i == j { s2 } else { 0.0 });
+                assert_close(kk.as_ref(), split.as_ref(), 1e-13)?;
+                let d = k.diag(x.as_ref()).unwrap();
+                for (i, di) in d.iter().enumerate() {
+                    let want = kc[(i, i)] + s2;
+                    prop_assert!((di - want).abs() <= 1e-13 * (1.0 + di.abs()), "diag {i}: {di} vs {want}");
+                }
+                let r = check_white_gradient(&k, 1e-5, 1e-7, 1e-12 * (1.0 + s2));
+                prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
+            }
+        }
+    }
+
     #[test]
     fn serde_round_trip_is_exact((k, x, _g) in case()) {
         let json = serde_json::to_string(&k).unwrap();
         let back: AnyKernel = serde_json::from_str(&json).unwrap();
         prop_assert_eq!(&back, &k);
         prop_assert_eq!(back.gram(x.as_ref()).unwrap(), k.gram(x.as_ref()).unwrap());
+    }
+}
+
+/// Whether a white leaf sits anywhere below a product in `k`.
+fn white_in_product(k: &AnyKernel, inside: bool) -> bool {
+    match k {
+        AnyKernel::White(_) => inside,
+        AnyKernel::Sum(s) => s.terms().iter().any(|t| white_in_product(t, inside)),
+        AnyKernel::Product(p) => p.terms().iter().any(|t| white_in_product(t, true)),
+        AnyKernel::Scale(s) => white_in_product(s.inner(), inside),
+        AnyKernel::OnColumns(c) => white_in_product(c.inner(), inside),
+        _ => false,
     }
 }

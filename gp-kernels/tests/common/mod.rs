@@ -157,3 +157,65 @@ pub fn check_cross_gradients(
     }
     Ok(())
 }
+
+/// L = Σ_i g_i d_i for the diagonal d_i = k(x_i, x_i).
+pub fn loss_diag(k: &AnyKernel, x: MatRef<'_, f64>, g: &[f64]) -> f64 {
+    k.diag(x).unwrap().iter().zip(g).map(|(d, g)| d * g).sum()
+}
+
+/// Analytic (dθ, dX) of L = Σ_i g_i k(x_i, x_i) versus central differences.
+pub fn check_diag_gradients(
+    k: &AnyKernel,
+    x: MatRef<'_, f64>,
+    g: &[f64],
+    h: f64,
+    rtol: f64,
+    atol: f64,
+) -> Result<(), String> {
+    let (n, d) = (x.nrows(), x.ncols());
+    let mut dtheta = vec![0.0; k.n_params()];
+    let mut dx = Mat::zeros(n, d);
+    k.backprop_diag(x, g, &mut dtheta, dx.as_mut())
+        .map_err(|e| e.to_string())?;
+    let theta0 = k.params();
+    let mut kk = k.clone();
+    let fd_theta = central_diff(&theta0, h, |t| {
+        kk.set_params(t).unwrap();
+        loss_diag(&kk, x, g)
+    });
+    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
+        return Err(format!(
+            "diag dθ[{i}] ({}) analytic {a} vs fd {f}",
+            k.param_names()[i]
+        ));
+    }
+    let x0 = to_vec(x);
+    let fd_x = central_diff(&x0, h, |v| loss_diag(k, from_vec(v, n, d).as_ref(), g));
+    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx.as_ref()), &fd_x, rtol, atol) {
+        return Err(format!(
+            "diag dX[{}, {}] analytic {a} vs fd {f}",
+            i % n,
+            i / n
+        ));
+    }
+    Ok(())
+}
+
+/// Analytic dσ²/dθ of the white variance versus central differences.
+pub fn check_white_gradient(k: &AnyKernel, h: f64, rtol: f64, atol: f64) -> Result<(), String> {
+    let mut dtheta = vec![0.0; k.n_params()];
+    k.backprop_white_variance(1.0, &mut dtheta)
+        .map_err(|e| e.to_string())?;
+    let mut kk = k.clone();
+    let fd = central_diff(&k.params(), h, |t| {
+        kk.set_params(t).unwrap();
+        kk.white_variance().unwrap()
+    });
+    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd, rtol, atol) {
+        return Err(format!(
+            "dσ²/dθ[{i}] ({}) analytic {a} vs fd {f}",
+            k.param_names()[i]
+        ));
+    }
+    Ok(())
+}

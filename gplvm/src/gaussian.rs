@@ -133,6 +133,23 @@ impl GaussianTerm {
     /// on a NaN/∞ entry, [`GaussianError::NotPositiveDefinite`] when every
     /// jitter fails.
     pub fn factor(&mut self, k: MatRef<'_, f64>) -> Result<f64, GaussianError> {
+        self.factor_from(k, 0)
+    }
+
+    /// As [`Self::factor`], but the schedule starts at its first jitter,
+    /// `1e-10 · mean(diag K)`, so some jitter is always added. For a K that may be
+    /// rank-deficient in exact arithmetic (the inducing-point covariance of a bias or linear
+    /// kernel, or of coinciding inducing inputs), where the factorisation can "succeed" with
+    /// round-off pivots whose inverses ruin everything downstream.
+    ///
+    /// # Errors
+    /// As [`Self::factor`].
+    pub fn factor_regularised(&mut self, k: MatRef<'_, f64>) -> Result<f64, GaussianError> {
+        self.factor_from(k, 1)
+    }
+
+    /// The jitter schedule from step `first` (0: no jitter first).
+    fn factor_from(&mut self, k: MatRef<'_, f64>, first: i32) -> Result<f64, GaussianError> {
         let n = self.n;
         self.factored = false;
         shape("K", k.nrows(), k.ncols(), n, n)?;
@@ -142,7 +159,7 @@ impl GaussianTerm {
         }
         mean_diag /= n.max(1) as f64;
         let mut jitter = 0.0;
-        for step in 0..=JITTER_STEPS {
+        for step in first..=JITTER_STEPS {
             if step > 0 {
                 // Also stops on a NaN mean (no jitter can be sized from it).
                 if mean_diag.is_nan() || mean_diag <= 0.0 {
@@ -157,7 +174,7 @@ impl GaussianTerm {
                     Some(c) => dst.copy_from_slice(c.as_slice()),
                     None => dst.iter_mut().enumerate().for_each(|(i, v)| *v = src[i]),
                 }
-                if step == 0 && !all_finite(dst) {
+                if step == first && !all_finite(dst) {
                     let i = dst.iter().position(|v| !v.is_finite()).unwrap_or(0);
                     return Err(GaussianError::NonFinite {
                         what: "K",
@@ -256,8 +273,10 @@ impl GaussianTerm {
         Ok(())
     }
 
-    /// Writes the full symmetric (K + jitter·I)⁻¹ of the held factor into `out` (n×n).
-    fn inverse_into(&mut self, mut out: MatMut<'_, f64>) {
+    /// Writes the full symmetric (K + jitter·I)⁻¹ of the held factor into `out` (n×n), with
+    /// the term's own scratch (no allocation). Call it only after a successful
+    /// [`Self::factor`] (otherwise `out` gets the inverse of whatever the factor buffer holds).
+    pub(crate) fn inverse_into(&mut self, mut out: MatMut<'_, f64>) {
         llt::inverse::inverse(
             out.rb_mut(),
             self.chol.as_ref(),

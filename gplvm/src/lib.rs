@@ -45,6 +45,7 @@ pub mod pca;
 pub mod predict;
 pub mod prior;
 pub mod simd;
+pub mod sparse;
 pub mod threads;
 
 pub use error::{GaussianError, GplvmError};
@@ -54,4 +55,5 @@ pub use obs::ObservationTerm;
 pub use predict::{ObservationPredictor, YPrediction};
 pub use prior::Hyperprior;
 pub use simd::clear_upper_simd_state;
+pub use sparse::{SparseTerm, TermGrads};
 pub use threads::Threads;

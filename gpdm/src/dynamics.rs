@@ -8,14 +8,14 @@
 //! dL_X/dX_out = λ K_X⁻¹ X_out,       dL_X/dK_X = λ/2 (q K_X⁻¹ − K_X⁻¹ X_out X_outᵀ K_X⁻¹)
 //! ```
 //!
-//! dL/dK_X goes through the kernel into dL/dZ and dL/dθ_X; dL/dZ and dL/dX_out
-//! are scattered back into dL/dX (both added into the caller's buffer). The
-//! Gaussian part is [`gplvm::GaussianTerm`] with W = I; only the lower triangles of K_X and
-//! dL/dK_X are formed.
+//! The Gaussian part is a [`gplvm::GpTerm`] with W = I: exact, or the sparse bound with
+//! inducing inputs in the lagged space (M × p·q, shared by all q output columns), which
+//! replaces ln p(X_out | Z) by its lower bound (so L_X by an upper bound). Its dL/dZ and
+//! dL/dX_out are scattered back into dL/dX (both added into the caller's buffer).
 
 use faer::{Mat, MatMut, MatRef};
-use gp_kernels::{AnyKernel, Kernel};
-use gplvm::{GaussianEval, GaussianTerm};
+use gp_kernels::AnyKernel;
+use gplvm::{GaussianEval, GpTerm, Sparsity, TermGrads};
 
 use crate::GpdmError;
 use crate::lagged::LaggedIndex;
@@ -26,28 +26,27 @@ pub struct DynamicsTerm {
     index: LaggedIndex,
     z: Mat<f64>,
     xout: Mat<f64>,
-    k: Mat<f64>,
-    dl_dk: Mat<f64>,
     dz: Mat<f64>,
     dout: Mat<f64>,
-    gauss: GaussianTerm,
+    term: GpTerm,
 }
 
 impl DynamicsTerm {
-    /// A term for latents of dimension q with the given lagged index.
-    pub fn new(index: LaggedIndex, q: usize) -> Self {
+    /// A term for latents of dimension q with the given lagged index, dense or sparse.
+    ///
+    /// # Errors
+    /// [`gplvm::GplvmError::InvalidSetting`] for `Sparsity::Inducing(0)`.
+    pub fn new(index: LaggedIndex, q: usize, sparsity: Sparsity) -> Result<Self, GpdmError> {
         let m = index.n_out();
         let p = index.order();
-        Self {
+        Ok(Self {
             z: Mat::zeros(m, p * q),
             xout: Mat::zeros(m, q),
-            k: Mat::zeros(m, m),
-            dl_dk: Mat::zeros(m, m),
             dz: Mat::zeros(m, p * q),
             dout: Mat::zeros(m, q),
-            gauss: GaussianTerm::new(m, q),
+            term: GpTerm::new(m, q, sparsity).map_err(dynamics_error)?,
             index,
-        }
+        })
     }
 
     /// The lagged index.
@@ -55,23 +54,27 @@ impl DynamicsTerm {
         &self.index
     }
 
-    /// The Gaussian term (factor of K_X and K_X⁻¹ X_out after an evaluation).
-    pub fn gaussian(&self) -> &GaussianTerm {
-        &self.gauss
+    /// The Gaussian term of the dynamics GP.
+    pub fn term(&self) -> &GpTerm {
+        &self.term
     }
 
-    /// Evaluates λ·L_X (see the [module documentation](self)), **adding**
-    /// dL/dX into `dx` (N×q) and dL/dθ_X into `dtheta` (all kernel parameters).
+    /// Evaluates λ·L_X (see the [module documentation](self)), **adding** dL/dX into `dx`
+    /// (N×q), dL/dθ_X into `dtheta` (all kernel parameters) and, for a sparse term with
+    /// inducing inputs `inducing` (M × p·q), dL/dZ into `d_inducing`.
     ///
     /// # Errors
-    /// Kernel errors and the errors of [`GaussianTerm::evaluate`].
+    /// Shapes, kernel errors and the errors of [`GpTerm::evaluate`].
+    #[allow(clippy::too_many_arguments)]
     pub fn evaluate(
         &mut self,
         kernel: &AnyKernel,
         x: MatRef<'_, f64>,
+        inducing: Option<MatRef<'_, f64>>,
         weight: f64,
         dx: MatMut<'_, f64>,
         dtheta: &mut [f64],
+        d_inducing: Option<MatMut<'_, f64>>,
     ) -> Result<GaussianEval, GpdmError> {
         let q = self.xout.ncols();
         if x.nrows() != self.index.n_total() || x.ncols() != q {
@@ -85,44 +88,41 @@ impl DynamicsTerm {
         }
         self.index.inputs_into(x, self.z.as_mut());
         self.index.outputs_into(x, self.xout.as_mut());
-        // The linear part of the kernel leaves the SIMD state dirty (faer matmul);
-        // see [`gplvm::simd`]. Clean it around each kernel call.
-        gplvm::clear_upper_simd_state();
-        kernel.gram_lower_into(self.z.as_ref(), self.k.as_mut())?;
-        gplvm::clear_upper_simd_state();
-        let eval = self.gauss.evaluate_lower(
-            self.k.as_ref(),
-            self.xout.as_ref(),
-            None,
-            self.dl_dk.as_mut(),
-            None,
-        )?;
-        let m = self.index.n_out();
-        if weight != 1.0 {
-            gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), weight);
-        }
         self.dz.fill(0.0);
-        kernel.backprop_gram_lower(
-            self.z.as_ref(),
-            self.dl_dk.as_ref(),
-            dtheta,
-            self.dz.as_mut(),
-        )?;
-        gplvm::clear_upper_simd_state();
-        let alpha = self.gauss.alpha();
-        for j in 0..q {
-            for i in 0..m {
-                self.dout[(i, j)] = weight * alpha[(i, j)];
-            }
-        }
+        self.dout.fill(0.0);
+        let eval = self
+            .term
+            .evaluate(
+                kernel,
+                self.z.as_ref(),
+                inducing,
+                self.xout.as_ref(),
+                None,
+                weight,
+                TermGrads {
+                    dx: self.dz.as_mut(),
+                    dtheta,
+                    dy: Some(self.dout.as_mut()),
+                    dw: None,
+                    dz: d_inducing,
+                },
+            )
+            .map_err(dynamics_error)?;
         let mut dx = dx;
         self.index
             .scatter_inputs_grad(self.dz.as_ref(), dx.as_mut());
         self.index
             .scatter_outputs_grad(self.dout.as_ref(), dx.as_mut());
-        Ok(GaussianEval {
-            value: weight * eval.value,
-            jitter: eval.jitter,
-        })
+        Ok(eval)
+    }
+}
+
+/// An error of the dynamics GP: kernel and Gaussian errors keep the dynamics' own variants
+/// ("dynamics kernel: …", "dynamics term: …"), so a message says which term failed.
+pub(crate) fn dynamics_error(e: gplvm::GplvmError) -> GpdmError {
+    match e {
+        gplvm::GplvmError::Kernel(k) => GpdmError::Kernel(k),
+        gplvm::GplvmError::Gaussian(g) => GpdmError::Gaussian(g),
+        other => GpdmError::Gplvm(other),
     }
 }

@@ -72,11 +72,11 @@ pub enum GpdmError {
     #[error("i/o: {0}")]
     Io(String),
     /// A saved model of an unknown format version.
-    #[error("saved model has format version {found}, this library reads version {supported}")]
+    #[error("saved model has format version {found}, this library reads versions 1 to {supported}")]
     UnknownFormatVersion {
         /// Version in the file.
         found: u32,
-        /// Version this library reads.
+        /// The newest version this library reads.
         supported: u32,
     },
 }

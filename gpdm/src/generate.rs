@@ -12,29 +12,29 @@
 //! (k_X(z, z) includes the white-noise variance). A **mean roll-out** iterates
 //! x_t = μ(z_t); a **stochastic roll-out** draws x_t = μ(z_t) + √s(z_t) ε_t with
 //! ε_t ~ N(0, I_q) from a caller-given RNG (so a seeded RNG gives a reproducible
-//! path). Generated latents map to Y with [`crate::Gpdm::predict_y`].
+//! path). Generated latents map to Y with [`crate::Gpdm::predict_y`]. A sparse dynamics
+//! term predicts from its own posterior (inducing inputs Z_X, weights a_u; see
+//! [`gplvm::predict`]), at O(M²) per step instead of O(N²).
 
-use faer::{Mat, MatRef, Par};
-use gp_kernels::{AnyKernel, Kernel};
-use gplvm::GaussianTerm;
+use faer::{Mat, MatRef};
+use gplvm::GpPosterior;
 use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::{Gpdm, GpdmError};
 
-/// The fitted dynamics GP, factorised once, predicting the next latent state.
+/// The fitted dynamics GP, factorised once, predicting the next latent state (from the
+/// exact posterior, or from the sparse term's posterior over its inducing inputs, at
+/// O(M²) per step; see [`gplvm::predict`]).
 #[derive(Debug)]
 pub struct DynamicsPredictor {
-    kernel: AnyKernel,
-    z: Mat<f64>,
-    alpha: Mat<f64>,
-    gauss: GaussianTerm,
+    posterior: GpPosterior,
     order: usize,
     q: usize,
 }
 
 impl DynamicsPredictor {
-    /// Factorises K_X of a fitted model.
+    /// Factorises K_X (or K_uu and B of a sparse dynamics term) of a fitted model.
     ///
     /// # Errors
     /// Kernel errors, and K_X not positive definite after the jitter schedule.
@@ -46,23 +46,28 @@ impl DynamicsPredictor {
         let mut xout = Mat::zeros(m, q);
         index.inputs_into(model.latents(), z.as_mut());
         index.outputs_into(model.latents(), xout.as_mut());
-        let k = model.dynamics_kernel().gram(z.as_ref())?;
-        let mut gauss = GaussianTerm::new(m, q);
-        gauss.factor(k.as_ref())?;
-        gauss.solve_in_place(xout.as_mut())?;
+        let posterior = GpPosterior::new(
+            model.dynamics_kernel(),
+            z.as_ref(),
+            model.dynamics_inducing(),
+            xout.as_ref(),
+        )
+        .map_err(crate::dynamics::dynamics_error)?;
         Ok(Self {
-            kernel: model.dynamics_kernel().clone(),
-            z,
-            alpha: xout,
-            gauss,
+            posterior,
             order: index.order(),
             q,
         })
     }
 
-    /// Jitter used in the factorisation of K_X.
+    /// Jitter used in the factorisation of K_X (K_uu for a sparse term).
     pub fn jitter(&self) -> f64 {
-        self.gauss.jitter()
+        self.posterior.jitter()
+    }
+
+    /// The posterior of the dynamics GP.
+    pub fn posterior(&self) -> &GpPosterior {
+        &self.posterior
     }
 
     /// Mean μ(z) (written into `mean`, length q) and variance s(z) of the next state
@@ -71,29 +76,14 @@ impl DynamicsPredictor {
     /// # Errors
     /// Kernel errors.
     pub fn next(&self, z: MatRef<'_, f64>, mean: &mut [f64]) -> Result<f64, GpdmError> {
-        gplvm::clear_upper_simd_state();
-        let ks = self.kernel.cross(z, self.z.as_ref())?;
-        gplvm::clear_upper_simd_state();
+        let (mu, s) = self
+            .posterior
+            .mean_and_variance(z)
+            .map_err(crate::dynamics::dynamics_error)?;
         for (c, m) in mean.iter_mut().enumerate() {
-            let mut s = 0.0;
-            for i in 0..ks.ncols() {
-                s += ks[(0, i)] * self.alpha[(i, c)];
-            }
-            *m = s;
+            *m = mu[(0, c)];
         }
-        let mut v = ks.transpose().to_owned();
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-            self.gauss.chol(),
-            v.as_mut(),
-            Par::Seq,
-        );
-        gplvm::clear_upper_simd_state();
-        let kzz = self.kernel.diag(z)?;
-        let mut vv = 0.0;
-        for i in 0..v.nrows() {
-            vv += v[(i, 0)] * v[(i, 0)];
-        }
-        Ok((kzz[0] - vv).max(0.0))
+        Ok(s[0])
     }
 
     fn rollout<F: FnMut(&mut [f64], f64)>(

@@ -15,22 +15,33 @@
 //! strong as the observation term although it models only q instead of D dimensions.
 //! The initial-state prior and the hyperpriors are not weighted.
 //!
+//! **Sparse terms.** Either term can be the sparse bound of [`gplvm::sparse`] instead
+//! ([`GpdmSettings::observation_sparsity`], [`GpdmSettings::dynamics_sparsity`]): the
+//! observation term with M_Y inducing inputs in the latent space, the dynamics term with M_X
+//! inducing inputs in the lagged latent space. The bound replaces ln p by a lower bound, so
+//! L by an upper bound, exact at Z = the term's inputs; one evaluation then costs
+//! O(N M² + N M D) instead of O(N³).
+//!
 //! Everything free is learned jointly (SCG by default, minimize.m selectable):
-//! all latents, the free parameters of both kernels (each kernel's fixed mask is
-//! respected) and ln w_d when W is learned. Parameter layout: X column by
-//! column, free θ_Y, free θ_X, then ln w.
+//! all latents, the inducing inputs of the sparse terms, the free parameters of both kernels
+//! (each kernel's fixed mask is respected) and ln w_d when W is learned. Parameter layout: X
+//! column by column, Z_Y and Z_X column by column (sparse terms only), free θ_Y, free θ_X,
+//! then ln w.
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
 use gplvm::gaussian::LN_2PI;
+use gplvm::inducing::{KMEANS_ITERATIONS, check_count, check_inputs, kmeans};
 use gplvm::model::{
     center, check_latent_dim, default_observation_kernel, default_scaled_observation_kernel,
     mean_column_variance,
 };
-use gplvm::params::{FreeParams, pack_matrix, unpack_matrix};
+use gplvm::params::{FreeParams, pack_matrix, unpack_checked};
 use gplvm::pca::pca_init;
 use gplvm::threads::run_both;
-use gplvm::{GplvmError, Hyperprior, ObservationPredictor, ObservationTerm, Threads, YPrediction};
+use gplvm::{
+    GpTerm, GplvmError, Hyperprior, ObservationPredictor, Sparsity, TermGrads, Threads, YPrediction,
+};
 use optim::{Objective, Observer, Optimizer, Report};
 use serde::{Deserialize, Serialize};
 
@@ -87,11 +98,17 @@ pub struct GpdmSettings {
     /// Threads for one objective evaluation: with two or more, the observation and the
     /// dynamics terms are evaluated side by side (same results; see [`gplvm::threads`]).
     pub threads: Threads,
+    /// Dense observation term, or the sparse bound with M inducing inputs in the latent space
+    /// (initialised by k-means on the PCA latents and learned).
+    pub observation_sparsity: Sparsity,
+    /// Dense dynamics term, or the sparse bound with M inducing inputs in the lagged latent
+    /// space (p·q columns; initialised by k-means on the lagged PCA latents and learned).
+    pub dynamics_sparsity: Sparsity,
 }
 
 impl Default for GpdmSettings {
     /// Order 2, default kernels, no W, Wang's hyperprior, λ = 1, ε² = 1, all available
-    /// threads.
+    /// threads, both terms dense.
     fn default() -> Self {
         Self {
             order: 2,
@@ -102,11 +119,14 @@ impl Default for GpdmSettings {
             dynamics_weight: DynamicsWeight::Unit,
             initial_prior_variance: 1.0,
             threads: Threads::Available,
+            observation_sparsity: Sparsity::Dense,
+            dynamics_sparsity: Sparsity::Dense,
         }
     }
 }
 
-/// A GPDM: data, latents, both kernels, W, sequences and settings.
+/// A GPDM: data, latents, both kernels, W, sequences, settings and the inducing inputs of
+/// its sparse terms.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gpdm {
     pub(crate) y: Mat<f64>,
@@ -121,6 +141,8 @@ pub struct Gpdm {
     pub(crate) dynamics_weight: DynamicsWeight,
     pub(crate) initial_prior_variance: f64,
     pub(crate) threads: Threads,
+    pub(crate) obs_inducing: Option<Mat<f64>>,
+    pub(crate) dyn_inducing: Option<Mat<f64>>,
 }
 
 impl Gpdm {
@@ -167,10 +189,29 @@ impl Gpdm {
             initial_prior_variance: settings.initial_prior_variance,
         })?;
         model.threads = threads;
+        let obs_z = match settings.observation_sparsity {
+            Sparsity::Dense => None,
+            Sparsity::Inducing(m) => {
+                check_count(m, model.n(), "observation")?;
+                Some(kmeans(model.x.as_ref(), m, KMEANS_ITERATIONS)?)
+            }
+        };
+        let dyn_z = match settings.dynamics_sparsity {
+            Sparsity::Dense => None,
+            Sparsity::Inducing(m) => {
+                let index = model.lagged_index()?;
+                check_count(m, index.n_out(), "dynamics")?;
+                let mut lagged = Mat::zeros(index.n_out(), index.order() * q);
+                index.inputs_into(model.x.as_ref(), lagged.as_mut());
+                Some(kmeans(lagged.as_ref(), m, KMEANS_ITERATIONS)?)
+            }
+        };
+        model.set_inducing(obs_z, dyn_z)?;
         Ok(model)
     }
 
-    /// A model from all its parts, checked.
+    /// A model from all its parts, checked; both terms dense ([`Gpdm::set_inducing`] makes
+    /// them sparse).
     ///
     /// # Errors
     /// As [`Gpdm::new`], and shape mismatches between the parts.
@@ -238,7 +279,51 @@ impl Gpdm {
             dynamics_weight: p.dynamics_weight,
             initial_prior_variance: p.initial_prior_variance,
             threads: Threads::Available,
+            obs_inducing: None,
+            dyn_inducing: None,
         })
+    }
+
+    /// Sets the inducing inputs of the observation term (M_Y×q) and of the dynamics term
+    /// (M_X × p·q); `None` makes a term dense.
+    ///
+    /// # Errors
+    /// As [`gplvm::inducing::check_inputs`] (naming the term).
+    pub fn set_inducing(
+        &mut self,
+        observation: Option<Mat<f64>>,
+        dynamics: Option<Mat<f64>>,
+    ) -> Result<(), GpdmError> {
+        let q = self.q();
+        if let Some(z) = &observation {
+            check_inputs(z.as_ref(), q, &self.obs_kernel, "observation")?;
+        }
+        if let Some(z) = &dynamics {
+            check_inputs(z.as_ref(), self.order * q, &self.dyn_kernel, "dynamics")?;
+        }
+        self.obs_inducing = observation;
+        self.dyn_inducing = dynamics;
+        Ok(())
+    }
+
+    /// The inducing inputs of a sparse observation term (M_Y×q).
+    pub fn observation_inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.obs_inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// The inducing inputs of a sparse dynamics term (M_X × p·q).
+    pub fn dynamics_inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.dyn_inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// Dense, or sparse with M_Y inducing inputs.
+    pub fn observation_sparsity(&self) -> Sparsity {
+        sparsity_of(self.obs_inducing.as_ref())
+    }
+
+    /// Dense, or sparse with M_X inducing inputs.
+    pub fn dynamics_sparsity(&self) -> Sparsity {
+        sparsity_of(self.dyn_inducing.as_ref())
     }
 
     /// The threads an objective evaluation may use (not saved with the model).
@@ -326,18 +411,29 @@ impl Gpdm {
     /// The flat parameter vector (layout in the [module documentation](self)).
     pub fn params(&self) -> Vec<f64> {
         let nq = self.n() * self.q();
+        let (zy, zx) = (
+            size(self.obs_inducing.as_ref()),
+            size(self.dyn_inducing.as_ref()),
+        );
         let f_y = FreeParams::new(&self.obs_kernel);
         let f_x = FreeParams::new(&self.dyn_kernel);
         let (ny, nx) = (f_y.len(), f_x.len());
         let nw = self.w.as_ref().map_or(0, Vec::len);
-        let mut p = vec![0.0; nq + ny + nx + nw];
+        let mut p = vec![0.0; nq + zy + zx + ny + nx + nw];
         pack_matrix(self.x.as_ref(), &mut p[..nq]);
+        if let Some(z) = &self.obs_inducing {
+            pack_matrix(z.as_ref(), &mut p[nq..nq + zy]);
+        }
+        if let Some(z) = &self.dyn_inducing {
+            pack_matrix(z.as_ref(), &mut p[nq + zy..nq + zy + zx]);
+        }
+        let o = nq + zy + zx;
         let mut f_y = f_y;
         let mut f_x = f_x;
-        f_y.get(&self.obs_kernel, &mut p[nq..nq + ny]);
-        f_x.get(&self.dyn_kernel, &mut p[nq + ny..nq + ny + nx]);
+        f_y.get(&self.obs_kernel, &mut p[o..o + ny]);
+        f_x.get(&self.dyn_kernel, &mut p[o + ny..o + ny + nx]);
         if let Some(w) = &self.w {
-            for (o, v) in p[nq + ny + nx..].iter_mut().zip(w) {
+            for (o, v) in p[o + ny + nx..].iter_mut().zip(w) {
                 *o = v.ln();
             }
         }
@@ -352,6 +448,8 @@ impl Gpdm {
         let mut obj = self.objective_fn()?;
         obj.load(p)?;
         self.x = obj.x.clone();
+        self.obs_inducing.clone_from(&obj.z_y);
+        self.dyn_inducing.clone_from(&obj.z_x);
         self.obs_kernel = obj.obs_kernel.clone();
         self.dyn_kernel = obj.dyn_kernel.clone();
         if self.w.is_some() {
@@ -400,6 +498,7 @@ impl Gpdm {
         Ok(ObservationPredictor::new(
             &self.obs_kernel,
             self.x.as_ref(),
+            self.observation_inducing(),
             self.y.as_ref(),
             &self.mean,
             self.w.as_deref(),
@@ -463,6 +562,11 @@ pub struct GpdmObjective {
     dx: Mat<f64>,
     /// dL/dX of the dynamics term, added to `dx` after both terms.
     dx_dyn: Mat<f64>,
+    /// Inducing inputs of the sparse terms and their gradients (0 rows when dense).
+    z_y: Option<Mat<f64>>,
+    z_x: Option<Mat<f64>>,
+    dz_y: Mat<f64>,
+    dz_x: Mat<f64>,
     obs_kernel: AnyKernel,
     dyn_kernel: AnyKernel,
     free_y: FreeParams,
@@ -474,7 +578,7 @@ pub struct GpdmObjective {
     learn_w: bool,
     w: Vec<f64>,
     dw: Vec<f64>,
-    obs: ObservationTerm,
+    obs: GpTerm,
     dynamics: DynamicsTerm,
     lambda: f64,
     eps2: f64,
@@ -491,11 +595,16 @@ impl GpdmObjective {
         let free_x = FreeParams::new(&m.dyn_kernel);
         let cy = m.hyperprior.coefficients(&m.obs_kernel);
         let cx = m.hyperprior.coefficients(&m.dyn_kernel);
+        let rows = |z: Option<&Mat<f64>>| z.map_or(0, Mat::nrows);
         Ok(Self {
             y: m.y.clone(),
             x: m.x.clone(),
             dx: Mat::zeros(n, q),
             dx_dyn: Mat::zeros(n, q),
+            z_y: m.obs_inducing.clone(),
+            z_x: m.dyn_inducing.clone(),
+            dz_y: Mat::zeros(rows(m.obs_inducing.as_ref()), q),
+            dz_x: Mat::zeros(rows(m.dyn_inducing.as_ref()), m.order * q),
             hyper_y: free_y.indices().iter().map(|&i| cy[i]).collect(),
             hyper_x: free_x.indices().iter().map(|&i| cx[i]).collect(),
             dtheta_y: vec![0.0; m.obs_kernel.n_params()],
@@ -507,8 +616,8 @@ impl GpdmObjective {
             learn_w: m.w.is_some(),
             w: m.w.clone().unwrap_or_else(|| vec![1.0; d]),
             dw: vec![0.0; d],
-            obs: ObservationTerm::new(n, d),
-            dynamics: DynamicsTerm::new(index, q),
+            obs: GpTerm::new(n, d, m.observation_sparsity())?,
+            dynamics: DynamicsTerm::new(index, q, m.dynamics_sparsity())?,
             lambda: m.dynamics_weight.value(d, q),
             eps2: m.initial_prior_variance,
             threads: m.threads,
@@ -526,12 +635,21 @@ impl GpdmObjective {
         self.threads = threads;
     }
 
+    /// Lengths of the blocks of the flat parameter vector: X, Z_Y, Z_X, θ_Y, θ_X, ln w.
+    fn blocks(&self) -> [usize; 6] {
+        [
+            self.x.nrows() * self.x.ncols(),
+            self.dz_y.nrows() * self.dz_y.ncols(),
+            self.dz_x.nrows() * self.dz_x.ncols(),
+            self.free_y.len(),
+            self.free_x.len(),
+            if self.learn_w { self.w.len() } else { 0 },
+        ]
+    }
+
     /// Length of the flat parameter vector.
     pub fn n_params(&self) -> usize {
-        self.x.nrows() * self.x.ncols()
-            + self.free_y.len()
-            + self.free_x.len()
-            + if self.learn_w { self.w.len() } else { 0 }
+        self.blocks().iter().sum()
     }
 
     fn load(&mut self, p: &[f64]) -> Result<(), GpdmError> {
@@ -545,23 +663,21 @@ impl GpdmObjective {
                 got_cols: 1,
             });
         }
-        let n = self.x.nrows();
-        let nq = n * self.x.ncols();
-        let (ny, nx) = (self.free_y.len(), self.free_x.len());
-        if let Some(i) = p[..nq].iter().position(|v| !v.is_finite()) {
-            return Err(GplvmError::NonFiniteData {
-                what: "X",
-                row: i % n,
-                col: i / n,
-            }
-            .into());
+        let [nq, zy, zx, ny, nx, _] = self.blocks();
+        unpack_checked("X", &p[..nq], self.x.as_mut())?;
+        if let Some(z) = &mut self.z_y {
+            unpack_checked("observation inducing inputs", &p[nq..nq + zy], z.as_mut())?;
         }
-        unpack_matrix(&p[..nq], self.x.as_mut());
-        self.free_y.set(&mut self.obs_kernel, &p[nq..nq + ny])?;
+        if let Some(z) = &mut self.z_x {
+            let o = nq + zy;
+            unpack_checked("dynamics inducing inputs", &p[o..o + zx], z.as_mut())?;
+        }
+        let o = nq + zy + zx;
+        self.free_y.set(&mut self.obs_kernel, &p[o..o + ny])?;
         self.free_x
-            .set(&mut self.dyn_kernel, &p[nq + ny..nq + ny + nx])?;
+            .set(&mut self.dyn_kernel, &p[o + ny..o + ny + nx])?;
         if self.learn_w {
-            for (w, lw) in self.w.iter_mut().zip(&p[nq + ny + nx..]) {
+            for (w, lw) in self.w.iter_mut().zip(&p[o + ny + nx..]) {
                 *w = lw.exp();
             }
         }
@@ -585,25 +701,31 @@ impl GpdmObjective {
             });
         }
         let (n, q) = (self.x.nrows(), self.x.ncols());
-        let nq = n * q;
-        let (ny, nx) = (self.free_y.len(), self.free_x.len());
+        let [nq, zy, zx, ny, nx, _] = self.blocks();
         self.dx.fill(0.0);
         self.dx_dyn.fill(0.0);
+        self.dz_y.fill(0.0);
+        self.dz_x.fill(0.0);
         self.dtheta_y.fill(0.0);
         self.dtheta_x.fill(0.0);
         self.dw.fill(0.0);
         // The two terms share only X: side by side when threads allow, each into its own
         // gradient buffers, summed below in a fixed order.
         let x = self.x.as_ref();
-        let (obs, obs_kernel, y, dx, dtheta_y) = (
+        let (obs, obs_kernel, y, z_y) = (
             &mut self.obs,
             &self.obs_kernel,
             self.y.as_ref(),
-            self.dx.as_mut(),
-            &mut self.dtheta_y,
+            self.z_y.as_ref().map(Mat::as_ref),
         );
+        let obs_grads = TermGrads {
+            dx: self.dx.as_mut(),
+            dtheta: &mut self.dtheta_y,
+            dy: None,
+            dw: self.learn_w.then_some(self.dw.as_mut_slice()),
+            dz: z_y.is_some().then_some(self.dz_y.as_mut()),
+        };
         let w = self.learn_w.then_some(self.w.as_slice());
-        let dw = self.learn_w.then_some(self.dw.as_mut_slice());
         let (dynamics, dyn_kernel, lambda, dx_dyn, dtheta_x) = (
             &mut self.dynamics,
             &self.dyn_kernel,
@@ -611,10 +733,12 @@ impl GpdmObjective {
             self.dx_dyn.as_mut(),
             &mut self.dtheta_x,
         );
+        let z_x = self.z_x.as_ref().map(Mat::as_ref);
+        let dz_x = z_x.is_some().then_some(self.dz_x.as_mut());
         let (ey, ex) = run_both(
             self.threads.for_frames(n),
-            || obs.evaluate(obs_kernel, x, y, w, dx, dtheta_y, dw),
-            || dynamics.evaluate(dyn_kernel, x, lambda, dx_dyn, dtheta_x),
+            || obs.evaluate(obs_kernel, x, z_y, y, w, 1.0, obs_grads),
+            || dynamics.evaluate(dyn_kernel, x, z_x, lambda, dx_dyn, dtheta_x, dz_x),
         );
         let (ey, ex) = (ey?, ex?);
         for j in 0..q {
@@ -634,24 +758,37 @@ impl GpdmObjective {
         }
         value += 0.5 * (init.len() * q) as f64 * (LN_2PI + self.eps2.ln());
         pack_matrix(self.dx.as_ref(), &mut grad[..nq]);
-        self.free_y.gather(&self.dtheta_y, &mut grad[nq..nq + ny]);
+        pack_matrix(self.dz_y.as_ref(), &mut grad[nq..nq + zy]);
+        pack_matrix(self.dz_x.as_ref(), &mut grad[nq + zy..nq + zy + zx]);
+        let o = nq + zy + zx;
+        self.free_y.gather(&self.dtheta_y, &mut grad[o..o + ny]);
         self.free_x
-            .gather(&self.dtheta_x, &mut grad[nq + ny..nq + ny + nx]);
+            .gather(&self.dtheta_x, &mut grad[o + ny..o + ny + nx]);
         for (k, &c) in self.hyper_y.iter().enumerate() {
-            value += c * p[nq + k];
-            grad[nq + k] += c;
+            value += c * p[o + k];
+            grad[o + k] += c;
         }
         for (k, &c) in self.hyper_x.iter().enumerate() {
-            value += c * p[nq + ny + k];
-            grad[nq + ny + k] += c;
+            value += c * p[o + ny + k];
+            grad[o + ny + k] += c;
         }
         if self.learn_w {
             for (k, (w, dw)) in self.w.iter().zip(&self.dw).enumerate() {
-                grad[nq + ny + nx + k] = w * dw;
+                grad[o + ny + nx + k] = w * dw;
             }
         }
         Ok(value)
     }
+}
+
+/// Dense for no inducing inputs, sparse with their count otherwise.
+fn sparsity_of(z: Option<&Mat<f64>>) -> Sparsity {
+    z.map_or(Sparsity::Dense, |z| Sparsity::Inducing(z.nrows()))
+}
+
+/// Number of entries of optional inducing inputs.
+fn size(z: Option<&Mat<f64>>) -> usize {
+    z.map_or(0, |z| z.nrows() * z.ncols())
 }
 
 impl Objective for GpdmObjective {

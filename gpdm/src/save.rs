@@ -2,8 +2,14 @@
 //!
 //! The file holds a format tag and version ([`FORMAT`], [`FORMAT_VERSION`]), the
 //! shapes (N, D, q), the centred data and its mean, the latents, both kernels
-//! (with their fixed masks), W, the sequence lengths and every setting. Matrices
-//! are stored row by row. Numbers are written with serde_json's `float_roundtrip`,
+//! (with their fixed masks), W, the sequence lengths, every setting and the inducing inputs
+//! of the sparse terms. Matrices are stored row by row.
+//!
+//! **Versions.** A model with dense terms is written as version 1, the format of the
+//! earlier releases, which they still read. A model with a sparse term is written as version
+//! 2, which adds `observation_inducing` (M_Y×q) and `dynamics_inducing` (M_X × p·q), row by
+//! row; a reader that knows only version 1 then refuses the file instead of loading it
+//! without its inducing inputs. This library reads both. Numbers are written with serde_json's `float_roundtrip`,
 //! so a loaded model has bit-identical parameters and objective.
 //!
 //! Loading checks, before building anything, that the version is known and that
@@ -22,15 +28,16 @@ use crate::{Gpdm, GpdmError, Sequences};
 
 /// Format tag of a saved GPDM.
 pub const FORMAT: &str = "gpdm";
-/// Format version written and read by this library.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version, written for models with a sparse term (dense models are
+/// written as version 1); this library reads versions 1 to this one.
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The serialised form of a [`Gpdm`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SavedGpdm {
     /// Always [`FORMAT`].
     pub format: String,
-    /// [`FORMAT_VERSION`] when written by this library.
+    /// 1 for a dense model, [`FORMAT_VERSION`] for a model with a sparse term.
     pub format_version: u32,
     /// Frames N.
     pub n: usize,
@@ -60,6 +67,12 @@ pub struct SavedGpdm {
     pub dynamics_weight: DynamicsWeight,
     /// ε².
     pub initial_prior_variance: f64,
+    /// Inducing inputs of a sparse observation term, M_Y×q row by row (version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observation_inducing: Option<Vec<f64>>,
+    /// Inducing inputs of a sparse dynamics term, M_X × p·q row by row (version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics_inducing: Option<Vec<f64>>,
 }
 
 fn rows_of(m: faer::MatRef<'_, f64>) -> Vec<f64> {
@@ -85,12 +98,26 @@ fn matrix(what: &str, v: &[f64], r: usize, c: usize) -> Result<Mat<f64>, GpdmErr
     Ok(Mat::from_fn(r, c, |i, j| v[i * c + j]))
 }
 
+/// Inducing inputs stored row by row with `width` columns: at least one row, a whole number
+/// of rows.
+fn inducing(what: &str, v: Option<&[f64]>, width: usize) -> Result<Option<Mat<f64>>, GpdmError> {
+    let Some(v) = v else { return Ok(None) };
+    if width == 0 || v.is_empty() || v.len() % width != 0 {
+        return Err(GpdmError::BadSavedModel(format!(
+            "{what} has {} numbers, not a whole number (≥ 1) of rows of width {width}",
+            v.len()
+        )));
+    }
+    matrix(what, v, v.len() / width, width).map(Some)
+}
+
 impl Gpdm {
     /// The serialisable form of this model.
     pub fn to_saved(&self) -> SavedGpdm {
+        let sparse = self.observation_inducing().is_some() || self.dynamics_inducing().is_some();
         SavedGpdm {
             format: FORMAT.to_string(),
-            format_version: FORMAT_VERSION,
+            format_version: if sparse { FORMAT_VERSION } else { 1 },
             n: self.n(),
             d: self.d(),
             q: self.q(),
@@ -105,6 +132,8 @@ impl Gpdm {
             hyperprior: self.hyperprior(),
             dynamics_weight: self.dynamics_weight(),
             initial_prior_variance: self.initial_prior_variance(),
+            observation_inducing: self.observation_inducing().map(rows_of),
+            dynamics_inducing: self.dynamics_inducing().map(rows_of),
         }
     }
 
@@ -120,7 +149,7 @@ impl Gpdm {
                 s.format
             )));
         }
-        if s.format_version != FORMAT_VERSION {
+        if !(1..=FORMAT_VERSION).contains(&s.format_version) {
             return Err(GpdmError::UnknownFormatVersion {
                 found: s.format_version,
                 supported: FORMAT_VERSION,
@@ -144,8 +173,24 @@ impl Gpdm {
                 )));
             }
         }
+        if s.format_version == 1
+            && (s.observation_inducing.is_some() || s.dynamics_inducing.is_some())
+        {
+            return Err(GpdmError::BadSavedModel(
+                "a version 1 file has no inducing inputs (they came with version 2)".into(),
+            ));
+        }
+        let obs_z = inducing(
+            "observation_inducing",
+            s.observation_inducing.as_deref(),
+            s.q,
+        )?;
+        let width = s.order.checked_mul(s.q).ok_or_else(|| {
+            GpdmError::BadSavedModel(format!("order {} × q {} overflows", s.order, s.q))
+        })?;
+        let dyn_z = inducing("dynamics_inducing", s.dynamics_inducing.as_deref(), width)?;
         let sequences = Sequences::new(s.sequence_lengths, s.n, s.order)?;
-        Gpdm::from_parts(GpdmParts {
+        let mut model = Gpdm::from_parts(GpdmParts {
             y_centered: y,
             mean: s.mean,
             x,
@@ -157,7 +202,9 @@ impl Gpdm {
             hyperprior: s.hyperprior,
             dynamics_weight: s.dynamics_weight,
             initial_prior_variance: s.initial_prior_variance,
-        })
+        })?;
+        model.set_inducing(obs_z, dyn_z)?;
+        Ok(model)
     }
 
     /// The model as a JSON string.

@@ -43,7 +43,7 @@ fn bench(c: &mut Criterion) {
         group.sample_size(if n >= 400 { 10 } else { 30 });
         let y = data(n);
         let model = Gplvm::new(y.as_ref(), Q, GplvmSettings::default()).unwrap();
-        let mut obj = model.objective_fn();
+        let mut obj = model.objective_fn().unwrap();
         let p = model.params();
         let mut g = vec![0.0; p.len()];
         group.bench_with_input(BenchmarkId::new("objective+gradient", n), &n, |b, _| {

@@ -136,16 +136,27 @@ impl GaussianTerm {
         self.factor_from(k, 0)
     }
 
-    /// As [`Self::factor`], but the schedule starts at its first jitter,
-    /// `1e-10 · mean(diag K)`, so some jitter is always added. For a K that may be
-    /// rank-deficient in exact arithmetic (the inducing-point covariance of a bias or linear
-    /// kernel, or of coinciding inducing inputs), where the factorisation can "succeed" with
-    /// round-off pivots whose inverses ruin everything downstream.
+    /// As [`Self::factor`], but an un-jittered factor with a pivot L_ii² below the first
+    /// jitter, `1e-10 · mean(diag K)`, counts as a failure too (the schedule goes on from
+    /// there). For a K that may be rank-deficient in exact arithmetic (the inducing-point
+    /// covariance of a bias or linear kernel, or of coinciding inducing inputs): its
+    /// factorisation can "succeed" with round-off pivots whose inverses ruin everything
+    /// downstream. A well-conditioned K gets no jitter, as with [`Self::factor`].
     ///
     /// # Errors
     /// As [`Self::factor`].
     pub fn factor_regularised(&mut self, k: MatRef<'_, f64>) -> Result<f64, GaussianError> {
-        self.factor_from(k, 1)
+        let jitter = self.factor(k)?;
+        if jitter > 0.0 {
+            return Ok(jitter);
+        }
+        let n = self.n;
+        let mean_diag = (0..n).map(|j| k[(j, j)]).sum::<f64>() / n.max(1) as f64;
+        let floor = JITTER_START * mean_diag;
+        if (0..n).any(|i| self.chol[(i, i)] * self.chol[(i, i)] < floor) {
+            return self.factor_from(k, 1);
+        }
+        Ok(0.0)
     }
 
     /// The jitter schedule from step `first` (0: no jitter first).

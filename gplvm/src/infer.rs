@@ -9,9 +9,12 @@
 //! μ_d(x*) = m_d + k(x*, X) A_{:,d},   s(x*) = k(x*, x*) − k(x*, X) K⁻¹ k(X, x*)
 //! ```
 //!
-//! (constants dropped). The gradient goes through the kernel's cross and Gram
+//! (constants dropped). The gradient goes through the kernel's cross and diagonal
 //! back-propagation: dL/dk(x*, X) = −Σ_d w_d² r_d A_{:,d}ᵀ / s − 2 (dL/ds) (K⁻¹ k(X, x*))ᵀ
 //! with r = y* − μ and dL/ds = D/(2s) − Σ_d w_d² r_d² / (2 s²), and dL/dk(x*, x*) = dL/ds.
+//! For a sparse observation term the same holds with the inducing inputs Z in place of X,
+//! the weights a_u in place of A and K_uu⁻¹ − (K_uu + σ⁻² K_uf K_fu)⁻¹ in place of K⁻¹
+//! ([`crate::predict::GpPosterior::variance_solve`]).
 //! The search starts at the training latent whose observation is nearest to y*
 //! (moved by 1e-6 in each coordinate, off the white-noise kernel's exact-match point).
 
@@ -51,6 +54,9 @@ impl Gplvm {
         )?;
         check_finite("new observations", y_new)?;
         let pred = self.predictor()?;
+        let post = pred.posterior();
+        let centres = post.centres();
+        let nc = centres.nrows();
         let (n, d, q) = (self.n(), self.d(), self.q());
         let w: Vec<f64> = self.w().map_or_else(|| vec![1.0; d], <[f64]>::to_vec);
         let mean = self.mean();
@@ -77,65 +83,56 @@ impl Gplvm {
             let s2 = self.latent_prior_variance();
             let mut f = |xs: &[f64], g: &mut [f64]| -> f64 {
                 let xm = Mat::from_fn(1, q, |_, c| xs[c]);
-                let Ok(ks) = kernel.cross(xm.as_ref(), x_train) else {
+                let Ok(ks) = post.cross(xm.as_ref()) else {
                     return f64::INFINITY;
                 };
                 let Ok(kss) = kernel.diag(xm.as_ref()) else {
                     return f64::INFINITY;
                 };
-                // v = K⁻¹ k(X, x*), via the held factor.
+                // v = V k(C, x*) (K⁻¹ k dense), so s = k(x*, x*) − k(x*, C) v.
                 let mut v = ks.transpose().to_owned();
-                faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-                    pred_chol(&pred),
-                    v.as_mut(),
-                    faer::Par::Seq,
-                );
-                faer::linalg::triangular_solve::solve_upper_triangular_in_place(
-                    pred_chol(&pred).transpose(),
-                    v.as_mut(),
-                    faer::Par::Seq,
-                );
-                crate::simd::clear_upper_simd_state();
+                if post.variance_solve(v.as_mut()).is_err() {
+                    return f64::INFINITY;
+                }
                 let mut kv = 0.0;
-                for i in 0..n {
+                for i in 0..nc {
                     kv += ks[(0, i)] * v[(i, 0)];
                 }
                 let s = kss[0] - kv;
                 if s.is_nan() || s <= 0.0 {
                     return f64::INFINITY;
                 }
-                let a = pred.alpha();
+                let a = post.weights();
                 let mut value = 0.5 * d as f64 * s.ln();
                 let mut sum_r2 = 0.0;
-                let mut dk = Mat::<f64>::zeros(1, n);
+                let mut dk = Mat::<f64>::zeros(1, nc);
                 for j in 0..d {
                     let mut mu = mean[j];
-                    for i in 0..n {
+                    for i in 0..nc {
                         mu += ks[(0, i)] * a[(i, j)];
                     }
                     let rj = y_new[(r, j)] - mu;
                     let wr = w[j] * w[j] * rj;
                     sum_r2 += wr * rj;
-                    for i in 0..n {
+                    for i in 0..nc {
                         dk[(0, i)] -= wr * a[(i, j)] / s;
                     }
                 }
                 value += 0.5 * sum_r2 / s;
                 let dl_ds = 0.5 * d as f64 / s - 0.5 * sum_r2 / (s * s);
-                for i in 0..n {
+                for i in 0..nc {
                     dk[(0, i)] -= 2.0 * dl_ds * v[(i, 0)];
                 }
                 let mut dx = Mat::<f64>::zeros(1, q);
                 dtheta.fill(0.0);
                 if kernel
-                    .backprop_cross(xm.as_ref(), x_train, dk.as_ref(), &mut dtheta, dx.as_mut())
+                    .backprop_cross(xm.as_ref(), centres, dk.as_ref(), &mut dtheta, dx.as_mut())
                     .is_err()
                 {
                     return f64::INFINITY;
                 }
-                let dss = Mat::from_fn(1, 1, |_, _| dl_ds);
                 if kernel
-                    .backprop_gram(xm.as_ref(), dss.as_ref(), &mut dtheta, dx.as_mut())
+                    .backprop_diag(xm.as_ref(), &[dl_ds], &mut dtheta, dx.as_mut())
                     .is_err()
                 {
                     return f64::INFINITY;
@@ -156,8 +153,4 @@ impl Gplvm {
         }
         Ok(Inferred { x: out, reports })
     }
-}
-
-fn pred_chol(p: &crate::predict::ObservationPredictor) -> MatRef<'_, f64> {
-    p.chol()
 }

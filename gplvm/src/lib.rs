@@ -9,11 +9,18 @@
 //! is minimised jointly over the latents X, the observation kernel's free
 //! hyperparameters and optionally Wang's per-dimension scales W, starting from PCA.
 //!
-//! Modules: [`gaussian`] (the shared Gaussian term, also used by the GPDM and the
-//! CGPDM), [`obs`] (observation term through a kernel), [`pca`], [`prior`]
-//! (hyperpriors), [`params`] (flat parameter layout), [`model`] (the GPLVM),
-//! [`predict`] (Y at new latents), [`infer`] (latents for new Y), [`threads`] (independent
-//! terms of the GPDM and CGPDM objectives side by side).
+//! Modules: [`gaussian`] (the shared dense Gaussian term, also used by the GPDM and the
+//! CGPDM), [`sparse`] (its inducing-point counterpart, the collapsed bound of Titsias 2009,
+//! linear in N), [`term`] (the Gaussian term of one GP through its kernel, dense or sparse by
+//! a [`Sparsity`] setting: the GPLVM's observation term and the GPDM's two terms),
+//! [`inducing`] (initial inducing inputs), [`pca`], [`prior`] (hyperpriors), [`params`]
+//! (flat parameter layout), [`model`] (the GPLVM), [`predict`] (posteriors, Y at new
+//! latents), [`infer`] (latents for new Y), [`threads`] (independent terms of the GPDM and
+//! CGPDM objectives side by side).
+//!
+//! For more than a few thousand observations, make the observation term sparse:
+//! `GplvmSettings { sparsity: Sparsity::Inducing(64), ..Default::default() }` (64 inducing
+//! inputs, from k-means on the PCA latents, learned with the rest).
 //!
 //! ```
 //! use faer::Mat;
@@ -37,23 +44,24 @@
 
 mod error;
 pub mod gaussian;
+pub mod inducing;
 pub mod infer;
 pub mod model;
-pub mod obs;
 pub mod params;
 pub mod pca;
 pub mod predict;
 pub mod prior;
 pub mod simd;
 pub mod sparse;
+pub mod term;
 pub mod threads;
 
 pub use error::{GaussianError, GplvmError};
 pub use gaussian::{GaussianEval, GaussianTerm};
 pub use model::{Gplvm, GplvmObjective, GplvmSettings};
-pub use obs::ObservationTerm;
-pub use predict::{ObservationPredictor, YPrediction};
+pub use predict::{GpPosterior, ObservationPredictor, YPrediction};
 pub use prior::Hyperprior;
 pub use simd::clear_upper_simd_state;
-pub use sparse::{SparseTerm, TermGrads};
+pub use sparse::SparseTerm;
+pub use term::{DenseTerm, GpTerm, Sparsity, TermGrads};
 pub use threads::Threads;

@@ -23,11 +23,12 @@ use optim::{Objective, Observer, Optimizer, Report};
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};
 use crate::gaussian::LN_2PI;
-use crate::obs::ObservationTerm;
-use crate::params::{FreeParams, pack_matrix, unpack_matrix};
+use crate::inducing::{KMEANS_ITERATIONS, check_count, check_inputs, kmeans};
+use crate::params::{FreeParams, pack_matrix, unpack_checked};
 use crate::pca::pca_init;
 use crate::predict::{ObservationPredictor, YPrediction};
 use crate::prior::Hyperprior;
+use crate::term::{GpTerm, Sparsity, TermGrads};
 
 /// The default observation kernel for data of mean column variance `v`:
 /// RBF(variance v, length-scale 1) + bias(0.1 v) + white(0.01 v)
@@ -92,16 +93,20 @@ pub struct GplvmSettings {
     pub hyperprior: Hyperprior,
     /// Variance σ_x² of the isotropic Gaussian prior on each latent point.
     pub latent_prior_variance: f64,
+    /// Dense observation term, or the sparse bound with M inducing inputs (initialised by
+    /// k-means on the PCA latents, [`crate::inducing::kmeans`], and learned).
+    pub sparsity: Sparsity,
 }
 
 impl Default for GplvmSettings {
-    /// Default kernel, no W, Wang's hyperprior, σ_x² = 1.
+    /// Default kernel, no W, Wang's hyperprior, σ_x² = 1, dense.
     fn default() -> Self {
         Self {
             kernel: None,
             learn_w: false,
             hyperprior: Hyperprior::Wang,
             latent_prior_variance: 1.0,
+            sparsity: Sparsity::Dense,
         }
     }
 }
@@ -117,7 +122,8 @@ pub fn check_latent_dim(q: usize, d: usize) -> Result<(), GplvmError> {
     Ok(())
 }
 
-/// A GPLVM: centred data, latents, observation kernel and optional W.
+/// A GPLVM: centred data, latents, observation kernel, optional W and, for a sparse
+/// observation term, its inducing inputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gplvm {
     y: Mat<f64>,
@@ -127,6 +133,7 @@ pub struct Gplvm {
     w: Option<Vec<f64>>,
     hyperprior: Hyperprior,
     latent_prior_variance: f64,
+    inducing: Option<Mat<f64>>,
 }
 
 impl Gplvm {
@@ -154,7 +161,7 @@ impl Gplvm {
                 (k, Some(vec![w0; y.ncols()]))
             }
         };
-        Self::from_parts(
+        let mut model = Self::from_parts(
             yc,
             mean,
             x,
@@ -162,11 +169,18 @@ impl Gplvm {
             w,
             settings.hyperprior,
             settings.latent_prior_variance,
-        )
+        )?;
+        if let Sparsity::Inducing(m) = settings.sparsity {
+            check_count(m, model.n(), "observation")?;
+            let z = kmeans(model.x.as_ref(), m, KMEANS_ITERATIONS)?;
+            model.set_inducing(Some(z))?;
+        }
+        Ok(model)
     }
 
     /// A model from all its parts (checked): centred Y (N×D), mean (D), latents
-    /// (N×q), kernel, optional W (D).
+    /// (N×q), kernel, optional W (D). The model is dense; [`Gplvm::set_inducing`] makes it
+    /// sparse.
     ///
     /// # Errors
     /// Shape, non-finite, latent dimension, kernel and setting errors.
@@ -217,7 +231,33 @@ impl Gplvm {
             w,
             hyperprior,
             latent_prior_variance,
+            inducing: None,
         })
+    }
+
+    /// Makes the observation term sparse with inducing inputs `z` (M×q, any M ≥ 1), or
+    /// dense with `None`.
+    ///
+    /// # Errors
+    /// As [`crate::inducing::check_inputs`].
+    pub fn set_inducing(&mut self, z: Option<Mat<f64>>) -> Result<(), GplvmError> {
+        if let Some(z) = &z {
+            check_inputs(z.as_ref(), self.q(), &self.kernel, "observation")?;
+        }
+        self.inducing = z;
+        Ok(())
+    }
+
+    /// The inducing inputs of a sparse observation term (M×q).
+    pub fn inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// Dense, or sparse with M inducing inputs.
+    pub fn sparsity(&self) -> Sparsity {
+        self.inducing
+            .as_ref()
+            .map_or(Sparsity::Dense, |z| Sparsity::Inducing(z.nrows()))
     }
 
     /// Number of observations N.
@@ -262,13 +302,32 @@ impl Gplvm {
     }
 
     /// An objective over this model's flat parameters (for [`optim`] or FD checks).
-    pub fn objective_fn(&self) -> GplvmObjective {
+    ///
+    /// # Errors
+    /// Never for a checked model (a sparse term with M ≥ 1 inducing inputs).
+    pub fn objective_fn(&self) -> Result<GplvmObjective, GplvmError> {
         GplvmObjective::new(self)
     }
 
-    /// The current flat parameter vector (layout of [`crate::params`]).
+    /// The current flat parameter vector (layout of [`crate::params`]: X, then Z for a
+    /// sparse term, then the free kernel parameters and ln w).
     pub fn params(&self) -> Vec<f64> {
-        self.objective_fn().params_of(self)
+        let nq = self.n() * self.q();
+        let nz = self.inducing.as_ref().map_or(0, |z| z.nrows() * z.ncols());
+        let mut free = FreeParams::new(&self.kernel);
+        let nf = free.len();
+        let mut p = vec![0.0; nq + nz + nf + self.w.as_ref().map_or(0, Vec::len)];
+        pack_matrix(self.x.as_ref(), &mut p[..nq]);
+        if let Some(z) = &self.inducing {
+            pack_matrix(z.as_ref(), &mut p[nq..nq + nz]);
+        }
+        free.get(&self.kernel, &mut p[nq + nz..nq + nz + nf]);
+        if let Some(w) = &self.w {
+            for (o, v) in p[nq + nz + nf..].iter_mut().zip(w) {
+                *o = v.ln();
+            }
+        }
+        p
     }
 
     /// Sets the latents, kernel parameters and W from a flat vector.
@@ -276,9 +335,10 @@ impl Gplvm {
     /// # Errors
     /// [`GplvmError::Shape`] on a wrong length, kernel errors on non-finite values.
     pub fn set_params(&mut self, p: &[f64]) -> Result<(), GplvmError> {
-        let mut obj = self.objective_fn();
+        let mut obj = self.objective_fn()?;
         obj.load(p)?;
         self.x = obj.x.clone();
+        self.inducing.clone_from(&obj.z);
         self.kernel = obj.kernel.clone();
         if self.w.is_some() {
             self.w = Some(obj.w.clone());
@@ -291,8 +351,8 @@ impl Gplvm {
     /// # Errors
     /// As [`GplvmObjective::evaluate`].
     pub fn objective(&self) -> Result<f64, GplvmError> {
-        let mut obj = self.objective_fn();
-        let p = obj.params_of(self);
+        let mut obj = self.objective_fn()?;
+        let p = self.params();
         let mut g = vec![0.0; p.len()];
         obj.evaluate(&p, &mut g)
     }
@@ -308,8 +368,8 @@ impl Gplvm {
         optimizer: &Optimizer,
         observer: &mut O,
     ) -> Result<Report, GplvmError> {
-        let mut obj = self.objective_fn();
-        let p0 = obj.params_of(self);
+        let mut obj = self.objective_fn()?;
+        let p0 = self.params();
         // Surface a start-point failure as its own typed error.
         let mut g = vec![0.0; p0.len()];
         obj.evaluate(&p0, &mut g)?;
@@ -328,6 +388,7 @@ impl Gplvm {
         ObservationPredictor::new(
             &self.kernel,
             self.x.as_ref(),
+            self.inducing(),
             self.y.as_ref(),
             &self.mean,
             self.w.as_deref(),
@@ -356,6 +417,9 @@ pub struct GplvmObjective {
     y: Mat<f64>,
     x: Mat<f64>,
     dx: Mat<f64>,
+    /// Inducing inputs of a sparse term, and their gradient (0×q when dense).
+    z: Option<Mat<f64>>,
+    dz: Mat<f64>,
     kernel: AnyKernel,
     free: FreeParams,
     hyper: Vec<f64>,
@@ -363,22 +427,25 @@ pub struct GplvmObjective {
     learn_w: bool,
     w: Vec<f64>,
     dw: Vec<f64>,
-    term: ObservationTerm,
+    term: GpTerm,
     latent_prior_variance: f64,
     /// Jitter of the last evaluation.
     pub last_jitter: f64,
 }
 
 impl GplvmObjective {
-    fn new(m: &Gplvm) -> Self {
+    fn new(m: &Gplvm) -> Result<Self, GplvmError> {
         let (n, d, q) = (m.n(), m.d(), m.q());
         let free = FreeParams::new(&m.kernel);
         let all = m.hyperprior.coefficients(&m.kernel);
         let hyper = free.indices().iter().map(|&i| all[i]).collect();
-        Self {
+        let nz = m.inducing.as_ref().map_or(0, Mat::nrows);
+        Ok(Self {
             y: m.y.clone(),
             x: m.x.clone(),
             dx: Mat::zeros(n, q),
+            z: m.inducing.clone(),
+            dz: Mat::zeros(nz, q),
             kernel: m.kernel.clone(),
             dtheta: vec![0.0; m.kernel.n_params()],
             free,
@@ -386,31 +453,19 @@ impl GplvmObjective {
             learn_w: m.w.is_some(),
             w: m.w.clone().unwrap_or_else(|| vec![1.0; d]),
             dw: vec![0.0; d],
-            term: ObservationTerm::new(n, d),
+            term: GpTerm::new(n, d, m.sparsity())?,
             latent_prior_variance: m.latent_prior_variance,
             last_jitter: 0.0,
-        }
+        })
     }
 
-    /// Length of the flat parameter vector: N·q + free kernel parameters (+ D with W).
+    /// Length of the flat parameter vector: N·q (+ M·q for a sparse term) + free kernel
+    /// parameters (+ D with W).
     pub fn n_params(&self) -> usize {
         self.x.nrows() * self.x.ncols()
+            + self.dz.nrows() * self.dz.ncols()
             + self.free.len()
             + if self.learn_w { self.w.len() } else { 0 }
-    }
-
-    fn params_of(&mut self, m: &Gplvm) -> Vec<f64> {
-        let nq = m.n() * m.q();
-        let mut p = vec![0.0; self.n_params()];
-        pack_matrix(m.x.as_ref(), &mut p[..nq]);
-        let nf = self.free.len();
-        self.free.get(&m.kernel, &mut p[nq..nq + nf]);
-        if let Some(w) = &m.w {
-            for (o, v) in p[nq + nf..].iter_mut().zip(w) {
-                *o = v.ln();
-            }
-        }
-        p
     }
 
     fn load(&mut self, p: &[f64]) -> Result<(), GplvmError> {
@@ -424,18 +479,15 @@ impl GplvmObjective {
             });
         }
         let nq = self.x.nrows() * self.x.ncols();
+        let nz = self.dz.nrows() * self.dz.ncols();
         let nf = self.free.len();
-        if let Some(i) = p[..nq].iter().position(|v| !v.is_finite()) {
-            return Err(GplvmError::NonFiniteData {
-                what: "X",
-                row: i % self.x.nrows(),
-                col: i / self.x.nrows(),
-            });
+        unpack_checked("X", &p[..nq], self.x.as_mut())?;
+        if let Some(z) = &mut self.z {
+            unpack_checked("inducing inputs", &p[nq..nq + nz], z.as_mut())?;
         }
-        unpack_matrix(&p[..nq], self.x.as_mut());
-        self.free.set(&mut self.kernel, &p[nq..nq + nf])?;
+        self.free.set(&mut self.kernel, &p[nq + nz..nq + nz + nf])?;
         if self.learn_w {
-            for (w, lw) in self.w.iter_mut().zip(&p[nq + nf..]) {
+            for (w, lw) in self.w.iter_mut().zip(&p[nq + nz + nf..]) {
                 *w = lw.exp();
             }
         }
@@ -445,24 +497,34 @@ impl GplvmObjective {
     /// L(p) and its gradient (written into `grad`); see the [module documentation](self).
     ///
     /// # Errors
-    /// A wrong length, non-finite parameters, kernel errors, or K not positive definite.
+    /// A wrong length, non-finite parameters, kernel errors, or K (K_uu for a sparse term)
+    /// not positive definite.
     pub fn evaluate(&mut self, p: &[f64], grad: &mut [f64]) -> Result<f64, GplvmError> {
         self.load(p)?;
         check_shape("gradient", (grad.len(), 1), p.len(), 1)?;
         let (n, q) = (self.x.nrows(), self.x.ncols());
         let nq = n * q;
+        let nz = self.dz.nrows() * q;
         let nf = self.free.len();
         self.dx.fill(0.0);
+        self.dz.fill(0.0);
         self.dtheta.fill(0.0);
         self.dw.fill(0.0);
+        let sparse = self.z.is_some();
         let eval = self.term.evaluate(
             &self.kernel,
             self.x.as_ref(),
+            self.z.as_ref().map(Mat::as_ref),
             self.y.as_ref(),
             self.learn_w.then_some(self.w.as_slice()),
-            self.dx.as_mut(),
-            &mut self.dtheta,
-            self.learn_w.then_some(self.dw.as_mut_slice()),
+            1.0,
+            TermGrads {
+                dx: self.dx.as_mut(),
+                dtheta: &mut self.dtheta,
+                dy: None,
+                dw: self.learn_w.then_some(self.dw.as_mut_slice()),
+                dz: sparse.then_some(self.dz.as_mut()),
+            },
         )?;
         self.last_jitter = eval.jitter;
         let mut value = eval.value;
@@ -478,15 +540,17 @@ impl GplvmObjective {
         }
         value += 0.5 * sq / s2 + 0.5 * nq as f64 * (LN_2PI + s2.ln());
         pack_matrix(self.dx.as_ref(), &mut grad[..nq]);
-        self.free.gather(&self.dtheta, &mut grad[nq..nq + nf]);
+        pack_matrix(self.dz.as_ref(), &mut grad[nq..nq + nz]);
+        let off = nq + nz;
+        self.free.gather(&self.dtheta, &mut grad[off..off + nf]);
         for (k, &c) in self.hyper.iter().enumerate() {
-            value += c * p[nq + k];
-            grad[nq + k] += c;
+            value += c * p[off + k];
+            grad[off + k] += c;
         }
         if self.learn_w {
             // d/d ln w = w dL/dw.
             for (k, (w, dw)) in self.w.iter().zip(&self.dw).enumerate() {
-                grad[nq + nf + k] = w * dw;
+                grad[off + nf + k] = w * dw;
             }
         }
         Ok(value)

@@ -1,7 +1,8 @@
 //! Packing of model parameters into the flat vector the optimiser sees.
 //!
 //! Layout used by the models: the latents X column by column (entry (i, c) at
-//! c·N + i), then each kernel's **free** parameters in the kernel's own flat
+//! c·N + i), then the inducing inputs of each sparse term (column by column, in the order
+//! of the terms), then each kernel's **free** parameters in the kernel's own flat
 //! order (fixed ones are left out and never change), then ln w_d when W is learned.
 
 use gp_kernels::{AnyKernel, Kernel, KernelError};
@@ -90,4 +91,25 @@ pub fn unpack_matrix(src: &[f64], mut x: faer::MatMut<'_, f64>) {
             x[(i, c)] = src[c * n + i];
         }
     }
+}
+
+/// Unpacks a column-major block of the parameter vector into `m`, refusing a non-finite entry.
+///
+/// # Errors
+/// [`crate::GplvmError::NonFiniteData`] naming `what`, row and column.
+pub fn unpack_checked(
+    what: &'static str,
+    src: &[f64],
+    m: faer::MatMut<'_, f64>,
+) -> Result<(), crate::GplvmError> {
+    let rows = m.nrows().max(1);
+    if let Some(i) = src.iter().position(|v| !v.is_finite()) {
+        return Err(crate::GplvmError::NonFiniteData {
+            what,
+            row: i % rows,
+            col: i / rows,
+        });
+    }
+    unpack_matrix(src, m);
+    Ok(())
 }

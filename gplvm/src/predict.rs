@@ -1,25 +1,254 @@
-//! [`ObservationPredictor`]: Y at new latent points from a fitted observation GP.
+//! Prediction from a fitted GP: [`GpPosterior`] (one GP, dense or sparse) and
+//! [`ObservationPredictor`] (Y at new latent points).
 //!
-//! With training latents X, centred outputs Y_c (columns scaled by W in the
-//! model), K = k_Y(X, X) = L Lᵀ and A = K⁻¹ Y_c, the predictive distribution of
-//! y_d at a new latent point x* is Gaussian with
+//! **Dense.** With training inputs X, outputs Y, K = k(X, X) = L Lᵀ and A = K⁻¹ Y, the
+//! predictive distribution of column d at a new input x* is Gaussian with
 //!
 //! ```text
-//! mean     μ_d(x*) = m_d + k(x*, X) A_{:,d}                  (m = data mean)
-//! variance σ²_d(x*) = ( k(x*, x*) − k(x*, X) K⁻¹ k(X, x*) ) / w_d²
+//! mean     μ_d(x*) = k(x*, X) A_{:,d}
+//! variance s(x*)   = k(x*, x*) − k(x*, X) K⁻¹ k(X, x*) = k(x*, x*) − |L⁻¹ k(X, x*)|²
 //! ```
 //!
-//! (the w_d cancel from the mean; k(x*, x*) includes the kernel's white-noise
-//! variance, so σ² is the variance of a new noisy observation). The variance term
-//! uses v = L⁻¹ k(X, x*), σ² = k(x*, x*) − |v|².
+//! **Sparse** (the posterior of the bound of [`crate::sparse`], Titsias 2009), with inducing
+//! inputs Z, K_uu = L Lᵀ, B = L_B L_Bᵀ and the weights a_u of the bound:
+//!
+//! ```text
+//! mean     μ_d(x*) = k(x*, Z) a_u_{:,d}
+//! variance s(x*)   = k(x*, x*) − |L⁻¹ k(Z, x*)|² + |L_B⁻¹ L⁻¹ k(Z, x*)|²
+//! ```
+//!
+//! (k(x*, Z) holds no white part, k(x*, x*) does, so s is the variance of a new noisy
+//! observation in both.) Both are "centres and weights": the mean is a cross matrix times
+//! weights, and the variance is s = k(x*, x*) − k(x*, C) V k(C, x*) with V = K⁻¹ (dense) or
+//! K_uu⁻¹ − (K_uu + σ⁻² K_uf K_fu)⁻¹ (sparse), which [`GpPosterior::variance_solve`] applies
+//! (latent inference differentiates through it). A sparse posterior costs O(M²) per new
+//! point instead of O(N²).
 
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 use gp_kernels::{AnyKernel, Kernel};
 
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};
 use crate::gaussian::GaussianTerm;
+use crate::sparse::SparseTerm;
+
+/// One fitted GP, factorised once: mean and variance at new inputs (dense or sparse); see the
+/// [module documentation](self).
+#[derive(Debug)]
+pub struct GpPosterior {
+    kernel: AnyKernel,
+    /// X (dense) or Z (sparse).
+    centres: Mat<f64>,
+    /// A = K⁻¹ Y (dense) or a_u (sparse).
+    weights: Mat<f64>,
+    /// Lower factor of K (dense) or K_uu (sparse).
+    chol: Mat<f64>,
+    /// Lower factor of B (sparse only).
+    chol_b: Option<Mat<f64>>,
+    jitter: f64,
+}
+
+impl GpPosterior {
+    /// The posterior of the GP with `kernel`, inputs `x` (N×q) and outputs `y` (N×D): exact
+    /// for `z = None`, the sparse bound's with inducing inputs `z` (M×q) otherwise.
+    ///
+    /// # Errors
+    /// Shape or non-finite errors, kernel errors, and a covariance that is not positive
+    /// definite after the jitter schedule.
+    pub fn new(
+        kernel: &AnyKernel,
+        x: MatRef<'_, f64>,
+        z: Option<MatRef<'_, f64>>,
+        y: MatRef<'_, f64>,
+    ) -> Result<Self, GplvmError> {
+        let (n, d) = (y.nrows(), y.ncols());
+        check_shape("X", (x.nrows(), x.ncols()), n, x.ncols())?;
+        check_finite("X", x)?;
+        check_finite("Y", y)?;
+        match z {
+            None => {
+                let mut gauss = GaussianTerm::new(n, d);
+                crate::simd::clear_upper_simd_state();
+                let k = kernel.gram(x)?;
+                crate::simd::clear_upper_simd_state();
+                let jitter = gauss.factor(k.as_ref())?;
+                let mut weights = y.to_owned();
+                gauss.solve_in_place(weights.as_mut())?;
+                Ok(Self {
+                    kernel: kernel.clone(),
+                    centres: x.to_owned(),
+                    weights,
+                    chol: gauss.chol().to_owned(),
+                    chol_b: None,
+                    jitter,
+                })
+            }
+            Some(z) => {
+                check_finite("inducing inputs", z)?;
+                let mut term = SparseTerm::new(n, z.nrows(), d)?;
+                let weights = term.fit_weights(kernel, x, z, y, None)?.to_owned();
+                Ok(Self {
+                    kernel: kernel.clone(),
+                    centres: z.to_owned(),
+                    weights,
+                    chol: term.chol_uu().to_owned(),
+                    chol_b: Some(term.chol_b().to_owned()),
+                    jitter: term.jitter(),
+                })
+            }
+        }
+    }
+
+    /// Whether this is the posterior of a sparse term.
+    pub fn is_sparse(&self) -> bool {
+        self.chol_b.is_some()
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> &AnyKernel {
+        &self.kernel
+    }
+
+    /// The centres C of the cross matrices: the training inputs (dense) or the inducing
+    /// inputs (sparse).
+    pub fn centres(&self) -> MatRef<'_, f64> {
+        self.centres.as_ref()
+    }
+
+    /// The weights W_c of the mean k(x*, C) W_c (rows: centres, columns: outputs).
+    pub fn weights(&self) -> MatRef<'_, f64> {
+        self.weights.as_ref()
+    }
+
+    /// Jitter of the factorisation of K (dense) or K_uu (sparse).
+    pub fn jitter(&self) -> f64 {
+        self.jitter
+    }
+
+    /// The cross matrix k(x_new, C) (rows of `x_new`, columns: centres).
+    ///
+    /// # Errors
+    /// Kernel errors and non-finite inputs.
+    pub fn cross(&self, x_new: MatRef<'_, f64>) -> Result<Mat<f64>, GplvmError> {
+        check_finite("new inputs", x_new)?;
+        crate::simd::clear_upper_simd_state();
+        let ks = self.kernel.cross(x_new, self.centres.as_ref())?;
+        crate::simd::clear_upper_simd_state();
+        Ok(ks)
+    }
+
+    /// Predictive means (rows of `x_new` × D), without any data mean.
+    ///
+    /// # Errors
+    /// Kernel errors (input width) and non-finite inputs.
+    pub fn mean(&self, x_new: MatRef<'_, f64>) -> Result<Mat<f64>, GplvmError> {
+        let ks = self.cross(x_new)?;
+        Ok(self.mean_from(ks.transpose()))
+    }
+
+    /// The predictive variance s(x*) at each row of `x_new` (the same for every output
+    /// column).
+    ///
+    /// # Errors
+    /// Kernel errors and non-finite inputs.
+    pub fn variance(&self, x_new: MatRef<'_, f64>) -> Result<Vec<f64>, GplvmError> {
+        let kt = self.cross(x_new)?.transpose().to_owned();
+        self.variance_from(x_new, kt)
+    }
+
+    /// Predictive means (rows of `x_new` × D) and variances, from one cross matrix.
+    ///
+    /// # Errors
+    /// Kernel errors and non-finite inputs.
+    pub fn mean_and_variance(
+        &self,
+        x_new: MatRef<'_, f64>,
+    ) -> Result<(Mat<f64>, Vec<f64>), GplvmError> {
+        let kt = self.cross(x_new)?.transpose().to_owned();
+        let mean = self.mean_from(kt.as_ref());
+        Ok((mean, self.variance_from(x_new, kt)?))
+    }
+
+    /// k(x*, C) W_c from kt = k(C, x*) (centres × m).
+    fn mean_from(&self, kt: MatRef<'_, f64>) -> Mat<f64> {
+        let mut mean = Mat::zeros(kt.ncols(), self.weights.ncols());
+        matmul(
+            mean.as_mut(),
+            Accum::Replace,
+            kt.transpose(),
+            self.weights.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        crate::simd::clear_upper_simd_state();
+        mean
+    }
+
+    /// s(x*) from kt = k(C, x*) (overwritten).
+    fn variance_from(
+        &self,
+        x_new: MatRef<'_, f64>,
+        mut v: Mat<f64>,
+    ) -> Result<Vec<f64>, GplvmError> {
+        solve_lower_triangular_in_place(self.chol.as_ref(), v.as_mut(), Par::Seq);
+        crate::simd::clear_upper_simd_state();
+        let mut s = self.kernel.diag(x_new)?;
+        for (j, sj) in s.iter_mut().enumerate() {
+            *sj -= sum_sq(v.as_ref(), j);
+        }
+        if let Some(lb) = &self.chol_b {
+            solve_lower_triangular_in_place(lb.as_ref(), v.as_mut(), Par::Seq);
+            for (j, sj) in s.iter_mut().enumerate() {
+                *sj += sum_sq(v.as_ref(), j);
+            }
+        }
+        crate::simd::clear_upper_simd_state();
+        for sj in &mut s {
+            *sj = sj.max(0.0);
+        }
+        Ok(s)
+    }
+
+    /// Overwrites `k` (centres × m, columns k(C, x*)) with V k, where
+    /// s(x*) = k(x*, x*) − k(x*, C) V k(C, x*): V = K⁻¹ (dense) or
+    /// K_uu⁻¹ − (K_uu + σ⁻² K_uf K_fu)⁻¹ = L⁻ᵀ (I − B⁻¹) L⁻¹ (sparse).
+    ///
+    /// # Errors
+    /// [`GplvmError::Shape`] when `k` does not have one row per centre.
+    pub fn variance_solve(&self, mut k: MatMut<'_, f64>) -> Result<(), GplvmError> {
+        check_shape(
+            "k(C, x*)",
+            (k.nrows(), k.ncols()),
+            self.centres.nrows(),
+            k.ncols(),
+        )?;
+        let l = self.chol.as_ref();
+        solve_lower_triangular_in_place(l, k.as_mut(), Par::Seq);
+        if let Some(lb) = &self.chol_b {
+            // t − B⁻¹ t, with t = L⁻¹ k.
+            let mut bt = k.to_owned();
+            solve_lower_triangular_in_place(lb.as_ref(), bt.as_mut(), Par::Seq);
+            solve_upper_triangular_in_place(lb.transpose(), bt.as_mut(), Par::Seq);
+            for j in 0..k.ncols() {
+                for i in 0..k.nrows() {
+                    k[(i, j)] -= bt[(i, j)];
+                }
+            }
+        }
+        solve_upper_triangular_in_place(l.transpose(), k.as_mut(), Par::Seq);
+        crate::simd::clear_upper_simd_state();
+        Ok(())
+    }
+}
+
+/// Σ_i v_ij² of column j.
+fn sum_sq(v: MatRef<'_, f64>, j: usize) -> f64 {
+    (0..v.nrows()).map(|i| v[(i, j)] * v[(i, j)]).sum()
+}
 
 /// Predictive mean and variance of Y at new latent points.
 #[derive(Debug, Clone, PartialEq)]
@@ -31,38 +260,36 @@ pub struct YPrediction {
 }
 
 /// A fitted observation GP, factorised once, predicting Y at new latents.
+///
+/// For centred outputs Y_c with column scales W (the model's W; all ones when absent), the
+/// mean of y_d is m_d + μ_d(x*) of the [`GpPosterior`] of Y_c (the w_d cancel from the
+/// mean), and its variance s(x*) / w_d².
 #[derive(Debug)]
 pub struct ObservationPredictor {
-    kernel: AnyKernel,
-    x: Mat<f64>,
+    posterior: GpPosterior,
     mean: Vec<f64>,
     w: Vec<f64>,
-    gauss: GaussianTerm,
-    /// A = K⁻¹ Y_c.
-    alpha: Mat<f64>,
 }
 
 impl ObservationPredictor {
-    /// Factorises K = k(X, X) and solves A = K⁻¹ Y_c.
+    /// Fits the posterior of Y_c on the latents `x` (with inducing inputs `z` for a sparse
+    /// observation term).
     ///
     /// `y_centered` is N×D, `mean` the data mean (length D), `w` the scales
     /// (length D; `None` means all ones).
     ///
     /// # Errors
-    /// Shape or non-finite errors, kernel errors, and a K that is not
-    /// positive definite after the jitter schedule.
+    /// As [`GpPosterior::new`], and shape errors of `mean` and `w`.
     pub fn new(
         kernel: &AnyKernel,
         x: MatRef<'_, f64>,
+        z: Option<MatRef<'_, f64>>,
         y_centered: MatRef<'_, f64>,
         mean: &[f64],
         w: Option<&[f64]>,
     ) -> Result<Self, GplvmError> {
-        let (n, d) = (y_centered.nrows(), y_centered.ncols());
-        check_shape("X", (x.nrows(), x.ncols()), n, x.ncols())?;
+        let d = y_centered.ncols();
         check_shape("mean", (mean.len(), 1), d, 1)?;
-        check_finite("X", x)?;
-        check_finite("Y", y_centered)?;
         let w = match w {
             Some(w) => {
                 check_shape("w", (w.len(), 1), d, 1)?;
@@ -70,18 +297,10 @@ impl ObservationPredictor {
             }
             None => vec![1.0; d],
         };
-        let mut gauss = GaussianTerm::new(n, d);
-        let k = kernel.gram(x)?;
-        gauss.factor(k.as_ref())?;
-        let mut alpha = y_centered.to_owned();
-        gauss.solve_in_place(alpha.as_mut())?;
         Ok(Self {
-            kernel: kernel.clone(),
-            x: x.to_owned(),
+            posterior: GpPosterior::new(kernel, x, z, y_centered)?,
             mean: mean.to_vec(),
             w,
-            gauss,
-            alpha,
         })
     }
 
@@ -90,19 +309,19 @@ impl ObservationPredictor {
         self.mean.len()
     }
 
-    /// Jitter used in the factorisation of K.
+    /// The posterior of the centred outputs.
+    pub fn posterior(&self) -> &GpPosterior {
+        &self.posterior
+    }
+
+    /// Jitter used in the factorisation.
     pub fn jitter(&self) -> f64 {
-        self.gauss.jitter()
+        self.posterior.jitter()
     }
 
-    /// The lower Cholesky factor L of K (+ jitter).
-    pub fn chol(&self) -> MatRef<'_, f64> {
-        self.gauss.chol()
-    }
-
-    /// A = K⁻¹ Y_c (N×D).
+    /// The weights of the mean (K⁻¹ Y_c dense, a_u sparse).
     pub fn alpha(&self) -> MatRef<'_, f64> {
-        self.alpha.as_ref()
+        self.posterior.weights()
     }
 
     /// Predictive means only (M×D) at the rows of `x_new` (M×q).
@@ -110,54 +329,25 @@ impl ObservationPredictor {
     /// # Errors
     /// Kernel errors (input width) and non-finite inputs.
     pub fn predict_mean(&self, x_new: MatRef<'_, f64>) -> Result<Mat<f64>, GplvmError> {
-        check_finite("new latents", x_new)?;
-        crate::simd::clear_upper_simd_state();
-        let ks = self.kernel.cross(x_new, self.x.as_ref())?;
-        crate::simd::clear_upper_simd_state();
-        let mut mean = Mat::zeros(x_new.nrows(), self.d());
-        matmul(
-            mean.as_mut(),
-            Accum::Replace,
-            ks.as_ref(),
-            self.alpha.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        crate::simd::clear_upper_simd_state();
-        for j in 0..self.d() {
-            for i in 0..x_new.nrows() {
-                mean[(i, j)] += self.mean[j];
-            }
-        }
+        let mut mean = self.posterior.mean(x_new)?;
+        self.add_data_mean(mean.as_mut());
         Ok(mean)
     }
 
-    /// Latent variance s(x*) = k(x*, x*) − k(x*, X) K⁻¹ k(X, x*) at each row (before
-    /// the division by w_d²).
+    fn add_data_mean(&self, mut mean: MatMut<'_, f64>) {
+        for j in 0..self.d() {
+            for i in 0..mean.nrows() {
+                mean[(i, j)] += self.mean[j];
+            }
+        }
+    }
+
+    /// Latent variance s(x*) at each row (before the division by w_d²).
     ///
     /// # Errors
     /// Kernel errors and non-finite inputs.
     pub fn predict_base_variance(&self, x_new: MatRef<'_, f64>) -> Result<Vec<f64>, GplvmError> {
-        check_finite("new latents", x_new)?;
-        crate::simd::clear_upper_simd_state();
-        let mut v = self.kernel.cross(self.x.as_ref(), x_new)?;
-        crate::simd::clear_upper_simd_state();
-        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-            self.gauss.chol(),
-            v.as_mut(),
-            Par::Seq,
-        );
-        crate::simd::clear_upper_simd_state();
-        let mut s = self.kernel.diag(x_new)?;
-        for (j, sj) in s.iter_mut().enumerate() {
-            let c = v.col(j);
-            let mut q = 0.0;
-            for i in 0..c.nrows() {
-                q += c[i] * c[i];
-            }
-            *sj = (*sj - q).max(0.0);
-        }
-        Ok(s)
+        self.posterior.variance(x_new)
     }
 
     /// Predictive mean and variance of Y at the rows of `x_new` (M×q); see the
@@ -166,8 +356,8 @@ impl ObservationPredictor {
     /// # Errors
     /// As [`Self::predict_mean`].
     pub fn predict(&self, x_new: MatRef<'_, f64>) -> Result<YPrediction, GplvmError> {
-        let mean = self.predict_mean(x_new)?;
-        let s = self.predict_base_variance(x_new)?;
+        let (mut mean, s) = self.posterior.mean_and_variance(x_new)?;
+        self.add_data_mean(mean.as_mut());
         let variance = Mat::from_fn(x_new.nrows(), self.d(), |i, j| {
             s[i] / (self.w[j] * self.w[j])
         });

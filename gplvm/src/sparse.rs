@@ -39,14 +39,15 @@
 //! is the σ² of the bound).
 //!
 //! **Jitter.** K_uu is factorised by a [`GaussianTerm`] with the dense term's schedule
-//! (`1e-10 · mean(diag K_uu) · 10^k` on the diagonal), but starting at its first step, k = 0:
-//! K_uu is rank-deficient in exact arithmetic whenever inducing inputs coincide or the kernel
-//! has a finite-rank part (bias, linear) and M exceeds its rank, and such a matrix can
-//! factorise "successfully" with round-off pivots that wreck the bound (values of −1e19 were
-//! seen). Any jitter keeps the bound a bound: it is that of inducing variables observed with
-//! noise of that variance, never above the exact log-likelihood; at Z = X it moves the value
-//! by about N D · 1e-10 · mean(diag K)/σ². The jitter used is reported in
-//! [`GaussianEval::jitter`]. B has eigenvalues ≥ 1 and is factorised with the plain schedule.
+//! (`1e-10 · mean(diag K_uu) · 10^k` on the diagonal, k = 0..8, after an attempt without),
+//! with one more reason to retry: a pivot L_ii² below the first jitter
+//! ([`GaussianTerm::factor_regularised`]). K_uu is rank-deficient in exact arithmetic whenever
+//! inducing inputs coincide or the kernel has a finite-rank part (bias, linear) and M exceeds
+//! its rank, and such a matrix can factorise "successfully" with round-off pivots that wreck
+//! the bound (values of −1e19 were seen). Any jitter keeps the bound a bound: it is that of
+//! inducing variables observed with noise of that variance, never above the exact
+//! log-likelihood. The jitter used is reported in [`GaussianEval::jitter`]; a well-conditioned
+//! K_uu gets none. B has eigenvalues ≥ 1 and is factorised with the plain schedule.
 //! A kernel without a white part (σ² = 0) has no bound: a typed error.
 //!
 //! **Any M ≥ 1.** The bound holds for any inducing inputs, so M > N is allowed here (the
@@ -68,21 +69,7 @@ use gp_kernels::{AnyKernel, Kernel};
 use crate::GplvmError;
 use crate::error::check_shape;
 use crate::gaussian::{GaussianEval, GaussianTerm, LN_2PI, mirror_lower_to_upper};
-
-/// Where the gradients of one term evaluation go: every present buffer is **added** to.
-#[derive(Debug)]
-pub struct TermGrads<'a> {
-    /// dL/dX of the inputs (N×q).
-    pub dx: MatMut<'a, f64>,
-    /// dL/dθ of every kernel parameter (fixed ones included).
-    pub dtheta: &'a mut [f64],
-    /// dL/dY of the outputs (N×D), when the outputs are parameters too (the GPDM's dynamics).
-    pub dy: Option<MatMut<'a, f64>>,
-    /// dL/dw of the column scales, when W is given.
-    pub dw: Option<&'a mut [f64]>,
-    /// dL/dZ of the inducing inputs (M×q); a sparse term only.
-    pub dz: Option<MatMut<'a, f64>>,
-}
+use crate::term::TermGrads;
 
 /// The negative collapsed bound of one GP with inducing inputs, with its workspace; see the
 /// [module documentation](self).

@@ -4,7 +4,7 @@ use faer::Mat;
 use gp_kernels::{AnyKernel, Kernel};
 use gplvm::gaussian::LN_2PI;
 use gplvm::pca::pca_init;
-use gplvm::{Gplvm, GplvmError, GplvmSettings, Hyperprior};
+use gplvm::{Gplvm, GplvmError, GplvmSettings, Hyperprior, Sparsity};
 use optim::{Optimizer, ScgOptions};
 
 mod common;
@@ -18,7 +18,7 @@ fn data(n: usize, d: usize) -> Mat<f64> {
 }
 
 fn fd_check(model: &Gplvm) {
-    let mut obj = model.objective_fn();
+    let mut obj = model.objective_fn().unwrap();
     let p = model.params();
     let mut g = vec![0.0; p.len()];
     obj.evaluate(&p, &mut g).unwrap();
@@ -100,6 +100,7 @@ fn objective_matches_direct_formula() {
         learn_w: true,
         hyperprior: Hyperprior::Wang,
         latent_prior_variance: 1.0,
+        sparsity: Sparsity::Dense,
     };
     let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
     let mut p = m.params();
@@ -272,4 +273,137 @@ fn bad_input_is_a_typed_error() {
         m.predict(bad.as_ref()),
         Err(GplvmError::NonFiniteData { .. })
     ));
+}
+
+/// The sparse GPLVM (observation term with inducing inputs Z, learned): the whole gradient,
+/// Z included, against central differences, with and without W.
+#[test]
+fn sparse_gradient_matches_finite_differences() {
+    let y = data(14, 4);
+    for learn_w in [false, true] {
+        let settings = GplvmSettings {
+            learn_w,
+            sparsity: Sparsity::Inducing(5),
+            ..Default::default()
+        };
+        let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
+        assert_eq!(m.sparsity(), Sparsity::Inducing(5));
+        // X, Z, the free kernel parameters (the RBF variance is fixed when W is learned), ln w.
+        assert_eq!(
+            m.params().len(),
+            14 * 2 + 5 * 2 + if learn_w { 3 + 4 } else { 4 }
+        );
+        let mut p = m.params();
+        for (i, v) in p.iter_mut().enumerate() {
+            *v += 0.05 * ((i * 7 % 5) as f64 - 2.0);
+        }
+        m.set_params(&p).unwrap();
+        fd_check(&m);
+    }
+}
+
+/// With Z = X the sparse GPLVM's objective is the dense one.
+#[test]
+fn sparse_objective_at_the_latents_equals_the_dense_one() {
+    let y = data(15, 3);
+    let dense = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+    let mut sparse = dense.clone();
+    sparse
+        .set_inducing(Some(dense.latents().to_owned()))
+        .unwrap();
+    let (a, b) = (dense.objective().unwrap(), sparse.objective().unwrap());
+    assert!((a - b).abs() < 1e-8 * a.abs(), "dense {a} vs sparse {b}");
+    // Prediction at the training latents agrees too.
+    let (pd, ps) = (
+        dense.predict(dense.latents()).unwrap(),
+        sparse.predict(dense.latents()).unwrap(),
+    );
+    for i in 0..15 {
+        for j in 0..3 {
+            assert!((pd.mean[(i, j)] - ps.mean[(i, j)]).abs() < 1e-6);
+            assert!((pd.variance[(i, j)] - ps.variance[(i, j)]).abs() < 1e-6);
+        }
+    }
+}
+
+/// A sparse GPLVM with a third of the points as inducing inputs fits, predicts its training
+/// data and infers latents for new observations.
+#[test]
+fn sparse_model_fits_predicts_and_infers() {
+    let y = data(40, 4);
+    let settings = GplvmSettings {
+        sparsity: Sparsity::Inducing(12),
+        ..Default::default()
+    };
+    let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
+    let z0 = m.inducing().unwrap().to_owned();
+    let before = m.objective().unwrap();
+    let opt = Optimizer::Scg(ScgOptions {
+        max_iterations: 60,
+        ..Default::default()
+    });
+    m.fit(&opt, &mut ()).unwrap();
+    assert!(m.objective().unwrap() < before - 1.0);
+    assert!(m.inducing().unwrap() != z0.as_ref(), "Z is learned");
+    let pred = m.predict(m.latents()).unwrap();
+    let rmse = ((0..40)
+        .flat_map(|i| (0..4).map(move |j| (i, j)))
+        .map(|(i, j)| (pred.mean[(i, j)] - y[(i, j)]).powi(2))
+        .sum::<f64>()
+        / 160.0)
+        .sqrt();
+    assert!(rmse < 0.1, "training RMSE {rmse}");
+    let ynew = Mat::from_fn(1, 4, |_, j| 0.5 * (y[(3, j)] + y[(4, j)]));
+    let inf = m
+        .infer_latents(ynew.as_ref(), &Optimizer::default())
+        .unwrap();
+    let back = m.predict(inf.x.as_ref()).unwrap();
+    let err: f64 = (0..4)
+        .map(|j| (back.mean[(0, j)] - ynew[(0, j)]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let err_start: f64 = (0..4)
+        .map(|j| (y[(3, j)] - ynew[(0, j)]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(err < 0.5 * err_start, "reconstruction {err} vs {err_start}");
+}
+
+#[test]
+fn bad_inducing_settings_are_typed_errors() {
+    let y = data(8, 3);
+    for m in [0, 9] {
+        let settings = GplvmSettings {
+            sparsity: Sparsity::Inducing(m),
+            ..Default::default()
+        };
+        assert!(matches!(
+            Gplvm::new(y.as_ref(), 2, settings),
+            Err(GplvmError::InvalidSetting {
+                name: "inducing",
+                ..
+            })
+        ));
+    }
+    let mut model = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
+    // Wrong width, non-finite, and a kernel with no white part.
+    assert!(model.set_inducing(Some(Mat::zeros(3, 1))).is_err());
+    let nan = Mat::from_fn(2, 2, |i, _| if i == 1 { f64::NAN } else { 0.0 });
+    assert!(matches!(
+        model.set_inducing(Some(nan)),
+        Err(GplvmError::NonFiniteData { row: 1, .. })
+    ));
+    let no_noise = GplvmSettings {
+        kernel: Some(AnyKernel::rbf(1.0, 1.0)),
+        sparsity: Sparsity::Inducing(3),
+        ..Default::default()
+    };
+    assert!(matches!(
+        Gplvm::new(y.as_ref(), 2, no_noise),
+        Err(GplvmError::InvalidSetting {
+            name: "inducing",
+            ..
+        })
+    ));
+    assert_eq!(model.sparsity(), Sparsity::Dense);
 }

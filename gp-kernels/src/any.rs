@@ -271,8 +271,9 @@ impl Eval for AnyKernel {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
-        dispatch!(self, k => k.backprop_cross(a, b, g, alpha, dtheta, da))
+        dispatch!(self, k => k.backprop_cross(a, b, g, alpha, dtheta, da, db))
     }
     fn backprop_diag(
         &self,
@@ -397,6 +398,34 @@ impl AnyKernel {
             (n, n),
         )?;
         self.set_gram(x, 1.0, out, part)
+    }
+
+    /// [`Kernel::backprop_cross`] and [`Kernel::backprop_cross_both`]: inputs and shapes
+    /// checked, then the back-propagation into A (and B).
+    fn checked_backprop_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(a, Some(b))?;
+        let name = Eval::name(self);
+        check_shape(
+            name,
+            "dl_dk",
+            (dl_dk.nrows(), dl_dk.ncols()),
+            (a.nrows(), b.nrows()),
+        )?;
+        check_shape(name, "da", (da.nrows(), da.ncols()), (a.nrows(), a.ncols()))?;
+        if let Some(db) = &db {
+            check_shape(name, "db", (db.nrows(), db.ncols()), (b.nrows(), b.ncols()))?;
+        }
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_cross(self, a, b, dl_dk, 1.0, dtheta, da, db).map(|_| ())
     }
 
     /// [`Kernel::backprop_gram`] and [`Kernel::backprop_gram_lower`]: inputs and shapes
@@ -558,18 +587,19 @@ impl Kernel for AnyKernel {
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(a, Some(b))?;
-        let name = Eval::name(self);
-        check_shape(
-            name,
-            "dl_dk",
-            (dl_dk.nrows(), dl_dk.ncols()),
-            (a.nrows(), b.nrows()),
-        )?;
-        check_shape(name, "da", (da.nrows(), da.ncols()), (a.nrows(), a.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_cross(self, a, b, dl_dk, 1.0, dtheta, da).map(|_| ())
+        self.checked_backprop_cross(a, b, dl_dk, dtheta, da, None)
+    }
+
+    fn backprop_cross_both(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        da: MatMut<'_, f64>,
+        db: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.checked_backprop_cross(a, b, dl_dk, dtheta, da, Some(db))
     }
 }
 

@@ -173,7 +173,9 @@ impl Eval for Bias {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        _db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
+        // No input dependence: no dL/dA or dL/dB.
         same_width(NAME, a, b)?;
         self.backprop_gram(a, g, alpha, dtheta, da, Part::Full)
     }

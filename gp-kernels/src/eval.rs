@@ -119,7 +119,9 @@ pub(crate) trait Eval {
     ) -> Result<f64, KernelError> {
         Ok(0.0)
     }
-    /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA only.
+    /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA and, when `db` is given,
+    /// dL/dB.
+    #[allow(clippy::too_many_arguments)]
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -128,6 +130,7 @@ pub(crate) trait Eval {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError>;
 }
 

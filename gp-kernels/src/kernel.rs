@@ -99,6 +99,22 @@ pub trait Kernel {
         da: MatMut<'_, f64>,
     ) -> Result<(), KernelError>;
 
+    /// As [`Kernel::backprop_cross`], and adds dL/dB to `db` as well, in the same pass (for
+    /// a stationary kernel the gradient at b_j is a by-product of the one at A; a
+    /// sparse GP needs both, for its inputs and its inducing inputs).
+    ///
+    /// # Errors
+    /// As [`Kernel::backprop_cross`].
+    fn backprop_cross_both(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        da: MatMut<'_, f64>,
+        db: MatMut<'_, f64>,
+    ) -> Result<(), KernelError>;
+
     /// Back-propagates dL/dd through the diagonal d_i = k(x_i, x_i) (`dl_ddiag`, length N),
     /// adding dL/dθ to `dtheta` and dL/dX to `dx` (N×width of X).
     ///

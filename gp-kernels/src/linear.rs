@@ -298,6 +298,7 @@ impl Eval for Linear {
         Ok(self.add_variance_grads(x, m, 0.5, dtheta))
     }
 
+    /// dL/dB = α Gᵀ A V, one more product.
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -306,12 +307,17 @@ impl Eval for Linear {
         alpha: f64,
         dtheta: &mut [f64],
         mut da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         self.check_input(a)?;
         same_width(NAME, a, b)?;
         let bv = self.scaled(b);
         let mut m = Mat::<f64>::zeros(a.nrows(), a.ncols());
         matmul(m.as_mut(), Accum::Add, g, bv.as_ref(), alpha, Par::Seq);
+        if let Some(db) = db {
+            let av = self.scaled(a);
+            matmul(db, Accum::Add, g.transpose(), av.as_ref(), alpha, Par::Seq);
+        }
         clear_upper_simd_state();
         for c in 0..a.ncols() {
             for i in 0..a.nrows() {

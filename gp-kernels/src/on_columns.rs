@@ -219,13 +219,24 @@ impl Eval for OnColumns {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         let (sa, sb) = (self.select(a)?, self.select(b)?);
         let mut d = Mat::zeros(sa.nrows(), sa.ncols());
-        let dot =
-            self.inner
-                .backprop_cross(sa.as_ref(), sb.as_ref(), g, alpha, dtheta, d.as_mut())?;
+        let mut d_b = Mat::zeros(if db.is_some() { sb.nrows() } else { 0 }, sb.ncols());
+        let dot = self.inner.backprop_cross(
+            sa.as_ref(),
+            sb.as_ref(),
+            g,
+            alpha,
+            dtheta,
+            d.as_mut(),
+            db.is_some().then(|| d_b.as_mut()),
+        )?;
         self.scatter(&d, da);
+        if let Some(db) = db {
+            self.scatter(&d_b, db);
+        }
         Ok(dot)
     }
 }

@@ -84,7 +84,7 @@ impl Product {
     }
 
     /// Back-propagation for both the Gram (`gram = true`, dx gets both sides)
-    /// and the cross case.
+    /// and the cross case (`db`: dL/dB too).
     #[allow(clippy::too_many_arguments)]
     fn backprop(
         &self,
@@ -95,6 +95,7 @@ impl Product {
         alpha: f64,
         dtheta: &mut [f64],
         mut da: MatMut<'_, f64>,
+        mut db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         let (na, nb) = (a.nrows(), b.nrows());
         let ks = self.factors(a, b, gram)?;
@@ -121,7 +122,15 @@ impl Product {
             if gram {
                 term.backprop_gram(a, h.as_ref(), 1.0, th, da.as_mut(), Part::Full)?;
             } else {
-                term.backprop_cross(a, b, h.as_ref(), 1.0, th, da.as_mut())?;
+                term.backprop_cross(
+                    a,
+                    b,
+                    h.as_ref(),
+                    1.0,
+                    th,
+                    da.as_mut(),
+                    db.as_mut().map(|d| d.as_mut()),
+                )?;
             }
             off += n;
         }
@@ -179,11 +188,11 @@ impl Eval for Product {
         part: Part,
     ) -> Result<f64, KernelError> {
         match part {
-            Part::Full => self.backprop(x, x, true, g, alpha, dtheta, dx),
+            Part::Full => self.backprop(x, x, true, g, alpha, dtheta, dx, None),
             // The factors' products need the whole symmetric matrix.
             Part::Lower => {
                 let full = mirror_lower(g);
-                self.backprop(x, x, true, full.as_ref(), alpha, dtheta, dx)
+                self.backprop(x, x, true, full.as_ref(), alpha, dtheta, dx, None)
             }
         }
     }
@@ -259,7 +268,8 @@ impl Eval for Product {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
-        self.backprop(a, b, false, g, alpha, dtheta, da)
+        self.backprop(a, b, false, g, alpha, dtheta, da, db)
     }
 }

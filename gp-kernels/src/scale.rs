@@ -185,10 +185,11 @@ impl Eval for Scale {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         let dot =
             self.inner
-                .backprop_cross(a, b, g, alpha * self.factor(), &mut dtheta[1..], da)?;
+                .backprop_cross(a, b, g, alpha * self.factor(), &mut dtheta[1..], da, db)?;
         dtheta[0] += dot;
         Ok(dot)
     }

@@ -557,6 +557,8 @@ impl<P: Profile> Eval for Stationary<P> {
         }
     }
 
+    /// dL/dB from the same pass: the weight Σ_i w_ij (z_a,i − z_b,j) of column j that dL/dA
+    /// scatters is, negated, the gradient at b_j.
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -565,6 +567,7 @@ impl<P: Profile> Eval for Stationary<P> {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         self.check_input(a)?;
         same_width(P::NAME, a, b)?;
@@ -574,6 +577,7 @@ impl<P: Profile> Eval for Stationary<P> {
         let (za, zb) = (scaled_cols(a, &inv), scaled_cols(b, &inv));
         let var = self.variance();
         let mut gz = vec![0.0; na * d];
+        let mut gzb = vec![0.0; if db.is_some() { nb * d } else { 0 }];
         let mut p = vec![0.0; d];
         let mut s2 = vec![0.0; na];
         let mut w = vec![0.0; na];
@@ -601,9 +605,18 @@ impl<P: Profile> Eval for Stationary<P> {
                 dl_iso += pairs::dot(&w, &s2);
                 scatter_diffs(&za, na, &p, 0, &w, &mut gz, &mut sum_wt);
             }
+            if !gzb.is_empty() {
+                for (c, st) in sum_wt.iter().enumerate() {
+                    gzb[c * nb + j] = -st;
+                }
+            }
         }
         dtheta[0] += dot;
         self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, da);
+        if let Some(db) = db {
+            let two_inv: Vec<f64> = inv.iter().map(|v| 2.0 * v).collect();
+            add_cols_into(&gzb, &two_inv, db);
+        }
         Ok(dot)
     }
 }

@@ -232,12 +232,21 @@ impl Eval for Sum {
         alpha: f64,
         dtheta: &mut [f64],
         mut da: MatMut<'_, f64>,
+        mut db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         let mut dot = 0.0;
         let mut off = 0;
         for t in &self.terms {
             let n = t.n_params();
-            dot += t.backprop_cross(a, b, g, alpha, &mut dtheta[off..off + n], da.as_mut())?;
+            dot += t.backprop_cross(
+                a,
+                b,
+                g,
+                alpha,
+                &mut dtheta[off..off + n],
+                da.as_mut(),
+                db.as_mut().map(|d| d.as_mut()),
+            )?;
             off += n;
         }
         Ok(dot)

@@ -170,6 +170,7 @@ impl Eval for White {
         _alpha: f64,
         _dtheta: &mut [f64],
         _da: MatMut<'_, f64>,
+        _db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         // The cross matrix is 0 whatever σ² is: no gradient.
         same_width(NAME, a, b)?;

@@ -119,7 +119,9 @@ pub fn check_gram_gradients(
     Ok(())
 }
 
-/// As [`check_gram_gradients`] for the cross matrix k(A, B) (dL/dA only).
+/// As [`check_gram_gradients`] for the cross matrix k(A, B): dL/dθ and dL/dA of
+/// `backprop_cross`, and dL/dB of `backprop_cross_both` (whose dL/dθ and dL/dA must be those
+/// of `backprop_cross`).
 pub fn check_cross_gradients(
     k: &AnyKernel,
     a: MatRef<'_, f64>,
@@ -153,6 +155,23 @@ pub fn check_cross_gradients(
             "cross dA[{}, {}] analytic {x} vs fd {f}",
             i % n,
             i / n
+        ));
+    }
+    let nb = b.nrows();
+    let mut dtheta2 = vec![0.0; k.n_params()];
+    let (mut da2, mut db) = (Mat::zeros(n, d), Mat::zeros(nb, d));
+    k.backprop_cross_both(a, b, g, &mut dtheta2, da2.as_mut(), db.as_mut())
+        .map_err(|e| e.to_string())?;
+    if dtheta2 != dtheta || da2 != da {
+        return Err("backprop_cross_both changes dθ or dA".into());
+    }
+    let b0 = to_vec(b);
+    let fd_b = central_diff(&b0, h, |v| loss_cross(k, a, from_vec(v, nb, d).as_ref(), g));
+    if let Some((i, x, f)) = worst_mismatch(&to_vec(db.as_ref()), &fd_b, rtol, atol) {
+        return Err(format!(
+            "cross dB[{}, {}] analytic {x} vs fd {f}",
+            i % nb,
+            i / nb
         ));
     }
     Ok(())

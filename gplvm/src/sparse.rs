@@ -33,7 +33,7 @@
 //!
 //! These reach the kernel through its cross back-propagation (K_uu = k_s(Z, Z): dL/dZ from
 //! both arguments, twice the first-argument gradient of a symmetric dL/dK_uu; K_uf: dL/dZ and
-//! dL/dX), its diagonal back-propagation (minus the white part, since k_s = k − σ²) and
+//! dL/dX in one pass, [`gp_kernels::Kernel::backprop_cross_both`]), its diagonal back-propagation (minus the white part, since k_s = k − σ²) and
 //! [`gp_kernels::Kernel::backprop_white_variance`] for σ². So every kernel of `gp-kernels`
 //! becomes sparse, the product-of-experts kernel of the CGPDM included (its white term σ_r²
 //! is the σ² of the bound).
@@ -53,7 +53,7 @@
 //! **Any M ≥ 1.** The bound holds for any inducing inputs, so M > N is allowed here (the
 //! models refuse it as a setting, see [`crate::inducing`]); M = 0 is an error.
 //!
-//! All buffers (three M×N matrices, a few M×M and N×D ones) are allocated in
+//! All buffers (two M×N matrices, a few M×M and N×D ones) are allocated in
 //! [`SparseTerm::new`]; the kernel evaluations allocate their own O(N·q) scratch, as in the
 //! dense path.
 
@@ -86,8 +86,6 @@ pub struct SparseTerm {
     kuf: Mat<f64>,
     /// A = L⁻¹ K_uf / σ, then dF/dK_uf (M×N).
     a: Mat<f64>,
-    /// (dF/dK_uf)ᵀ (N×M), for the back-propagation into X.
-    gt: Mat<f64>,
     /// k_s(x_i, x_i).
     diag: Vec<f64>,
     /// dF/d k_s(x_i, x_i), all equal.
@@ -110,8 +108,6 @@ pub struct SparseTerm {
     gp: Mat<f64>,
     /// First-argument dL/dZ of K_uu (M×q, q set on the first evaluation).
     dz_uu: Mat<f64>,
-    /// dθ of the second back-propagation of K_uf (discarded).
-    dtheta_scratch: Vec<f64>,
     jitter: f64,
 }
 
@@ -147,7 +143,6 @@ impl SparseTerm {
             kuu: Mat::zeros(m, m),
             kuf: Mat::zeros(m, n),
             a: Mat::zeros(m, n),
-            gt: Mat::zeros(n, m),
             diag: vec![0.0; n],
             diag_grad: vec![0.0; n],
             yw: Mat::zeros(n, d),
@@ -159,7 +154,6 @@ impl SparseTerm {
             guu: Mat::zeros(m, m),
             gp: Mat::zeros(m, m),
             dz_uu: Mat::zeros(m, 0),
-            dtheta_scratch: Vec::new(),
             jitter: 0.0,
         })
     }
@@ -233,16 +227,13 @@ impl SparseTerm {
         }
         self.jitter = self.kuu_term.factor_regularised(self.kuu.as_ref())?;
         // A = L⁻¹ K_uf / σ.
-        self.a.copy_from(self.kuf.as_ref());
-        check_finite_matrix("K_uf", self.a.as_ref())?;
-        solve_lower_triangular_in_place(self.kuu_term.chol(), self.a.as_mut(), Par::Seq);
+        check_finite_matrix("K_uf", &self.kuf)?;
         let inv_sd = 1.0 / sd;
         for j in 0..n {
-            self.a
-                .col_as_slice_mut(j)
-                .iter_mut()
-                .for_each(|v| *v *= inv_sd);
+            let (src, dst) = (self.kuf.col_as_slice(j), self.a.col_as_slice_mut(j));
+            dst.iter_mut().zip(src).for_each(|(a, k)| *a = k * inv_sd);
         }
+        solve_lower_triangular_in_place(self.kuu_term.chol(), self.a.as_mut(), Par::Seq);
         // A Aᵀ (lower triangle, then mirrored), B = I + A Aᵀ.
         tri::matmul(
             self.aat.as_mut(),
@@ -448,20 +439,7 @@ impl SparseTerm {
                 dz[(i, j)] += 2.0 * self.dz_uu[(i, j)];
             }
         }
-        kernel.backprop_cross(z, x, self.a.as_ref(), dtheta, dz.rb_mut())?;
-        for j in 0..m {
-            for i in 0..n {
-                self.gt[(i, j)] = self.a[(j, i)];
-            }
-        }
-        self.dtheta_scratch.resize(dtheta.len(), 0.0);
-        kernel.backprop_cross(
-            x,
-            z,
-            self.gt.as_ref(),
-            &mut self.dtheta_scratch,
-            grad_x.rb_mut(),
-        )?;
+        kernel.backprop_cross_both(z, x, self.a.as_ref(), dtheta, dz.rb_mut(), grad_x.rb_mut())?;
         let g_diag = weight * 0.5 * df / s2;
         self.diag_grad.fill(g_diag);
         kernel.backprop_diag(x, &self.diag_grad, dtheta, grad_x.rb_mut())?;
@@ -579,18 +557,19 @@ fn scale_outputs(
     Ok(log_w)
 }
 
-/// The first non-finite entry of a kernel matrix, as a typed error.
-fn check_finite_matrix(what: &'static str, m: MatRef<'_, f64>) -> Result<(), GplvmError> {
+/// The first non-finite entry of a kernel matrix (column-major, owned), as a typed error.
+fn check_finite_matrix(what: &'static str, m: &Mat<f64>) -> Result<(), GplvmError> {
     for j in 0..m.ncols() {
-        for i in 0..m.nrows() {
-            if !m[(i, j)].is_finite() {
-                return Err(crate::GaussianError::NonFinite {
-                    what,
-                    row: i,
-                    col: j,
-                }
-                .into());
+        let col = m.col_as_slice(j);
+        // Σ 0·v is NaN exactly when some v is NaN or ±∞.
+        if col.iter().map(|v| v * 0.0).sum::<f64>() != 0.0 {
+            let i = col.iter().position(|v| !v.is_finite()).unwrap_or(0);
+            return Err(crate::GaussianError::NonFinite {
+                what,
+                row: i,
+                col: j,
             }
+            .into());
         }
     }
     Ok(())

@@ -1,7 +1,7 @@
 //! Scaling of the GPDM objective plus gradient in the number of frames N: the sparse model
-//! (observation and dynamics terms with M = 64 or 128 inducing inputs each) at N = 1k, 4k,
-//! 16k, 64k, and the dense model beside it at 1k and 4k, so that the dense/sparse crossover
-//! can be read off. Second-order GPDM, D = 30, q = 3, default kernels, unit weight, one
+//! (observation and dynamics terms with M = 64 or 128 inducing inputs each) at N = 250, 500,
+//! 1k, 4k, 16k, 64k, and the dense model beside it up to 4k, so that the dense/sparse
+//! crossover can be read off. Second-order GPDM, D = 30, q = 3, default kernels, unit weight, one
 //! sequence of the synthetic closed curve; the available threads (the two terms side by
 //! side), as a fit uses them. The sparse time should grow linearly in N (target:
 //! 64k/16k ≤ 4.5).
@@ -20,7 +20,7 @@ use gplvm::Sparsity;
 
 const D: usize = 30;
 const Q: usize = 3;
-const SIZES: [usize; 4] = [1_000, 4_000, 16_000, 64_000];
+const SIZES: [usize; 6] = [250, 500, 1_000, 4_000, 16_000, 64_000];
 const DENSE_UP_TO: usize = 4_000;
 
 fn bench(c: &mut Criterion) {

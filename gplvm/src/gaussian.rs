@@ -77,6 +77,8 @@ pub struct GaussianTerm {
     /// A = K⁻¹ Y W.
     alpha: Mat<f64>,
     stack: MemBuffer,
+    /// Parallelism of the factorisation, the inverse and the products.
+    par: Par,
     jitter: f64,
     log_det: f64,
     factored: bool,
@@ -96,11 +98,6 @@ impl std::fmt::Debug for GaussianTerm {
 impl GaussianTerm {
     /// A term for K of size n×n and Y of size n×d, with its workspace allocated.
     pub fn new(n: usize, d: usize) -> Self {
-        let req = StackReq::any_of(&[
-            llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()),
-            llt::inverse::inverse_scratch::<f64>(n, Par::Seq),
-            llt::solve::solve_in_place_scratch::<f64>(n, d.max(1), Par::Seq),
-        ]);
         Self {
             n,
             d,
@@ -108,11 +105,27 @@ impl GaussianTerm {
             kinv: Mat::zeros(0, 0),
             yw: Mat::zeros(n, d),
             alpha: Mat::zeros(n, d),
-            stack: MemBuffer::new(req),
+            stack: MemBuffer::new(scratch(n, d, Par::Seq)),
+            par: Par::Seq,
             jitter: 0.0,
             log_det: 0.0,
             factored: false,
         }
+    }
+
+    /// Sets the parallelism of faer's factorisation, inverse and products (`Par::Seq` by
+    /// default); re-sizes the scratch memory for it. Results may differ in the last bits
+    /// between settings (another blocking), not more.
+    pub fn set_parallelism(&mut self, par: Par) {
+        if par != self.par {
+            self.stack = MemBuffer::new(scratch(self.n, self.d, par));
+            self.par = par;
+        }
+    }
+
+    /// The parallelism of the factorisations and products.
+    pub fn parallelism(&self) -> Par {
+        self.par
     }
 
     /// N, the size of K.
@@ -198,7 +211,7 @@ impl GaussianTerm {
             let ok = llt::factor::cholesky_in_place(
                 self.chol.as_mut(),
                 Default::default(),
-                Par::Seq,
+                self.par,
                 MemStack::new(&mut self.stack),
                 Default::default(),
             )
@@ -258,7 +271,7 @@ impl GaussianTerm {
         llt::solve::solve_in_place(
             self.chol.as_ref(),
             b,
-            Par::Seq,
+            self.par,
             MemStack::new(&mut self.stack),
         );
         crate::simd::clear_upper_simd_state();
@@ -291,7 +304,7 @@ impl GaussianTerm {
         llt::inverse::inverse(
             out.rb_mut(),
             self.chol.as_ref(),
-            Par::Seq,
+            self.par,
             MemStack::new(&mut self.stack),
         );
         mirror_lower_to_upper(out);
@@ -395,7 +408,7 @@ impl GaussianTerm {
             kinv.as_ref(),
             self.yw.as_ref(),
             1.0,
-            Par::Seq,
+            self.par,
         );
         let mut quad = 0.0;
         for j in 0..d {
@@ -428,7 +441,7 @@ impl GaussianTerm {
             self.alpha.as_ref().transpose(),
             BlockStructure::Rectangular,
             -0.5,
-            Par::Seq,
+            self.par,
         );
         if let (Some(w), Some(g)) = (w, dl_dw) {
             for j in 0..d {
@@ -443,6 +456,16 @@ impl GaussianTerm {
         crate::simd::clear_upper_simd_state();
         Ok(GaussianEval { value, jitter })
     }
+}
+
+/// faer's scratch for the factorisation, inverse and solves of an n×n K with d right-hand
+/// sides, at parallelism `par`.
+fn scratch(n: usize, d: usize, par: Par) -> StackReq {
+    StackReq::any_of(&[
+        llt::factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+        llt::inverse::inverse_scratch::<f64>(n, par),
+        llt::solve::solve_in_place_scratch::<f64>(n, d.max(1), par),
+    ])
 }
 
 /// Whether every value is finite: Σ 0·v is NaN exactly when some v is NaN or ±∞; four

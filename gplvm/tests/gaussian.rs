@@ -312,3 +312,28 @@ fn lower_form_matches_the_full_form() {
     let expect = (&kinv * (d as f64) - &a * a.transpose()) * 0.5;
     assert!((&g_full - &expect).norm_max() < 1e-8 * expect.norm_max().max(1.0));
 }
+
+/// Two threads inside faer give the same value and dL/dK up to round-off.
+#[cfg(feature = "parallel")]
+#[test]
+fn parallel_factorisation_agrees_with_the_sequential_one() {
+    let mut rng = StdRng::seed_from_u64(9);
+    let (n, d) = (300, 5);
+    let k = spd(&mut rng, n);
+    let y = random(&mut rng, n, d);
+    let mut out = Vec::new();
+    for par in [faer::Par::Seq, faer::Par::rayon(2)] {
+        let mut term = GaussianTerm::new(n, d);
+        term.set_parallelism(par);
+        assert_eq!(term.parallelism(), par);
+        let mut g = Mat::zeros(n, n);
+        let e = term
+            .evaluate(k.as_ref(), y.as_ref(), None, g.as_mut(), None)
+            .unwrap();
+        out.push((e.value, g));
+    }
+    let (a, b) = (&out[0], &out[1]);
+    assert!((a.0 - b.0).abs() < 1e-9 * a.0.abs());
+    let diff = (&a.1 - &b.1).norm_max();
+    assert!(diff < 1e-9 * a.1.norm_max(), "dL/dK differs by {diff}");
+}

@@ -4,7 +4,9 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, same_width, sum_symmetric_lower};
+use crate::eval::{
+    Eval, Part, backprop_constant_diag, check_fixed_len, same_width, sum_symmetric_lower,
+};
 
 /// Constant kernel k(x, x') = v. Flat parameters: `[ln v]`. Reads no column.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -142,9 +144,7 @@ impl Eval for Bias {
         dtheta: &mut [f64],
         _dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
-        let d = alpha * self.variance() * g.iter().sum::<f64>();
-        dtheta[0] += d;
-        Ok(d)
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
     }
 
     fn backprop_gram(

@@ -213,3 +213,17 @@ pub(crate) fn sum_symmetric_lower(g: MatRef<'_, f64>) -> f64 {
     }
     diag + 2.0 * off
 }
+
+/// Back-propagation of a diagonal that is the same variance v for every input (bias, white,
+/// stationary kernels), whose first flat parameter is ln v: adds α v Σ_i g_i to dθ[0] and
+/// returns it.
+pub(crate) fn backprop_constant_diag(
+    variance: f64,
+    g: &[f64],
+    alpha: f64,
+    dtheta: &mut [f64],
+) -> f64 {
+    let d = alpha * variance * g.iter().sum::<f64>();
+    dtheta[0] += d;
+    d
+}

@@ -19,7 +19,10 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{
+    Eval, Part, backprop_constant_diag, check_fixed_len, exact_width, first_non_finite_in,
+    same_width,
+};
 use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
     self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
@@ -533,9 +536,7 @@ impl<P: Profile> Eval for Stationary<P> {
         _dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
         self.check_input(x)?;
-        let dot = alpha * self.variance() * g.iter().sum::<f64>();
-        dtheta[0] += dot;
-        Ok(dot)
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
     }
 
     /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric; 2α g_ij

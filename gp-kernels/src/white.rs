@@ -13,7 +13,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, same_width};
+use crate::eval::{Eval, Part, backprop_constant_diag, check_fixed_len, same_width};
 
 /// White-noise kernel σ² δ_ij (on the evaluation index): Gram σ² I, cross 0.
 /// Flat parameters: `[ln σ²]`.
@@ -146,9 +146,7 @@ impl Eval for White {
         dtheta: &mut [f64],
         _dx: MatMut<'_, f64>,
     ) -> Result<f64, KernelError> {
-        let d = alpha * self.variance() * g.iter().sum::<f64>();
-        dtheta[0] += d;
-        Ok(d)
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
     }
 
     /// The whole kernel is its δ part.

@@ -8,45 +8,7 @@ use gplvm::gaussian::LN_2PI;
 use gplvm::{GplvmError, Hyperprior, Threads};
 
 mod common;
-use common::inverse_and_logdet;
-
-fn data(n: usize, d: usize) -> Mat<f64> {
-    Mat::from_fn(n, d, |i, j| {
-        let t = i as f64 * 0.45;
-        (t * (1.0 + 0.25 * j as f64) + j as f64).sin() + 0.04 * ((i * 11 + j * 5) % 7) as f64
-    })
-}
-
-fn perturbed(mut m: Gpdm) -> Gpdm {
-    let mut p = m.params();
-    for (i, v) in p.iter_mut().enumerate() {
-        *v += 0.04 * ((i * 7 % 5) as f64 - 2.0);
-    }
-    m.set_params(&p).unwrap();
-    m
-}
-
-fn fd_check(m: &Gpdm) {
-    let mut obj = m.objective_fn().unwrap();
-    let p = m.params();
-    let mut g = vec![0.0; p.len()];
-    obj.evaluate(&p, &mut g).unwrap();
-    let mut s = vec![0.0; p.len()];
-    let h = 1e-5;
-    for k in 0..p.len() {
-        let (mut pp, mut pm) = (p.clone(), p.clone());
-        pp[k] += h;
-        pm[k] -= h;
-        let fd =
-            (obj.evaluate(&pp, &mut s).unwrap() - obj.evaluate(&pm, &mut s).unwrap()) / (2.0 * h);
-        assert!(
-            (fd - g[k]).abs() < 2e-5 * g[k].abs().max(1.0),
-            "param {k} of {}: fd {fd} vs {}",
-            p.len(),
-            g[k]
-        );
-    }
-}
+use common::{data, fd_check, inverse_and_logdet, perturbed};
 
 #[test]
 fn gradient_matches_finite_differences_for_orders_sequences_and_w() {

@@ -11,12 +11,8 @@ use optim::{Optimizer, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-fn data(n: usize, d: usize) -> Mat<f64> {
-    Mat::from_fn(n, d, |i, j| {
-        let t = i as f64 * 0.45;
-        (t * (1.0 + 0.25 * j as f64) + j as f64).sin() + 0.04 * ((i * 11 + j * 5) % 7) as f64
-    })
-}
+mod common;
+use common::{data, fd_check, perturbed};
 
 fn sparse_settings(order: usize, m_y: usize, m_x: usize) -> GpdmSettings {
     GpdmSettings {
@@ -24,28 +20,6 @@ fn sparse_settings(order: usize, m_y: usize, m_x: usize) -> GpdmSettings {
         observation_sparsity: Sparsity::Inducing(m_y),
         dynamics_sparsity: Sparsity::Inducing(m_x),
         ..Default::default()
-    }
-}
-
-fn fd_check(m: &Gpdm) {
-    let mut obj = m.objective_fn().unwrap();
-    let p = m.params();
-    let mut g = vec![0.0; p.len()];
-    obj.evaluate(&p, &mut g).unwrap();
-    let mut s = vec![0.0; p.len()];
-    let h = 1e-5;
-    for k in 0..p.len() {
-        let (mut pp, mut pm) = (p.clone(), p.clone());
-        pp[k] += h;
-        pm[k] -= h;
-        let fd =
-            (obj.evaluate(&pp, &mut s).unwrap() - obj.evaluate(&pm, &mut s).unwrap()) / (2.0 * h);
-        assert!(
-            (fd - g[k]).abs() < 2e-5 * g[k].abs().max(1.0),
-            "param {k} of {}: fd {fd} vs {}",
-            p.len(),
-            g[k]
-        );
     }
 }
 
@@ -64,16 +38,11 @@ fn gradient_matches_finite_differences_for_orders_sequences_and_w() {
                     dynamics_weight: weight,
                     ..sparse_settings(order, 6, 5)
                 };
-                let mut m = Gpdm::new(y.as_ref(), 2, seqs, settings).unwrap();
+                let m = Gpdm::new(y.as_ref(), 2, seqs, settings).unwrap();
                 assert_eq!(m.observation_inducing().unwrap().shape(), (6, 2));
                 assert_eq!(m.dynamics_inducing().unwrap().shape(), (5, 2 * order));
                 // Off the start (and off the k-means centres) so that every term counts.
-                let mut p = m.params();
-                for (i, v) in p.iter_mut().enumerate() {
-                    *v += 0.04 * ((i * 7 % 5) as f64 - 2.0);
-                }
-                m.set_params(&p).unwrap();
-                fd_check(&m);
+                fd_check(&perturbed(m));
             }
         }
     }

@@ -17,6 +17,16 @@ fn data(n: usize, d: usize) -> Mat<f64> {
     })
 }
 
+/// The model moved off the PCA start and W = 1, so that every term of the gradient counts.
+fn perturbed(mut m: Gplvm) -> Gplvm {
+    let mut p = m.params();
+    for (i, v) in p.iter_mut().enumerate() {
+        *v += 0.05 * ((i * 7 % 5) as f64 - 2.0);
+    }
+    m.set_params(&p).unwrap();
+    m
+}
+
 fn fd_check(model: &Gplvm) {
     let mut obj = model.objective_fn().unwrap();
     let p = model.params();
@@ -49,14 +59,8 @@ fn gradient_matches_finite_differences_with_and_without_w() {
                 hyperprior,
                 ..Default::default()
             };
-            let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
-            // Move off the PCA start and W = 1 so every term is exercised.
-            let mut p = m.params();
-            for (i, v) in p.iter_mut().enumerate() {
-                *v += 0.05 * ((i * 7 % 5) as f64 - 2.0);
-            }
-            m.set_params(&p).unwrap();
-            fd_check(&m);
+            let m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
+            fd_check(&perturbed(m));
         }
     }
 }
@@ -286,19 +290,14 @@ fn sparse_gradient_matches_finite_differences() {
             sparsity: Sparsity::Inducing(5),
             ..Default::default()
         };
-        let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
+        let m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
         assert_eq!(m.sparsity(), Sparsity::Inducing(5));
         // X, Z, the free kernel parameters (the RBF variance is fixed when W is learned), ln w.
         assert_eq!(
             m.params().len(),
             14 * 2 + 5 * 2 + if learn_w { 3 + 4 } else { 4 }
         );
-        let mut p = m.params();
-        for (i, v) in p.iter_mut().enumerate() {
-            *v += 0.05 * ((i * 7 % 5) as f64 - 2.0);
-        }
-        m.set_params(&p).unwrap();
-        fd_check(&m);
+        fd_check(&perturbed(m));
     }
 }
 

@@ -83,6 +83,46 @@ pub fn worst_mismatch(
         .map(|(i, (a, f))| (i, *a, *f))
 }
 
+/// Analytic dθ and dX of a loss L(k, X) against central differences in every
+/// hyperparameter and every entry of X; `what` names the loss and the input in messages.
+#[allow(clippy::too_many_arguments)]
+fn check_theta_and_input(
+    k: &AnyKernel,
+    x: MatRef<'_, f64>,
+    dtheta: &[f64],
+    dx: MatRef<'_, f64>,
+    loss: impl Fn(&AnyKernel, MatRef<'_, f64>) -> f64,
+    what: (&str, &str),
+    h: f64,
+    rtol: f64,
+    atol: f64,
+) -> Result<(), String> {
+    let (n, d) = (x.nrows(), x.ncols());
+    let mut kk = k.clone();
+    let fd_theta = central_diff(&k.params(), h, |t| {
+        kk.set_params(t).unwrap();
+        loss(&kk, x)
+    });
+    if let Some((i, a, f)) = worst_mismatch(dtheta, &fd_theta, rtol, atol) {
+        return Err(format!(
+            "{}dθ[{i}] ({}) analytic {a} vs fd {f}",
+            what.0,
+            k.param_names()[i]
+        ));
+    }
+    let fd_x = central_diff(&to_vec(x), h, |v| loss(k, from_vec(v, n, d).as_ref()));
+    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx), &fd_x, rtol, atol) {
+        return Err(format!(
+            "{}d{}[{}, {}] analytic {a} vs fd {f}",
+            what.0,
+            what.1,
+            i % n,
+            i / n
+        ));
+    }
+    Ok(())
+}
+
 /// Analytic (dθ, dX) of L = <G, k(X, X)> versus central differences; returns the
 /// worst mismatch message, if any.
 pub fn check_gram_gradients(
@@ -93,30 +133,12 @@ pub fn check_gram_gradients(
     rtol: f64,
     atol: f64,
 ) -> Result<(), String> {
-    let (n, d) = (x.nrows(), x.ncols());
     let mut dtheta = vec![0.0; k.n_params()];
-    let mut dx = Mat::zeros(n, d);
+    let mut dx = Mat::zeros(x.nrows(), x.ncols());
     k.backprop_gram(x, g, &mut dtheta, dx.as_mut())
         .map_err(|e| e.to_string())?;
-
-    let theta0 = k.params();
-    let mut kk = k.clone();
-    let fd_theta = central_diff(&theta0, h, |t| {
-        kk.set_params(t).unwrap();
-        loss_gram(&kk, x, g)
-    });
-    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
-        return Err(format!(
-            "dθ[{i}] ({}) analytic {a} vs fd {f}",
-            k.param_names()[i]
-        ));
-    }
-    let x0 = to_vec(x);
-    let fd_x = central_diff(&x0, h, |v| loss_gram(k, from_vec(v, n, d).as_ref(), g));
-    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx.as_ref()), &fd_x, rtol, atol) {
-        return Err(format!("dX[{}, {}] analytic {a} vs fd {f}", i % n, i / n));
-    }
-    Ok(())
+    let loss = |k: &AnyKernel, x: MatRef<'_, f64>| loss_gram(k, x, g);
+    check_theta_and_input(k, x, &dtheta, dx.as_ref(), loss, ("", "X"), h, rtol, atol)
 }
 
 /// As [`check_gram_gradients`] for the cross matrix k(A, B): dL/dθ and dL/dA of
@@ -131,33 +153,23 @@ pub fn check_cross_gradients(
     rtol: f64,
     atol: f64,
 ) -> Result<(), String> {
-    let (n, d) = (a.nrows(), a.ncols());
+    let (n, d, nb) = (a.nrows(), a.ncols(), b.nrows());
     let mut dtheta = vec![0.0; k.n_params()];
     let mut da = Mat::zeros(n, d);
     k.backprop_cross(a, b, g, &mut dtheta, da.as_mut())
         .map_err(|e| e.to_string())?;
-    let theta0 = k.params();
-    let mut kk = k.clone();
-    let fd_theta = central_diff(&theta0, h, |t| {
-        kk.set_params(t).unwrap();
-        loss_cross(&kk, a, b, g)
-    });
-    if let Some((i, x, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
-        return Err(format!(
-            "cross dθ[{i}] ({}) analytic {x} vs fd {f}",
-            k.param_names()[i]
-        ));
-    }
-    let a0 = to_vec(a);
-    let fd_a = central_diff(&a0, h, |v| loss_cross(k, from_vec(v, n, d).as_ref(), b, g));
-    if let Some((i, x, f)) = worst_mismatch(&to_vec(da.as_ref()), &fd_a, rtol, atol) {
-        return Err(format!(
-            "cross dA[{}, {}] analytic {x} vs fd {f}",
-            i % n,
-            i / n
-        ));
-    }
-    let nb = b.nrows();
+    let loss_a = |k: &AnyKernel, a: MatRef<'_, f64>| loss_cross(k, a, b, g);
+    check_theta_and_input(
+        k,
+        a,
+        &dtheta,
+        da.as_ref(),
+        loss_a,
+        ("cross ", "A"),
+        h,
+        rtol,
+        atol,
+    )?;
     let mut dtheta2 = vec![0.0; k.n_params()];
     let (mut da2, mut db) = (Mat::zeros(n, d), Mat::zeros(nb, d));
     k.backprop_cross_both(a, b, g, &mut dtheta2, da2.as_mut(), db.as_mut())
@@ -165,16 +177,18 @@ pub fn check_cross_gradients(
     if dtheta2 != dtheta || da2 != da {
         return Err("backprop_cross_both changes dθ or dA".into());
     }
-    let b0 = to_vec(b);
-    let fd_b = central_diff(&b0, h, |v| loss_cross(k, a, from_vec(v, nb, d).as_ref(), g));
-    if let Some((i, x, f)) = worst_mismatch(&to_vec(db.as_ref()), &fd_b, rtol, atol) {
-        return Err(format!(
-            "cross dB[{}, {}] analytic {x} vs fd {f}",
-            i % nb,
-            i / nb
-        ));
-    }
-    Ok(())
+    let loss_b = |k: &AnyKernel, b: MatRef<'_, f64>| loss_cross(k, a, b, g);
+    check_theta_and_input(
+        k,
+        b,
+        &dtheta,
+        db.as_ref(),
+        loss_b,
+        ("cross ", "B"),
+        h,
+        rtol,
+        atol,
+    )
 }
 
 /// L = Σ_i g_i d_i for the diagonal d_i = k(x_i, x_i).
@@ -191,33 +205,22 @@ pub fn check_diag_gradients(
     rtol: f64,
     atol: f64,
 ) -> Result<(), String> {
-    let (n, d) = (x.nrows(), x.ncols());
     let mut dtheta = vec![0.0; k.n_params()];
-    let mut dx = Mat::zeros(n, d);
+    let mut dx = Mat::zeros(x.nrows(), x.ncols());
     k.backprop_diag(x, g, &mut dtheta, dx.as_mut())
         .map_err(|e| e.to_string())?;
-    let theta0 = k.params();
-    let mut kk = k.clone();
-    let fd_theta = central_diff(&theta0, h, |t| {
-        kk.set_params(t).unwrap();
-        loss_diag(&kk, x, g)
-    });
-    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
-        return Err(format!(
-            "diag dθ[{i}] ({}) analytic {a} vs fd {f}",
-            k.param_names()[i]
-        ));
-    }
-    let x0 = to_vec(x);
-    let fd_x = central_diff(&x0, h, |v| loss_diag(k, from_vec(v, n, d).as_ref(), g));
-    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx.as_ref()), &fd_x, rtol, atol) {
-        return Err(format!(
-            "diag dX[{}, {}] analytic {a} vs fd {f}",
-            i % n,
-            i / n
-        ));
-    }
-    Ok(())
+    let loss = |k: &AnyKernel, x: MatRef<'_, f64>| loss_diag(k, x, g);
+    check_theta_and_input(
+        k,
+        x,
+        &dtheta,
+        dx.as_ref(),
+        loss,
+        ("diag ", "X"),
+        h,
+        rtol,
+        atol,
+    )
 }
 
 /// Analytic dσ²/dθ of the white variance versus central differences.

@@ -226,17 +226,23 @@ fn inferred_latents_reproduce_their_observations() {
         &mut (),
     )
     .unwrap();
-    // A new observation: halfway between two training observations.
-    let ynew = Mat::from_fn(1, 4, |_, j| 0.5 * (y[(3, j)] + y[(4, j)]));
+    assert_infers_a_new_observation(&m, &y);
+}
+
+/// A new observation halfway between training observations 3 and 4: its inferred latent
+/// reproduces it at least twice as well as the nearest training observation does.
+fn assert_infers_a_new_observation(m: &Gplvm, y: &Mat<f64>) {
+    let d = y.ncols();
+    let ynew = Mat::from_fn(1, d, |_, j| 0.5 * (y[(3, j)] + y[(4, j)]));
     let inf = m
         .infer_latents(ynew.as_ref(), &Optimizer::default())
         .unwrap();
     let pred = m.predict(inf.x.as_ref()).unwrap();
-    let err: f64 = (0..4)
+    let err: f64 = (0..d)
         .map(|j| (pred.mean[(0, j)] - ynew[(0, j)]).powi(2))
         .sum::<f64>()
         .sqrt();
-    let err_start: f64 = (0..4)
+    let err_start: f64 = (0..d)
         .map(|j| (y[(3, j)] - ynew[(0, j)]).powi(2))
         .sum::<f64>()
         .sqrt();
@@ -352,20 +358,7 @@ fn sparse_model_fits_predicts_and_infers() {
         / 160.0)
         .sqrt();
     assert!(rmse < 0.1, "training RMSE {rmse}");
-    let ynew = Mat::from_fn(1, 4, |_, j| 0.5 * (y[(3, j)] + y[(4, j)]));
-    let inf = m
-        .infer_latents(ynew.as_ref(), &Optimizer::default())
-        .unwrap();
-    let back = m.predict(inf.x.as_ref()).unwrap();
-    let err: f64 = (0..4)
-        .map(|j| (back.mean[(0, j)] - ynew[(0, j)]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let err_start: f64 = (0..4)
-        .map(|j| (y[(3, j)] - ynew[(0, j)]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    assert!(err < 0.5 * err_start, "reconstruction {err} vs {err_start}");
+    assert_infers_a_new_observation(&m, &y);
 }
 
 #[test]

@@ -271,8 +271,25 @@ impl Eval for AnyKernel {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
-        dispatch!(self, k => k.backprop_cross(a, b, g, alpha, dtheta, da))
+        dispatch!(self, k => k.backprop_cross(a, b, g, alpha, dtheta, da, db))
+    }
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.backprop_diag(x, g, alpha, dtheta, dx))
+    }
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.white_variance())
+    }
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        dispatch!(self, k => k.backprop_white_variance(alpha, dtheta))
     }
 }
 
@@ -381,6 +398,34 @@ impl AnyKernel {
             (n, n),
         )?;
         self.set_gram(x, 1.0, out, part)
+    }
+
+    /// [`Kernel::backprop_cross`] and [`Kernel::backprop_cross_both`]: inputs and shapes
+    /// checked, then the back-propagation into A (and B).
+    fn checked_backprop_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(a, Some(b))?;
+        let name = Eval::name(self);
+        check_shape(
+            name,
+            "dl_dk",
+            (dl_dk.nrows(), dl_dk.ncols()),
+            (a.nrows(), b.nrows()),
+        )?;
+        check_shape(name, "da", (da.nrows(), da.ncols()), (a.nrows(), a.ncols()))?;
+        if let Some(db) = &db {
+            check_shape(name, "db", (db.nrows(), db.ncols()), (b.nrows(), b.ncols()))?;
+        }
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_cross(self, a, b, dl_dk, 1.0, dtheta, da, db).map(|_| ())
     }
 
     /// [`Kernel::backprop_gram`] and [`Kernel::backprop_gram_lower`]: inputs and shapes
@@ -502,6 +547,38 @@ impl Kernel for AnyKernel {
         self.checked_backprop_gram(x, dl_dk, dtheta, dx, Part::Full)
     }
 
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        dl_ddiag: &[f64],
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        crate::clear_upper_simd_state();
+        self.check_inputs(x, None)?;
+        let name = Eval::name(self);
+        let n = x.nrows();
+        check_shape(name, "dl_ddiag", (dl_ddiag.len(), 1), (n, 1))?;
+        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_diag(self, x, dl_ddiag, 1.0, dtheta, dx).map(|_| ())
+    }
+
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        self.validate()?;
+        Eval::white_variance(self)
+    }
+
+    fn backprop_white_variance(
+        &self,
+        dl_dvariance: f64,
+        dtheta: &mut [f64],
+    ) -> Result<(), KernelError> {
+        self.validate()?;
+        self.check_dtheta(dtheta)?;
+        Eval::backprop_white_variance(self, dl_dvariance, dtheta).map(|_| ())
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -510,18 +587,19 @@ impl Kernel for AnyKernel {
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
     ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(a, Some(b))?;
-        let name = Eval::name(self);
-        check_shape(
-            name,
-            "dl_dk",
-            (dl_dk.nrows(), dl_dk.ncols()),
-            (a.nrows(), b.nrows()),
-        )?;
-        check_shape(name, "da", (da.nrows(), da.ncols()), (a.nrows(), a.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_cross(self, a, b, dl_dk, 1.0, dtheta, da).map(|_| ())
+        self.checked_backprop_cross(a, b, dl_dk, dtheta, da, None)
+    }
+
+    fn backprop_cross_both(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        dl_dk: MatRef<'_, f64>,
+        dtheta: &mut [f64],
+        da: MatMut<'_, f64>,
+        db: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        self.checked_backprop_cross(a, b, dl_dk, dtheta, da, Some(db))
     }
 }
 

@@ -4,7 +4,9 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, same_width, sum_symmetric_lower};
+use crate::eval::{
+    Eval, Part, backprop_constant_diag, check_fixed_len, same_width, sum_symmetric_lower,
+};
 
 /// Constant kernel k(x, x') = v. Flat parameters: `[ln v]`. Reads no column.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -134,6 +136,17 @@ impl Eval for Bias {
         Ok(())
     }
 
+    fn backprop_diag(
+        &self,
+        _x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
+    }
+
     fn backprop_gram(
         &self,
         _x: MatRef<'_, f64>,
@@ -160,7 +173,9 @@ impl Eval for Bias {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        _db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
+        // No input dependence: no dL/dA or dL/dB.
         same_width(NAME, a, b)?;
         self.backprop_gram(a, g, alpha, dtheta, da, Part::Full)
     }

@@ -94,7 +94,34 @@ pub(crate) trait Eval {
         dx: MatMut<'_, f64>,
         part: Part,
     ) -> Result<f64, KernelError>;
-    /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA only.
+    /// Adds dL/dθ and dL/dX for L depending on the diagonal d_i = k(x_i, x_i) through
+    /// dL/dd = `alpha * g` (length N); returns `<alpha * g, d>`.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError>;
+    /// σ² of the white-noise part σ² δ_ij of the kernel; an error when the δ part is not a
+    /// constant variance (white noise inside a product). The default, for the kernels
+    /// without a δ part, is 0.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        Ok(0.0)
+    }
+    /// Adds `alpha · ∂σ²/∂θ` (σ² of [`Eval::white_variance`]) to `dtheta`; returns
+    /// `alpha · σ²`. The default, for the kernels without a δ part, adds nothing.
+    fn backprop_white_variance(
+        &self,
+        _alpha: f64,
+        _dtheta: &mut [f64],
+    ) -> Result<f64, KernelError> {
+        Ok(0.0)
+    }
+    /// As [`Eval::backprop_gram`] for K = k(A, B), adding dL/dA and, when `db` is given,
+    /// dL/dB.
+    #[allow(clippy::too_many_arguments)]
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -103,6 +130,7 @@ pub(crate) trait Eval {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError>;
 }
 
@@ -184,4 +212,18 @@ pub(crate) fn sum_symmetric_lower(g: MatRef<'_, f64>) -> f64 {
         }
     }
     diag + 2.0 * off
+}
+
+/// Back-propagation of a diagonal that is the same variance v for every input (bias, white,
+/// stationary kernels), whose first flat parameter is ln v: adds α v Σ_i g_i to dθ[0] and
+/// returns it.
+pub(crate) fn backprop_constant_diag(
+    variance: f64,
+    g: &[f64],
+    alpha: f64,
+    dtheta: &mut [f64],
+) -> f64 {
+    let d = alpha * variance * g.iter().sum::<f64>();
+    dtheta[0] += d;
+    d
 }

@@ -84,7 +84,7 @@ impl Product {
     }
 
     /// Back-propagation for both the Gram (`gram = true`, dx gets both sides)
-    /// and the cross case.
+    /// and the cross case (`db`: dL/dB too).
     #[allow(clippy::too_many_arguments)]
     fn backprop(
         &self,
@@ -95,6 +95,7 @@ impl Product {
         alpha: f64,
         dtheta: &mut [f64],
         mut da: MatMut<'_, f64>,
+        mut db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         let (na, nb) = (a.nrows(), b.nrows());
         let ks = self.factors(a, b, gram)?;
@@ -121,7 +122,15 @@ impl Product {
             if gram {
                 term.backprop_gram(a, h.as_ref(), 1.0, th, da.as_mut(), Part::Full)?;
             } else {
-                term.backprop_cross(a, b, h.as_ref(), 1.0, th, da.as_mut())?;
+                term.backprop_cross(
+                    a,
+                    b,
+                    h.as_ref(),
+                    1.0,
+                    th,
+                    da.as_mut(),
+                    db.as_mut().map(|d| d.as_mut()),
+                )?;
             }
             off += n;
         }
@@ -179,13 +188,76 @@ impl Eval for Product {
         part: Part,
     ) -> Result<f64, KernelError> {
         match part {
-            Part::Full => self.backprop(x, x, true, g, alpha, dtheta, dx),
+            Part::Full => self.backprop(x, x, true, g, alpha, dtheta, dx, None),
             // The factors' products need the whole symmetric matrix.
             Part::Lower => {
                 let full = mirror_lower(g);
-                self.backprop(x, x, true, full.as_ref(), alpha, dtheta, dx)
+                self.backprop(x, x, true, full.as_ref(), alpha, dtheta, dx, None)
             }
         }
+    }
+
+    /// d = Π_t d_t: factor t gets dL/dd_t = g ∘ Π_{s≠t} d_s.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let n = x.nrows();
+        let mut ds = Vec::with_capacity(self.terms.len());
+        for term in &self.terms {
+            let mut d = vec![0.0; n];
+            term.add_diag(x, 1.0, &mut d)?;
+            ds.push(d);
+        }
+        let mut h = vec![0.0; n];
+        let mut dot = 0.0;
+        let mut off = 0;
+        for (t, term) in self.terms.iter().enumerate() {
+            for (i, hi) in h.iter_mut().enumerate() {
+                let mut v = alpha * g[i];
+                for (s, d) in ds.iter().enumerate() {
+                    if s != t {
+                        v *= d[i];
+                    }
+                }
+                *hi = v;
+                if t == 0 {
+                    dot += v * ds[0][i];
+                }
+            }
+            let np = term.n_params();
+            term.backprop_diag(x, &h, 1.0, &mut dtheta[off..off + np], dx.as_mut())?;
+            off += np;
+        }
+        Ok(dot)
+    }
+
+    /// 0 when no factor has a white part. A white factor δ_ij times k makes the δ part
+    /// δ_ij k(x_i, x_i), which is not a constant variance in general: an error.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        for term in &self.terms {
+            if term.white_variance()? != 0.0 {
+                return Err(KernelError::Invalid {
+                    kernel: NAME,
+                    reason: "white noise inside a product is not a constant noise variance \
+                             (put the white term in a sum)"
+                        .into(),
+                });
+            }
+        }
+        Ok(0.0)
+    }
+
+    fn backprop_white_variance(
+        &self,
+        _alpha: f64,
+        _dtheta: &mut [f64],
+    ) -> Result<f64, KernelError> {
+        self.white_variance().map(|_| 0.0)
     }
 
     fn backprop_cross(
@@ -196,7 +268,8 @@ impl Eval for Product {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
-        self.backprop(a, b, false, g, alpha, dtheta, da)
+        self.backprop(a, b, false, g, alpha, dtheta, da, db)
     }
 }

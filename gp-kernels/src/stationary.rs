@@ -19,7 +19,10 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{
+    Eval, Part, backprop_constant_diag, check_fixed_len, exact_width, first_non_finite_in,
+    same_width,
+};
 use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
     self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
@@ -523,6 +526,19 @@ impl<P: Profile> Eval for Stationary<P> {
         Ok(())
     }
 
+    /// d_i = σ² for every input: only ∂/∂ln σ² is non-zero.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
+    }
+
     /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric; 2α g_ij
     /// for [`Part::Lower`]), column by column: s² for the whole column, then f and f' (one
     /// profile evaluation per pair), then dL/dZ and the length-scale sums; all sums are kept
@@ -542,6 +558,8 @@ impl<P: Profile> Eval for Stationary<P> {
         }
     }
 
+    /// dL/dB from the same pass: the weight Σ_i w_ij (z_a,i − z_b,j) of column j that dL/dA
+    /// scatters is, negated, the gradient at b_j.
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -550,6 +568,7 @@ impl<P: Profile> Eval for Stationary<P> {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         self.check_input(a)?;
         same_width(P::NAME, a, b)?;
@@ -559,6 +578,7 @@ impl<P: Profile> Eval for Stationary<P> {
         let (za, zb) = (scaled_cols(a, &inv), scaled_cols(b, &inv));
         let var = self.variance();
         let mut gz = vec![0.0; na * d];
+        let mut gzb = vec![0.0; if db.is_some() { nb * d } else { 0 }];
         let mut p = vec![0.0; d];
         let mut s2 = vec![0.0; na];
         let mut w = vec![0.0; na];
@@ -586,9 +606,18 @@ impl<P: Profile> Eval for Stationary<P> {
                 dl_iso += pairs::dot(&w, &s2);
                 scatter_diffs(&za, na, &p, 0, &w, &mut gz, &mut sum_wt);
             }
+            if !gzb.is_empty() {
+                for (c, st) in sum_wt.iter().enumerate() {
+                    gzb[c * nb + j] = -st;
+                }
+            }
         }
         dtheta[0] += dot;
         self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, da);
+        if let Some(db) = db {
+            let two_inv: Vec<f64> = inv.iter().map(|v| 2.0 * v).collect();
+            add_cols_into(&gzb, &two_inv, db);
+        }
         Ok(dot)
     }
 }

@@ -13,7 +13,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, same_width};
+use crate::eval::{Eval, Part, backprop_constant_diag, check_fixed_len, same_width};
 
 /// White-noise kernel σ² δ_ij (on the evaluation index): Gram σ² I, cross 0.
 /// Flat parameters: `[ln σ²]`.
@@ -138,6 +138,28 @@ impl Eval for White {
         Ok(v * s)
     }
 
+    fn backprop_diag(
+        &self,
+        _x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
+    }
+
+    /// The whole kernel is its δ part.
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        Ok(self.variance())
+    }
+
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        let d = alpha * self.variance();
+        dtheta[0] += d;
+        Ok(d)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -146,6 +168,7 @@ impl Eval for White {
         _alpha: f64,
         _dtheta: &mut [f64],
         _da: MatMut<'_, f64>,
+        _db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         // The cross matrix is 0 whatever σ² is: no gradient.
         same_width(NAME, a, b)?;

@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::eval::{Eval, Part};
 use crate::{
-    Bias, Kernel, KernelError, Linear, Matern32, Matern52, OnColumns, Product, Rbf, Scale, Sum,
-    White,
+    Bias, BoxedKernel, Custom, CustomKernel, KernelError, Linear, Matern32, Matern52, OnColumns,
+    Product, Rbf, Scale, Sum, White,
 };
 
-/// Any kernel of this crate: a base kernel or a combinator over `AnyKernel`s.
+/// Any kernel: a base kernel, a combinator over `AnyKernel`s, or a boxed node of another type
+/// (a user's kernel, see [`AnyKernel::custom`]).
 ///
 /// Build one with the constructors (positive arguments in natural units; they
 /// are stored as logarithms) and the operators `+` (sum) and `*` (product):
@@ -25,6 +26,9 @@ use crate::{
 /// Scalar constructors do not fail: a non-positive or non-finite argument gives
 /// a non-finite log parameter, which [`AnyKernel::validate`] (and every
 /// evaluation) reports as [`KernelError::NonFiniteParam`].
+///
+/// `AnyKernel` is the serde type of the kernels in saved models; every variant but
+/// [`AnyKernel::Boxed`] has a saved form.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AnyKernel {
@@ -48,6 +52,18 @@ pub enum AnyKernel {
     Scale(Scale),
     /// A kernel on chosen input columns.
     OnColumns(OnColumns),
+    /// A node of a type without a variant of its own: a [`Custom`] kernel
+    /// ([`AnyKernel::custom`]) or any other kernel node ([`AnyKernel::boxed`]), for example a
+    /// [`crate::Stationary`] kernel with a user's [`crate::Profile`].
+    ///
+    /// It has no saved form: serialising it, or a tree or model that holds it, returns the
+    /// serialiser's error with a message naming the kernel (a model's `save` then writes no
+    /// file), and no serialised kernel deserialises to this variant.
+    #[serde(
+        serialize_with = "crate::boxed::refuse_to_serialize",
+        skip_deserializing
+    )]
+    Boxed(BoxedKernel),
 }
 
 macro_rules! dispatch {
@@ -63,6 +79,7 @@ macro_rules! dispatch {
             AnyKernel::Product($k) => $body,
             AnyKernel::Scale($k) => $body,
             AnyKernel::OnColumns($k) => $body,
+            AnyKernel::Boxed(BoxedKernel($k)) => $body,
         }
     };
 }
@@ -143,48 +160,47 @@ impl AnyKernel {
         OnColumns::new(columns, inner).map(Self::OnColumns)
     }
 
-    /// Checks the whole tree: structure (non-empty lists, fixed masks of the right
-    /// length, an inner kernel of an [`OnColumns`] reading no more columns than chosen)
-    /// and every hyperparameter finite. Models call this once; every evaluation
-    /// also calls it (it allocates nothing unless it fails).
+    /// A user's kernel in a tree: `kernel` in a [`Custom`] node (every parameter learned),
+    /// boxed. It combines with the built-in kernels like any other (`+`, `*`,
+    /// [`AnyKernel::scale`], [`AnyKernel::on_columns`]) and reaches every model that takes an
+    /// `AnyKernel`; such a model cannot be saved (see [`AnyKernel::Boxed`]). The [crate
+    /// documentation](crate#adding-a-kernel) has an example.
+    pub fn custom<K>(kernel: K) -> Self
+    where
+        K: CustomKernel + Clone + PartialEq + std::fmt::Debug + Send + Sync + 'static,
+    {
+        Self::boxed(Custom::new(kernel))
+    }
+
+    /// Any kernel node, boxed: a [`Custom`] node (with its fixed marks as they are) or a
+    /// [`crate::Stationary`] kernel with a user's [`crate::Profile`]. A built-in kernel boxed
+    /// this way evaluates as its own variant does, but has no saved form.
+    pub fn boxed<N>(node: N) -> Self
+    where
+        N: crate::Kernel + Clone + PartialEq + std::fmt::Debug + Send + Sync + 'static,
+    {
+        Self::Boxed(crate::kernel::sealed::Sealed::into_boxed(node))
+    }
+
+    /// [`Kernel::validate`](crate::Kernel::validate), callable without the trait in scope.
     ///
     /// # Errors
-    /// [`KernelError::Invalid`] or [`KernelError::NonFiniteParam`] (naming the
-    /// parameter by its path, see [`Kernel::param_names`]).
+    /// As [`Kernel::validate`](crate::Kernel::validate).
     pub fn validate(&self) -> Result<(), KernelError> {
-        self.check_structure()?;
-        if let Some((i, kernel)) = self.first_non_finite() {
-            let names = self.param_names();
-            let values = self.params();
-            return Err(KernelError::NonFiniteParam {
-                kernel,
-                name: names[i].clone(),
-                value: values[i],
-            });
-        }
-        Ok(())
+        crate::Kernel::validate(self)
     }
 
-    /// Marks flat parameter `index` as fixed (`true`) or learned (`false`).
+    /// [`Kernel::set_fixed`](crate::Kernel::set_fixed), callable without the trait in scope.
     ///
     /// # Errors
-    /// [`KernelError::ParamIndex`] when `index >= n_params()`.
+    /// As [`Kernel::set_fixed`](crate::Kernel::set_fixed).
     pub fn set_fixed(&mut self, index: usize, fixed: bool) -> Result<(), KernelError> {
-        let n = Eval::n_params(self);
-        if index >= n {
-            return Err(KernelError::ParamIndex {
-                kernel: Eval::name(self),
-                index,
-                n_params: n,
-            });
-        }
-        self.mark_fixed(index, fixed);
-        Ok(())
+        crate::Kernel::set_fixed(self, index, fixed)
     }
 
-    /// Marks every parameter as fixed (`true`) or learned (`false`).
+    /// [`Kernel::fix_all`](crate::Kernel::fix_all), callable without the trait in scope.
     pub fn fix_all(&mut self, fixed: bool) {
-        self.mark_all(fixed);
+        crate::Kernel::fix_all(self, fixed)
     }
 }
 
@@ -289,287 +305,6 @@ impl Eval for AnyKernel {
     }
     fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
         dispatch!(self, k => k.backprop_white_variance(alpha, dtheta))
-    }
-}
-
-/// Checks every entry of an input matrix for NaN/infinity.
-fn check_finite(
-    kernel: &'static str,
-    what: &'static str,
-    x: MatRef<'_, f64>,
-) -> Result<(), KernelError> {
-    for col in 0..x.ncols() {
-        for row in 0..x.nrows() {
-            if !x[(row, col)].is_finite() {
-                return Err(KernelError::NonFiniteInput {
-                    kernel,
-                    what,
-                    row,
-                    col,
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Checks a buffer's shape.
-fn check_shape(
-    kernel: &'static str,
-    what: &'static str,
-    got: (usize, usize),
-    want: (usize, usize),
-) -> Result<(), KernelError> {
-    if got == want {
-        Ok(())
-    } else {
-        Err(KernelError::Shape {
-            kernel,
-            what,
-            rows: want.0,
-            cols: want.1,
-            got_rows: got.0,
-            got_cols: got.1,
-        })
-    }
-}
-
-impl AnyKernel {
-    /// Checks done by every public evaluation: a valid tree and finite inputs.
-    fn check_inputs(
-        &self,
-        a: MatRef<'_, f64>,
-        b: Option<MatRef<'_, f64>>,
-    ) -> Result<(), KernelError> {
-        self.validate()?;
-        let name = Eval::name(self);
-        check_finite(name, if b.is_some() { "a" } else { "x" }, a)?;
-        if let Some(b) = b {
-            check_finite(name, "b", b)?;
-            if a.ncols() != b.ncols() {
-                return Err(KernelError::InputDim {
-                    kernel: name,
-                    expected: a.ncols(),
-                    got: b.ncols(),
-                });
-            }
-        }
-        if let Some(d) = Eval::input_dim(self) {
-            if a.ncols() < d {
-                return Err(KernelError::InputDim {
-                    kernel: name,
-                    expected: d,
-                    got: a.ncols(),
-                });
-            }
-        }
-        Ok(())
-    }
-
-    fn check_dtheta(&self, dtheta: &[f64]) -> Result<(), KernelError> {
-        let n = Eval::n_params(self);
-        if dtheta.len() == n {
-            Ok(())
-        } else {
-            Err(KernelError::ParamLength {
-                kernel: Eval::name(self),
-                expected: n,
-                got: dtheta.len(),
-            })
-        }
-    }
-
-    /// [`Kernel::gram_into`] and [`Kernel::gram_lower_into`]: inputs and shape checked, then
-    /// the Gram matrix (or its lower triangle) written.
-    fn checked_gram(
-        &self,
-        x: MatRef<'_, f64>,
-        out: MatMut<'_, f64>,
-        part: Part,
-    ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let n = x.nrows();
-        check_shape(
-            Eval::name(self),
-            "gram output",
-            (out.nrows(), out.ncols()),
-            (n, n),
-        )?;
-        self.set_gram(x, 1.0, out, part)
-    }
-
-    /// [`Kernel::backprop_gram`] and [`Kernel::backprop_gram_lower`]: inputs and shapes
-    /// checked, then the back-propagation of the full or the symmetric-lower dL/dK.
-    fn checked_backprop_gram(
-        &self,
-        x: MatRef<'_, f64>,
-        dl_dk: MatRef<'_, f64>,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-        part: Part,
-    ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let name = Eval::name(self);
-        let n = x.nrows();
-        check_shape(name, "dl_dk", (dl_dk.nrows(), dl_dk.ncols()), (n, n))?;
-        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_gram(self, x, dl_dk, 1.0, dtheta, dx, part).map(|_| ())
-    }
-}
-
-impl Kernel for AnyKernel {
-    fn name(&self) -> &'static str {
-        Eval::name(self)
-    }
-
-    fn input_dim(&self) -> Option<usize> {
-        Eval::input_dim(self)
-    }
-
-    fn n_params(&self) -> usize {
-        Eval::n_params(self)
-    }
-
-    fn params_into(&self, out: &mut [f64]) {
-        Eval::params_into(self, out)
-    }
-
-    fn set_params(&mut self, params: &[f64]) -> Result<(), KernelError> {
-        self.check_dtheta(params)?;
-        if let Some(i) = params.iter().position(|v| !v.is_finite()) {
-            return Err(KernelError::NonFiniteParam {
-                kernel: Eval::name(self),
-                name: self.param_names()[i].clone(),
-                value: params[i],
-            });
-        }
-        self.load_params(params);
-        Ok(())
-    }
-
-    fn param_names_into(&self, prefix: &str, out: &mut Vec<String>) {
-        Eval::param_names_into(self, prefix, out)
-    }
-
-    fn fixed_mask_into(&self, out: &mut Vec<bool>) {
-        Eval::fixed_mask_into(self, out)
-    }
-
-    fn gram_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
-        self.checked_gram(x, out, Part::Full)
-    }
-
-    fn gram_lower_into(&self, x: MatRef<'_, f64>, out: MatMut<'_, f64>) -> Result<(), KernelError> {
-        self.checked_gram(x, out, Part::Lower)
-    }
-
-    fn backprop_gram_lower(
-        &self,
-        x: MatRef<'_, f64>,
-        dl_dk: MatRef<'_, f64>,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.checked_backprop_gram(x, dl_dk, dtheta, dx, Part::Lower)
-    }
-
-    fn cross_into(
-        &self,
-        a: MatRef<'_, f64>,
-        b: MatRef<'_, f64>,
-        mut out: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(a, Some(b))?;
-        let want = (a.nrows(), b.nrows());
-        check_shape(
-            Eval::name(self),
-            "cross output",
-            (out.nrows(), out.ncols()),
-            want,
-        )?;
-        out.fill(0.0);
-        self.add_cross(a, b, 1.0, out)
-    }
-
-    fn diag_into(&self, x: MatRef<'_, f64>, out: &mut [f64]) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        check_shape(
-            Eval::name(self),
-            "diag output",
-            (out.len(), 1),
-            (x.nrows(), 1),
-        )?;
-        out.iter_mut().for_each(|o| *o = 0.0);
-        self.add_diag(x, 1.0, out)
-    }
-
-    fn backprop_gram(
-        &self,
-        x: MatRef<'_, f64>,
-        dl_dk: MatRef<'_, f64>,
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        self.checked_backprop_gram(x, dl_dk, dtheta, dx, Part::Full)
-    }
-
-    fn backprop_diag(
-        &self,
-        x: MatRef<'_, f64>,
-        dl_ddiag: &[f64],
-        dtheta: &mut [f64],
-        dx: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(x, None)?;
-        let name = Eval::name(self);
-        let n = x.nrows();
-        check_shape(name, "dl_ddiag", (dl_ddiag.len(), 1), (n, 1))?;
-        check_shape(name, "dx", (dx.nrows(), dx.ncols()), (n, x.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_diag(self, x, dl_ddiag, 1.0, dtheta, dx).map(|_| ())
-    }
-
-    fn white_variance(&self) -> Result<f64, KernelError> {
-        self.validate()?;
-        Eval::white_variance(self)
-    }
-
-    fn backprop_white_variance(
-        &self,
-        dl_dvariance: f64,
-        dtheta: &mut [f64],
-    ) -> Result<(), KernelError> {
-        self.validate()?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_white_variance(self, dl_dvariance, dtheta).map(|_| ())
-    }
-
-    fn backprop_cross(
-        &self,
-        a: MatRef<'_, f64>,
-        b: MatRef<'_, f64>,
-        dl_dk: MatRef<'_, f64>,
-        dtheta: &mut [f64],
-        da: MatMut<'_, f64>,
-    ) -> Result<(), KernelError> {
-        crate::clear_upper_simd_state();
-        self.check_inputs(a, Some(b))?;
-        let name = Eval::name(self);
-        check_shape(
-            name,
-            "dl_dk",
-            (dl_dk.nrows(), dl_dk.ncols()),
-            (a.nrows(), b.nrows()),
-        )?;
-        check_shape(name, "da", (da.nrows(), da.ncols()), (a.nrows(), a.ncols()))?;
-        self.check_dtheta(dtheta)?;
-        Eval::backprop_cross(self, a, b, dl_dk, 1.0, dtheta, da).map(|_| ())
     }
 }
 

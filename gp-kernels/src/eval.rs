@@ -1,4 +1,10 @@
-//! The internal evaluation contract shared by every kernel node.
+//! The node-level evaluation contract shared by every kernel node.
+//!
+//! [`Eval`] is implemented by every node type of the crate (the base kernels, the
+//! combinators, [`crate::Custom`] for kernels written by users, [`crate::AnyKernel`]); the
+//! checked public [`crate::Kernel`] surface is derived from it once, for every node, by the
+//! blanket impl in `kernel.rs`. The trait is public but sits in a private module: outside
+//! the crate it cannot be named, so it cannot be implemented there, which seals `Kernel`.
 //!
 //! The public [`crate::Kernel`] methods overwrite their outputs and check
 //! everything; the internal methods *accumulate* a scaled contribution
@@ -10,12 +16,13 @@
 //! [`crate::Scale`]).
 
 use faer::{Mat, MatMut, MatRef};
+use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
 
 /// Which part of a Gram matrix an evaluation writes and a back-propagation reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Part {
+pub enum Part {
     /// The whole matrix; a back-propagation reads a general (not necessarily symmetric) dL/dK.
     Full,
     /// The lower triangle, diagonal included: a Gram evaluation need not write the strict
@@ -23,8 +30,12 @@ pub(crate) enum Part {
     Lower,
 }
 
-/// Node-level evaluation, implemented by every kernel type in the crate.
-pub(crate) trait Eval {
+/// Node-level evaluation, implemented by every kernel node (see the module documentation).
+///
+/// Its methods check nothing that [`crate::Kernel`] checks before calling them: a valid tree
+/// (structure and finite parameters), finite inputs of the width the node reads, buffers of
+/// the right shapes and a `dtheta` of length [`Eval::n_params`].
+pub trait Eval {
     /// Short name for messages.
     fn name(&self) -> &'static str;
     /// Columns needed (see [`crate::Kernel::input_dim`]).
@@ -170,23 +181,49 @@ pub(crate) fn first_non_finite_in(values: &[f64]) -> Option<usize> {
     values.iter().position(|v| !v.is_finite())
 }
 
-/// Checks that a fixed-flag vector matches the parameter count.
-pub(crate) fn check_fixed_len(
-    kernel: &'static str,
-    fixed: &[bool],
-    n_params: usize,
-) -> Result<(), KernelError> {
-    if fixed.len() == n_params {
-        Ok(())
-    } else {
-        Err(KernelError::Invalid {
-            kernel,
-            reason: format!(
-                "fixed mask has {} entries but the kernel has {} hyperparameters",
-                fixed.len(),
-                n_params
-            ),
-        })
+/// The fixed marks of a base kernel, one per flat parameter: the plumbing every leaf (and
+/// [`crate::Custom`]) shares. Serialised as the plain list of flags.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub(crate) struct FixedMarks(Vec<bool>);
+
+impl FixedMarks {
+    /// Every one of `n_params` parameters learned.
+    pub(crate) fn learned(n_params: usize) -> Self {
+        Self(vec![false; n_params])
+    }
+
+    /// Appends the marks of the `n_params` parameters (a list too short, from an edited
+    /// file, reads as learned for the missing ones; [`FixedMarks::check`] reports it).
+    pub(crate) fn mask_into(&self, n_params: usize, out: &mut Vec<bool>) {
+        out.extend((0..n_params).map(|i| self.0.get(i).copied().unwrap_or(false)));
+    }
+
+    /// Marks parameter `index` (< `n_params`, checked by the caller).
+    pub(crate) fn mark(&mut self, n_params: usize, index: usize, fixed: bool) {
+        self.0.resize(n_params, false);
+        self.0[index] = fixed;
+    }
+
+    /// Marks all `n_params` parameters.
+    pub(crate) fn mark_all(&mut self, n_params: usize, fixed: bool) {
+        self.0 = vec![fixed; n_params];
+    }
+
+    /// Checks that there is one mark per parameter.
+    pub(crate) fn check(&self, kernel: &'static str, n_params: usize) -> Result<(), KernelError> {
+        if self.0.len() == n_params {
+            Ok(())
+        } else {
+            Err(KernelError::Invalid {
+                kernel,
+                reason: format!(
+                    "fixed mask has {} entries but the kernel has {} hyperparameters",
+                    self.0.len(),
+                    n_params
+                ),
+            })
+        }
     }
 }
 
@@ -209,4 +246,26 @@ pub(crate) fn sum_symmetric_lower(g: MatRef<'_, f64>) -> f64 {
         }
     }
     diag + 2.0 * off
+}
+
+/// Σ_ij g_ij.
+pub(crate) fn sum_all(g: MatRef<'_, f64>) -> f64 {
+    let mut s = 0.0;
+    for j in 0..g.ncols() {
+        for i in 0..g.nrows() {
+            s += g[(i, j)];
+        }
+    }
+    s
+}
+
+/// The Frobenius inner product Σ_ij a_ij b_ij of two matrices of the same shape.
+pub(crate) fn frobenius(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
+    let mut s = 0.0;
+    for j in 0..a.ncols() {
+        for i in 0..a.nrows() {
+            s += a[(i, j)] * b[(i, j)];
+        }
+    }
+    s
 }

@@ -45,7 +45,9 @@
 #![warn(missing_docs)]
 
 mod any;
-mod bias;
+mod boxed;
+mod constant;
+mod custom;
 mod error;
 mod eval;
 mod exp;
@@ -58,19 +60,24 @@ mod scale;
 mod simd;
 mod stationary;
 mod sum;
-mod white;
+pub mod testing;
 
 pub use any::AnyKernel;
-pub use bias::Bias;
+pub use boxed::BoxedKernel;
+pub use constant::{Bias, Constant, EveryPair, SameEvaluation, White};
+pub use custom::{Custom, CustomKernel};
 pub use error::KernelError;
 pub use kernel::Kernel;
 pub use linear::Linear;
 pub use on_columns::OnColumns;
 pub use product::Product;
 pub use scale::Scale;
+/// Not part of the supported API: the models of this workspace (gplvm) call it after their
+/// own faer products. Every public [`Kernel`] method already calls it, so a user of the
+/// kernels never needs to (see `simd.rs` for the measurement behind it).
+#[doc(hidden)]
 pub use simd::clear_upper_simd_state;
 pub use stationary::{
     Matern32, Matern32Profile, Matern52, Matern52Profile, Profile, Rbf, RbfProfile, Stationary,
 };
 pub use sum::Sum;
-pub use white::White;

@@ -9,7 +9,7 @@ use faer::linalg::matmul::triangular::{self as tri, BlockStructure};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{Eval, FixedMarks, Part, exact_width, first_non_finite_in, same_width};
 use crate::{KernelError, clear_upper_simd_state};
 
 /// Linear kernel Σ_d v_d x_d x'_d, with one variance for all columns or one per column (ARD).
@@ -19,7 +19,7 @@ use crate::{KernelError, clear_upper_simd_state};
 pub struct Linear {
     log_variances: Vec<f64>,
     ard: bool,
-    fixed: Vec<bool>,
+    fixed: FixedMarks,
 }
 
 const NAME: &str = "linear";
@@ -30,7 +30,7 @@ impl Linear {
         Self {
             log_variances: vec![variance.ln()],
             ard: false,
-            fixed: vec![false],
+            fixed: FixedMarks::learned(1),
         }
     }
 
@@ -48,7 +48,7 @@ impl Linear {
         Ok(Self {
             log_variances: variances.iter().map(|v| v.ln()).collect(),
             ard: true,
-            fixed: vec![false; variances.len()],
+            fixed: FixedMarks::learned(variances.len()),
         })
     }
 
@@ -132,16 +132,15 @@ impl Eval for Linear {
     }
 
     fn fixed_mask_into(&self, out: &mut Vec<bool>) {
-        out.extend((0..self.n_params()).map(|i| self.fixed.get(i).copied().unwrap_or(false)));
+        self.fixed.mask_into(self.n_params(), out);
     }
 
     fn mark_fixed(&mut self, index: usize, fixed: bool) {
-        self.fixed.resize(self.n_params(), false);
-        self.fixed[index] = fixed;
+        self.fixed.mark(self.n_params(), index, fixed);
     }
 
     fn mark_all(&mut self, fixed: bool) {
-        self.fixed = vec![fixed; self.n_params()];
+        self.fixed.mark_all(self.n_params(), fixed);
     }
 
     fn check_structure(&self) -> Result<(), KernelError> {
@@ -155,7 +154,7 @@ impl Eval for Linear {
                 ),
             });
         }
-        check_fixed_len(NAME, &self.fixed, self.n_params())
+        self.fixed.check(NAME, self.n_params())
     }
 
     fn first_non_finite(&self) -> Option<(usize, &'static str)> {

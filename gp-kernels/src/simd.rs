@@ -8,9 +8,11 @@
 //! before a faer product and 12–18 ms after one, and 0.6 ms again after `vzeroupper`.
 //!
 //! [`clear_upper_simd_state`] issues `vzeroupper` (when the CPU has AVX). Every public
-//! [`Kernel`](crate::Kernel) method of [`AnyKernel`](crate::AnyKernel) calls it on entry and
-//! after its own faer products; models that call faer (Cholesky, products) and then do scalar
-//! work of their own can call it too.
+//! [`Kernel`](crate::Kernel) method (of every node) calls it on entry, the kernels call it
+//! after their own faer products and [`Custom`](crate::Custom) after the user's code; models
+//! that call faer (Cholesky, products) and then do scalar work of their own call it too, which
+//! is why the function is public (hidden from the documentation: a user of the kernels never
+//! needs it).
 
 /// Issues `vzeroupper` on x86-64 CPUs with AVX (a no-op elsewhere), so that scalar SSE code
 /// after a faer product runs at full speed. Cheap (a cached feature check and one

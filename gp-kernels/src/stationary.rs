@@ -19,7 +19,7 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{Eval, FixedMarks, Part, exact_width, first_non_finite_in, same_width};
 use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
     self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
@@ -157,7 +157,7 @@ pub struct Stationary<P> {
     log_variance: f64,
     log_lengthscales: Vec<f64>,
     ard: bool,
-    fixed: Vec<bool>,
+    fixed: FixedMarks,
     #[serde(skip)]
     profile: PhantomData<P>,
 }
@@ -176,7 +176,7 @@ impl<P: Profile> Stationary<P> {
             log_variance: variance.ln(),
             log_lengthscales: vec![lengthscale.ln()],
             ard: false,
-            fixed: vec![false; 2],
+            fixed: FixedMarks::learned(2),
             profile: PhantomData,
         }
     }
@@ -196,7 +196,7 @@ impl<P: Profile> Stationary<P> {
             log_variance: variance.ln(),
             log_lengthscales: lengthscales.iter().map(|l| l.ln()).collect(),
             ard: true,
-            fixed: vec![false; 1 + lengthscales.len()],
+            fixed: FixedMarks::learned(1 + lengthscales.len()),
             profile: PhantomData,
         })
     }
@@ -430,16 +430,15 @@ impl<P: Profile> Eval for Stationary<P> {
     }
 
     fn fixed_mask_into(&self, out: &mut Vec<bool>) {
-        out.extend((0..self.n_params()).map(|i| self.fixed.get(i).copied().unwrap_or(false)));
+        self.fixed.mask_into(self.n_params(), out);
     }
 
     fn mark_fixed(&mut self, index: usize, fixed: bool) {
-        self.fixed.resize(self.n_params(), false);
-        self.fixed[index] = fixed;
+        self.fixed.mark(self.n_params(), index, fixed);
     }
 
     fn mark_all(&mut self, fixed: bool) {
-        self.fixed = vec![fixed; self.n_params()];
+        self.fixed.mark_all(self.n_params(), fixed);
     }
 
     fn check_structure(&self) -> Result<(), KernelError> {
@@ -453,7 +452,7 @@ impl<P: Profile> Eval for Stationary<P> {
                 ),
             });
         }
-        check_fixed_len(P::NAME, &self.fixed, self.n_params())
+        self.fixed.check(P::NAME, self.n_params())
     }
 
     fn first_non_finite(&self) -> Option<(usize, &'static str)> {

@@ -2,10 +2,8 @@
 //! these tests use sizes that span several blocks (N = 37, not a multiple of the block) and
 //! strided views, and compare with entry-by-entry formulas and finite differences.
 
-mod common;
-
-use common::{check_cross_gradients, check_gram_gradients};
 use faer::{Mat, MatRef};
+use gp_kernels::testing::{Tolerance, check_cross_gradients, check_gram_gradients};
 use gp_kernels::{AnyKernel, Kernel};
 
 const N: usize = 37;
@@ -80,8 +78,11 @@ fn assert_close(what: &str, got: &[f64], want: &[f64], tol: f64) {
     }
 }
 
+/// The entries of `m`, column by column.
 fn flat(m: MatRef<'_, f64>) -> Vec<f64> {
-    common::to_vec(m)
+    (0..m.ncols())
+        .flat_map(|j| (0..m.nrows()).map(move |i| m[(i, j)]))
+        .collect()
 }
 
 fn rbf_cases() -> Vec<(AnyKernel, f64, Vec<f64>)> {
@@ -202,9 +203,10 @@ fn stationary_gradients_match_central_differences_across_blocks() {
         AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(0.3) + AnyKernel::white(0.05),
     ];
     for k in &kernels {
-        check_gram_gradients(k, x.as_ref(), g.as_ref(), 1e-5, 1e-6, 1e-8)
+        let tol = Tolerance::default();
+        check_gram_gradients(k, x.as_ref(), g.as_ref(), &tol)
             .unwrap_or_else(|e| panic!("{k:?}: {e}"));
-        check_cross_gradients(k, x.as_ref(), b.as_ref(), gc.as_ref(), 1e-5, 1e-6, 1e-8)
+        check_cross_gradients(k, x.as_ref(), b.as_ref(), gc.as_ref(), &tol)
             .unwrap_or_else(|e| panic!("{k:?}: {e}"));
     }
 }
@@ -268,7 +270,11 @@ fn tiny_and_empty_inputs_work() {
             .unwrap();
         // dL/d ln σ² = <G, K_rbf> = Σ_ij g_ij σ² f_ij; dL/d ln σ²_n = σ²_n tr G.
         let rbf = AnyKernel::rbf(1.5, 0.8).gram(x.as_ref()).unwrap();
-        let want0 = common::dot(g.as_ref(), rbf.as_ref());
+        let want0: f64 = flat(g.as_ref())
+            .iter()
+            .zip(flat(rbf.as_ref()))
+            .map(|(g, k)| g * k)
+            .sum();
         let tr: f64 = (0..n).map(|i| g[(i, i)]).sum();
         assert!(
             (dtheta[0] - want0).abs() < 1e-12 * (1.0 + want0.abs()),
@@ -279,7 +285,7 @@ fn tiny_and_empty_inputs_work() {
             "n={n} d={d}"
         );
         if n > 0 && d > 0 {
-            check_gram_gradients(&k, x.as_ref(), g.as_ref(), 1e-5, 1e-6, 1e-8)
+            check_gram_gradients(&k, x.as_ref(), g.as_ref(), &Tolerance::default())
                 .unwrap_or_else(|e| panic!("n={n} d={d}: {e}"));
         }
     }

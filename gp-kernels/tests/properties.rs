@@ -1,13 +1,15 @@
-//! Property tests over random kernel trees (combinators up to depth 3 over
-//! random base kernels) and random inputs (N ≤ 8, D ≤ 3).
+//! Property tests over random kernel trees (combinators up to depth 3 over random base
+//! kernels, user kernels among them) and random inputs (N ≤ 8, D ≤ 3), through the checks of
+//! [`gp_kernels::testing`].
 
 mod common;
 
-use common::{
-    check_cross_gradients, check_diag_gradients, check_gram_gradients, check_white_gradient,
-    loss_diag,
+use common::{has_boxed, has_white, polynomial, rational_quadratic};
+use faer::{Mat, MatRef};
+use gp_kernels::testing::{
+    Tolerance, check_consistency, check_cross_gradients, check_diag_gradients,
+    check_gram_gradients, check_psd, check_white_variance_gradient,
 };
-use faer::{Mat, MatRef, Side};
 use gp_kernels::{AnyKernel, Kernel};
 use proptest::prelude::*;
 
@@ -16,7 +18,8 @@ fn positive() -> impl Strategy<Value = f64> {
     0.4f64..2.0
 }
 
-/// A random base kernel reading inputs of width `d`.
+/// A random base kernel reading inputs of width `d`: a built-in one, or one of the user
+/// kernels of `common` (a custom kernel, a stationary kernel with a user profile).
 fn base(d: usize) -> BoxedStrategy<AnyKernel> {
     prop_oneof![
         (positive(), positive()).prop_map(|(v, l)| AnyKernel::rbf(v, l)),
@@ -28,6 +31,8 @@ fn base(d: usize) -> BoxedStrategy<AnyKernel> {
         positive().prop_map(AnyKernel::white),
         (positive(), positive()).prop_map(|(v, l)| AnyKernel::matern32(v, l)),
         (positive(), positive()).prop_map(|(v, l)| AnyKernel::matern52(v, l)),
+        (positive(), positive()).prop_map(|(v, c)| polynomial(0.3 * v, c)),
+        (positive(), positive()).prop_map(|(v, l)| rational_quadratic(v, l)),
     ]
     .boxed()
 }
@@ -90,53 +95,21 @@ fn assert_close(a: MatRef<'_, f64>, b: MatRef<'_, f64>, tol: f64) -> Result<(), 
     Ok(())
 }
 
-/// Σ |G_ij| |K_ij|: the size of L's terms, which sets the round-off of its differences.
-fn loss_scale(k: &AnyKernel, x: MatRef<'_, f64>, g: MatRef<'_, f64>) -> f64 {
-    let kk = k.gram(x).unwrap();
-    let mut s = 0.0;
-    for j in 0..x.nrows() {
-        for i in 0..x.nrows() {
-            s += (g[(i, j)] * kk[(i, j)]).abs();
-        }
-    }
-    s
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
     #[test]
     fn gram_is_symmetric_and_psd((k, x, _g) in case()) {
-        let kk = k.gram(x.as_ref()).unwrap();
-        assert_close(kk.as_ref(), kk.transpose(), 1e-14)?;
-        let eig = kk.self_adjoint_eigenvalues(Side::Lower).unwrap();
-        let (lo, hi) = (eig[0], eig[eig.len() - 1]);
-        prop_assert!(lo >= -1e-9 * hi.abs(), "eigenvalues in [{lo}, {hi}] for {k:?}");
+        let r = check_psd(&k, x.as_ref());
+        prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
     }
 
+    /// The noise split (Gram = cross(X, X) + σ² I), the diagonal and the lower-triangle
+    /// Gram and back-propagation against the Gram matrix.
     #[test]
-    fn gram_equals_cross_and_diag((k, x, _g) in case()) {
-        // The white kernel is noise per evaluation: it adds σ² I to a Gram matrix and
-        // nothing to a cross matrix. So Gram − cross(X, X) is diagonal for every kernel
-        // (the white part) and zero for a kernel with no white leaf.
-        let kk = k.gram(x.as_ref()).unwrap();
-        let kc = k.cross(x.as_ref(), x.as_ref()).unwrap();
-        let has_white = serde_json::to_string(&k).unwrap().contains("\"white\"");
-        for j in 0..kk.ncols() {
-            for i in 0..kk.nrows() {
-                let diff = kk[(i, j)] - kc[(i, j)];
-                let tol = 1e-13 * (1.0 + kk[(i, j)].abs());
-                if i != j || !has_white {
-                    prop_assert!(diff.abs() <= tol, "Gram − cross at ({i}, {j}) = {diff} for {k:?}");
-                } else {
-                    prop_assert!(diff >= -tol, "negative white part {diff} for {k:?}");
-                }
-            }
-        }
-        let d = k.diag(x.as_ref()).unwrap();
-        for (i, di) in d.iter().enumerate() {
-            prop_assert!((di - kk[(i, i)]).abs() <= 1e-13 * (1.0 + di.abs()), "diag {i}: {di} vs {}", kk[(i, i)]);
-        }
+    fn derived_forms_agree_with_the_gram_matrix((k, x, _g) in case()) {
+        let r = check_consistency(&k, x.as_ref());
+        prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
     }
 
     #[test]
@@ -172,14 +145,12 @@ proptest! {
         assert_close(left.as_ref(), right.as_ref(), 1e-12)?;
     }
 
-    /// dL/dθ and dL/dX of L = <G, K> against central differences (h = 1e-5).
-    /// Tolerance: relative 1e-6, plus an absolute 1e-8·Σ|G||K| for entries that
-    /// cancel to near zero (the round-off of a difference quotient of L is about
-    /// 1e-16·Σ|G||K|/h = 1e-11·Σ|G||K|).
+    /// dL/dθ and dL/dX of L = <G, K> against central differences (h = 1e-5), relative
+    /// 1e-6 plus an absolute 1e-8·(1 + Σ|G||K|) for entries that cancel to near zero (the
+    /// round-off of a difference quotient of L is about 1e-16·Σ|G||K|/h = 1e-11·Σ|G||K|).
     #[test]
     fn gram_gradients_match_finite_differences((k, x, g) in case()) {
-        let atol = 1e-8 * loss_scale(&k, x.as_ref(), g.as_ref());
-        let r = check_gram_gradients(&k, x.as_ref(), g.as_ref(), 1e-5, 1e-6, atol);
+        let r = check_gram_gradients(&k, x.as_ref(), g.as_ref(), &Tolerance::default());
         prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
     }
 
@@ -188,103 +159,55 @@ proptest! {
         // B: the rows of A shifted and reversed, so no row of B equals a row of A.
         let n = a.nrows();
         let b = Mat::from_fn(n, a.ncols(), |i, j| a[(n - 1 - i, j)] * 0.8 + shift + 0.05 * j as f64);
-        let kk = k.cross(a.as_ref(), b.as_ref()).unwrap();
-        let scale: f64 = (0..n).flat_map(|j| (0..n).map(move |i| (i, j)))
-            .map(|(i, j)| (g[(i, j)] * kk[(i, j)]).abs()).sum();
-        let r = check_cross_gradients(&k, a.as_ref(), b.as_ref(), g.as_ref(), 1e-5, 1e-6, 1e-8 * scale);
+        let r = check_cross_gradients(&k, a.as_ref(), b.as_ref(), g.as_ref(), &Tolerance::default());
         prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
-    }
-
-    /// The lower-triangle Gram equals the full one on the lower triangle, whatever the
-    /// output held before (NaN-filled here, so an unwritten lower entry shows).
-    #[test]
-    fn gram_lower_matches_gram((k, x, _g) in case()) {
-        let n = x.nrows();
-        let full = k.gram(x.as_ref()).unwrap();
-        let mut low = Mat::from_fn(n, n, |_, _| f64::NAN);
-        k.gram_lower_into(x.as_ref(), low.as_mut()).unwrap();
-        for j in 0..n {
-            for i in j..n {
-                let (a, b) = (low[(i, j)], full[(i, j)]);
-                prop_assert!((a - b).abs() <= 1e-13 * (1.0 + b.abs()), "({i}, {j}): {a} vs {b}: {k:?}");
-            }
-        }
-    }
-
-    /// Back-propagating a symmetric dL/dK from its lower triangle (the strict upper one
-    /// NaN, so reading it would show) gives what the full matrix gives.
-    #[test]
-    fn backprop_lower_matches_full_symmetric((k, x, g) in case()) {
-        let n = x.nrows();
-        let sym = Mat::from_fn(n, n, |i, j| g[(i.max(j), i.min(j))]);
-        let low = Mat::from_fn(n, n, |i, j| if i >= j { sym[(i, j)] } else { f64::NAN });
-        let (mut t_full, mut t_low) = (vec![0.0; k.n_params()], vec![0.0; k.n_params()]);
-        let (mut x_full, mut x_low) = (Mat::zeros(n, x.ncols()), Mat::zeros(n, x.ncols()));
-        k.backprop_gram(x.as_ref(), sym.as_ref(), &mut t_full, x_full.as_mut()).unwrap();
-        k.backprop_gram_lower(x.as_ref(), low.as_ref(), &mut t_low, x_low.as_mut()).unwrap();
-        let scale = 1.0 + loss_scale(&k, x.as_ref(), sym.as_ref());
-        for (a, b) in t_low.iter().zip(&t_full) {
-            prop_assert!((a - b).abs() <= 1e-12 * scale, "dθ {a} vs {b}: {k:?}");
-        }
-        assert_close(x_full.as_ref(), x_low.as_ref(), 1e-12 * scale)?;
     }
 
     /// dL/dθ and dL/dX of L = Σ_i g_i k(x_i, x_i) against central differences, with the
-    /// tolerances of the Gram check (the absolute one scaled by Σ |g_i| |d_i|).
+    /// tolerances of the Gram check.
     #[test]
     fn diag_gradients_match_finite_differences((k, x, g) in case()) {
         let w: Vec<f64> = (0..x.nrows()).map(|i| g[(i, 0)]).collect();
-        let abs_w: Vec<f64> = w.iter().map(|v| v.abs()).collect();
-        let scale = loss_diag(&k, x.as_ref(), &abs_w).abs();
-        let r = check_diag_gradients(&k, x.as_ref(), &w, 1e-5, 1e-6, 1e-8 * (1.0 + scale));
+        let r = check_diag_gradients(&k, x.as_ref(), &w, &Tolerance::default());
         prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
     }
 
-    /// The noise split: when the white variance σ² exists, Gram = cross(X, X) + σ² I and
-    /// diag = diag(cross(X, X)) + σ², σ² = 0 exactly for a tree without a white leaf, and
-    /// dσ²/dθ matches central differences; it is an error exactly when a white leaf sits
-    /// inside a product.
+    /// The white variance σ² is an error exactly when a white leaf sits inside a product,
+    /// is 0 exactly for a tree without a white leaf, and dσ²/dθ matches central differences
+    /// (the split law it enters is checked by `derived_forms_agree_with_the_gram_matrix`).
     #[test]
-    fn white_split_is_exact((k, x, _g) in case()) {
-        let n = x.nrows();
+    fn white_variance_is_the_white_part((k, _x, _g) in case()) {
         match k.white_variance() {
-            Err(e) => prop_assert!(white_in_product(&k, false), "{e} for {k:?}"),
+            Err(e) => prop_assert!(has_white(&k, true), "{e} for {k:?}"),
             Ok(s2) => {
-                prop_assert!(!white_in_product(&k, false), "no error for {k:?}");
-                let has_white = serde_json::to_string(&k).unwrap().contains("\"white\"");
-                prop_assert_eq!(s2 == 0.0, !has_white);
-                let kk = k.gram(x.as_ref()).unwrap();
-                let kc = k.cross(x.as_ref(), x.as_ref()).unwrap();
-                let split = Mat::from_fn(n, n, |i, j| kc[(i, j)] + if i == j { s2 } else { 0.0 });
-                assert_close(kk.as_ref(), split.as_ref(), 1e-13)?;
-                let d = k.diag(x.as_ref()).unwrap();
-                for (i, di) in d.iter().enumerate() {
-                    let want = kc[(i, i)] + s2;
-                    prop_assert!((di - want).abs() <= 1e-13 * (1.0 + di.abs()), "diag {i}: {di} vs {want}");
-                }
-                let r = check_white_gradient(&k, 1e-5, 1e-7, 1e-12 * (1.0 + s2));
+                prop_assert!(!has_white(&k, true), "no error for {k:?}");
+                prop_assert_eq!(s2 == 0.0, !has_white(&k, false));
+                let tol = Tolerance { relative: 1e-7, absolute: 1e-12, ..Tolerance::default() };
+                let r = check_white_variance_gradient(&k, &tol);
                 prop_assert!(r.is_ok(), "{}: {k:?}", r.unwrap_err());
             }
         }
     }
 
+    /// A tree of built-in kernels round-trips exactly; one holding a boxed user kernel is
+    /// refused with an error naming the kernel.
     #[test]
-    fn serde_round_trip_is_exact((k, x, _g) in case()) {
-        let json = serde_json::to_string(&k).unwrap();
-        let back: AnyKernel = serde_json::from_str(&json).unwrap();
-        prop_assert_eq!(&back, &k);
-        prop_assert_eq!(back.gram(x.as_ref()).unwrap(), k.gram(x.as_ref()).unwrap());
-    }
-}
-
-/// Whether a white leaf sits anywhere below a product in `k`.
-fn white_in_product(k: &AnyKernel, inside: bool) -> bool {
-    match k {
-        AnyKernel::White(_) => inside,
-        AnyKernel::Sum(s) => s.terms().iter().any(|t| white_in_product(t, inside)),
-        AnyKernel::Product(p) => p.terms().iter().any(|t| white_in_product(t, true)),
-        AnyKernel::Scale(s) => white_in_product(s.inner(), inside),
-        AnyKernel::OnColumns(c) => white_in_product(c.inner(), inside),
-        _ => false,
+    fn serde_round_trip_is_exact_or_refused((k, x, _g) in case()) {
+        match serde_json::to_string(&k) {
+            Ok(json) => {
+                prop_assert!(!has_boxed(&k), "a boxed kernel was serialised: {json}");
+                let back: AnyKernel = serde_json::from_str(&json).unwrap();
+                prop_assert_eq!(&back, &k);
+                prop_assert_eq!(back.gram(x.as_ref()).unwrap(), k.gram(x.as_ref()).unwrap());
+            }
+            Err(e) => {
+                prop_assert!(has_boxed(&k), "{e} for {k:?}");
+                let msg = e.to_string();
+                prop_assert!(
+                    msg.contains("`polynomial`") || msg.contains("`rational_quadratic`"),
+                    "{msg}"
+                );
+            }
+        }
     }
 }

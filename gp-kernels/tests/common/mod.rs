@@ -1,221 +1,148 @@
-//! Shared helpers of the integration tests: L = <G, K> and its finite differences.
+//! Kernels written outside the crate, as a user would, for the integration tests: a
+//! polynomial [`CustomKernel`] (diagonal through the trait's defaults) and a
+//! rational-quadratic [`Profile`] for [`Stationary`].
 #![allow(dead_code)]
 
-use faer::{Mat, MatRef};
-use gp_kernels::{AnyKernel, Kernel};
+use faer::{MatMut, MatRef};
+use gp_kernels::{AnyKernel, CustomKernel, KernelError, Profile, Stationary};
 
-/// L = Σ_ij G_ij K_ij for K = k(X, X).
-pub fn loss_gram(k: &AnyKernel, x: MatRef<'_, f64>, g: MatRef<'_, f64>) -> f64 {
-    let kk = k.gram(x).unwrap();
-    dot(g, kk.as_ref())
+/// k(x, x') = (v xᵀx' + c)², a polynomial kernel of degree 2 (PSD: the square of the
+/// PSD kernel v xᵀx' + c). Flat parameters `[ln v, ln c]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polynomial {
+    pub log_v: f64,
+    pub log_c: f64,
 }
 
-/// L = Σ_ij G_ij K_ij for K = k(A, B).
-pub fn loss_cross(
-    k: &AnyKernel,
-    a: MatRef<'_, f64>,
-    b: MatRef<'_, f64>,
-    g: MatRef<'_, f64>,
-) -> f64 {
-    let kk = k.cross(a, b).unwrap();
-    dot(g, kk.as_ref())
-}
-
-/// Frobenius inner product.
-pub fn dot(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
-    let mut s = 0.0;
-    for j in 0..a.ncols() {
-        for i in 0..a.nrows() {
-            s += a[(i, j)] * b[(i, j)];
+impl Polynomial {
+    pub fn new(v: f64, c: f64) -> Self {
+        Self {
+            log_v: v.ln(),
+            log_c: c.ln(),
         }
     }
-    s
+
+    /// (v, c, u_ij = v a_iᵀb_j + c).
+    fn inner(&self, a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize) -> (f64, f64, f64) {
+        let (v, c) = (self.log_v.exp(), self.log_c.exp());
+        let dot: f64 = (0..a.ncols()).map(|d| a[(i, d)] * b[(j, d)]).sum();
+        (v, c, v * dot + c)
+    }
 }
 
-/// Central differences of `f` at `x0` with step `h`, one entry per coordinate.
-pub fn central_diff(x0: &[f64], h: f64, mut f: impl FnMut(&[f64]) -> f64) -> Vec<f64> {
-    let mut x = x0.to_vec();
-    (0..x0.len())
-        .map(|i| {
-            x[i] = x0[i] + h;
-            let fp = f(&x);
-            x[i] = x0[i] - h;
-            let fm = f(&x);
-            x[i] = x0[i];
-            (fp - fm) / (2.0 * h)
-        })
-        .collect()
-}
+impl CustomKernel for Polynomial {
+    fn name(&self) -> &'static str {
+        "polynomial"
+    }
 
-/// Column-major copy of a matrix into a vector.
-pub fn to_vec(m: MatRef<'_, f64>) -> Vec<f64> {
-    let mut v = Vec::with_capacity(m.nrows() * m.ncols());
-    for j in 0..m.ncols() {
-        for i in 0..m.nrows() {
-            v.push(m[(i, j)]);
+    fn n_params(&self) -> usize {
+        2
+    }
+
+    fn param_name(&self, index: usize) -> String {
+        ["variance", "offset"][index].to_string()
+    }
+
+    fn params_into(&self, out: &mut [f64]) {
+        out.copy_from_slice(&[self.log_v, self.log_c]);
+    }
+
+    fn set_params(&mut self, params: &[f64]) {
+        (self.log_v, self.log_c) = (params[0], params[1]);
+    }
+
+    fn add_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        alpha: f64,
+        mut out: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        for j in 0..b.nrows() {
+            for i in 0..a.nrows() {
+                let (_, _, u) = self.inner(a, i, b, j);
+                out[(i, j)] += alpha * u * u;
+            }
         }
+        Ok(())
     }
-    v
+
+    /// ∂k/∂ln v = 2u (u − c), ∂k/∂ln c = 2u c, ∂k/∂a_i = 2u v b_j.
+    fn backprop_cross(
+        &self,
+        a: MatRef<'_, f64>,
+        b: MatRef<'_, f64>,
+        g: MatRef<'_, f64>,
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut da: MatMut<'_, f64>,
+    ) -> Result<(), KernelError> {
+        for j in 0..b.nrows() {
+            for i in 0..a.nrows() {
+                let (v, c, u) = self.inner(a, i, b, j);
+                let w = alpha * g[(i, j)] * 2.0 * u;
+                dtheta[0] += w * (u - c);
+                dtheta[1] += w * c;
+                for d in 0..a.ncols() {
+                    da[(i, d)] += w * v * b[(j, d)];
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
-/// Matrix from a column-major vector.
-pub fn from_vec(v: &[f64], rows: usize, cols: usize) -> Mat<f64> {
-    Mat::from_fn(rows, cols, |i, j| v[j * rows + i])
+/// Rational-quadratic profile with α = 2: f(s²) = (1 + s²/4)⁻², df/ds² = −½ (1 + s²/4)⁻³.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RationalQuadratic;
+
+impl Profile for RationalQuadratic {
+    const NAME: &'static str = "rational_quadratic";
+
+    fn eval(s2: f64) -> (f64, f64) {
+        let t = 1.0 / (1.0 + 0.25 * s2);
+        (t * t, -0.5 * t * t * t)
+    }
 }
 
-/// The worst violation of |a − f| ≤ rtol·max(|a|, |f|) + atol, as
-/// (index, analytic, finite difference), or None when all entries pass.
-pub fn worst_mismatch(
-    analytic: &[f64],
-    fd: &[f64],
-    rtol: f64,
-    atol: f64,
-) -> Option<(usize, f64, f64)> {
-    assert_eq!(analytic.len(), fd.len());
-    analytic
-        .iter()
-        .zip(fd)
-        .enumerate()
-        .filter(|(_, (a, f))| (*a - *f).abs() > rtol * a.abs().max(f.abs()) + atol)
-        .max_by(|(_, (a1, f1)), (_, (a2, f2))| {
-            (*a1 - *f1).abs().partial_cmp(&(*a2 - *f2).abs()).unwrap()
-        })
-        .map(|(i, (a, f))| (i, *a, *f))
+/// A polynomial user kernel in a tree.
+pub fn polynomial(v: f64, c: f64) -> AnyKernel {
+    AnyKernel::custom(Polynomial::new(v, c))
 }
 
-/// Analytic (dθ, dX) of L = <G, k(X, X)> versus central differences; returns the
-/// worst mismatch message, if any.
-pub fn check_gram_gradients(
-    k: &AnyKernel,
-    x: MatRef<'_, f64>,
-    g: MatRef<'_, f64>,
-    h: f64,
-    rtol: f64,
-    atol: f64,
-) -> Result<(), String> {
-    let (n, d) = (x.nrows(), x.ncols());
-    let mut dtheta = vec![0.0; k.n_params()];
-    let mut dx = Mat::zeros(n, d);
-    k.backprop_gram(x, g, &mut dtheta, dx.as_mut())
-        .map_err(|e| e.to_string())?;
-
-    let theta0 = k.params();
-    let mut kk = k.clone();
-    let fd_theta = central_diff(&theta0, h, |t| {
-        kk.set_params(t).unwrap();
-        loss_gram(&kk, x, g)
-    });
-    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
-        return Err(format!(
-            "dθ[{i}] ({}) analytic {a} vs fd {f}",
-            k.param_names()[i]
-        ));
-    }
-    let x0 = to_vec(x);
-    let fd_x = central_diff(&x0, h, |v| loss_gram(k, from_vec(v, n, d).as_ref(), g));
-    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx.as_ref()), &fd_x, rtol, atol) {
-        return Err(format!("dX[{}, {}] analytic {a} vs fd {f}", i % n, i / n));
-    }
-    Ok(())
+/// A rational-quadratic kernel (a user profile) in a tree.
+pub fn rational_quadratic(variance: f64, lengthscale: f64) -> AnyKernel {
+    AnyKernel::boxed(Stationary::<RationalQuadratic>::isotropic(
+        variance,
+        lengthscale,
+    ))
 }
 
-/// As [`check_gram_gradients`] for the cross matrix k(A, B) (dL/dA only).
-pub fn check_cross_gradients(
-    k: &AnyKernel,
-    a: MatRef<'_, f64>,
-    b: MatRef<'_, f64>,
-    g: MatRef<'_, f64>,
-    h: f64,
-    rtol: f64,
-    atol: f64,
-) -> Result<(), String> {
-    let (n, d) = (a.nrows(), a.ncols());
-    let mut dtheta = vec![0.0; k.n_params()];
-    let mut da = Mat::zeros(n, d);
-    k.backprop_cross(a, b, g, &mut dtheta, da.as_mut())
-        .map_err(|e| e.to_string())?;
-    let theta0 = k.params();
-    let mut kk = k.clone();
-    let fd_theta = central_diff(&theta0, h, |t| {
-        kk.set_params(t).unwrap();
-        loss_cross(&kk, a, b, g)
-    });
-    if let Some((i, x, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
-        return Err(format!(
-            "cross dθ[{i}] ({}) analytic {x} vs fd {f}",
-            k.param_names()[i]
-        ));
-    }
-    let a0 = to_vec(a);
-    let fd_a = central_diff(&a0, h, |v| loss_cross(k, from_vec(v, n, d).as_ref(), b, g));
-    if let Some((i, x, f)) = worst_mismatch(&to_vec(da.as_ref()), &fd_a, rtol, atol) {
-        return Err(format!(
-            "cross dA[{}, {}] analytic {x} vs fd {f}",
-            i % n,
-            i / n
-        ));
-    }
-    Ok(())
+/// Whether a white leaf sits in `k` (with `only_in_product`: one below a product).
+pub fn has_white(k: &AnyKernel, only_in_product: bool) -> bool {
+    white_leaf(k, only_in_product, false)
 }
 
-/// L = Σ_i g_i d_i for the diagonal d_i = k(x_i, x_i).
-pub fn loss_diag(k: &AnyKernel, x: MatRef<'_, f64>, g: &[f64]) -> f64 {
-    k.diag(x).unwrap().iter().zip(g).map(|(d, g)| d * g).sum()
+fn white_leaf(k: &AnyKernel, only_in_product: bool, below_product: bool) -> bool {
+    let any = |ks: &[AnyKernel], below| ks.iter().any(|t| white_leaf(t, only_in_product, below));
+    match k {
+        AnyKernel::White(_) => below_product || !only_in_product,
+        AnyKernel::Sum(s) => any(s.terms(), below_product),
+        AnyKernel::Product(p) => any(p.terms(), true),
+        AnyKernel::Scale(s) => white_leaf(s.inner(), only_in_product, below_product),
+        AnyKernel::OnColumns(c) => white_leaf(c.inner(), only_in_product, below_product),
+        _ => false,
+    }
 }
 
-/// Analytic (dθ, dX) of L = Σ_i g_i k(x_i, x_i) versus central differences.
-pub fn check_diag_gradients(
-    k: &AnyKernel,
-    x: MatRef<'_, f64>,
-    g: &[f64],
-    h: f64,
-    rtol: f64,
-    atol: f64,
-) -> Result<(), String> {
-    let (n, d) = (x.nrows(), x.ncols());
-    let mut dtheta = vec![0.0; k.n_params()];
-    let mut dx = Mat::zeros(n, d);
-    k.backprop_diag(x, g, &mut dtheta, dx.as_mut())
-        .map_err(|e| e.to_string())?;
-    let theta0 = k.params();
-    let mut kk = k.clone();
-    let fd_theta = central_diff(&theta0, h, |t| {
-        kk.set_params(t).unwrap();
-        loss_diag(&kk, x, g)
-    });
-    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd_theta, rtol, atol) {
-        return Err(format!(
-            "diag dθ[{i}] ({}) analytic {a} vs fd {f}",
-            k.param_names()[i]
-        ));
+/// Whether a boxed node sits anywhere in `k`.
+pub fn has_boxed(k: &AnyKernel) -> bool {
+    match k {
+        AnyKernel::Boxed(_) => true,
+        AnyKernel::Sum(s) => s.terms().iter().any(has_boxed),
+        AnyKernel::Product(p) => p.terms().iter().any(has_boxed),
+        AnyKernel::Scale(s) => has_boxed(s.inner()),
+        AnyKernel::OnColumns(c) => has_boxed(c.inner()),
+        _ => false,
     }
-    let x0 = to_vec(x);
-    let fd_x = central_diff(&x0, h, |v| loss_diag(k, from_vec(v, n, d).as_ref(), g));
-    if let Some((i, a, f)) = worst_mismatch(&to_vec(dx.as_ref()), &fd_x, rtol, atol) {
-        return Err(format!(
-            "diag dX[{}, {}] analytic {a} vs fd {f}",
-            i % n,
-            i / n
-        ));
-    }
-    Ok(())
-}
-
-/// Analytic dσ²/dθ of the white variance versus central differences.
-pub fn check_white_gradient(k: &AnyKernel, h: f64, rtol: f64, atol: f64) -> Result<(), String> {
-    let mut dtheta = vec![0.0; k.n_params()];
-    k.backprop_white_variance(1.0, &mut dtheta)
-        .map_err(|e| e.to_string())?;
-    let mut kk = k.clone();
-    let fd = central_diff(&k.params(), h, |t| {
-        kk.set_params(t).unwrap();
-        kk.white_variance().unwrap()
-    });
-    if let Some((i, a, f)) = worst_mismatch(&dtheta, &fd, rtol, atol) {
-        return Err(format!(
-            "dσ²/dθ[{i}] ({}) analytic {a} vs fd {f}",
-            k.param_names()[i]
-        ));
-    }
-    Ok(())
 }

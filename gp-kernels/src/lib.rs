@@ -12,7 +12,10 @@
 //! Base kernels ([`Rbf`] isotropic/ARD, [`Linear`] with ARD variances, [`Bias`], [`White`],
 //! [`Matern32`], [`Matern52`]) and combinators ([`Sum`], [`Product`], [`Scale`] by a learnable
 //! or fixed factor, [`OnColumns`]) compose to any depth in [`AnyKernel`], which is also the
-//! serde type of a saved model. Errors are typed ([`KernelError`]) and name the kernel.
+//! serde type of a saved model. Every one of them is a [`Kernel`] of its own. Errors are typed
+//! ([`KernelError`]) and name the kernel. Kernels the crate lacks can be added by users
+//! ([`CustomKernel`], a new [`Profile`]; see [Adding a kernel](#adding-a-kernel)) and
+//! checked with the crate's own tests ([`testing`]).
 //!
 //! ```
 //! use faer::Mat;
@@ -41,6 +44,129 @@
 //! let on_col_3 = AnyKernel::on_columns(vec![3], AnyKernel::bias(1.0))?;
 //! assert!(matches!(on_col_3.gram(x.as_ref()), Err(KernelError::InputDim { .. })));
 //! # Ok::<(), KernelError>(())
+//! ```
+//!
+//! # Adding a kernel
+//!
+//! A covariance function the crate lacks is a [`CustomKernel`]: its name and hyperparameters,
+//! the values of a cross matrix and their back-propagation (the Gram matrix, the diagonal,
+//! fixed marks and every check are derived). [`AnyKernel::custom`] puts it into a tree next
+//! to the built-in kernels, and with it into every model that takes an `AnyKernel`; such a
+//! model cannot be saved (serialising a user kernel is an error naming it, see
+//! [`AnyKernel::Boxed`]). A new radial profile f(s²) is a [`Profile`] instead: the
+//! [`Stationary`] kernel on it is a `Kernel`, and [`AnyKernel::boxed`] puts it into a tree.
+//!
+//! Here is the periodic kernel k(x, x') = exp(−2 Σ_d sin²(π (x_d − x'_d)/p) / ℓ²) with the
+//! parameters `[ln p, ln ℓ]`. On one input column it is exp(−2 sin²(π|x − x'|/p)/ℓ²); the sum
+//! over columns (a product of one-column periodic kernels) keeps it positive semi-definite
+//! for every input width, which the Euclidean |x − x'| would not. With u_d = π(a_d − b_d)/p
+//! and S = Σ_d sin² u_d, its derivatives are ∂k/∂ln p = (2k/ℓ²) Σ_d u_d sin 2u_d,
+//! ∂k/∂ln ℓ = 4kS/ℓ² and ∂k/∂a_d = −(2πk/(pℓ²)) sin 2u_d. The example combines it with the
+//! built-in kernels into a locally periodic kernel with noise and runs the checks the
+//! crate's own kernels pass (gradients against central differences, positive
+//! semi-definiteness, the derived forms) on it.
+//!
+//! ```
+//! use std::f64::consts::PI;
+//!
+//! use faer::{Mat, MatMut, MatRef};
+//! use gp_kernels::testing::{Tolerance, check_consistency, check_gradients, check_psd};
+//! use gp_kernels::{AnyKernel, CustomKernel, Kernel, KernelError};
+//!
+//! #[derive(Debug, Clone, PartialEq)]
+//! struct Periodic {
+//!     log_period: f64,
+//!     log_lengthscale: f64,
+//! }
+//!
+//! impl Periodic {
+//!     fn new(period: f64, lengthscale: f64) -> Self {
+//!         Self { log_period: period.ln(), log_lengthscale: lengthscale.ln() }
+//!     }
+//!
+//!     /// (k, p, ℓ², S) of the pair (a_i, b_j), with u_d written into `u`.
+//!     fn pair(&self, a: MatRef<'_, f64>, i: usize, b: MatRef<'_, f64>, j: usize, u: &mut [f64])
+//!         -> (f64, f64, f64, f64) {
+//!         let (p, l2) = (self.log_period.exp(), (2.0 * self.log_lengthscale).exp());
+//!         let mut s = 0.0;
+//!         for (d, ud) in u.iter_mut().enumerate() {
+//!             *ud = PI * (a[(i, d)] - b[(j, d)]) / p;
+//!             s += ud.sin().powi(2);
+//!         }
+//!         ((-2.0 * s / l2).exp(), p, l2, s)
+//!     }
+//! }
+//!
+//! impl CustomKernel for Periodic {
+//!     fn name(&self) -> &'static str {
+//!         "periodic"
+//!     }
+//!     fn n_params(&self) -> usize {
+//!         2
+//!     }
+//!     fn param_name(&self, index: usize) -> String {
+//!         ["period", "lengthscale"][index].to_string()
+//!     }
+//!     fn params_into(&self, out: &mut [f64]) {
+//!         out.copy_from_slice(&[self.log_period, self.log_lengthscale]);
+//!     }
+//!     fn set_params(&mut self, params: &[f64]) {
+//!         (self.log_period, self.log_lengthscale) = (params[0], params[1]);
+//!     }
+//!     fn add_cross(&self, a: MatRef<'_, f64>, b: MatRef<'_, f64>, alpha: f64,
+//!                  mut out: MatMut<'_, f64>) -> Result<(), KernelError> {
+//!         let mut u = vec![0.0; a.ncols()];
+//!         for j in 0..b.nrows() {
+//!             for i in 0..a.nrows() {
+//!                 out[(i, j)] += alpha * self.pair(a, i, b, j, &mut u).0;
+//!             }
+//!         }
+//!         Ok(())
+//!     }
+//!     fn backprop_cross(&self, a: MatRef<'_, f64>, b: MatRef<'_, f64>, g: MatRef<'_, f64>,
+//!                       alpha: f64, dtheta: &mut [f64], mut da: MatMut<'_, f64>)
+//!                       -> Result<(), KernelError> {
+//!         let mut u = vec![0.0; a.ncols()];
+//!         for j in 0..b.nrows() {
+//!             for i in 0..a.nrows() {
+//!                 let (k, p, l2, s) = self.pair(a, i, b, j, &mut u);
+//!                 let w = alpha * g[(i, j)] * k;
+//!                 dtheta[0] += w * 2.0 / l2 * u.iter().map(|u| u * (2.0 * u).sin()).sum::<f64>();
+//!                 dtheta[1] += w * 4.0 * s / l2;
+//!                 for (d, ud) in u.iter().enumerate() {
+//!                     da[(i, d)] -= w * 2.0 * PI / (p * l2) * (2.0 * ud).sin();
+//!                 }
+//!             }
+//!         }
+//!         Ok(())
+//!     }
+//! }
+//!
+//! // Locally periodic with noise: c · periodic · RBF + white.
+//! let k = AnyKernel::scale(1.5, AnyKernel::custom(Periodic::new(2.0, 0.8)))
+//!     * AnyKernel::rbf(1.0, 3.0)
+//!     + AnyKernel::white(1e-2);
+//! assert_eq!(k.param_names()[1], "sum[0].product[0].scale.periodic.period");
+//!
+//! // The value on one column: 1.5 exp(−2 sin²(π r/p)/ℓ²) exp(−r²/(2 · 3²)), r = |x − x'|.
+//! let x = Mat::from_fn(8, 1, |i, _| 0.37 * i as f64 - 1.2);
+//! let kk = k.gram(x.as_ref())?;
+//! let r = (x[(1, 0)] - x[(6, 0)]).abs();
+//! let want = 1.5 * (-2.0 * (PI * r / 2.0).sin().powi(2) / 0.64).exp() * (-r * r / 18.0).exp();
+//! assert!((kk[(1, 6)] - want).abs() < 1e-14);
+//!
+//! // The crate's own checks, on one and on three input columns.
+//! for d in [1, 3] {
+//!     let x = Mat::from_fn(8, d, |i, c| 2.0 * (0.7 * i as f64 + c as f64).sin());
+//!     check_gradients(&k, x.as_ref(), &Tolerance::default())?;
+//!     check_psd(&k, x.as_ref())?;
+//!     check_consistency(&k, x.as_ref())?;
+//! }
+//!
+//! // No saved form: serialising the tree (a model's save) is an error naming the kernel.
+//! let err = serde_json::to_string(&k).unwrap_err();
+//! assert!(err.to_string().contains("kernel `periodic`"));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![warn(missing_docs)]
 

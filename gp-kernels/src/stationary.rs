@@ -20,8 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
 use crate::eval::{
-    Eval, Part, backprop_constant_diag, check_fixed_len, exact_width, first_non_finite_in,
-    same_width,
+    Eval, FixedMarks, Part, backprop_constant_diag, exact_width, first_non_finite_in, same_width,
 };
 use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
@@ -160,7 +159,7 @@ pub struct Stationary<P> {
     log_variance: f64,
     log_lengthscales: Vec<f64>,
     ard: bool,
-    fixed: Vec<bool>,
+    fixed: FixedMarks,
     #[serde(skip)]
     profile: PhantomData<P>,
 }
@@ -179,7 +178,7 @@ impl<P: Profile> Stationary<P> {
             log_variance: variance.ln(),
             log_lengthscales: vec![lengthscale.ln()],
             ard: false,
-            fixed: vec![false; 2],
+            fixed: FixedMarks::learned(2),
             profile: PhantomData,
         }
     }
@@ -199,7 +198,7 @@ impl<P: Profile> Stationary<P> {
             log_variance: variance.ln(),
             log_lengthscales: lengthscales.iter().map(|l| l.ln()).collect(),
             ard: true,
-            fixed: vec![false; 1 + lengthscales.len()],
+            fixed: FixedMarks::learned(1 + lengthscales.len()),
             profile: PhantomData,
         })
     }
@@ -433,16 +432,15 @@ impl<P: Profile> Eval for Stationary<P> {
     }
 
     fn fixed_mask_into(&self, out: &mut Vec<bool>) {
-        out.extend((0..self.n_params()).map(|i| self.fixed.get(i).copied().unwrap_or(false)));
+        self.fixed.mask_into(self.n_params(), out);
     }
 
     fn mark_fixed(&mut self, index: usize, fixed: bool) {
-        self.fixed.resize(self.n_params(), false);
-        self.fixed[index] = fixed;
+        self.fixed.mark(self.n_params(), index, fixed);
     }
 
     fn mark_all(&mut self, fixed: bool) {
-        self.fixed = vec![fixed; self.n_params()];
+        self.fixed.mark_all(self.n_params(), fixed);
     }
 
     fn check_structure(&self) -> Result<(), KernelError> {
@@ -456,7 +454,7 @@ impl<P: Profile> Eval for Stationary<P> {
                 ),
             });
         }
-        check_fixed_len(P::NAME, &self.fixed, self.n_params())
+        self.fixed.check(P::NAME, self.n_params())
     }
 
     fn first_non_finite(&self) -> Option<(usize, &'static str)> {

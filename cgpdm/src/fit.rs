@@ -1,37 +1,69 @@
 //! Joint MAP learning of a CGPDM with `optim` (SCG by default).
 
-use optim::{Observer, Optimizer, Report, ScgOptions};
+use optim::{Convergence, Observer, Optimizer, Report, ScgOptions};
 
 use crate::layout::Learn;
 use crate::{Cgpdm, CgpdmError};
 
+/// The default iteration cap of a fit: a safety net; fits are meant to stop by
+/// [`default_convergence`] long before it.
+pub const DEFAULT_MAX_ITERATIONS: usize = 5000;
+
+/// The default convergence rule of a fit: stop when the best negative log posterior fell by at
+/// most 10⁻⁴ of its magnitude over the last 100 SCG iterations (see [`optim::Convergence`];
+/// for the CMU walks and the treadmill recording, |L| ≈ 1.8·10⁴–3.2·10⁴, that is less than
+/// 2–3 nats in 100 iterations; they stop after 860 and 2500 iterations). At 10⁻⁵ the treadmill
+/// fit still creeps on at 5000 iterations (1.3 nats per 100) with the same roll-outs.
+pub fn default_convergence() -> Convergence {
+    Convergence::relative(100, 1e-4)
+}
+
 /// How to fit.
 #[derive(Debug, Clone)]
 pub struct FitOptions {
-    /// The optimiser and its limits (default: SCG with [`ScgOptions::default`]).
+    /// The optimiser and its limits (default: SCG with at most [`DEFAULT_MAX_ITERATIONS`]
+    /// iterations and the rule [`default_convergence`]).
     pub optimizer: Optimizer,
     /// Which parameters are learned (default: all, jointly).
     pub learn: Learn,
+    /// Annealing of the dynamics weight: before the fit at the model's own weight, one fit
+    /// (with the same optimiser, cap and rule) at each of these weights λ in turn, as
+    /// [`crate::DynamicsWeight::Custom`] (default: none). Weights below 1 let the latents
+    /// first follow the data and only then the dynamics.
+    pub anneal: Vec<f64>,
 }
 
 impl Default for FitOptions {
     fn default() -> Self {
-        Self {
-            optimizer: Optimizer::Scg(ScgOptions::default()),
-            learn: Learn::All,
-        }
+        Self::scg(DEFAULT_MAX_ITERATIONS)
     }
 }
 
 impl FitOptions {
-    /// SCG with at most `iterations` iterations, learning everything.
+    /// SCG with at most `iterations` iterations and the convergence rule
+    /// [`default_convergence`], learning everything.
     pub fn scg(iterations: usize) -> Self {
+        Self::with_rule(iterations, Some(default_convergence()))
+    }
+
+    /// SCG that runs to exactly `iterations` iterations unless scg.m's own test
+    /// ([`ScgOptions::tol_x`], [`ScgOptions::tol_f`]) stops it: no windowed convergence rule.
+    /// This is how fits were run before the rule existed (the old behaviour, which relies on
+    /// stopping early).
+    pub fn scg_fixed(iterations: usize) -> Self {
+        Self::with_rule(iterations, None)
+    }
+
+    /// SCG with at most `iterations` iterations and the convergence rule `rule`.
+    pub fn with_rule(iterations: usize, rule: Option<Convergence>) -> Self {
         Self {
             optimizer: Optimizer::Scg(ScgOptions {
                 max_iterations: iterations,
+                convergence: rule,
                 ..ScgOptions::default()
             }),
             learn: Learn::All,
+            anneal: Vec::new(),
         }
     }
 
@@ -41,11 +73,42 @@ impl FitOptions {
         self.learn = learn;
         self
     }
+
+    /// The same options with the annealing stages `weights` (see [`FitOptions::anneal`]).
+    #[must_use]
+    pub fn with_anneal(mut self, weights: Vec<f64>) -> Self {
+        self.anneal = weights;
+        self
+    }
+
+    /// The convergence rule of the optimiser, if any.
+    pub fn convergence(&self) -> Option<Convergence> {
+        match &self.optimizer {
+            Optimizer::Scg(o) => o.convergence,
+            Optimizer::Minimize(o) => o.convergence,
+        }
+    }
+}
+
+/// One annealing stage of a fit: its weight, its iterations and why it stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnnealStage {
+    /// The dynamics weight λ of the stage.
+    pub weight: f64,
+    /// Iterations of the stage.
+    pub iterations: usize,
+    /// Why the stage stopped.
+    pub stop: optim::StopReason,
 }
 
 /// What a fit did.
 #[derive(Debug, Clone)]
 pub struct FitReport {
+    /// The annealing stages before the final fit (empty without annealing); `optim` is the
+    /// final fit's.
+    pub anneal: Vec<AnnealStage>,
+    /// The convergence rule the fit ran with (`None`: none, it ran to its cap).
+    pub convergence: Option<Convergence>,
     /// The optimiser's report (trace, counts, why it stopped) over the free parameters.
     pub optim: Report,
     /// Negative log posterior before the fit.
@@ -58,6 +121,34 @@ pub struct FitReport {
     pub jitter: f64,
 }
 
+impl FitReport {
+    /// Whether the fit stopped by a convergence test rather than at its iteration cap.
+    pub fn converged(&self) -> bool {
+        self.optim.stop.is_converged()
+    }
+
+    /// Why the fit stopped, for people: `"converged: relative change of the objective ≤ 1e-4
+    /// over 100 iterations"`, `"converged: scg.m's step and value tolerances"`, `"converged:
+    /// zero gradient"`, `"iteration limit"` and so on.
+    pub fn stop_description(&self) -> String {
+        use optim::StopReason::*;
+        match self.optim.stop {
+            RelativeChange | SmallGradient => format!(
+                "converged: {}",
+                self.convergence
+                    .map(|c| c.describe(self.optim.stop))
+                    .unwrap_or_else(|| format!("{:?}", self.optim.stop))
+            ),
+            Converged => "converged: step and change of value below scg's tolerances".into(),
+            ZeroGradient => "converged: zero gradient".into(),
+            MaxIterations => "iteration limit".into(),
+            MaxEvaluations => "evaluation limit".into(),
+            LineSearchFailed => "no further progress possible (line search failed)".into(),
+            Observer => "stopped by the observer".into(),
+        }
+    }
+}
+
 impl Cgpdm {
     /// Fits the model by MAP: minimises the negative log posterior of [`crate::CgpdmObjective`]
     /// over the parameters `options.learn` selects, starting from the current values, and keeps
@@ -67,7 +158,46 @@ impl Cgpdm {
     /// # Errors
     /// An objective that fails at the start (for example a matrix that is not positive definite
     /// even with the largest jitter), or an optimiser error.
+    ///
+    /// With [`FitOptions::anneal`], the model is first fitted at each annealing weight in turn
+    /// and then at its own weight, which it keeps; the report's `initial_value` is the
+    /// objective at the start at the model's own weight.
     pub fn fit(
+        &mut self,
+        options: &FitOptions,
+        observer: &mut impl Observer,
+    ) -> Result<FitReport, CgpdmError> {
+        if options.anneal.is_empty() {
+            return self.fit_stage(options, observer);
+        }
+        let own = self.dynamics_weight;
+        let initial_value = self.objective_value()?;
+        let mut stages = Vec::with_capacity(options.anneal.len());
+        for &weight in &options.anneal {
+            self.set_dynamics_weight(crate::DynamicsWeight::Custom(weight))?;
+            let r = self.fit_stage(options, observer);
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => {
+                    self.dynamics_weight = own;
+                    return Err(e);
+                }
+            };
+            stages.push(AnnealStage {
+                weight,
+                iterations: r.optim.iterations,
+                stop: r.optim.stop,
+            });
+        }
+        self.dynamics_weight = own;
+        let mut report = self.fit_stage(options, observer)?;
+        report.initial_value = initial_value;
+        report.anneal = stages;
+        Ok(report)
+    }
+
+    /// One fit at the model's current dynamics weight (the body of [`Cgpdm::fit`]).
+    fn fit_stage(
         &mut self,
         options: &FitOptions,
         observer: &mut impl Observer,
@@ -107,6 +237,8 @@ impl Cgpdm {
         }
         let final_value = self.objective_value()?;
         Ok(FitReport {
+            anneal: Vec::new(),
+            convergence: options.convergence(),
             optim: report,
             initial_value,
             final_value,

@@ -64,11 +64,12 @@ pub mod toy;
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use config::{
     CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
-    default_observation_kernel,
+    default_observation_kernel, learned_dynamics_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
-pub use fit::{FitOptions, FitReport};
+pub use fit::{AnnealStage, DEFAULT_MAX_ITERATIONS, FitOptions, FitReport, default_convergence};
+pub use init::{LATENT_VARIANCE_FRACTION, latent_dim_from_spectrum};
 pub use layout::{Layout, Learn};
 pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;

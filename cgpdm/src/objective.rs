@@ -5,6 +5,7 @@
 //!   + Σ_r λ_r [ q_r/2 ln|K_r| + ½ tr(K_r⁻¹ X^r_out X^r_outᵀ) + N_out q_r/2 ln 2π ]   (eqns. 8-9)
 //!   + Σ_r Σ_{initial rows i} ( ½|x^r_i|²/ε² + q_r/2 ln 2πε² )                       (eqn. 5)
 //!   + Σ_i c_i θ_i                          (Wang's p(α) ∝ 1/α, optional; see [`crate::Priors`])
+//!   + Σ_r [ κ q_r N/2 (v_r − 1 − ln v_r) + Σ_{s ∈ S_r} b v_r/s ]   (latent-scale and noise priors, optional)
 //!   + constants (N D_r/2 ln 2π)
 //! ```
 //!
@@ -50,6 +51,13 @@ pub(crate) struct Evaluator {
     dynamics: DynamicsWork,
     /// (full index, c_i) of every non-zero hyperprior coefficient.
     hyper: Vec<(usize, f64)>,
+    /// Per part r, the full indices of the log variances of S_r in the noise prior (coupling
+    /// variances into r and free expert white variances).
+    noise: Vec<Vec<usize>>,
+    /// Column means of each part's latents and their variance v_r (for the noise floor and
+    /// the latent-variance priors).
+    means: Vec<Vec<f64>>,
+    variance: Vec<f64>,
     /// Largest jitter added in the last evaluation.
     pub(crate) jitter: f64,
 }
@@ -83,6 +91,10 @@ struct DynamicsWork {
     lambda: Vec<f64>,
     d_poe: Vec<Vec<f64>>,
     scratch: Vec<f64>,
+    /// ν_r, the noise floor of each part (set by the caller before an evaluation).
+    floor: Vec<f64>,
+    /// ∂L/∂ν_r of the last evaluation.
+    d_floor: Vec<f64>,
 }
 
 /// Value and largest jitter of one half of an evaluation.
@@ -169,8 +181,17 @@ impl Evaluator {
                 ),
                 lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
                 scratch: vec![0.0; n_parts],
+                floor: vec![0.0; n_parts],
+                d_floor: vec![0.0; n_parts],
             },
             hyper: hyperprior_coefficients(model),
+            noise: noise_prior_indices(model),
+            means: model
+                .parts
+                .iter()
+                .map(|p| vec![0.0; p.latent_dim()])
+                .collect(),
+            variance: vec![0.0; n_parts],
             jitter: 0.0,
         })
     }
@@ -212,6 +233,18 @@ impl Evaluator {
             }
         }
 
+        // The variance v_r of each part's latents (for the noise floor ν_r = ρ v_r and the
+        // latent-variance priors).
+        let rho = model.priors.noise_floor;
+        let needs_v = rho > 0.0 || model.priors.noise_prior > 0.0 || model.priors.scale_prior > 0.0;
+        if needs_v {
+            for m in 0..n_parts {
+                self.variance[m] =
+                    crate::init::latent_variance(self.x[m].as_ref(), &mut self.means[m]);
+                self.dynamics.floor[m] = rho * self.variance[m];
+            }
+        }
+
         // The two halves; the gradient splits where the dynamics parameters begin (latents,
         // observation kernels and scales come first in the layout).
         let (head, tail) = grad.split_at_mut(layout.dynamics.start);
@@ -249,6 +282,44 @@ impl Evaluator {
         for &(i, c) in &self.hyper {
             value += c * theta[i];
             grad[i] += c;
+        }
+
+        // Terms in the latent variance v_r of each part (see `crate::Priors`): the noise floor
+        // ν_r = ρ v_r (its ∂L/∂ν_r came from the dynamics half), the noise prior
+        // Σ_{s ∈ S_r} b v_r / s and the scale prior κ q_r N/2 (v_r − 1 − ln v_r).
+        let (b, kappa) = (model.priors.noise_prior, model.priors.scale_prior);
+        if needs_v {
+            for r in 0..n_parts {
+                let x = &self.x[r];
+                let (rows, q) = (x.nrows(), x.ncols());
+                let count = (rows * q) as f64;
+                let means = &self.means[r];
+                let v = self.variance[r];
+                // dv accumulates ∂L/∂v_r, starting with the floor's ∂L/∂ν_r · ρ.
+                let mut dv = rho * self.dynamics.d_floor[r];
+                for &i in &self.noise[r] {
+                    let inv = (-theta[i]).exp();
+                    value += b * v * inv;
+                    grad[i] -= b * v * inv;
+                    dv += b * inv;
+                }
+                if kappa > 0.0 {
+                    if v <= 0.0 {
+                        return Err(CgpdmError::NonFiniteObjective(format!(
+                            "the latents of part {r} have no variance (scale prior)"
+                        )));
+                    }
+                    let c = 0.5 * kappa * count;
+                    value += c * (v - 1.0 - v.ln());
+                    dv += c * (1.0 - 1.0 / v);
+                }
+                // ∂v_r/∂x_ij = 2 (x_ij − x̄_j)/(N q).
+                for (j, mean) in means.iter().enumerate() {
+                    for i in 0..rows {
+                        self.dx[r][(i, j)] += dv * 2.0 * (x[(i, j)] - mean) / count;
+                    }
+                }
+            }
         }
 
         for m in 0..n_parts {
@@ -379,6 +450,7 @@ impl DynamicsWork {
                     place: place(),
                     source,
                 })?;
+            crate::poe::add_to_diagonal(self.k.as_mut(), self.floor[r]);
             let eval = self.terms[r]
                 .evaluate_lower(
                     self.k.as_ref(),
@@ -397,6 +469,12 @@ impl DynamicsWork {
             if lambda != 1.0 {
                 gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), lambda);
             }
+            // ∂L/∂ν_r = tr(∂L/∂K_r) (λ_r included); chain-ruled to the latents by the caller.
+            self.d_floor[r] = if self.floor[r] > 0.0 {
+                (0..self.dl_dk.nrows()).map(|i| self.dl_dk[(i, i)]).sum()
+            } else {
+                0.0
+            };
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
             poe.full()
@@ -474,6 +552,35 @@ fn hyperprior_coefficients(model: &Cgpdm) -> Vec<(usize, f64)> {
             let c = wang.coefficients(&model.dynamics[m * n_parts + r]);
             out.extend(layout.dynamics_pair(m, r).zip(c).filter(|(_, c)| *c != 0.0));
             out.push((layout.coupling_index(m, r), -1.0));
+        }
+    }
+    out
+}
+
+/// Per part r, the full indices of the log variances the noise prior charges (see
+/// [`crate::Priors`]): ln σ²_{m,r} of every active expert m and every free white-noise variance
+/// of k_{m,r}. Empty lists when the prior is off.
+fn noise_prior_indices(model: &Cgpdm) -> Vec<Vec<usize>> {
+    let n_parts = model.n_parts();
+    let mut out = vec![Vec::new(); n_parts];
+    if model.priors.noise_prior == 0.0 {
+        return out;
+    }
+    let layout = &model.layout;
+    for (r, list) in out.iter_mut().enumerate() {
+        for m in 0..n_parts {
+            if !model.couplings.is_active(m, r) {
+                continue;
+            }
+            list.push(layout.coupling_index(m, r));
+            let k = &model.dynamics[m * n_parts + r];
+            let names = k.param_names();
+            let fixed = k.fixed_mask();
+            for ((i, name), f) in layout.dynamics_pair(m, r).zip(names).zip(fixed) {
+                if !f && name.ends_with("white.variance") {
+                    list.push(i);
+                }
+            }
         }
     }
     out

@@ -15,9 +15,15 @@
 //! term and scaled terms): `[ln σ_r², (ln c_{m,r}, θ_{m,r}…) for each active m in order]`.
 //! The white variance and the factors are functions of the coupling variances; their gradients
 //! are chain-ruled to ln σ²_{m,r} by [`Couplings::backprop_column`].
+//!
+//! **Noise floor** ([`crate::Priors::noise_floor`] ρ > 0): the Gram matrix used in training and
+//! prediction is K_r + ν_r I with ν_r = ρ v_r, v_r the variance of part r's latents (the signal
+//! the dynamics predicts); ν_r depends on the latents only, and its gradient reaches them as
+//! tr(∂L/∂K_r) · ρ ∂v_r/∂X^r ([`add_to_diagonal`]).
 
 use std::ops::Range;
 
+use faer::MatMut;
 use gp_kernels::{AnyKernel, Kernel};
 
 use crate::{CgpdmError, Couplings};
@@ -178,5 +184,15 @@ impl PoeKernel {
             }
         }
         couplings.backprop_column(r, d_full[0], scratch, d_ln_coupling);
+    }
+}
+
+/// Adds `nu` to the diagonal of `k` (the noise floor ν_r of [`crate::Priors::noise_floor`]; only
+/// the diagonal is touched, nothing happens for ν = 0).
+pub fn add_to_diagonal(mut k: MatMut<'_, f64>, nu: f64) {
+    if nu != 0.0 {
+        for i in 0..k.nrows().min(k.ncols()) {
+            k[(i, i)] += nu;
+        }
     }
 }

@@ -91,7 +91,8 @@ pub fn toy_dynamics_kernel() -> AnyKernel {
 }
 
 /// The model of the toy experiment: three parts (`"A"`, `"B"`, `"C"` of three columns each),
-/// 2-D latents, order 2, [`toy_dynamics_kernel`] for every pair.
+/// 2-D latents, order 2, [`toy_dynamics_kernel`] (hyperparameters learned) for every pair, the
+/// default priors.
 pub fn toy_config() -> CgpdmConfig {
     let parts = (0..3)
         .map(|m| PartSpec::new(["P1", "P2", "P3"][m], vec![3 * m, 3 * m + 1, 3 * m + 2], 2))

@@ -205,6 +205,7 @@ fn check_weighted(
         .with_priors(cgpdm::Priors {
             initial_variance: 0.8,
             hyperprior,
+            ..cgpdm::Priors::legacy()
         });
     let mut c = Cgpdm::new(y.as_ref(), lengths, config).unwrap();
 
@@ -379,7 +380,8 @@ fn balanced_objective_is_linear_in_the_weight() {
     let (d, q, n) = (4, 2, 12);
     let y = common::random_data(n, &[d], 6);
     let build = |balanced: bool| {
-        let config = CgpdmConfig::new(vec![PartSpec::new("only", (0..d).collect(), q)])
+        // The first releases' settings: Wang's hyperprior, as in the GPDM below.
+        let config = CgpdmConfig::legacy(vec![PartSpec::new("only", (0..d).collect(), q)])
             .with_order(2)
             .with_dynamics_weight(if balanced {
                 cgpdm::DynamicsWeight::Balanced

@@ -2,7 +2,7 @@
 
 mod common;
 
-use cgpdm::{Cgpdm, DynamicsWeight, Learn};
+use cgpdm::{Cgpdm, DynamicsWeight, Learn, Priors};
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
@@ -32,11 +32,84 @@ fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
     worst
 }
 
+/// Asserts that two models' objectives differ by more than `rel` of the second's magnitude.
+fn assert_objectives_differ(a: &Cgpdm, b: &Cgpdm, rel: f64) {
+    let (va, vb) = (a.objective_value().unwrap(), b.objective_value().unwrap());
+    assert!((va - vb).abs() > rel * (1.0 + vb.abs()), "{va} vs {vb}");
+}
+
 #[test]
 fn gradient_two_parts_order_two_two_sequences() {
     let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 11);
     let worst = check_gradient(&model, Learn::All);
     assert!(worst < 1e-5);
+}
+
+#[test]
+fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
+    // Each guard alone and both together, balanced, so that every chain rule (ν_r through the
+    // experts, the couplings and the latents; b v_r / s through the latents) is exercised.
+    for (prior, floor, scale) in [
+        (0.3, 0.0, 0.0),
+        (0.0, 0.05, 0.0),
+        (0.0, 0.0, 1.5),
+        (0.2, 0.1, 1.0),
+    ] {
+        let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 19, |c| {
+            c.with_dynamics_weight(DynamicsWeight::Balanced)
+                .with_priors(Priors {
+                    noise_prior: prior,
+                    noise_floor: floor,
+                    scale_prior: scale,
+                    ..Priors::legacy()
+                })
+        });
+        let worst = check_gradient(&model, Learn::All);
+        assert!(
+            worst < 1e-5,
+            "prior {prior}, floor {floor}, scale {scale}: {worst}"
+        );
+        // The guards change the objective (they are not silently off).
+        let plain =
+            common::random_model_weighted(&[3, 2], 2, &[7, 6], 2, 19, DynamicsWeight::Balanced);
+        assert_objectives_differ(&model, &plain, 1e-6);
+    }
+}
+
+#[test]
+fn the_noise_floor_is_the_stated_fraction_of_the_latent_variance() {
+    let rho = 0.07;
+    let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 23, |c| {
+        c.with_priors(Priors {
+            noise_floor: rho,
+            ..Priors::legacy()
+        })
+    });
+    let plain = common::random_model(&[3, 2], 2, &[7, 6], 2, 23);
+    for r in 0..2 {
+        let (k, k0) = (
+            model.dynamics_gram(r).unwrap(),
+            plain.dynamics_gram(r).unwrap(),
+        );
+        // v_r from the latents by an independent two-pass formula.
+        let x = model.parts()[r].latents();
+        let (n, q) = (x.nrows(), x.ncols());
+        let mut v = 0.0;
+        for j in 0..q {
+            let col: Vec<f64> = (0..n).map(|i| x[(i, j)]).collect();
+            let mean = col.iter().sum::<f64>() / n as f64;
+            v += col.iter().map(|c| (c - mean) * (c - mean)).sum::<f64>();
+        }
+        v /= (n * q) as f64;
+        let nu = model.noise_floor(r).unwrap();
+        assert!((nu - rho * v).abs() < 1e-12 * v, "{nu} vs {}", rho * v);
+        for i in 0..k.nrows() {
+            for j in 0..k.ncols() {
+                let want = k0[(i, j)] + if i == j { nu } else { 0.0 };
+                assert!((k[(i, j)] - want).abs() < 1e-12);
+            }
+        }
+    }
 }
 
 #[test]
@@ -51,11 +124,7 @@ fn gradient_balanced_two_parts_order_two() {
     // The weight really changes the objective: the same parameters, unweighted, differ.
     let unit = common::random_model(&dims, 2, &[8, 7], 2, 13);
     assert_eq!(unit.params(), model.params());
-    let (vb, vu) = (
-        model.objective_value().unwrap(),
-        unit.objective_value().unwrap(),
-    );
-    assert!((vb - vu).abs() > 1e-3 * (1.0 + vu.abs()), "{vb} vs {vu}");
+    assert_objectives_differ(&model, &unit, 1e-3);
 }
 
 #[test]

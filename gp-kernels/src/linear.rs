@@ -9,7 +9,7 @@ use faer::linalg::matmul::triangular::{self as tri, BlockStructure};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 
-use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{Eval, FixedMarks, Part, exact_width, first_non_finite_in, same_width};
 use crate::{KernelError, clear_upper_simd_state};
 
 /// Linear kernel Σ_d v_d x_d x'_d, with one variance for all columns or one per column (ARD).
@@ -19,7 +19,7 @@ use crate::{KernelError, clear_upper_simd_state};
 pub struct Linear {
     log_variances: Vec<f64>,
     ard: bool,
-    fixed: Vec<bool>,
+    fixed: FixedMarks,
 }
 
 const NAME: &str = "linear";
@@ -30,7 +30,7 @@ impl Linear {
         Self {
             log_variances: vec![variance.ln()],
             ard: false,
-            fixed: vec![false],
+            fixed: FixedMarks::learned(1),
         }
     }
 
@@ -48,7 +48,7 @@ impl Linear {
         Ok(Self {
             log_variances: variances.iter().map(|v| v.ln()).collect(),
             ard: true,
-            fixed: vec![false; variances.len()],
+            fixed: FixedMarks::learned(variances.len()),
         })
     }
 
@@ -132,16 +132,15 @@ impl Eval for Linear {
     }
 
     fn fixed_mask_into(&self, out: &mut Vec<bool>) {
-        out.extend((0..self.n_params()).map(|i| self.fixed.get(i).copied().unwrap_or(false)));
+        self.fixed.mask_into(self.n_params(), out);
     }
 
     fn mark_fixed(&mut self, index: usize, fixed: bool) {
-        self.fixed.resize(self.n_params(), false);
-        self.fixed[index] = fixed;
+        self.fixed.mark(self.n_params(), index, fixed);
     }
 
     fn mark_all(&mut self, fixed: bool) {
-        self.fixed = vec![fixed; self.n_params()];
+        self.fixed.mark_all(self.n_params(), fixed);
     }
 
     fn check_structure(&self) -> Result<(), KernelError> {
@@ -155,7 +154,7 @@ impl Eval for Linear {
                 ),
             });
         }
-        check_fixed_len(NAME, &self.fixed, self.n_params())
+        self.fixed.check(NAME, self.n_params())
     }
 
     fn first_non_finite(&self) -> Option<(usize, &'static str)> {
@@ -217,6 +216,38 @@ impl Eval for Linear {
         Ok(())
     }
 
+    /// d_i = Σ_c v_c x_ic²: ∂/∂ln v_c = Σ_i g_i v_c x_ic², ∂/∂x_ic = 2 g_i v_c x_ic.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        mut dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        let v = self.variances();
+        let mut total = 0.0;
+        for c in 0..x.ncols() {
+            let vc = alpha * if self.ard { v[c] } else { v[0] };
+            let mut s = 0.0;
+            for (i, &gi) in g.iter().enumerate() {
+                let xi = x[(i, c)];
+                s += gi * xi * xi;
+                dx[(i, c)] += 2.0 * vc * gi * xi;
+            }
+            let s = vc * s;
+            total += s;
+            if self.ard {
+                dtheta[c] += s;
+            }
+        }
+        if !self.ard {
+            dtheta[0] += total;
+        }
+        Ok(total)
+    }
+
     fn backprop_gram(
         &self,
         x: MatRef<'_, f64>,
@@ -266,6 +297,7 @@ impl Eval for Linear {
         Ok(self.add_variance_grads(x, m, 0.5, dtheta))
     }
 
+    /// dL/dB = α Gᵀ A V, one more product.
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -274,12 +306,17 @@ impl Eval for Linear {
         alpha: f64,
         dtheta: &mut [f64],
         mut da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         self.check_input(a)?;
         same_width(NAME, a, b)?;
         let bv = self.scaled(b);
         let mut m = Mat::<f64>::zeros(a.nrows(), a.ncols());
         matmul(m.as_mut(), Accum::Add, g, bv.as_ref(), alpha, Par::Seq);
+        if let Some(db) = db {
+            let av = self.scaled(a);
+            matmul(db, Accum::Add, g.transpose(), av.as_ref(), alpha, Par::Seq);
+        }
         clear_upper_simd_state();
         for c in 0..a.ncols() {
             for i in 0..a.nrows() {

@@ -186,6 +186,31 @@ impl Eval for OnColumns {
         Ok(dot)
     }
 
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        let xs = self.select(x)?;
+        let mut d = Mat::zeros(xs.nrows(), xs.ncols());
+        let dot = self
+            .inner
+            .backprop_diag(xs.as_ref(), g, alpha, dtheta, d.as_mut())?;
+        self.scatter(&d, dx);
+        Ok(dot)
+    }
+
+    fn white_variance(&self) -> Result<f64, KernelError> {
+        self.inner.white_variance()
+    }
+
+    fn backprop_white_variance(&self, alpha: f64, dtheta: &mut [f64]) -> Result<f64, KernelError> {
+        self.inner.backprop_white_variance(alpha, dtheta)
+    }
+
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -194,13 +219,24 @@ impl Eval for OnColumns {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         let (sa, sb) = (self.select(a)?, self.select(b)?);
         let mut d = Mat::zeros(sa.nrows(), sa.ncols());
-        let dot =
-            self.inner
-                .backprop_cross(sa.as_ref(), sb.as_ref(), g, alpha, dtheta, d.as_mut())?;
+        let mut d_b = Mat::zeros(if db.is_some() { sb.nrows() } else { 0 }, sb.ncols());
+        let dot = self.inner.backprop_cross(
+            sa.as_ref(),
+            sb.as_ref(),
+            g,
+            alpha,
+            dtheta,
+            d.as_mut(),
+            db.is_some().then(|| d_b.as_mut()),
+        )?;
         self.scatter(&d, da);
+        if let Some(db) = db {
+            self.scatter(&d_b, db);
+        }
         Ok(dot)
     }
 }

@@ -19,7 +19,9 @@ use faer::{MatMut, MatRef};
 use serde::{Deserialize, Serialize};
 
 use crate::KernelError;
-use crate::eval::{Eval, Part, check_fixed_len, exact_width, first_non_finite_in, same_width};
+use crate::eval::{
+    Eval, FixedMarks, Part, backprop_constant_diag, exact_width, first_non_finite_in, same_width,
+};
 use crate::exp::{exp, exp_in_place};
 use crate::pairs::{
     self, BLOCK, Cols, add_cols_into, point, put_col, scaled_cols, scatter_diffs, scatter_diffs_sq,
@@ -157,7 +159,7 @@ pub struct Stationary<P> {
     log_variance: f64,
     log_lengthscales: Vec<f64>,
     ard: bool,
-    fixed: Vec<bool>,
+    fixed: FixedMarks,
     #[serde(skip)]
     profile: PhantomData<P>,
 }
@@ -176,7 +178,7 @@ impl<P: Profile> Stationary<P> {
             log_variance: variance.ln(),
             log_lengthscales: vec![lengthscale.ln()],
             ard: false,
-            fixed: vec![false; 2],
+            fixed: FixedMarks::learned(2),
             profile: PhantomData,
         }
     }
@@ -196,7 +198,7 @@ impl<P: Profile> Stationary<P> {
             log_variance: variance.ln(),
             log_lengthscales: lengthscales.iter().map(|l| l.ln()).collect(),
             ard: true,
-            fixed: vec![false; 1 + lengthscales.len()],
+            fixed: FixedMarks::learned(1 + lengthscales.len()),
             profile: PhantomData,
         })
     }
@@ -430,16 +432,15 @@ impl<P: Profile> Eval for Stationary<P> {
     }
 
     fn fixed_mask_into(&self, out: &mut Vec<bool>) {
-        out.extend((0..self.n_params()).map(|i| self.fixed.get(i).copied().unwrap_or(false)));
+        self.fixed.mask_into(self.n_params(), out);
     }
 
     fn mark_fixed(&mut self, index: usize, fixed: bool) {
-        self.fixed.resize(self.n_params(), false);
-        self.fixed[index] = fixed;
+        self.fixed.mark(self.n_params(), index, fixed);
     }
 
     fn mark_all(&mut self, fixed: bool) {
-        self.fixed = vec![fixed; self.n_params()];
+        self.fixed.mark_all(self.n_params(), fixed);
     }
 
     fn check_structure(&self) -> Result<(), KernelError> {
@@ -453,7 +454,7 @@ impl<P: Profile> Eval for Stationary<P> {
                 ),
             });
         }
-        check_fixed_len(P::NAME, &self.fixed, self.n_params())
+        self.fixed.check(P::NAME, self.n_params())
     }
 
     fn first_non_finite(&self) -> Option<(usize, &'static str)> {
@@ -523,6 +524,19 @@ impl<P: Profile> Eval for Stationary<P> {
         Ok(())
     }
 
+    /// d_i = σ² for every input: only ∂/∂ln σ² is non-zero.
+    fn backprop_diag(
+        &self,
+        x: MatRef<'_, f64>,
+        g: &[f64],
+        alpha: f64,
+        dtheta: &mut [f64],
+        _dx: MatMut<'_, f64>,
+    ) -> Result<f64, KernelError> {
+        self.check_input(x)?;
+        Ok(backprop_constant_diag(self.variance(), g, alpha, dtheta))
+    }
+
     /// Visits each pair i > j once with the weight α(g_ij + g_ji) (K is symmetric; 2α g_ij
     /// for [`Part::Lower`]), column by column: s² for the whole column, then f and f' (one
     /// profile evaluation per pair), then dL/dZ and the length-scale sums; all sums are kept
@@ -542,6 +556,8 @@ impl<P: Profile> Eval for Stationary<P> {
         }
     }
 
+    /// dL/dB from the same pass: the weight Σ_i w_ij (z_a,i − z_b,j) of column j that dL/dA
+    /// scatters is, negated, the gradient at b_j.
     fn backprop_cross(
         &self,
         a: MatRef<'_, f64>,
@@ -550,6 +566,7 @@ impl<P: Profile> Eval for Stationary<P> {
         alpha: f64,
         dtheta: &mut [f64],
         da: MatMut<'_, f64>,
+        db: Option<MatMut<'_, f64>>,
     ) -> Result<f64, KernelError> {
         self.check_input(a)?;
         same_width(P::NAME, a, b)?;
@@ -559,6 +576,7 @@ impl<P: Profile> Eval for Stationary<P> {
         let (za, zb) = (scaled_cols(a, &inv), scaled_cols(b, &inv));
         let var = self.variance();
         let mut gz = vec![0.0; na * d];
+        let mut gzb = vec![0.0; if db.is_some() { nb * d } else { 0 }];
         let mut p = vec![0.0; d];
         let mut s2 = vec![0.0; na];
         let mut w = vec![0.0; na];
@@ -586,9 +604,18 @@ impl<P: Profile> Eval for Stationary<P> {
                 dl_iso += pairs::dot(&w, &s2);
                 scatter_diffs(&za, na, &p, 0, &w, &mut gz, &mut sum_wt);
             }
+            if !gzb.is_empty() {
+                for (c, st) in sum_wt.iter().enumerate() {
+                    gzb[c * nb + j] = -st;
+                }
+            }
         }
         dtheta[0] += dot;
         self.finish_backprop(&inv, &gz, &dl, dl_iso, dtheta, da);
+        if let Some(db) = db {
+            let two_inv: Vec<f64> = inv.iter().map(|v| 2.0 * v).collect();
+            add_cols_into(&gzb, &two_inv, db);
+        }
         Ok(dot)
     }
 }

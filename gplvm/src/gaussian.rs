@@ -77,6 +77,8 @@ pub struct GaussianTerm {
     /// A = K⁻¹ Y W.
     alpha: Mat<f64>,
     stack: MemBuffer,
+    /// Parallelism of the factorisation, the inverse and the products.
+    par: Par,
     jitter: f64,
     log_det: f64,
     factored: bool,
@@ -96,11 +98,6 @@ impl std::fmt::Debug for GaussianTerm {
 impl GaussianTerm {
     /// A term for K of size n×n and Y of size n×d, with its workspace allocated.
     pub fn new(n: usize, d: usize) -> Self {
-        let req = StackReq::any_of(&[
-            llt::factor::cholesky_in_place_scratch::<f64>(n, Par::Seq, Default::default()),
-            llt::inverse::inverse_scratch::<f64>(n, Par::Seq),
-            llt::solve::solve_in_place_scratch::<f64>(n, d.max(1), Par::Seq),
-        ]);
         Self {
             n,
             d,
@@ -108,11 +105,27 @@ impl GaussianTerm {
             kinv: Mat::zeros(0, 0),
             yw: Mat::zeros(n, d),
             alpha: Mat::zeros(n, d),
-            stack: MemBuffer::new(req),
+            stack: MemBuffer::new(scratch(n, d, Par::Seq)),
+            par: Par::Seq,
             jitter: 0.0,
             log_det: 0.0,
             factored: false,
         }
+    }
+
+    /// Sets the parallelism of faer's factorisation, inverse and products (`Par::Seq` by
+    /// default); re-sizes the scratch memory for it. Results may differ in the last bits
+    /// between settings (another blocking), not more.
+    pub fn set_parallelism(&mut self, par: Par) {
+        if par != self.par {
+            self.stack = MemBuffer::new(scratch(self.n, self.d, par));
+            self.par = par;
+        }
+    }
+
+    /// The parallelism of the factorisations and products.
+    pub fn parallelism(&self) -> Par {
+        self.par
     }
 
     /// N, the size of K.
@@ -133,6 +146,34 @@ impl GaussianTerm {
     /// on a NaN/∞ entry, [`GaussianError::NotPositiveDefinite`] when every
     /// jitter fails.
     pub fn factor(&mut self, k: MatRef<'_, f64>) -> Result<f64, GaussianError> {
+        self.factor_from(k, 0)
+    }
+
+    /// As [`Self::factor`], but an un-jittered factor with a pivot L_ii² below the first
+    /// jitter, `1e-10 · mean(diag K)`, counts as a failure too (the schedule goes on from
+    /// there). For a K that may be rank-deficient in exact arithmetic (the inducing-point
+    /// covariance of a bias or linear kernel, or of coinciding inducing inputs): its
+    /// factorisation can "succeed" with round-off pivots whose inverses ruin everything
+    /// downstream. A well-conditioned K gets no jitter, as with [`Self::factor`].
+    ///
+    /// # Errors
+    /// As [`Self::factor`].
+    pub fn factor_regularised(&mut self, k: MatRef<'_, f64>) -> Result<f64, GaussianError> {
+        let jitter = self.factor(k)?;
+        if jitter > 0.0 {
+            return Ok(jitter);
+        }
+        let n = self.n;
+        let mean_diag = (0..n).map(|j| k[(j, j)]).sum::<f64>() / n.max(1) as f64;
+        let floor = JITTER_START * mean_diag;
+        if (0..n).any(|i| self.chol[(i, i)] * self.chol[(i, i)] < floor) {
+            return self.factor_from(k, 1);
+        }
+        Ok(0.0)
+    }
+
+    /// The jitter schedule from step `first` (0: no jitter first).
+    fn factor_from(&mut self, k: MatRef<'_, f64>, first: i32) -> Result<f64, GaussianError> {
         let n = self.n;
         self.factored = false;
         shape("K", k.nrows(), k.ncols(), n, n)?;
@@ -142,7 +183,7 @@ impl GaussianTerm {
         }
         mean_diag /= n.max(1) as f64;
         let mut jitter = 0.0;
-        for step in 0..=JITTER_STEPS {
+        for step in first..=JITTER_STEPS {
             if step > 0 {
                 // Also stops on a NaN mean (no jitter can be sized from it).
                 if mean_diag.is_nan() || mean_diag <= 0.0 {
@@ -157,7 +198,7 @@ impl GaussianTerm {
                     Some(c) => dst.copy_from_slice(c.as_slice()),
                     None => dst.iter_mut().enumerate().for_each(|(i, v)| *v = src[i]),
                 }
-                if step == 0 && !all_finite(dst) {
+                if step == first && !all_finite(dst) {
                     let i = dst.iter().position(|v| !v.is_finite()).unwrap_or(0);
                     return Err(GaussianError::NonFinite {
                         what: "K",
@@ -170,7 +211,7 @@ impl GaussianTerm {
             let ok = llt::factor::cholesky_in_place(
                 self.chol.as_mut(),
                 Default::default(),
-                Par::Seq,
+                self.par,
                 MemStack::new(&mut self.stack),
                 Default::default(),
             )
@@ -230,7 +271,7 @@ impl GaussianTerm {
         llt::solve::solve_in_place(
             self.chol.as_ref(),
             b,
-            Par::Seq,
+            self.par,
             MemStack::new(&mut self.stack),
         );
         crate::simd::clear_upper_simd_state();
@@ -256,12 +297,14 @@ impl GaussianTerm {
         Ok(())
     }
 
-    /// Writes the full symmetric (K + jitter·I)⁻¹ of the held factor into `out` (n×n).
-    fn inverse_into(&mut self, mut out: MatMut<'_, f64>) {
+    /// Writes the full symmetric (K + jitter·I)⁻¹ of the held factor into `out` (n×n), with
+    /// the term's own scratch (no allocation). Call it only after a successful
+    /// [`Self::factor`] (otherwise `out` gets the inverse of whatever the factor buffer holds).
+    pub(crate) fn inverse_into(&mut self, mut out: MatMut<'_, f64>) {
         llt::inverse::inverse(
             out.rb_mut(),
             self.chol.as_ref(),
-            Par::Seq,
+            self.par,
             MemStack::new(&mut self.stack),
         );
         mirror_lower_to_upper(out);
@@ -365,7 +408,7 @@ impl GaussianTerm {
             kinv.as_ref(),
             self.yw.as_ref(),
             1.0,
-            Par::Seq,
+            self.par,
         );
         let mut quad = 0.0;
         for j in 0..d {
@@ -398,7 +441,7 @@ impl GaussianTerm {
             self.alpha.as_ref().transpose(),
             BlockStructure::Rectangular,
             -0.5,
-            Par::Seq,
+            self.par,
         );
         if let (Some(w), Some(g)) = (w, dl_dw) {
             for j in 0..d {
@@ -413,6 +456,16 @@ impl GaussianTerm {
         crate::simd::clear_upper_simd_state();
         Ok(GaussianEval { value, jitter })
     }
+}
+
+/// faer's scratch for the factorisation, inverse and solves of an n×n K with d right-hand
+/// sides, at parallelism `par`.
+fn scratch(n: usize, d: usize, par: Par) -> StackReq {
+    StackReq::any_of(&[
+        llt::factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()),
+        llt::inverse::inverse_scratch::<f64>(n, par),
+        llt::solve::solve_in_place_scratch::<f64>(n, d.max(1), par),
+    ])
 }
 
 /// Whether every value is finite: Σ 0·v is NaN exactly when some v is NaN or ±∞; four

@@ -12,7 +12,6 @@ use cgpdm::evaluate::{
     Baseline, EvalSettings, Evaluation, Progress, RootColumns, Summary, cross_validate,
     table::format_value,
 };
-use optim::{Optimizer, ScgOptions};
 use plotters::style::RGBColor;
 
 use super::mocap::{self, Dataset};
@@ -24,9 +23,8 @@ use crate::timer::Stages;
 
 /// The fixed iteration counts of the iteration study.
 pub const ITERATION_COUNTS: [usize; 3] = [200, 600, 2000];
-/// The iteration cap of the "own stopping rule" fit: SCG's convergence test (largest step
-/// component below `tol_x` and change of objective below `tol_f`, both 1e-8, its defaults)
-/// decides, unless this many iterations come first.
+/// The iteration cap of the "own stopping rule" fit: the library's default convergence rule
+/// (`cgpdm::default_convergence`) decides, unless this many iterations come first.
 pub const OWN_RULE_CAP: usize = 10_000;
 
 /// One data set of the evaluation.
@@ -79,17 +77,13 @@ fn cases(timer: &mut Stages) -> Result<Vec<Case>, String> {
     ])
 }
 
-/// The fit options of an iteration count, or of SCG's own rule (`None`, capped).
+/// The fit options of a fixed iteration count (no convergence rule), or of the library's
+/// default rule (`None`, capped at [`OWN_RULE_CAP`]).
 fn fit_options(iterations: Option<usize>) -> FitOptions {
-    let mut fit = FitOptions::scg(iterations.unwrap_or(OWN_RULE_CAP));
-    if iterations.is_none() {
-        // The default tolerances, stated here so that the figure says what it ran.
-        fit.optimizer = Optimizer::Scg(ScgOptions {
-            max_iterations: OWN_RULE_CAP,
-            ..ScgOptions::default()
-        });
+    match iterations {
+        Some(n) => FitOptions::scg_fixed(n),
+        None => FitOptions::scg(OWN_RULE_CAP),
     }
-    fit
 }
 
 fn evaluate(case: &Case, fit: &FitOptions, models: &[Baseline]) -> Result<Evaluation, String> {
@@ -345,7 +339,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     for case in &cases {
         let main = timer.step(
             &format!(
-                "cross-validate {} ({} SCG iterations, every model)",
+                "cross-validate {} (SCG to the default rule, at most {} iterations, every model)",
                 case.key, case.iterations
             ),
             || evaluate(case, &FitOptions::scg(case.iterations), &Baseline::ALL),
@@ -360,7 +354,8 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         let models = [Baseline::Cgpdm, Baseline::CgpdmDecoupled];
         for count in ITERATION_COUNTS.map(Some).into_iter().chain([None]) {
             let label = count.map_or("own rule".to_string(), |c| c.to_string());
-            let eval = if count == Some(case.iterations) {
+            // The default rule is what the main evaluation ran (its cap is never reached).
+            let eval = if count.is_none() {
                 main.clone()
             } else {
                 timer.step(
@@ -466,7 +461,8 @@ fn write_report(rep: &mut Report, sections: &[(&Case, Evaluation, Vec<IterationP
         let shown: Vec<&str> = shown.iter().map(String::as_str).collect();
         let (header, rows) = main.summary.cells(&shown);
         rep.paragraph(&format!(
-            "{} folds, {} SCG iterations per fit, K = {} frames; mean ± s.d. over folds \
+            "{} folds, SCG to the default convergence rule (at most {} iterations) per fit, K = {} \
+             frames; mean ± s.d. over folds \
              (`evaluation_{}.csv`, every fold in `evaluation_{}.json`):",
             main.folds.len(),
             case.iterations,
@@ -508,9 +504,10 @@ fn write_report(rep: &mut Report, sections: &[(&Case, Evaluation, Vec<IterationP
             })
             .collect();
         rep.paragraph(&format!(
-            "Against the number of SCG iterations (`evaluation_iterations.csv`; \"own rule\": \
-             SCG's convergence test with its default tolerances tol_x = tol_f = 1e-8, capped at \
-             {OWN_RULE_CAP} iterations; this row follows whatever stopping rule SCG has):"
+            "Against the number of SCG iterations (`evaluation_iterations.csv`; fixed counts run \
+             without a convergence rule; \"own rule\": the library's default rule, relative \
+             change of the objective ≤ 1e-4 over 100 iterations, capped at {OWN_RULE_CAP} \
+             iterations):"
         ));
         rep.table(
             &[

@@ -27,8 +27,8 @@ pub const TRIALS: [&str; 2] = ["cmu_35_01_walk.bvh", "cmu_35_02_walk.bvh"];
 pub const DOWNSAMPLE: usize = 4;
 /// Latent dimension of each part (the paper's 3).
 pub const LATENT_DIM: usize = 3;
-/// SCG iterations of the joint fit.
-pub const ITERATIONS: usize = 600;
+/// Iteration cap of the joint fit (it stops earlier by the library's default convergence rule).
+pub const ITERATIONS: usize = cgpdm::DEFAULT_MAX_ITERATIONS;
 /// Frames of every generated motion (10 s at 30 fps).
 pub const GENERATED_FRAMES: usize = 300;
 /// Phase shift of b), c), f): the upper body starts this many (down-sampled) frames later in
@@ -91,13 +91,19 @@ pub struct Walking {
 
 /// Reads the trials, converts them to exponential maps and splits the columns into parts.
 pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
+    load_trials(&TRIALS)
+}
+
+/// [`load`] for any CMU BVH trials in `data/` (each one training sequence; they must share
+/// their channels).
+pub fn load_trials(trials: &[&str]) -> Result<(Dataset, Skeleton, RootStart), String> {
     let mut names: Option<Vec<String>> = None;
     let mut values = Vec::new();
     let mut lengths = Vec::new();
     let mut skeleton = None;
     let mut start = RootStart::default();
     let mut frame_time = 0.0;
-    for trial in TRIALS {
+    for &trial in trials {
         let path = data_file(trial);
         let raw = Bvh::from_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
         // Frame 0 of the cgspeed conversions is the rest pose (zero joint angles), not walking.
@@ -126,7 +132,7 @@ pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
             Some(n) if n.as_slice() != md.names() => {
                 return Err(format!(
                     "{trial}: its channels differ from those of {}",
-                    TRIALS[0]
+                    trials[0]
                 ));
             }
             Some(_) => {}
@@ -257,10 +263,14 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         .ok_or("no lower part")?;
     let mut learned = timer.step(
         &format!(
-            "fit two-part CGPDM ({} frames, {ITERATIONS} SCG iterations)",
+            "fit two-part CGPDM ({} frames, SCG to convergence, at most {ITERATIONS} iterations)",
             ds.frames()
         ),
-        || mocap::fit(&ds, LATENT_DIM, ITERATIONS),
+        || mocap::fit(&ds, LATENT_DIM, &cgpdm::FitOptions::scg(ITERATIONS), None),
+    )?;
+    let (stability_rows, spread) = timer.step(
+        "stability: seeds 1-5 and twice the iterations (7 fits)",
+        || mocap::stability(&ds, LATENT_DIM, &learned),
     )?;
     let relative = learned.model.learned_couplings().relative_matrix();
     let variances = learned.model.learned_couplings().variance_matrix();
@@ -381,18 +391,42 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     ));
     rep.paragraph(&format!(
         "Model: 3-D latents per part (PCA initialisation), order 2, RBF + linear + white \
-         dynamics kernel for each of the four pairs, RBF + bias + white observation kernels, \
-         joint MAP fit of all latents, kernel parameters and coupling variances with SCG, \
-         {ITERATIONS} iterations: objective {:.1} → {:.1} ({} iterations, {:?}, {:.0} s). The \
-         iteration count is a setting, not convergence: SCG is stopped early. Much longer fits \
-         (2000 iterations) gave a lower objective but mean roll-outs that stop walking after \
-         a few steps (the familiar GPDM over-fit of latents and dynamics noise).",
+         dynamics kernel for each of the four pairs with its hyperparameters fixed (variances \
+         1, length-scale 1, white 0.01: the library's default since issue 11, in the manner of \
+         Wang, Fleet & Hertzmann 2008), RBF + bias + white observation kernels, the \
+         latent-scale prior (κ = 3) and no hyperprior; joint MAP fit of all latents, \
+         observation kernel parameters and coupling variances with SCG until the default \
+         convergence rule holds (relative change of the objective ≤ 1e-4 over 100 \
+         iterations, at most {ITERATIONS}): objective {:.1} → {:.1}, **{} iterations, {}** \
+         ({:.0} s).",
         learned.report.initial_value,
         learned.report.final_value,
         learned.report.optim.iterations,
-        learned.report.optim.stop,
+        learned.report.stop_description(),
         learned.seconds
     ));
+    rep.paragraph(&format!(
+        "Stability of the learned couplings: the same fit from five perturbed starts (PCA \
+         latents plus N(0, 0.1²) noise, seeds 1-5) and once from the PCA start without the \
+         rule for twice the iterations. Off-diagonal relative couplings in the order \
+         upper→lower, lower→upper; amplitude ratio (period ratio) of each part's 600-frame \
+         mean roll-out over frames 450-600 against its training data, upper / lower \
+         (`cgpdm::evaluate` measures). Spread (largest / smallest over \
+         the seven fits): upper→lower {:.1}×, lower→upper {:.1}×.",
+        spread.first().copied().unwrap_or(f64::NAN),
+        spread.get(1).copied().unwrap_or(f64::NAN)
+    ));
+    rep.table(
+        &[
+            "fit",
+            "iterations",
+            "stopped by",
+            "relative couplings (u→l, l→u)",
+            "amplitude (period) as learned",
+            "amplitude (period) decoupled",
+        ],
+        &stability_rows,
+    );
     let mut header = vec!["from \\ to".to_string()];
     header.extend(ds.part_names.iter().cloned());
     rep.paragraph(
@@ -403,7 +437,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     rep.paragraph("Coupling variances σ²_mr (`walking_coupling_variances.csv`):");
     rep.table(&header, &labelled_matrix_rows(&variances, &ds.part_names));
     rep.paragraph(
-        "Is the one-sided coupling an artefact? In eqn. 9 the factor σ_r⁴/σ⁴_mr multiplies \
+        "(The study below was made with the first releases' settings, `CgpdmConfig::legacy`: \
+         learned dynamics hyperparameters, Wang's hyperprior, no scale prior, fits stopped at \
+         a fixed iteration count.) \
+         Is the one-sided coupling an artefact? In eqn. 9 the factor σ_r⁴/σ⁴_mr multiplies \
          k_mr, whose own amplitudes are learned too, so the likelihood alone cannot tell the \
          expert weight from the amplitude (one flat direction per part r; only the hyperprior \
          sees it). We refitted with settings changed one at a time (same data, 600 iterations \

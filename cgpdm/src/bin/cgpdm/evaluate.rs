@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use cgpdm::FitOptions;
 use cgpdm::evaluate::{
     ColumnGroup, EvalSettings, FoldPlan, Progress, RootColumns, cross_validate, plan_folds, table,
 };
@@ -84,7 +83,10 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         })
         .transpose()?;
     let mut training = prepare::read_training(&args.data, args.model.order)?;
-    let config = prepare::config(&args.model, &training.split, &mut training.notes);
+    let mut notes = std::mem::take(&mut training.notes);
+    let config = prepare::config(&args.model, &training, &mut notes)?;
+    training.notes = notes;
+    let fit_options = prepare::fit_options(&args.model);
     let (rec, y) = (&training.rec, &training.y);
     let quiet = args.quiet;
     let say = |s: &str| {
@@ -118,7 +120,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         y.nrows(),
         rec.sequence_lengths.len(),
         args.model.order,
-        args.model.iterations,
+        prepare::iteration_cap(&args.model),
         settings.horizon_frames()
     ));
     let names = &rec.sequence_names;
@@ -161,7 +163,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         y.as_ref(),
         &rec.sequence_lengths,
         &config,
-        &FitOptions::scg(args.model.iterations),
+        &fit_options,
         &settings,
         &mut progress,
     )

@@ -85,16 +85,16 @@ proptest! {
         let text = std::str::from_utf8(original()).unwrap();
         let mut lines: Vec<&str> = text.split_inclusive('\n').collect();
         let l = line % lines.len();
+        let changed = lines[l];
         if repeat {
-            let s = lines[l];
-            lines.insert(l, s);
+            lines.insert(l, changed);
         } else {
             lines.remove(l);
         }
         let mutated = lines.concat();
         check(mutated.as_bytes())?;
         // A changed frame count in the motion block is always an error.
-        if l > 187 && !lines[l].trim().is_empty() {
+        if l > 187 && !changed.trim().is_empty() {
             prop_assert!(read_bvh(mutated.as_bytes()).is_err());
         }
     }

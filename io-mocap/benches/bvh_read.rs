@@ -7,11 +7,11 @@ use io_mocap::bvh::{WriteOptions, read_bvh};
 use io_mocap::motion::{MotionData, MotionOptions};
 
 fn bench(c: &mut Criterion) {
-    let bytes = std::fs::read(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../data/assimp_cmu_01_01.bvh"
-    ))
-    .expect("data/assimp_cmu_01_01.bvh");
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/assimp_cmu_01_01.bvh");
+    let Ok(bytes) = std::fs::read(path) else {
+        eprintln!("bvh_read: {path} not found (the workspace's recordings): nothing to time");
+        return;
+    };
     let mut g = c.benchmark_group("bvh");
     g.throughput(Throughput::Bytes(bytes.len() as u64));
     g.bench_function("read assimp_cmu_01_01 (2.07 MB)", |b| {

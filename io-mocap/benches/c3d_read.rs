@@ -11,7 +11,10 @@ fn bench(c: &mut Criterion) {
         env!("CARGO_MANIFEST_DIR"),
         "/../data/gaitalytics_treadmill_walk_events.c3d"
     );
-    let intel = std::fs::read(path).expect("treadmill file");
+    let Ok(intel) = std::fs::read(path) else {
+        eprintln!("c3d_read: {path} not found (the workspace's recordings): nothing to time");
+        return;
+    };
     let parsed = read_c3d(&intel).expect("treadmill file parses");
     let mut group = c.benchmark_group("c3d_read");
     let variants = [

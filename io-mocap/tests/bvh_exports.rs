@@ -2,9 +2,12 @@
 //! joint (a Blender Rigify export), a Mixamo rig, the old Biovision naming; and the
 //! conversion of position channels below the root.
 
-use io_mocap::bvh::{Bvh, Pose, read_bvh};
-use io_mocap::motion::{MotionData, MotionOptions, is_translation_column};
+use io_mocap::bvh::{Pose, read_bvh};
+use io_mocap::motion::{MotionData, MotionOptions};
+#[cfg(workspace_data)]
+use io_mocap::{bvh::Bvh, motion::is_translation_column};
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> Bvh {
     Bvh::from_file(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
@@ -13,6 +16,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>().sqrt()
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn six_channels_on_every_joint_convert_and_round_trip() {
     let bvh = data("bvhtools_rigify_6ch_first200.bvh");
@@ -104,6 +108,7 @@ fn varying_translations_below_the_root_are_columns() {
     assert!((dist(pose.positions[1], pose.positions[0]) - (9.0f64 + 0.25).sqrt()).abs() < 1e-12);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn other_real_exports_convert() {
     for name in ["bvhtoolbox_mocapbank.bvh", "bvhtoolbox_freebvh_mixamo.bvh"] {

@@ -43,6 +43,7 @@ fn one_frame_more_or_fewer_than_declared_reads_with_a_warning() {
     assert!(read_bvh_with(short.as_bytes(), &BvhReadOptions::default()).is_err());
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn a_real_file_with_a_frame_missing_or_added() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../data/cmu_35_01_walk.bvh");

@@ -1,5 +1,6 @@
 //! The real BVH recordings in `../data`: counts from the file text, FK bone lengths, write/read.
 #![allow(clippy::needless_range_loop)] // index loops over 3-vectors read best here
+#![cfg(workspace_data)] // every test here reads ../data (see build.rs)
 
 use io_mocap::bvh::{Bvh, Pose, WriteOptions, read_bvh};
 

@@ -4,6 +4,7 @@
 use io_mocap::bvh::{Bvh, WriteOptions, read_bvh};
 use proptest::prelude::*;
 
+#[cfg(workspace_data)]
 fn original() -> &'static [u8] {
     static DATA: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     DATA.get_or_init(|| {
@@ -59,6 +60,7 @@ proptest! {
         check(tokens.concat().as_bytes())?;
     }
 
+    #[cfg(workspace_data)]
     #[test]
     fn truncated(cut in 0usize..270_282) {
         let data = original();
@@ -70,6 +72,7 @@ proptest! {
         }
     }
 
+    #[cfg(workspace_data)]
     #[test]
     fn bit_flips(flips in prop::collection::vec((0usize..270_282, 0u8..8), 1..8)) {
         let mut data = original().to_vec();
@@ -80,6 +83,7 @@ proptest! {
         check(&data)?;
     }
 
+    #[cfg(workspace_data)]
     #[test]
     fn dropped_or_repeated_lines(line in 0usize..546, repeat in any::<bool>()) {
         let text = std::str::from_utf8(original()).unwrap();

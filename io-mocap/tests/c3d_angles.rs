@@ -1,15 +1,19 @@
 //! Joint rotations from C3D files: Plug-in Gait angle outputs and marker-triple segments.
 
+use io_mocap::c3d::angles::frame_from_triple;
+#[cfg(workspace_data)]
 use io_mocap::c3d::angles::{
-    JointRotations, SegmentDef, frame_from_triple, model_angle_labels, plug_in_gait_convention,
-    plug_in_gait_expmaps, plug_in_gait_geometric_expmaps, segment_expmaps,
+    JointRotations, SegmentDef, model_angle_labels, plug_in_gait_convention, plug_in_gait_expmaps,
+    plug_in_gait_geometric_expmaps, segment_expmaps,
 };
+#[cfg(workspace_data)]
 use io_mocap::c3d::{C3d, C3dError, read_c3d_file};
-use io_mocap::rotation::{
-    Mat3, euler_to_matrix, expmap_to_matrix, mat3_angle_between, mat3_mul, mat3_transpose,
-};
+#[cfg(workspace_data)]
+use io_mocap::rotation::expmap_to_matrix;
+use io_mocap::rotation::{Mat3, euler_to_matrix, mat3_angle_between, mat3_mul, mat3_transpose};
 use proptest::prelude::*;
 
+#[cfg(workspace_data)]
 fn treadmill() -> C3d {
     read_c3d_file(format!(
         "{}/../data/gaitalytics_treadmill_walk_events.c3d",
@@ -18,12 +22,14 @@ fn treadmill() -> C3d {
     .unwrap()
 }
 
+#[cfg(workspace_data)]
 fn joint<'a>(all: &'a [JointRotations], name: &str) -> &'a JointRotations {
     all.iter()
         .find(|j| j.joint == name)
         .unwrap_or_else(|| panic!("no joint {name}"))
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn plug_in_gait_outputs_become_expmaps_that_reproduce_the_angles() {
     let c = treadmill();
@@ -91,6 +97,7 @@ fn plug_in_gait_outputs_become_expmaps_that_reproduce_the_angles() {
 
 /// Vicon's own segment frames: the exported `…O`, `…A`, `…L` (origin, anterior, lateral)
 /// virtual markers.
+#[cfg(workspace_data)]
 fn pig_segments() -> Vec<SegmentDef> {
     vec![
         SegmentDef::new("Pelvis", None, "PELO", "PELA", "PELL"),
@@ -101,6 +108,7 @@ fn pig_segments() -> Vec<SegmentDef> {
     ]
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn marker_segments_agree_with_vicon_hip_and_knee_angles() {
     // Two independent routes to the same joint rotation: Gram–Schmidt frames from Vicon's
@@ -136,6 +144,7 @@ fn marker_segments_agree_with_vicon_hip_and_knee_angles() {
     }
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn missing_markers_give_missing_rotations() {
     let mut c = treadmill();
@@ -152,6 +161,7 @@ fn missing_markers_give_missing_rotations() {
     assert!(joint(&ang, "LKnee").expmaps[21].is_some());
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn unknown_markers_and_parents_are_errors() {
     let c = treadmill();

@@ -4,8 +4,11 @@
 mod common;
 
 use common::many_params::many_parameters_c3d;
-use io_mocap::c3d::{C3dError, ParamData, Parameter, Processor, Storage, read_c3d, write_c3d};
+use io_mocap::c3d::read_c3d;
+#[cfg(workspace_data)]
+use io_mocap::c3d::{C3dError, ParamData, Parameter, Processor, Storage, write_c3d};
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> Vec<u8> {
     std::fs::read(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
@@ -13,6 +16,7 @@ fn data(name: &str) -> Vec<u8> {
 /// The integer-stored Kistler file with one ANALOG or POINT parameter replaced, written back
 /// in integer storage (the writer keeps the file's own analog scales and offsets, so the
 /// replaced parameter reaches the reader as it is).
+#[cfg(workspace_data)]
 fn kistler_with(group: &str, param: Parameter) -> Vec<u8> {
     let mut c = read_c3d(&data("biomdp_kistler_COP_int16.c3d")).unwrap();
     assert_eq!(c.storage, Storage::Int16);
@@ -20,6 +24,7 @@ fn kistler_with(group: &str, param: Parameter) -> Vec<u8> {
     write_c3d(&c, Processor::Intel, Storage::Int16).unwrap()
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn a_nan_analog_offset_in_an_integer_file_is_an_error() {
     let c = read_c3d(&data("biomdp_kistler_COP_int16.c3d")).unwrap();
@@ -51,6 +56,7 @@ fn a_nan_analog_offset_in_an_integer_file_is_an_error() {
     assert!((b.values[k] as f64 - expected).abs() < 1e-3 * a.scale[1].abs().max(1.0));
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn every_scale_and_rate_is_checked_in_integer_files() {
     let n = read_c3d(&data("biomdp_kistler_COP_int16.c3d"))
@@ -161,6 +167,7 @@ fn messages_escape_raw_bytes_and_shorten_long_dimension_lists() {
     assert!(e.len() < 160 && e.contains('…'), "{e}");
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn a_nan_analog_offset_in_a_float_file_is_an_error() {
     // The treadmill file in float storage; our writer stores ANALOG:OFFSET as 24 int16 zeros.

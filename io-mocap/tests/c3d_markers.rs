@@ -1,6 +1,7 @@
 //! Marker trajectories as training data: model outputs left aside, pelvis root, gaps,
 //! trimming, the default split, and generated markers written to C3D and read back.
 #![allow(clippy::needless_range_loop)] // index loops over 3-vectors read best here
+#![cfg(workspace_data)] // every test here reads ../data (see build.rs)
 
 use io_mocap::c3d::markers::{
     GapFill, LongGaps, MarkerNote, MarkerOptions, MarkerRoot, marker_data, marker_labels,

@@ -1,24 +1,30 @@
 //! The real C3D files in `data/`: properties the file itself states, checked against an
 //! independent decoding of the raw bytes in the test.
 
-use io_mocap::c3d::{ParamData, Processor, Storage, read_c3d, read_c3d_file};
+use io_mocap::c3d::read_c3d_file;
+#[cfg(workspace_data)]
+use io_mocap::c3d::{ParamData, Processor, Storage, read_c3d};
 
 fn path(name: &str) -> String {
     format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
+#[cfg(workspace_data)]
 fn bytes(name: &str) -> Vec<u8> {
     std::fs::read(path(name)).unwrap()
 }
 
+#[cfg(workspace_data)]
 fn le_u16(b: &[u8], at: usize) -> u16 {
     u16::from_le_bytes([b[at], b[at + 1]])
 }
 
+#[cfg(workspace_data)]
 fn le_f32(b: &[u8], at: usize) -> f32 {
     f32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn treadmill_header_counts_and_labels() {
     let raw = bytes("gaitalytics_treadmill_walk_events.c3d");
@@ -81,6 +87,7 @@ fn treadmill_header_counts_and_labels() {
     );
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn treadmill_samples_match_raw_bytes_and_missing_is_none() {
     let raw = bytes("gaitalytics_treadmill_walk_events.c3d");
@@ -121,6 +128,7 @@ fn treadmill_samples_match_raw_bytes_and_missing_is_none() {
     assert_eq!(traj.len(), 1206);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn treadmill_parameters_of_every_type_and_shape() {
     let c = read_c3d_file(path("gaitalytics_treadmill_walk_events.c3d")).unwrap();
@@ -164,6 +172,7 @@ fn treadmill_parameters_of_every_type_and_shape() {
     assert!(events.iter().any(|e| e.label == "Foot Strike"));
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn kistler_is_analog_only_int16() {
     let raw = bytes("biomdp_kistler_COP_int16.c3d");
@@ -208,6 +217,7 @@ fn kistler_is_analog_only_int16() {
     assert!(fz / c.analog.n_samples as f64 > 100.0);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn skinematics_imu_is_analog_only_at_1200_hz() {
     let c = read_c3d_file(path("skinematics_LeftFoot-marche01_imu_analog.c3d")).unwrap();

@@ -1,11 +1,15 @@
 //! Robustness: random, truncated and bit-flipped versions of the real files give a clean `Err`
 //! or a valid recording, never a panic or an allocation from an unchecked count.
 
+#[cfg(workspace_data)]
 use std::sync::OnceLock;
 
-use io_mocap::c3d::{C3d, Processor, Storage, read_c3d, write_c3d};
+use io_mocap::c3d::{C3d, read_c3d};
+#[cfg(workspace_data)]
+use io_mocap::c3d::{Processor, Storage, write_c3d};
 use proptest::prelude::*;
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> Vec<u8> {
     std::fs::read(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
@@ -13,6 +17,7 @@ fn data(name: &str) -> Vec<u8> {
 /// The seeds: the two small real files and the first 40 frames of the treadmill file
 /// (rewritten by our writer in each processor format, keeping all its parameters), so a case
 /// stays fast.
+#[cfg(workspace_data)]
 fn seeds() -> &'static [Vec<u8>] {
     static SEEDS: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
     SEEDS.get_or_init(|| {
@@ -71,6 +76,7 @@ fn check(bytes: &[u8]) -> Result<(), TestCaseError> {
     }
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn the_seeds_themselves_read() {
     // The skinematics seed is a truncated prefix: a clean error naming the data section.
@@ -85,6 +91,7 @@ fn the_seeds_themselves_read() {
     }
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn truncation_inside_the_parameters_names_the_offset() {
     let b = data("biomdp_kistler_COP_int16.c3d");
@@ -97,6 +104,7 @@ fn truncation_inside_the_parameters_names_the_offset() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
+    #[cfg(workspace_data)]
     #[test]
     fn truncated_files(seed in 0usize..5, frac in 0.0f64..1.0) {
         let s = &seeds()[seed];
@@ -109,6 +117,7 @@ proptest! {
         }
     }
 
+    #[cfg(workspace_data)]
     #[test]
     fn bit_flips_in_header_and_parameters(
         seed in 0usize..5,
@@ -122,6 +131,7 @@ proptest! {
         check(&s)?;
     }
 
+    #[cfg(workspace_data)]
     #[test]
     fn bit_flips_anywhere(
         seed in 0usize..5,

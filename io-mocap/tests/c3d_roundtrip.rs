@@ -1,4 +1,5 @@
 //! Write → read round trips of the real files in every processor format and storage type.
+#![cfg(workspace_data)] // every test here reads ../data (see build.rs)
 
 use io_mocap::c3d::{
     C3d, ParamData, Parameter, PointSample, Processor, Storage, read_c3d, read_c3d_file, write_c3d,

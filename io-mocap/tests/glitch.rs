@@ -1,13 +1,17 @@
 //! Glitch frames: the zeroed first frame of the CMU conversions, clean exports without any,
 //! and synthetic spikes that leave and come back versus a single fast jump.
 
-use io_mocap::bvh::{Bvh, read_bvh};
+#[cfg(workspace_data)]
+use io_mocap::bvh::Bvh;
+use io_mocap::bvh::read_bvh;
 use io_mocap::glitch::{Feature, GlitchOptions, chordal, detect_glitches};
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> Bvh {
     Bvh::from_file(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn the_zeroed_first_frame_of_cmu_files_is_found_and_nothing_else() {
     for name in [

@@ -2,16 +2,21 @@
 //! invariance (a walk is stationary), and the inverse back to BVH.
 #![allow(clippy::needless_range_loop)] // index loops over 3-vectors read best here
 
-use io_mocap::bvh::{Bvh, Channel, Pose};
+use io_mocap::bvh::Bvh;
 use io_mocap::motion::{MotionData, MotionOptions, RootStart};
-use io_mocap::rotation::{
-    Axis, Mat3, axis_rotation, euler_to_matrix, expmap_to_matrix, mat3_mul, matrix_to_euler,
+use io_mocap::rotation::{Axis, axis_rotation, mat3_mul, matrix_to_euler};
+#[cfg(workspace_data)]
+use io_mocap::{
+    bvh::{Channel, Pose},
+    rotation::{Mat3, euler_to_matrix, expmap_to_matrix},
 };
 
+#[cfg(workspace_data)]
 fn load(name: &str) -> Bvh {
     Bvh::from_file(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
+#[cfg(workspace_data)]
 fn max_dist(a: &Pose, b: &Pose) -> f64 {
     a.positions
         .iter()
@@ -20,6 +25,7 @@ fn max_dist(a: &Pose, b: &Pose) -> f64 {
         .fold(0.0, f64::max)
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn column_names_and_shape() {
     let bvh = load("cmu_35_01_walk.bvh");
@@ -47,6 +53,7 @@ fn column_names_and_shape() {
 }
 
 /// BVH angles → exp map → matrix → FK gives the same joint positions as FK of the BVH angles.
+#[cfg(workspace_data)]
 #[test]
 fn expmap_round_trip_gives_same_positions() {
     for name in [
@@ -110,6 +117,7 @@ fn expmap_round_trip_gives_same_positions() {
 
 /// Turning the whole recording by a yaw and moving it horizontally changes nothing but the start:
 /// the representation does not depend on where or in which direction the subject walks.
+#[cfg(workspace_data)]
 #[test]
 fn heading_and_place_invariance() {
     let bvh = load("cmu_35_01_walk.bvh");
@@ -199,6 +207,7 @@ fn synthetic_circle_walk_has_constant_velocity() {
     assert!((st.heading - 0.4).abs() < 1e-14);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn downsampling_in_options() {
     let bvh = load("cmu_35_01_walk.bvh");
@@ -218,6 +227,7 @@ fn downsampling_in_options() {
     assert_eq!(m.row(5)[c], full.row(15)[c]);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn to_bvh_rejects_unknown_and_missing_columns() {
     let bvh = load("cmu_35_01_walk.bvh");

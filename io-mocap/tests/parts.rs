@@ -1,9 +1,14 @@
 //! Body-part splits for the CMU, Vicon and Mixamo naming schemes.
 
-use io_mocap::bvh::Bvh;
-use io_mocap::motion::{MotionData, MotionOptions};
-use io_mocap::parts::{NamePattern, PartRule, PartSplit, joint_of_column};
+use io_mocap::parts::{NamePattern, PartRule, PartSplit};
+#[cfg(workspace_data)]
+use io_mocap::{
+    bvh::Bvh,
+    motion::{MotionData, MotionOptions},
+    parts::joint_of_column,
+};
 
+#[cfg(workspace_data)]
 fn cmu_data() -> MotionData {
     let bvh = Bvh::from_file(concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -13,6 +18,7 @@ fn cmu_data() -> MotionData {
     MotionData::from_bvh(&bvh, &MotionOptions::default()).unwrap()
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn cmu_file_splits_into_upper_and_lower() {
     let m = cmu_data();

@@ -2,14 +2,20 @@
 //! skeletons whose names no rule knows.
 
 use io_mocap::bvh::{Bvh, read_bvh};
-use io_mocap::motion::{MotionData, MotionOptions};
-use io_mocap::parts::{LOWER, PartSplit, Placement, UPPER, hierarchy_split, marker_split};
+use io_mocap::parts::{LOWER, Placement, UPPER, hierarchy_split, marker_split};
+#[cfg(workspace_data)]
+use io_mocap::{
+    motion::{MotionData, MotionOptions},
+    parts::PartSplit,
+};
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> Bvh {
     Bvh::from_file(format!("{}/../data/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
 /// (file, joints that must be upper, joints that must be lower)
+#[cfg(workspace_data)]
 const REAL: [(&str, &[&str], &[&str]); 7] = [
     (
         "cmu_35_01_walk.bvh",
@@ -62,6 +68,7 @@ const REAL: [(&str, &[&str], &[&str]); 7] = [
     ("assimp_cmu_01_01.bvh", &["Spine", "Neck"], &["LHipJoint"]),
 ];
 
+#[cfg(workspace_data)]
 #[test]
 fn every_real_skeleton_splits_into_legs_and_spine() {
     for (file, upper, lower) in REAL {
@@ -89,6 +96,7 @@ fn every_real_skeleton_splits_into_legs_and_spine() {
     }
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn the_name_rules_fail_where_the_hierarchy_does_not() {
     // Before: the default split by names failed on a second CMU subject and on old

@@ -5,14 +5,16 @@
 
 use std::path::{Path, PathBuf};
 
-use io_mocap::bvh::Bvh;
-use io_mocap::c3d::read_c3d_file;
-use io_mocap::motion::{MotionData, MotionOptions};
-use io_mocap::recording::{
-    C3dContent, Format, OutputKind, ReadOptions, RecordingError, RecordingKind, read_recording,
-    read_recordings, write_frames,
+use io_mocap::recording::{ReadOptions, read_recording, read_recordings};
+#[cfg(workspace_data)]
+use io_mocap::{
+    bvh::Bvh,
+    c3d::read_c3d_file,
+    motion::{MotionData, MotionOptions},
+    recording::{C3dContent, Format, OutputKind, RecordingError, RecordingKind, write_frames},
 };
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../data")
@@ -27,6 +29,7 @@ fn tmp(test: &str) -> PathBuf {
     d
 }
 
+#[cfg(workspace_data)]
 const BVH_FILES: [&str; 6] = [
     "cmu_35_01_walk.bvh",
     "cmu_35_02_walk.bvh",
@@ -36,6 +39,7 @@ const BVH_FILES: [&str; 6] = [
     "bvhtoolbox_mocapbank.bvh",
 ];
 
+#[cfg(workspace_data)]
 #[test]
 fn every_bvh_reads_splits_and_writes_back() {
     let dir = tmp("bvh");
@@ -88,6 +92,7 @@ fn every_bvh_reads_splits_and_writes_back() {
     }
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn the_columns_of_a_model_file_must_fit_the_skeleton() {
     let rec = read_recording(
@@ -121,6 +126,7 @@ fn the_columns_of_a_model_file_must_fit_the_skeleton() {
     assert!(rec.format.check_columns(&added).is_err());
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn lenient_frame_counts_strict_errors_and_glitches() {
     let dir = tmp("lenient");
@@ -174,6 +180,7 @@ fn lenient_frame_counts_strict_errors_and_glitches() {
     assert_eq!(rec.values, dropped.values);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn the_treadmill_c3d_as_angles_and_as_markers() {
     let dir = tmp("c3d");
@@ -265,6 +272,7 @@ fn the_treadmill_c3d_as_angles_and_as_markers() {
     assert_eq!(again.names, markers.names);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn c3d_files_without_motion_say_so() {
     for name in [
@@ -335,6 +343,7 @@ fn csv_cells_are_checked_at_read_time_naming_file_row_and_column() {
     assert_eq!(two.sequence_lengths, [2, 3]);
 }
 
+#[cfg(workspace_data)]
 #[test]
 fn a_failed_write_leaves_an_existing_file_as_it_was() {
     let dir = tmp("write");

@@ -83,3 +83,8 @@ pub mod motion;
 pub mod parts;
 pub mod recording;
 pub mod rotation;
+
+// Runs the README's code blocks as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -50,3 +50,8 @@ pub use minimize::{Length, MinimizeOptions, minimize};
 pub use objective::{Control, Objective, Observer, Progress, Report, StopReason};
 pub use optimizer::Optimizer;
 pub use scg::{ScgOptions, scg};
+
+// Runs the README's code blocks as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

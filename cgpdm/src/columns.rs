@@ -22,7 +22,7 @@
 //! ]);
 //! let names = ["a", "b", "c", "d", "k"].map(String::from).to_vec();
 //! let mut model = Cgpdm::new(y.as_ref(), &[30], config)?.with_column_names(names)?;
-//! model.fit(&FitOptions::scg(5), &mut ())?;
+//! model.fit(&FitOptions::scg(5))?;
 //! assert_eq!(model.part_index("lower")?, 1);
 //! assert_eq!(model.unused_columns(), [4]);
 //!

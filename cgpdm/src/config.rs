@@ -52,7 +52,7 @@ impl PartSpec {
 /// Which dynamics kernel k_{m,r} each ordered pair of parts gets.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum DynamicsKernels {
-    /// Every pair gets a copy of [`default_dynamics_kernel`] (RBF + linear + white, fixed).
+    /// Every pair gets a copy of [`fixed_dynamics_kernel`] (RBF + linear + white, fixed).
     Default,
     /// Every pair gets a copy of this kernel (it must accept inputs of any width, or of the
     /// width p·q_m of every part).
@@ -259,21 +259,8 @@ pub fn default_observation_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.01)
 }
 
-/// The default dynamics kernel of every pair: the paper's RBF(variance 1, length-scale 1) +
-/// linear(1) + white(0.01), isotropic, so it reads lagged inputs of any width, with every
-/// hyperparameter **fixed** (Wang, Fleet & Hertzmann 2008 fix the dynamics hyperparameters
-/// for the same reason): on latents whose variance the scale prior keeps near 1
-/// ([`crate::Priors::scale_prior`]) these values give smooth dynamics whose noise cannot
-/// collapse, and the couplings are still learned. [`learned_dynamics_kernel`] is the same
-/// kernel with its hyperparameters learned (the first releases' default).
-pub fn default_dynamics_kernel() -> AnyKernel {
-    let mut k = learned_dynamics_kernel();
-    k.fix_all(true);
-    k
-}
-
-/// RBF(1, 1) + linear(1) + white(0.01) with every hyperparameter learned (the default dynamics
-/// kernel of the first releases; see [`CgpdmConfig::legacy`]).
-pub fn learned_dynamics_kernel() -> AnyKernel {
-    AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(1.0) + AnyKernel::white(0.01)
-}
+/// The dynamics kernels of the `gpdm` crate, defined there once: [`fixed_dynamics_kernel`]
+/// (the paper's RBF + linear + white with its hyperparameters fixed) is every pair's kernel
+/// under [`DynamicsKernels::Default`]; [`learned_dynamics_kernel`] is the same kernel with its
+/// hyperparameters learned (the default of the first releases, see [`CgpdmConfig::legacy`]).
+pub use gpdm::{fixed_dynamics_kernel, learned_dynamics_kernel};

@@ -162,7 +162,16 @@ impl Cgpdm {
     /// With [`FitOptions::anneal`], the model is first fitted at each annealing weight in turn
     /// and then at its own weight, which it keeps; the report's `initial_value` is the
     /// objective at the start at the model's own weight.
-    pub fn fit(
+    pub fn fit(&mut self, options: &FitOptions) -> Result<FitReport, CgpdmError> {
+        self.fit_observed(options, &mut ())
+    }
+
+    /// [`Cgpdm::fit`], reporting every iteration to `observer` (a progress bar, a log, a
+    /// stop request).
+    ///
+    /// # Errors
+    /// As [`Cgpdm::fit`].
+    pub fn fit_observed(
         &mut self,
         options: &FitOptions,
         observer: &mut impl Observer,

@@ -81,7 +81,7 @@ mod tests {
                 PartSpec::new("b", vec![3], 1),
             ];
             let mut model = Cgpdm::new(y.as_ref(), &[60], CgpdmConfig::new(parts)).unwrap();
-            model.fit(&FitOptions::scg(30), &mut ()).unwrap();
+            model.fit(&FitOptions::scg(30)).unwrap();
             let opt = Optimizer::Scg(ScgOptions {
                 max_iterations: 100,
                 ..ScgOptions::default()

@@ -24,7 +24,7 @@
 //! let y = Mat::from_fn(40, 4, |t, c| ((t as f64) * 0.3 + c as f64).sin());
 //! let parts = vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
 //! let mut model = Cgpdm::new(y.as_ref(), &[40], CgpdmConfig::new(parts))?;
-//! let report = model.fit(&FitOptions::scg(20), &mut ())?;
+//! let report = model.fit(&FitOptions::scg(20))?;
 //! assert!(report.final_value < report.initial_value);
 //! let relative = model.relative_coupling_matrix();
 //! assert_eq!(relative[0][0], 1.0);
@@ -63,8 +63,8 @@ pub mod toy;
 
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use config::{
-    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
-    default_observation_kernel, learned_dynamics_kernel,
+    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_observation_kernel,
+    fixed_dynamics_kernel, learned_dynamics_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;

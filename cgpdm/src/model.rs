@@ -10,7 +10,7 @@ use gpdm::lagged::LaggedIndex;
 use gplvm::Threads;
 
 use crate::columns::Columns;
-use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
+use crate::config::{DynamicsKernels, default_observation_kernel, fixed_dynamics_kernel};
 use crate::layout::{Layout, Learn};
 use crate::predict::Predictor;
 use crate::{CgpdmConfig, CgpdmError, Couplings, DynamicsWeight, Priors};
@@ -244,7 +244,7 @@ impl Cgpdm {
             });
         }
         let dynamics = match config.dynamics_kernels {
-            DynamicsKernels::Default => vec![default_dynamics_kernel(); n_parts * n_parts],
+            DynamicsKernels::Default => vec![fixed_dynamics_kernel(); n_parts * n_parts],
             DynamicsKernels::Same(k) => vec![k; n_parts * n_parts],
             DynamicsKernels::PerPair(rows) => {
                 if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {

@@ -151,7 +151,7 @@ pub fn run_toy(
 ) -> Result<ToyResult, CgpdmError> {
     let data = toy_data(row, TOY_STEPS, seed);
     let mut model = Cgpdm::new(data.as_ref(), &[TOY_STEPS], toy_config())?;
-    let report = model.fit(&FitOptions::scg(iterations), observer)?;
+    let report = model.fit_observed(&FitOptions::scg(iterations), observer)?;
     let initial = vec![InitialState::training_start(0); 3];
     let out = model.rollout_mean(&initial, 2 * TOY_STEPS)?;
     let mut rollout = Mat::zeros(2 * TOY_STEPS, 9);

@@ -126,7 +126,7 @@ fn a_converged_fit_keeps_the_oscillation() {
     // The result depends on the noise; three noise seeds must all pass.
     for seed in 1..=3 {
         let mut m = model(seed);
-        let report = m.fit(&FitOptions::scg(2000), &mut ()).unwrap();
+        let report = m.fit(&FitOptions::scg(2000)).unwrap();
         assert!(
             report.converged(),
             "seed {seed}: {} after {} iterations",
@@ -151,8 +151,7 @@ fn a_converged_fit_keeps_the_oscillation() {
 #[ignore = "slow: 6000 iterations of the legacy fit; run with --ignored"]
 fn the_legacy_settings_collapse_when_run_long() {
     let mut m = model_legacy(1);
-    m.fit(&FitOptions::scg_fixed(LEGACY_ITERATIONS), &mut ())
-        .unwrap();
+    m.fit(&FitOptions::scg_fixed(LEGACY_ITERATIONS)).unwrap();
     let (_, parts) = measure(&mut m, CouplingPreset::AsLearned);
     for (p, (amp, _)) in parts.iter().enumerate() {
         assert!(

@@ -9,7 +9,7 @@ fn annealing_runs_its_stages_and_keeps_the_models_weight() {
     let mut model = common::random_model(&[3, 2], 2, &[12, 10], 2, 31);
     let start = model.objective_value().unwrap();
     let options = FitOptions::scg(15).with_anneal(vec![0.2, 0.5]);
-    let report = model.fit(&options, &mut ()).unwrap();
+    let report = model.fit(&options).unwrap();
     let weights: Vec<f64> = report.anneal.iter().map(|a| a.weight).collect();
     assert_eq!(weights, [0.2, 0.5]);
     assert!(report.anneal.iter().all(|a| a.iterations == 15));
@@ -25,6 +25,6 @@ fn annealing_runs_its_stages_and_keeps_the_models_weight() {
     assert!(!report.converged());
     // A weight that is not positive is refused and leaves the weight as it was.
     let bad = FitOptions::scg(5).with_anneal(vec![-1.0]);
-    assert!(model.fit(&bad, &mut ()).is_err());
+    assert!(model.fit(&bad).is_err());
     assert_eq!(model.dynamics_weight(), DynamicsWeight::Unit);
 }

@@ -180,10 +180,7 @@ fn learning_with_fixed_couplings_and_only_couplings() {
     // Fixed couplings: every coupling stays bit for bit, something else moves, L goes down.
     let mut fixed = model.clone();
     let rep = fixed
-        .fit(
-            &FitOptions::scg(15).with_learn(Learn::FixedCouplings),
-            &mut (),
-        )
+        .fit(&FitOptions::scg(15).with_learn(Learn::FixedCouplings))
         .unwrap();
     let after = fixed.params();
     for &i in &coupling_idx {
@@ -196,10 +193,7 @@ fn learning_with_fixed_couplings_and_only_couplings() {
     // Only couplings: everything else stays bit for bit, the couplings move, L goes down.
     let mut only = model.clone();
     let rep = only
-        .fit(
-            &FitOptions::scg(15).with_learn(Learn::CouplingsOnly),
-            &mut (),
-        )
+        .fit(&FitOptions::scg(15).with_learn(Learn::CouplingsOnly))
         .unwrap();
     assert_eq!(rep.n_free, 4);
     let after = only.params();

@@ -53,7 +53,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         Control::Continue
     };
-    let report = model.fit(&opt, &mut observer)?;
+    let report = model.fit_observed(&opt, &mut observer)?;
     println!(
         "fit: {} iterations, {} evaluations, stop {:?}, objective {:.4}",
         report.iterations, report.evaluations, report.stop, report.value

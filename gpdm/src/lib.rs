@@ -39,7 +39,7 @@
 //! let mut model = Gpdm::new(y.as_ref(), 2, Sequences::single(40), settings).unwrap();
 //! let before = model.objective().unwrap();
 //! let opt = Optimizer::Scg(ScgOptions { max_iterations: 60, ..Default::default() });
-//! model.fit(&opt, &mut ()).unwrap();
+//! model.fit(&opt).unwrap();
 //! assert!(model.objective().unwrap() < before);
 //!
 //! // Generate 40 frames from the first two training states and map them to Y.
@@ -65,6 +65,9 @@ pub mod synthetic;
 
 pub use error::GpdmError;
 pub use generate::{DynamicsPredictor, Rollout};
-pub use model::{DynamicsWeight, Gpdm, GpdmObjective, GpdmParts, GpdmSettings};
+pub use model::{
+    DynamicsWeight, Gpdm, GpdmObjective, GpdmParts, GpdmSettings, fixed_dynamics_kernel,
+    learned_dynamics_kernel,
+};
 pub use save::SavedGpdm;
 pub use sequences::Sequences;

@@ -72,10 +72,22 @@ impl DynamicsWeight {
     }
 }
 
-/// The default dynamics kernel: RBF(1, 1) + linear(1) + white(0.01), as in the paper
-/// (RBF + linear + white on the lagged latents).
-pub fn default_dynamics_kernel() -> AnyKernel {
+/// The paper's dynamics kernel RBF(variance 1, length-scale 1) + linear(1) + white(0.01) on the
+/// lagged latents, isotropic (it reads inputs of any width), with every hyperparameter learned:
+/// the default of a [`Gpdm`] ([`GpdmSettings::dynamics_kernel`]) and of the first releases of
+/// the `cgpdm` crate.
+pub fn learned_dynamics_kernel() -> AnyKernel {
     AnyKernel::rbf(1.0, 1.0) + AnyKernel::linear(1.0) + AnyKernel::white(0.01)
+}
+
+/// [`learned_dynamics_kernel`] with every hyperparameter **fixed** (Wang, Fleet & Hertzmann
+/// 2008 fix the dynamics hyperparameters): on latents whose variance a scale prior keeps near
+/// 1 these values give smooth dynamics whose noise cannot collapse. The default of every pair
+/// of parts of a CGPDM (the `cgpdm` crate's `DynamicsKernels::Default`).
+pub fn fixed_dynamics_kernel() -> AnyKernel {
+    let mut k = learned_dynamics_kernel();
+    k.fix_all(true);
+    k
 }
 
 /// Settings of a [`Gpdm`].
@@ -85,7 +97,7 @@ pub struct GpdmSettings {
     pub order: usize,
     /// Observation kernel; `None` = the GPLVM's default (RBF + bias + white).
     pub observation_kernel: Option<AnyKernel>,
-    /// Dynamics kernel; `None` = [`default_dynamics_kernel`].
+    /// Dynamics kernel; `None` = [`learned_dynamics_kernel`].
     pub dynamics_kernel: Option<AnyKernel>,
     /// Learn Wang's per-dimension scales W.
     pub learn_w: bool,
@@ -173,7 +185,7 @@ impl Gpdm {
         };
         let dyn_kernel = settings
             .dynamics_kernel
-            .unwrap_or_else(default_dynamics_kernel);
+            .unwrap_or_else(learned_dynamics_kernel);
         let threads = settings.threads;
         let mut model = Self::from_parts(GpdmParts {
             y_centered: yc,
@@ -469,12 +481,19 @@ impl Gpdm {
         obj.evaluate(&p, &mut g)
     }
 
-    /// Joint MAP fit with `optimizer` (its options carry the iteration limit),
-    /// reporting every iteration to `observer`.
+    /// Joint MAP fit with `optimizer` (its options carry the iteration limit).
     ///
     /// # Errors
     /// A start point where the objective fails, or an optimiser refusal.
-    pub fn fit<O: Observer>(
+    pub fn fit(&mut self, optimizer: &Optimizer) -> Result<Report, GpdmError> {
+        self.fit_observed(optimizer, &mut ())
+    }
+
+    /// [`Gpdm::fit`], reporting every iteration to `observer`.
+    ///
+    /// # Errors
+    /// As [`Gpdm::fit`].
+    pub fn fit_observed<O: Observer>(
         &mut self,
         optimizer: &Optimizer,
         observer: &mut O,

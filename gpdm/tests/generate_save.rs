@@ -29,7 +29,7 @@ fn fitted(learn_w: bool) -> Gpdm {
         max_iterations: 40,
         ..Default::default()
     });
-    m.fit(&opt, &mut ()).unwrap();
+    m.fit(&opt).unwrap();
     m
 }
 

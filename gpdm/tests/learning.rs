@@ -27,7 +27,7 @@ fn learn_and_continue(seed: u64) -> (f64, f64, f64) {
         max_iterations: 150,
         ..Default::default()
     });
-    let report = model.fit(&opt, &mut ()).unwrap();
+    let report = model.fit(&opt).unwrap();
     assert!(report.value < start, "fit did not lower the objective");
     assert_eq!(model.objective().unwrap(), report.value);
 

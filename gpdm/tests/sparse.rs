@@ -127,7 +127,7 @@ fn sparse_gpdm_learns_and_continues_a_closed_curve() {
             max_iterations: 150,
             ..Default::default()
         });
-        let report = model.fit(&opt, &mut ()).unwrap();
+        let report = model.fit(&opt).unwrap();
         assert!(report.value < start);
         let x = model.latents();
         let init = Mat::from_fn(2, q, |i, c| x[(n - 2 + i, c)]);
@@ -163,13 +163,10 @@ fn save_and_load_keep_the_inducing_inputs() {
         sparse_settings(2, 6, 5),
     )
     .unwrap();
-    m.fit(
-        &Optimizer::Scg(ScgOptions {
-            max_iterations: 10,
-            ..Default::default()
-        }),
-        &mut (),
-    )
+    m.fit(&Optimizer::Scg(ScgOptions {
+        max_iterations: 10,
+        ..Default::default()
+    }))
     .unwrap();
     let saved = m.to_saved();
     assert_eq!(saved.format_version, FORMAT_VERSION);

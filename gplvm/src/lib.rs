@@ -35,7 +35,7 @@
 //! let mut model = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
 //! let before = model.objective().unwrap();
 //! let opt = Optimizer::Scg(ScgOptions { max_iterations: 30, ..Default::default() });
-//! model.fit(&opt, &mut ()).unwrap();
+//! model.fit(&opt).unwrap();
 //! assert!(model.objective().unwrap() < before);
 //! let pred = model.predict(model.latents()).unwrap();
 //! assert!((pred.mean[(0, 0)] - y[(0, 0)]).abs() < 0.2);

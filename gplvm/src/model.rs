@@ -358,12 +358,20 @@ impl Gplvm {
     }
 
     /// Fits X, the free kernel parameters and W jointly by MAP with `optimizer`
-    /// (its options carry the iteration limit), reporting to `observer`.
+    /// (its options carry the iteration limit).
     ///
     /// # Errors
     /// [`GplvmError::Optim`] when the optimiser refuses the start (non-finite
     /// objective there), and errors of the final parameter update.
-    pub fn fit<O: Observer>(
+    pub fn fit(&mut self, optimizer: &Optimizer) -> Result<Report, GplvmError> {
+        self.fit_observed(optimizer, &mut ())
+    }
+
+    /// [`Gplvm::fit`], reporting every iteration to `observer`.
+    ///
+    /// # Errors
+    /// As [`Gplvm::fit`].
+    pub fn fit_observed<O: Observer>(
         &mut self,
         optimizer: &Optimizer,
         observer: &mut O,

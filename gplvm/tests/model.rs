@@ -181,7 +181,7 @@ fn fitting_lowers_the_objective_and_predicts_training_data() {
         optim::Control::Continue
     };
     let report = m
-        .fit(
+        .fit_observed(
             &Optimizer::Scg(ScgOptions {
                 max_iterations: 40,
                 ..Default::default()
@@ -218,13 +218,10 @@ fn fitting_lowers_the_objective_and_predicts_training_data() {
 fn inferred_latents_reproduce_their_observations() {
     let y = data(25, 4);
     let mut m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
-    m.fit(
-        &Optimizer::Scg(ScgOptions {
-            max_iterations: 40,
-            ..Default::default()
-        }),
-        &mut (),
-    )
+    m.fit(&Optimizer::Scg(ScgOptions {
+        max_iterations: 40,
+        ..Default::default()
+    }))
     .unwrap();
     assert_infers_a_new_observation(&m, &y);
 }
@@ -347,7 +344,7 @@ fn sparse_model_fits_predicts_and_infers() {
         max_iterations: 60,
         ..Default::default()
     });
-    m.fit(&opt, &mut ()).unwrap();
+    m.fit(&opt).unwrap();
     assert!(m.objective().unwrap() < before - 1.0);
     assert!(m.inducing().unwrap() != z0.as_ref(), "Z is learned");
     let pred = m.predict(m.latents()).unwrap();

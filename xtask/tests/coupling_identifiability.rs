@@ -17,7 +17,7 @@ fn model(hyperprior: bool) -> Cgpdm {
         ..Priors::default()
     });
     let mut m = Cgpdm::new(data.as_ref(), &[TOY_STEPS], cfg).expect("toy model");
-    m.fit(&FitOptions::scg(20), &mut ()).expect("toy fit");
+    m.fit(&FitOptions::scg(20)).expect("toy fit");
     m
 }
 

@@ -401,7 +401,7 @@ pub fn evaluate_fold(
             let err = EvalError::model(name.name());
             let started = Instant::now();
             let mut model = Cgpdm::new(train, train_lengths, config).map_err(&err)?;
-            let report = model.fit(fit, &mut ()).map_err(&err)?;
+            let report = model.fit(fit).map_err(&err)?;
             Ok((model, report, started.elapsed().as_secs_f64()))
         };
     let want = |b: Baseline| settings.models.contains(&b);

@@ -129,7 +129,7 @@ pub fn fit(
         Control::Continue
     };
     let report = model
-        .fit(options, &mut observer)
+        .fit_observed(options, &mut observer)
         .map_err(|e| format!("fitting the model: {e}"))?;
     Ok(Learned {
         model,

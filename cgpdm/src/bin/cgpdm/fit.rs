@@ -63,7 +63,7 @@ pub fn fit_with_progress(
         Control::Continue
     };
     let report = model
-        .fit(options, &mut observer)
+        .fit_observed(options, &mut observer)
         .map_err(|e| CliError::new(e.to_string()))?;
     bar.finish_and_clear();
     Ok((report, started.elapsed().as_secs_f64()))

@@ -39,7 +39,7 @@ fn model(n_parts: usize, n: usize) -> Cgpdm {
     let parts = (0..n_parts)
         .map(|m| PartSpec::new(format!("p{m}"), (m * D..(m + 1) * D).collect(), Q))
         .collect();
-    Cgpdm::new(y.as_ref(), &[n], CgpdmConfig::new(parts)).expect("model")
+    Cgpdm::with_sequences(y.as_ref(), &[n], CgpdmConfig::new(parts)).expect("model")
 }
 
 /// The Gram matrices the objective factorises at the model's parameters.

@@ -8,8 +8,7 @@
 //! [`Rollout::to_rows`]), so generated motion can be written in the recording's own format.
 //!
 //! ```
-//! use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, InitialState, PartSpec, drop_constant_columns};
-//! use faer::Mat;
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, FitOptions, PartSpec, drop_constant_columns};
 //!
 //! // Five columns: two per part and a constant one (a joint that never moves).
 //! let y = Mat::from_fn(30, 5, |t, c| if c == 4 { 2.5 } else { ((t as f64) * 0.3 + c as f64).sin() });
@@ -21,13 +20,12 @@
 //!     PartSpec::new("lower", parts[1].clone(), 1),
 //! ]);
 //! let names = ["a", "b", "c", "d", "k"].map(String::from).to_vec();
-//! let mut model = Cgpdm::new(y.as_ref(), &[30], config)?.with_column_names(names)?;
+//! let mut model = Cgpdm::new(y.as_ref(), config)?.with_column_names(names)?;
 //! model.fit(&FitOptions::scg(5))?;
 //! assert_eq!(model.part_index("lower")?, 1);
 //! assert_eq!(model.unused_columns(), [4]);
 //!
-//! let start = [InitialState::training_start(0), InitialState::training_start(0)];
-//! let all = model.rollout_mean(&start, 40)?.to_matrix(&model)?;
+//! let all = model.rollout_mean(&model.training_start(), 40)?.to_matrix(&model)?;
 //! assert_eq!((all.nrows(), all.ncols()), (40, 5));
 //! assert!((0..40).all(|t| all[(t, 4)] == 2.5)); // held at its training mean
 //! # Ok::<(), cgpdm::CgpdmError>(())

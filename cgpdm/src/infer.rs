@@ -80,7 +80,8 @@ mod tests {
                 PartSpec::new("a", vec![0, 1, 2], 2),
                 PartSpec::new("b", vec![3], 1),
             ];
-            let mut model = Cgpdm::new(y.as_ref(), &[60], CgpdmConfig::new(parts)).unwrap();
+            let mut model =
+                Cgpdm::with_sequences(y.as_ref(), &[60], CgpdmConfig::new(parts)).unwrap();
             model.fit(&FitOptions::scg(30)).unwrap();
             let opt = Optimizer::Scg(ScgOptions {
                 max_iterations: 100,

@@ -16,14 +16,31 @@
 //! [`Cgpdm::apply_preset`]) and the model generates at once ([`Cgpdm::rollout_mean`]).
 //! Fitted models are saved as versioned JSON ([`save`]).
 //!
+//! Fitting a two-part CGPDM to one's own N×4 matrix (one sequence), turning the coupling off
+//! without training again and generating 200 frames of all four columns:
+//!
 //! ```
-//! use cgpdm::{Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, InitialState, PartSpec};
-//! use faer::Mat;
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, PartSpec};
+//!
+//! let y = Mat::from_fn(60, 4, |t, c| (0.3 * t as f64 + c as f64).sin()); // your N×4 data
+//! let parts = vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
+//! let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(parts))?;
+//! model.fit(&FitOptions::scg(30))?;
+//! model.apply_preset(CouplingPreset::Decoupled)?;
+//! let frames = model.rollout_mean(&model.training_start(), 200)?.to_matrix(&model)?;
+//! assert_eq!((frames.nrows(), frames.ncols()), (200, 4));
+//! # Ok::<(), cgpdm::CgpdmError>(())
+//! ```
+//!
+//! The same with the couplings inspected, parts started out of phase, and a save and load:
+//!
+//! ```
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, InitialState, PartSpec};
 //!
 //! // 40 frames of two parts, two channels each.
 //! let y = Mat::from_fn(40, 4, |t, c| ((t as f64) * 0.3 + c as f64).sin());
 //! let parts = vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
-//! let mut model = Cgpdm::new(y.as_ref(), &[40], CgpdmConfig::new(parts))?;
+//! let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(parts))?;
 //! let report = model.fit(&FitOptions::scg(20))?;
 //! assert!(report.final_value < report.initial_value);
 //! let relative = model.relative_coupling_matrix();
@@ -42,6 +59,15 @@
 //! # Ok::<(), cgpdm::CgpdmError>(())
 //! ```
 #![warn(missing_docs)]
+
+/// The dense linear algebra crate of the model's inputs and outputs, re-exported so that a
+/// user's matrices are always of the version this crate was built with.
+pub use faer;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
 
 pub mod columns;
 mod config;

@@ -131,6 +131,16 @@ fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
 
 impl Cgpdm {
     /// Builds a model for the observations `y` (N frames × any number of columns; each part
+    /// takes its columns), one sequence of N frames, with the settings `config`: nothing is
+    /// learned yet (see [`Cgpdm::with_sequences`], which this is with the lengths `[N]`).
+    ///
+    /// # Errors
+    /// As [`Cgpdm::with_sequences`].
+    pub fn new(y: MatRef<'_, f64>, config: CgpdmConfig) -> Result<Self, CgpdmError> {
+        Self::with_sequences(y, &[y.nrows()], config)
+    }
+
+    /// Builds a model for the observations `y` (N frames × any number of columns; each part
     /// takes its columns) stacked from sequences of the given lengths, with the settings
     /// `config`. Nothing is learned yet: each part's latents are initialised by PCA of its
     /// centred data, every coupling variance is `config.initial_coupling`.
@@ -140,7 +150,7 @@ impl Cgpdm {
     /// latent dimension of 0 or above D_m, non-finite data, an order other than 1 or 2,
     /// sequence lengths that do not add up to N or a sequence shorter than order + 1, a kernel
     /// that is invalid or does not accept its inputs, a non-positive prior variance.
-    pub fn new(
+    pub fn with_sequences(
         y: MatRef<'_, f64>,
         sequence_lengths: &[usize],
         config: CgpdmConfig,

@@ -62,6 +62,12 @@ enum Mode<'a, R: Rng + ?Sized> {
 }
 
 impl Cgpdm {
+    /// The default start of a roll-out: every part from the start of training sequence 0
+    /// ([`InitialState::training_start`], one per part), as the training motion began.
+    pub fn training_start(&self) -> Vec<InitialState> {
+        vec![InitialState::training_start(0); self.n_parts()]
+    }
+
     /// The initial lagged state of one part as an `order × q` matrix (oldest row first).
     ///
     /// # Errors

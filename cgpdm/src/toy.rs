@@ -150,7 +150,7 @@ pub fn run_toy(
     observer: &mut impl Observer,
 ) -> Result<ToyResult, CgpdmError> {
     let data = toy_data(row, TOY_STEPS, seed);
-    let mut model = Cgpdm::new(data.as_ref(), &[TOY_STEPS], toy_config())?;
+    let mut model = Cgpdm::with_sequences(data.as_ref(), &[TOY_STEPS], toy_config())?;
     let report = model.fit_observed(&FitOptions::scg(iterations), observer)?;
     let initial = vec![InitialState::training_start(0); 3];
     let out = model.rollout_mean(&initial, 2 * TOY_STEPS)?;

@@ -55,13 +55,13 @@ fn parts() -> Vec<PartSpec> {
 /// The model with the default settings.
 fn model(seed: u64) -> Cgpdm {
     let y = data(seed);
-    Cgpdm::new(y.as_ref(), &[FRAMES], CgpdmConfig::new(parts())).unwrap()
+    Cgpdm::with_sequences(y.as_ref(), &[FRAMES], CgpdmConfig::new(parts())).unwrap()
 }
 
 /// The model with the settings of the first releases ([`CgpdmConfig::legacy`]).
 fn model_legacy(seed: u64) -> Cgpdm {
     let y = data(seed);
-    Cgpdm::new(y.as_ref(), &[FRAMES], CgpdmConfig::legacy(parts())).unwrap()
+    Cgpdm::with_sequences(y.as_ref(), &[FRAMES], CgpdmConfig::legacy(parts())).unwrap()
 }
 
 /// How long the legacy fit runs: its objective never converges (it falls without end along

@@ -23,7 +23,7 @@ fn model() -> Cgpdm {
         PartSpec::new("lower", vec![3, 4], 1),
     ]);
     let names = ["a", "b", "k", "c", "d", "z"].map(String::from).to_vec();
-    Cgpdm::new(y.as_ref(), &[30], config)
+    Cgpdm::with_sequences(y.as_ref(), &[30], config)
         .unwrap()
         .with_column_names(names)
         .unwrap()

@@ -22,7 +22,7 @@ fn two_parts() -> Vec<PartSpec> {
 #[test]
 fn building_rejects_bad_settings() {
     let y = data(10, 4);
-    let new = |config: CgpdmConfig| Cgpdm::new(y.as_ref(), &[10], config).unwrap_err();
+    let new = |config: CgpdmConfig| Cgpdm::with_sequences(y.as_ref(), &[10], config).unwrap_err();
     assert!(matches!(new(CgpdmConfig::new(vec![])), CgpdmError::NoParts));
     let e = new(CgpdmConfig::new(vec![PartSpec::new("a", vec![], 1)]));
     assert!(matches!(e, CgpdmError::InvalidPart { part: 0, .. }), "{e}");
@@ -85,17 +85,17 @@ fn building_rejects_bad_settings() {
     // Sequences that do not add up, or one too short for order 2.
     let config = CgpdmConfig::new(two_parts());
     assert!(matches!(
-        Cgpdm::new(y.as_ref(), &[4, 5], config.clone()),
+        Cgpdm::with_sequences(y.as_ref(), &[4, 5], config.clone()),
         Err(CgpdmError::Sequences(_))
     ));
     assert!(matches!(
-        Cgpdm::new(y.as_ref(), &[8, 2], config.clone()),
+        Cgpdm::with_sequences(y.as_ref(), &[8, 2], config.clone()),
         Err(CgpdmError::Sequences(_))
     ));
     // Non-finite data, with its place.
     let mut bad = y.clone();
     bad[(4, 2)] = f64::NAN;
-    let e = Cgpdm::new(bad.as_ref(), &[10], config).unwrap_err();
+    let e = Cgpdm::with_sequences(bad.as_ref(), &[10], config).unwrap_err();
     assert!(
         matches!(
             e,

@@ -207,7 +207,7 @@ fn check_weighted(
             hyperprior,
             ..cgpdm::Priors::legacy()
         });
-    let mut c = Cgpdm::new(y.as_ref(), lengths, config).unwrap();
+    let mut c = Cgpdm::with_sequences(y.as_ref(), lengths, config).unwrap();
 
     // Random latents and scales, written into both models.
     let mut rng = StdRng::seed_from_u64(seed + 100);
@@ -388,7 +388,7 @@ fn balanced_objective_is_linear_in_the_weight() {
             } else {
                 cgpdm::DynamicsWeight::Unit
             });
-        Cgpdm::new(y.as_ref(), &[n], config).unwrap()
+        Cgpdm::with_sequences(y.as_ref(), &[n], config).unwrap()
     };
     let (cb, cu) = (build(true), build(false));
     let (vb, vu) = (cb.objective_value().unwrap(), cu.objective_value().unwrap());

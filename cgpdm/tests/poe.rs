@@ -157,7 +157,7 @@ fn monte_carlo_of_the_expert_model_has_the_covariance_of_eqn_8() {
                 vec![AnyKernel::rbf(0.3, 1.0), AnyKernel::rbf(0.3, 1.0)],
                 vec![AnyKernel::rbf(0.25, 1.4), AnyKernel::rbf(0.3, 1.0)],
             ]));
-    let mut model = Cgpdm::new(y.as_ref(), &[8], config).unwrap();
+    let mut model = Cgpdm::with_sequences(y.as_ref(), &[8], config).unwrap();
     model
         .set_couplings(Couplings::from_variances(&[vec![1.0, 1.0], vec![1.5, 1.0]]).unwrap())
         .unwrap();

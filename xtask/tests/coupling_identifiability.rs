@@ -16,7 +16,7 @@ fn model(hyperprior: bool) -> Cgpdm {
         hyperprior,
         ..Priors::default()
     });
-    let mut m = Cgpdm::new(data.as_ref(), &[TOY_STEPS], cfg).expect("toy model");
+    let mut m = Cgpdm::with_sequences(data.as_ref(), &[TOY_STEPS], cfg).expect("toy model");
     m.fit(&FitOptions::scg(20)).expect("toy fit");
     m
 }

@@ -400,7 +400,7 @@ pub fn evaluate_fold(
         |name: Baseline, config: CgpdmConfig| -> Result<(Cgpdm, FitReport, f64), EvalError> {
             let err = EvalError::model(name.name());
             let started = Instant::now();
-            let mut model = Cgpdm::new(train, train_lengths, config).map_err(&err)?;
+            let mut model = Cgpdm::with_sequences(train, train_lengths, config).map_err(&err)?;
             let report = model.fit(fit).map_err(&err)?;
             Ok((model, report, started.elapsed().as_secs_f64()))
         };

@@ -64,7 +64,7 @@ pub fn random_model_with(
         })
         .collect();
     let config = settings(CgpdmConfig::new(parts).with_order(order));
-    let mut model = Cgpdm::new(y.as_ref(), lengths, config).expect("model");
+    let mut model = Cgpdm::with_sequences(y.as_ref(), lengths, config).expect("model");
     let mut rng = StdRng::seed_from_u64(seed + 1);
     let mut theta = model.params();
     for v in theta.iter_mut() {

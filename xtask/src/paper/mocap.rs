@@ -111,7 +111,7 @@ pub fn fit(
     options: &FitOptions,
     seed: Option<u64>,
 ) -> Result<Learned, String> {
-    let mut model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, config(ds, latent_dim))
+    let mut model = Cgpdm::with_sequences(ds.y.as_ref(), &ds.lengths, config(ds, latent_dim))
         .map_err(|e| format!("building the model: {e}"))?;
     if let Some(seed) = seed {
         perturb_latents(&mut model, seed)?;

@@ -979,7 +979,8 @@ mod tests {
                 .map(|cols| Mat::from_fn(n, cols.len(), |t, k| ds.y[(t, cols[k])]))
                 .collect(),
         };
-        let model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, mocap::config(&ds, 3)).unwrap();
+        let model =
+            Cgpdm::with_sequences(ds.y.as_ref(), &ds.lengths, mocap::config(&ds, 3)).unwrap();
         let md = to_motion(&ds, &model, &rollout, start).unwrap();
         let means = ds.means();
         let modelled: Vec<usize> = ds.part_columns.concat();

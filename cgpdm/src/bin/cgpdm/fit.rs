@@ -116,7 +116,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         notes,
         y,
     } = &training;
-    let mut model = Cgpdm::new(y.as_ref(), &rec.sequence_lengths, config)
+    let mut model = Cgpdm::with_sequences(y.as_ref(), &rec.sequence_lengths, config)
         .and_then(|m| m.with_column_names(rec.names.clone()))
         .map_err(|e| CliError::new(e.to_string()))?;
     // Notes only once the input is known to be usable, so that an error stays alone on stderr.

@@ -117,7 +117,7 @@ fn bench_objective(c: &mut Criterion) {
                 ("objective+gradient, available threads", Threads::Available),
             ] {
                 model.set_threads(threads);
-                let mut f = model.objective(Learn::All).unwrap();
+                let mut f = model.objective_fn(Learn::All).unwrap();
                 let x = f.initial();
                 let mut g = vec![0.0; x.len()];
                 group.bench_with_input(BenchmarkId::new(label, n), &n, |b, _| {

@@ -180,7 +180,7 @@ impl Cgpdm {
             return self.fit_stage(options, observer);
         }
         let own = self.dynamics_weight;
-        let initial_value = self.objective_value()?;
+        let initial_value = self.objective()?;
         let mut stages = Vec::with_capacity(options.anneal.len());
         for &weight in &options.anneal {
             self.set_dynamics_weight(crate::DynamicsWeight::Custom(weight))?;
@@ -212,7 +212,7 @@ impl Cgpdm {
         observer: &mut impl Observer,
     ) -> Result<FitReport, CgpdmError> {
         let (report, theta, initial_value, n_free) = {
-            let mut objective = self.objective(options.learn)?;
+            let mut objective = self.objective_fn(options.learn)?;
             let x0 = objective.initial();
             let mut g = vec![0.0; x0.len()];
             let initial_value = objective.evaluate(&x0, &mut g)?;
@@ -244,7 +244,7 @@ impl Cgpdm {
         } else {
             self.learned = self.couplings.clone();
         }
-        let final_value = self.objective_value()?;
+        let final_value = self.objective()?;
         Ok(FitReport {
             anneal: Vec::new(),
             convergence: options.convergence(),

@@ -55,7 +55,7 @@
 //!
 //! // Save and load: the same model, bit for bit.
 //! let back = Cgpdm::from_json(&model.to_json()?)?;
-//! assert_eq!(back.objective_value()?.to_bits(), model.objective_value()?.to_bits());
+//! assert_eq!(back.objective()?.to_bits(), model.objective()?.to_bits());
 //! # Ok::<(), cgpdm::CgpdmError>(())
 //! ```
 #![warn(missing_docs)]

@@ -588,7 +588,7 @@ fn noise_prior_indices(model: &Cgpdm) -> Vec<Vec<usize>> {
 
 /// The negative log posterior of a model as an [`optim::Objective`] over its free parameters.
 ///
-/// Built by [`Cgpdm::objective`]. The free parameters are the entries
+/// Built by [`Cgpdm::objective_fn`]. The free parameters are the entries
 /// [`Cgpdm::free_indices`] picks out of the full vector [`Cgpdm::params`]; the rest are held
 /// at the model's values. An evaluation that fails (a matrix that is not positive definite even
 /// with the largest jitter, a non-finite value) returns NaN, which the optimisers treat as "not
@@ -722,7 +722,7 @@ impl Cgpdm {
     ///
     /// # Errors
     /// A kernel that cannot be built.
-    pub fn objective(&self, learn: Learn) -> Result<CgpdmObjective<'_>, CgpdmError> {
+    pub fn objective_fn(&self, learn: Learn) -> Result<CgpdmObjective<'_>, CgpdmError> {
         CgpdmObjective::new(self, learn)
     }
 
@@ -731,8 +731,8 @@ impl Cgpdm {
     ///
     /// # Errors
     /// A factorisation failure.
-    pub fn objective_value(&self) -> Result<f64, CgpdmError> {
-        let mut f = self.objective(Learn::All)?;
+    pub fn objective(&self) -> Result<f64, CgpdmError> {
+        let mut f = self.objective_fn(Learn::All)?;
         let theta = self.params();
         let mut g = vec![0.0; theta.len()];
         f.evaluate_full(&theta, &mut g)

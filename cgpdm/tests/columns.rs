@@ -151,8 +151,8 @@ fn the_column_set_is_saved_and_version_1_files_still_load() {
     assert_eq!(old.columns().means()[2], 0.0);
     assert_eq!(old.columns().means()[0], m.parts()[0].mean()[0]);
     assert_eq!(
-        old.objective_value().unwrap().to_bits(),
-        m.objective_value().unwrap().to_bits()
+        old.objective().unwrap().to_bits(),
+        m.objective().unwrap().to_bits()
     );
 }
 

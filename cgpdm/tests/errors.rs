@@ -178,7 +178,7 @@ fn generation_and_access_reject_bad_arguments() {
         m2.set_params(&p[1..]),
         Err(CgpdmError::ParamLength { .. })
     ));
-    let mut f = model.objective(Learn::All).unwrap();
+    let mut f = model.objective_fn(Learn::All).unwrap();
     let x = f.initial();
     let mut g = vec![0.0; x.len()];
     assert!(matches!(

@@ -7,7 +7,7 @@ use cgpdm::{DynamicsWeight, FitOptions};
 #[test]
 fn annealing_runs_its_stages_and_keeps_the_models_weight() {
     let mut model = common::random_model(&[3, 2], 2, &[12, 10], 2, 31);
-    let start = model.objective_value().unwrap();
+    let start = model.objective().unwrap();
     let options = FitOptions::scg(15).with_anneal(vec![0.2, 0.5]);
     let report = model.fit(&options).unwrap();
     let weights: Vec<f64> = report.anneal.iter().map(|a| a.weight).collect();
@@ -18,7 +18,7 @@ fn annealing_runs_its_stages_and_keeps_the_models_weight() {
     assert_eq!(report.initial_value.to_bits(), start.to_bits());
     assert_eq!(
         report.final_value.to_bits(),
-        model.objective_value().unwrap().to_bits()
+        model.objective().unwrap().to_bits()
     );
     assert!(report.final_value < start);
     assert_eq!(report.stop_description(), "iteration limit");

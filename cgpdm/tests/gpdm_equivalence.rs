@@ -252,7 +252,7 @@ fn check_weighted(
     .unwrap();
 
     // Values.
-    let mut fc = c.objective(Learn::All).unwrap();
+    let mut fc = c.objective_fn(Learn::All).unwrap();
     let tc = c.params();
     let mut gc = vec![0.0; tc.len()];
     let vc = fc.evaluate_full(&tc, &mut gc).unwrap();
@@ -391,7 +391,7 @@ fn balanced_objective_is_linear_in_the_weight() {
         Cgpdm::with_sequences(y.as_ref(), &[n], config).unwrap()
     };
     let (cb, cu) = (build(true), build(false));
-    let (vb, vu) = (cb.objective_value().unwrap(), cu.objective_value().unwrap());
+    let (vb, vu) = (cb.objective().unwrap(), cu.objective().unwrap());
     assert!(
         (vb - vu).abs() > 1e-3,
         "balancing changed nothing: {vb} vs {vu}"

@@ -6,7 +6,7 @@ use cgpdm::{Cgpdm, DynamicsWeight, Learn, Priors};
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
-    let mut f = model.objective(learn).expect("objective");
+    let mut f = model.objective_fn(learn).expect("objective");
     let x = f.initial();
     let mut g = vec![0.0; x.len()];
     f.evaluate(&x, &mut g).expect("evaluate");
@@ -34,7 +34,7 @@ fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
 
 /// Asserts that two models' objectives differ by more than `rel` of the second's magnitude.
 fn assert_objectives_differ(a: &Cgpdm, b: &Cgpdm, rel: f64) {
-    let (va, vb) = (a.objective_value().unwrap(), b.objective_value().unwrap());
+    let (va, vb) = (a.objective().unwrap(), b.objective().unwrap());
     assert!((va - vb).abs() > rel * (1.0 + vb.abs()), "{va} vs {vb}");
 }
 
@@ -137,7 +137,7 @@ fn gradient_three_parts_order_two() {
 fn gradient_with_a_cut_expert_and_order_one() {
     let mut model = common::random_model(&[2, 3], 1, &[9], 1, 3);
     model.set_coupling(1, 0, f64::INFINITY).unwrap();
-    let f = model.objective(Learn::All).unwrap();
+    let f = model.objective_fn(Learn::All).unwrap();
     // The cut coupling and the cut expert's kernel parameters are not free.
     let cut = model.layout().coupling_index(1, 0);
     assert!(!f.free_indices().contains(&cut));
@@ -171,13 +171,13 @@ fn threads_do_not_change_value_or_gradient() {
     model.set_threads(gplvm::Threads::AtMost(
         std::num::NonZeroUsize::new(2).unwrap(),
     ));
-    let mut f = model.objective(Learn::All).unwrap();
+    let mut f = model.objective_fn(Learn::All).unwrap();
     let x = f.initial();
     let mut g2 = vec![0.0; x.len()];
     let v2 = f.evaluate(&x, &mut g2).unwrap();
     drop(f);
     model.set_threads(gplvm::Threads::Sequential);
-    let mut f = model.objective(Learn::All).unwrap();
+    let mut f = model.objective_fn(Learn::All).unwrap();
     let mut g1 = vec![0.0; x.len()];
     let v1 = f.evaluate(&x, &mut g1).unwrap();
     assert_eq!(v1.to_bits(), v2.to_bits());

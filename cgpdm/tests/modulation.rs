@@ -175,7 +175,7 @@ fn learning_with_fixed_couplings_and_only_couplings() {
         .map(|(m, r)| lay.coupling_index(m, r))
         .collect();
     let before = model.params();
-    let v0 = model.objective_value().unwrap();
+    let v0 = model.objective().unwrap();
 
     // Fixed couplings: every coupling stays bit for bit, something else moves, L goes down.
     let mut fixed = model.clone();

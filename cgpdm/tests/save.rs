@@ -22,8 +22,8 @@ fn round_trip_is_bit_identical() {
         assert_eq!(x.to_bits(), y.to_bits(), "parameter {i}");
     }
     assert_eq!(
-        model.objective_value().unwrap().to_bits(),
-        back.objective_value().unwrap().to_bits()
+        model.objective().unwrap().to_bits(),
+        back.objective().unwrap().to_bits()
     );
     assert_eq!(model.couplings(), back.couplings());
     assert_eq!(model.learned_couplings(), back.learned_couplings());
@@ -51,8 +51,8 @@ fn save_and_load_through_a_file() {
     model.save(&path).unwrap();
     let back = Cgpdm::load(&path).unwrap();
     assert_eq!(
-        model.objective_value().unwrap().to_bits(),
-        back.objective_value().unwrap().to_bits()
+        model.objective().unwrap().to_bits(),
+        back.objective().unwrap().to_bits()
     );
     std::fs::remove_dir_all(&dir).unwrap();
     let e = Cgpdm::load(dir.join("missing.json")).unwrap_err();
@@ -131,8 +131,8 @@ fn dynamics_weight_is_saved_and_old_files_read_as_unit() {
     let back = Cgpdm::from_json(&json).unwrap();
     assert_eq!(back.dynamics_weight(), DynamicsWeight::Balanced);
     assert_eq!(
-        model.objective_value().unwrap().to_bits(),
-        back.objective_value().unwrap().to_bits()
+        model.objective().unwrap().to_bits(),
+        back.objective().unwrap().to_bits()
     );
     // A file written before the field existed: no "dynamics_weight" key.
     let mut v: serde_json::Value = serde_json::from_str(&json).unwrap();
@@ -146,12 +146,12 @@ fn dynamics_weight_is_saved_and_old_files_read_as_unit() {
     assert_eq!(old.dynamics_weight(), DynamicsWeight::Unit);
     let unit = common::random_model(&[3, 2], 2, &[7, 6], 2, 22);
     assert_eq!(
-        old.objective_value().unwrap().to_bits(),
-        unit.objective_value().unwrap().to_bits()
+        old.objective().unwrap().to_bits(),
+        unit.objective().unwrap().to_bits()
     );
     assert_ne!(
-        old.objective_value().unwrap().to_bits(),
-        back.objective_value().unwrap().to_bits()
+        old.objective().unwrap().to_bits(),
+        back.objective().unwrap().to_bits()
     );
 }
 
@@ -170,12 +170,8 @@ fn saving_replaces_a_file_whole_or_leaves_it() {
     assert_eq!(std::fs::read_to_string(&path).unwrap(), "old");
     model.save(&path).unwrap();
     assert_eq!(
-        Cgpdm::load(&path)
-            .unwrap()
-            .objective_value()
-            .unwrap()
-            .to_bits(),
-        model.objective_value().unwrap().to_bits()
+        Cgpdm::load(&path).unwrap().objective().unwrap().to_bits(),
+        model.objective().unwrap().to_bits()
     );
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()

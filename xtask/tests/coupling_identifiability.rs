@@ -58,7 +58,7 @@ fn move_weights(
 #[test]
 fn expert_weights_trade_against_amplitudes_without_changing_the_likelihood() {
     let mut m = model(false);
-    let before = m.objective_value().expect("objective");
+    let before = m.objective().expect("objective");
     let r = 1;
     let rho: Vec<f64> = (0..3).map(|k| m.couplings().weight(k, r)).collect();
     assert!((rho.iter().sum::<f64>() - 1.0).abs() < 1e-12);
@@ -73,7 +73,7 @@ fn expert_weights_trade_against_amplitudes_without_changing_the_likelihood() {
     for (k, &want) in new_rho.iter().enumerate() {
         assert!((m.couplings().weight(k, r) - want).abs() < 1e-12);
     }
-    let after = m.objective_value().expect("objective");
+    let after = m.objective().expect("objective");
     assert!(
         (after - before).abs() < 1e-8 * before.abs().max(1.0),
         "likelihood changed along the weight/amplitude direction: {before} -> {after}"
@@ -83,13 +83,13 @@ fn expert_weights_trade_against_amplitudes_without_changing_the_likelihood() {
 #[test]
 fn the_hyperprior_alone_sees_the_weight_amplitude_direction() {
     let mut m = model(true);
-    let before = m.objective_value().expect("objective");
+    let before = m.objective().expect("objective");
     let r = 2;
     let new_rho = [0.05, 0.15, 0.8];
     let mut theta = m.params();
     let d_prior = move_weights(&m, &mut theta, r, &new_rho, true);
     m.set_params(&theta).expect("set");
-    let after = m.objective_value().expect("objective");
+    let after = m.objective().expect("objective");
     assert!(
         d_prior.abs() > 0.01,
         "the move should change the prior ({d_prior})"
@@ -104,11 +104,11 @@ fn the_hyperprior_alone_sees_the_weight_amplitude_direction() {
 #[test]
 fn with_fixed_amplitudes_the_weights_change_the_likelihood() {
     let mut m = model(false);
-    let before = m.objective_value().expect("objective");
+    let before = m.objective().expect("objective");
     let mut theta = m.params();
     move_weights(&m, &mut theta, 0, &[0.2, 0.3, 0.5], false);
     m.set_params(&theta).expect("set");
-    let after = m.objective_value().expect("objective");
+    let after = m.objective().expect("objective");
     assert!(
         (after - before).abs() > 1e-3,
         "weights should matter when the amplitudes cannot compensate: {before} -> {after}"

@@ -100,7 +100,7 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
         ));
     }
     let objective = model
-        .objective_value()
+        .objective()
         .map_err(|e| CliError::new(format!("objective of the loaded model: {e}")))?;
     out.push_str(&format!(
         "objective (negative log posterior): {objective:.4}\n"

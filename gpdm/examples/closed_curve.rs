@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let x = model.latents();
     let init = Mat::from_fn(2, q, |i, c| x[(n - 2 + i, c)]);
     let steps = 500;
-    let roll = model.mean_rollout(Some(init.as_ref()), steps)?;
+    let roll = model.rollout_mean(Some(init.as_ref()), model.order() + steps)?;
     let y_gen = model.predict_y(roll.generated())?;
     let truth = curve.clean(n, 50);
     let err = rmse(y_gen.mean.as_ref().subrows(0, 50), truth.as_ref()).unwrap_or(f64::NAN);
@@ -79,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         all / amplitude
     );
     let mut rng = StdRng::seed_from_u64(1);
-    let sample = model.sample_rollout(Some(init.as_ref()), 50, &mut rng)?;
+    let sample = model.rollout_stochastic(Some(init.as_ref()), model.order() + 50, &mut rng)?;
     let y_s = model.predict_y(sample.generated())?;
     let err_s = rmse(y_s.mean.as_ref(), truth.as_ref()).unwrap_or(f64::NAN);
     println!(

@@ -89,10 +89,16 @@ impl DynamicsPredictor {
     fn rollout<F: FnMut(&mut [f64], f64)>(
         &self,
         init: MatRef<'_, f64>,
-        steps: usize,
+        n_frames: usize,
         mut perturb: F,
     ) -> Result<Rollout, GpdmError> {
         let (p, q) = (self.order, self.q);
+        let steps = n_frames
+            .checked_sub(p)
+            .ok_or_else(|| GpdmError::InvalidSetting {
+                name: "n_frames",
+                reason: format!("{n_frames} frames asked, but the initial states alone have {p}"),
+            })?;
         if init.nrows() != p || init.ncols() != q {
             return Err(GpdmError::Shape {
                 what: "initial states",
@@ -138,26 +144,32 @@ impl DynamicsPredictor {
         Ok(Rollout { x, variance })
     }
 
-    /// Mean roll-out of `steps` states after the `order` initial states `init`
-    /// (rows in time order, oldest first).
+    /// Mean-prediction roll-out of `n_frames` frames: the `order` initial states `init` (rows
+    /// in time order, oldest first), then `n_frames − order` generated ones, each the dynamics
+    /// GP's predictive mean (the same count as the `cgpdm` crate's roll-outs).
     ///
     /// # Errors
-    /// Wrong shape or non-finite initial states, kernel errors.
-    pub fn mean_rollout(&self, init: MatRef<'_, f64>, steps: usize) -> Result<Rollout, GpdmError> {
-        self.rollout(init, steps, |_, _| {})
-    }
-
-    /// Stochastic roll-out: each state drawn from the predictive Gaussian with `rng`.
-    ///
-    /// # Errors
-    /// As [`Self::mean_rollout`].
-    pub fn sample_rollout<R: Rng + ?Sized>(
+    /// Wrong shape or non-finite initial states, `n_frames < order`, kernel errors.
+    pub fn rollout_mean(
         &self,
         init: MatRef<'_, f64>,
-        steps: usize,
+        n_frames: usize,
+    ) -> Result<Rollout, GpdmError> {
+        self.rollout(init, n_frames, |_, _| {})
+    }
+
+    /// Stochastic roll-out of `n_frames` frames: each generated state drawn from the
+    /// predictive Gaussian with `rng`.
+    ///
+    /// # Errors
+    /// As [`Self::rollout_mean`].
+    pub fn rollout_stochastic<R: Rng + ?Sized>(
+        &self,
+        init: MatRef<'_, f64>,
+        n_frames: usize,
         rng: &mut R,
     ) -> Result<Rollout, GpdmError> {
-        self.rollout(init, steps, |mean, s| {
+        self.rollout(init, n_frames, |mean, s| {
             let sd = s.sqrt();
             for m in mean.iter_mut() {
                 let e: f64 = StandardNormal.sample(rng);
@@ -170,7 +182,7 @@ impl DynamicsPredictor {
 /// A generated latent path.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rollout {
-    /// The states: the `order` initial ones, then the generated ones ((p + T) × q).
+    /// The states: the `order` initial ones, then the generated ones (n_frames × q).
     pub x: Mat<f64>,
     /// Predictive variance s(z_t) of each generated step (T).
     pub variance: Vec<f64>,
@@ -215,38 +227,38 @@ impl Gpdm {
         DynamicsPredictor::new(self)
     }
 
-    /// Mean roll-out of `steps` states from `init` (`None` = the first states of
-    /// training sequence 0).
+    /// Mean-prediction roll-out of `n_frames` frames (the `order` initial states included)
+    /// from `init` (`None` = the first states of training sequence 0).
     ///
     /// # Errors
-    /// As [`DynamicsPredictor::mean_rollout`].
-    pub fn mean_rollout(
+    /// As [`DynamicsPredictor::rollout_mean`].
+    pub fn rollout_mean(
         &self,
         init: Option<MatRef<'_, f64>>,
-        steps: usize,
+        n_frames: usize,
     ) -> Result<Rollout, GpdmError> {
         let pred = self.dynamics_predictor()?;
         match init {
-            Some(i) => pred.mean_rollout(i, steps),
-            None => pred.mean_rollout(self.initial_states(0)?.as_ref(), steps),
+            Some(i) => pred.rollout_mean(i, n_frames),
+            None => pred.rollout_mean(self.initial_states(0)?.as_ref(), n_frames),
         }
     }
 
-    /// Stochastic roll-out of `steps` states from `init` (`None` = the first states of
-    /// training sequence 0), sampling with `rng`.
+    /// Stochastic roll-out of `n_frames` frames (the `order` initial states included) from
+    /// `init` (`None` = the first states of training sequence 0), sampling with `rng`.
     ///
     /// # Errors
-    /// As [`DynamicsPredictor::sample_rollout`].
-    pub fn sample_rollout<R: Rng + ?Sized>(
+    /// As [`DynamicsPredictor::rollout_stochastic`].
+    pub fn rollout_stochastic<R: Rng + ?Sized>(
         &self,
         init: Option<MatRef<'_, f64>>,
-        steps: usize,
+        n_frames: usize,
         rng: &mut R,
     ) -> Result<Rollout, GpdmError> {
         let pred = self.dynamics_predictor()?;
         match init {
-            Some(i) => pred.sample_rollout(i, steps, rng),
-            None => pred.sample_rollout(self.initial_states(0)?.as_ref(), steps, rng),
+            Some(i) => pred.rollout_stochastic(i, n_frames, rng),
+            None => pred.rollout_stochastic(self.initial_states(0)?.as_ref(), n_frames, rng),
         }
     }
 }

@@ -42,10 +42,11 @@
 //! model.fit(&opt).unwrap();
 //! assert!(model.objective().unwrap() < before);
 //!
-//! // Generate 40 frames from the first two training states and map them to Y.
-//! let roll = model.mean_rollout(None, 40).unwrap();
+//! // Generate 40 frames from the first two training states (they are the first two of the 40)
+//! // and map them to Y.
+//! let roll = model.rollout_mean(None, 40).unwrap();
 //! let y_gen = model.predict_y(roll.x.as_ref()).unwrap();
-//! assert_eq!(y_gen.mean.nrows(), 42);
+//! assert_eq!(y_gen.mean.nrows(), 40);
 //! assert!(y_gen.variance[(5, 0)] > 0.0);
 //!
 //! // Save and load: the same model, the same objective.

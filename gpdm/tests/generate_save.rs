@@ -72,7 +72,7 @@ fn dense_next(m: &Gpdm, zs: &Mat<f64>) -> (Vec<f64>, f64) {
 #[test]
 fn mean_rollout_follows_the_dense_predictive_mean() {
     let m = fitted(false);
-    let roll = m.mean_rollout(None, 6).unwrap();
+    let roll = m.rollout_mean(None, m.order() + 6).unwrap();
     let init = m.initial_states(0).unwrap();
     for i in 0..2 {
         for c in 0..2 {
@@ -109,13 +109,25 @@ fn stochastic_rollouts_are_reproducible_and_sample_the_predictive_gaussian() {
     let m = fitted(false);
     let init = m.initial_states(1).unwrap();
     let a = m
-        .sample_rollout(Some(init.as_ref()), 25, &mut StdRng::seed_from_u64(5))
+        .rollout_stochastic(
+            Some(init.as_ref()),
+            m.order() + 25,
+            &mut StdRng::seed_from_u64(5),
+        )
         .unwrap();
     let b = m
-        .sample_rollout(Some(init.as_ref()), 25, &mut StdRng::seed_from_u64(5))
+        .rollout_stochastic(
+            Some(init.as_ref()),
+            m.order() + 25,
+            &mut StdRng::seed_from_u64(5),
+        )
         .unwrap();
     let c = m
-        .sample_rollout(Some(init.as_ref()), 25, &mut StdRng::seed_from_u64(6))
+        .rollout_stochastic(
+            Some(init.as_ref()),
+            m.order() + 25,
+            &mut StdRng::seed_from_u64(6),
+        )
         .unwrap();
     assert_eq!(a, b, "same seed, same roll-out");
     assert_ne!(a.x, c.x, "another seed, another roll-out");
@@ -153,7 +165,9 @@ fn stochastic_rollouts_are_reproducible_and_sample_the_predictive_gaussian() {
     let mut sum = [0.0; 2];
     let mut sq = [0.0; 2];
     for _ in 0..draws {
-        let r = m.sample_rollout(Some(init.as_ref()), 1, &mut rng).unwrap();
+        let r = m
+            .rollout_stochastic(Some(init.as_ref()), m.order() + 1, &mut rng)
+            .unwrap();
         for c in 0..2 {
             let e = r.x[(2, c)] - mu[c];
             sum[c] += e;
@@ -183,7 +197,7 @@ fn generated_latents_map_to_y_with_the_dense_mean_and_variance() {
     let m = fitted(true);
     let w = m.w().unwrap().to_vec();
     assert!(w.iter().any(|v| (v - w[0]).abs() > 1e-3), "W was learned");
-    let roll = m.mean_rollout(None, 5).unwrap();
+    let roll = m.rollout_mean(None, m.order() + 5).unwrap();
     let xs = roll.generated().to_owned();
     let pred = m.predict_y(xs.as_ref()).unwrap();
     let k = m.observation_kernel();
@@ -226,8 +240,10 @@ fn save_load_gives_the_same_objective_bit_for_bit() {
         std::fs::remove_file(&path).unwrap();
         assert_eq!(from_file.objective().unwrap().to_bits(), a.to_bits());
         assert_eq!(
-            from_file.mean_rollout(None, 10).unwrap(),
-            m.mean_rollout(None, 10).unwrap()
+            from_file
+                .rollout_mean(None, from_file.order() + 10)
+                .unwrap(),
+            m.rollout_mean(None, m.order() + 10).unwrap()
         );
     }
 }
@@ -303,7 +319,7 @@ fn bad_rollout_requests_are_typed_errors() {
     let m = fitted(false);
     let bad = Mat::<f64>::zeros(3, 2);
     assert!(matches!(
-        m.mean_rollout(Some(bad.as_ref()), 5),
+        m.rollout_mean(Some(bad.as_ref()), m.order() + 5),
         Err(GpdmError::Shape {
             what: "initial states",
             ..
@@ -311,7 +327,7 @@ fn bad_rollout_requests_are_typed_errors() {
     ));
     let mut nan = m.initial_states(0).unwrap();
     nan[(1, 0)] = f64::NAN;
-    assert!(m.mean_rollout(Some(nan.as_ref()), 5).is_err());
+    assert!(m.rollout_mean(Some(nan.as_ref()), m.order() + 5).is_err());
     assert!(matches!(
         m.initial_states(2),
         Err(GpdmError::InvalidSetting { .. })

@@ -34,7 +34,9 @@ fn learn_and_continue(seed: u64) -> (f64, f64, f64) {
     let x = model.latents();
     let init = Mat::from_fn(2, q, |i, c| x[(n - 2 + i, c)]);
     let steps = 500;
-    let roll = model.mean_rollout(Some(init.as_ref()), steps).unwrap();
+    let roll = model
+        .rollout_mean(Some(init.as_ref()), model.order() + steps)
+        .unwrap();
     let y_gen = model.predict_y(roll.generated()).unwrap().mean;
     let truth = curve.clean(n, 50);
     let err = rmse(y_gen.as_ref().subrows(0, 50), truth.as_ref()).unwrap();

@@ -86,8 +86,8 @@ fn inducing_inputs_at_the_term_inputs_give_the_dense_model() {
     let (a, b) = (dense.objective().unwrap(), sparse.objective().unwrap());
     assert!((a - b).abs() < 1e-8 * a.abs(), "dense {a} vs sparse {b}");
     let (rd, rs) = (
-        dense.mean_rollout(None, 8).unwrap(),
-        sparse.mean_rollout(None, 8).unwrap(),
+        dense.rollout_mean(None, dense.order() + 8).unwrap(),
+        sparse.rollout_mean(None, sparse.order() + 8).unwrap(),
     );
     for t in 0..10 {
         for c in 0..2 {
@@ -131,7 +131,9 @@ fn sparse_gpdm_learns_and_continues_a_closed_curve() {
         assert!(report.value < start);
         let x = model.latents();
         let init = Mat::from_fn(2, q, |i, c| x[(n - 2 + i, c)]);
-        let roll = model.mean_rollout(Some(init.as_ref()), 500).unwrap();
+        let roll = model
+            .rollout_mean(Some(init.as_ref()), model.order() + 500)
+            .unwrap();
         let y_gen = model.predict_y(roll.generated()).unwrap().mean;
         let err = rmse(y_gen.as_ref().subrows(0, 50), curve.clean(n, 50).as_ref()).unwrap() / std;
         let last = rms_amplitude(y_gen.as_ref().subrows(400, 100)) / std;
@@ -143,10 +145,10 @@ fn sparse_gpdm_learns_and_continues_a_closed_curve() {
         assert!((0.5..=1.5).contains(&last), "seed {seed}: amplitude {last}");
         // Stochastic roll-outs work on the sparse model and are reproducible.
         let a = model
-            .sample_rollout(None, 20, &mut StdRng::seed_from_u64(3))
+            .rollout_stochastic(None, model.order() + 20, &mut StdRng::seed_from_u64(3))
             .unwrap();
         let b = model
-            .sample_rollout(None, 20, &mut StdRng::seed_from_u64(3))
+            .rollout_stochastic(None, model.order() + 20, &mut StdRng::seed_from_u64(3))
             .unwrap();
         assert_eq!(a, b);
         assert!(a.variance.iter().all(|v| *v > 0.0));
@@ -179,8 +181,8 @@ fn save_and_load_keep_the_inducing_inputs() {
         m.objective().unwrap().to_bits()
     );
     assert_eq!(
-        back.mean_rollout(None, 5).unwrap(),
-        m.mean_rollout(None, 5).unwrap()
+        back.rollout_mean(None, back.order() + 5).unwrap(),
+        m.rollout_mean(None, m.order() + 5).unwrap()
     );
     // A dense model is still written as version 1, without inducing fields.
     let dense = Gpdm::new(

@@ -148,7 +148,7 @@ pub struct ConstantColumn {
 /// model built afterwards holds those columns at their training mean.
 ///
 /// # Errors
-/// [`CgpdmError::Format`] for a `min_std` that is negative or not finite or a column out of
+/// [`CgpdmError::InvalidSetting`] for a `min_std` that is negative or not finite or a column out of
 /// range; [`CgpdmError::ConstantPart`] when every column of a part is below the threshold (the
 /// lists are then left unchanged).
 pub fn drop_constant_columns(
@@ -157,9 +157,10 @@ pub fn drop_constant_columns(
     min_std: f64,
 ) -> Result<Vec<ConstantColumn>, CgpdmError> {
     if !(min_std.is_finite() && min_std >= 0.0) {
-        return Err(CgpdmError::Format(format!(
-            "the constant-column threshold must be a finite number ≥ 0, got {min_std}"
-        )));
+        return Err(CgpdmError::setting(
+            "min_std",
+            format!("the constant-column threshold must be a finite number ≥ 0, got {min_std}"),
+        ));
     }
     let n = y.nrows().max(1) as f64;
     let std = |c: usize| {
@@ -173,10 +174,13 @@ pub fn drop_constant_columns(
     let mut dropped = Vec::new();
     for (part, cols) in parts.iter().enumerate() {
         if let Some(&c) = cols.iter().find(|&&c| c >= y.ncols()) {
-            return Err(CgpdmError::Format(format!(
-                "part {part}: column {c} out of range: the data has {} columns",
-                y.ncols()
-            )));
+            return Err(CgpdmError::setting(
+                "parts",
+                format!(
+                    "part {part}: column {c} out of range: the data has {} columns",
+                    y.ncols()
+                ),
+            ));
         }
         let before = dropped.len();
         for &column in cols {

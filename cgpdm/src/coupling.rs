@@ -62,10 +62,13 @@ impl Couplings {
         let mut c = Self::uniform(n, 1.0)?;
         for (m, row) in variances.iter().enumerate() {
             if row.len() != n {
-                return Err(CgpdmError::Format(format!(
-                    "coupling matrix row {m} has {} entries, expected {n}",
-                    row.len()
-                )));
+                return Err(CgpdmError::setting(
+                    "couplings",
+                    format!(
+                        "coupling matrix row {m} has {} entries, expected {n}",
+                        row.len()
+                    ),
+                ));
             }
             for (r, &v) in row.iter().enumerate() {
                 c.ln_variance[m * n + r] = Self::checked_ln(m, r, v)?;
@@ -84,11 +87,14 @@ impl Couplings {
             return Err(CgpdmError::NoParts);
         }
         if ln_variance.len() != n_parts * n_parts {
-            return Err(CgpdmError::Format(format!(
-                "{} coupling values for {n_parts} parts (expected {})",
-                ln_variance.len(),
-                n_parts * n_parts
-            )));
+            return Err(CgpdmError::setting(
+                "couplings",
+                format!(
+                    "{} coupling values for {n_parts} parts (expected {})",
+                    ln_variance.len(),
+                    n_parts * n_parts
+                ),
+            ));
         }
         for (i, v) in ln_variance.iter().enumerate() {
             if let Some(v) = v {

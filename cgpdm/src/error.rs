@@ -132,9 +132,31 @@ pub enum CgpdmError {
     /// A non-finite objective value or gradient where a finite one is needed.
     #[error("the objective is not finite at {0}")]
     NonFiniteObjective(String),
-    /// Settings whose shapes do not fit together (a coupling or kernel matrix that is not M×M).
-    #[error("invalid settings: {0}")]
-    Format(String),
+    /// A non-finite entry in a parameter vector handed to [`crate::Cgpdm::set_params`].
+    #[error("parameter {index} is not finite ({value})")]
+    NonFiniteParam {
+        /// Index in the full parameter vector (see [`crate::layout`]).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A roll-out that generated a non-finite latent point.
+    #[error("the roll-out generated a non-finite latent point for part {part} at frame {frame}")]
+    NonFiniteRollout {
+        /// The part.
+        part: usize,
+        /// The frame of the roll-out.
+        frame: usize,
+    },
+    /// A setting outside its allowed range or of the wrong shape (a dynamics weight, a prior,
+    /// a coupling or per-pair kernel matrix that is not M×M, a threshold).
+    #[error("invalid setting `{name}`: {reason}")]
+    InvalidSetting {
+        /// Which setting (for example `priors.initial_variance`, `couplings`).
+        name: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A saved model whose shapes or values do not fit together (see [`crate::save`]).
     #[error("saved model: {0}")]
     BadSavedModel(String),
@@ -180,7 +202,11 @@ pub enum CgpdmError {
     /// A JSON error while saving or loading.
     #[error("JSON: {0}")]
     Json(#[from] serde_json::Error),
-    /// An I/O error while saving or loading.
-    #[error("I/O: {0}")]
-    Io(#[from] std::io::Error),
+}
+
+impl CgpdmError {
+    /// [`CgpdmError::InvalidSetting`] for setting `name`.
+    pub(crate) fn setting(name: &'static str, reason: String) -> Self {
+        Self::InvalidSetting { name, reason }
+    }
 }

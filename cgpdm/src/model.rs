@@ -258,9 +258,10 @@ impl Cgpdm {
             DynamicsKernels::Same(k) => vec![k; n_parts * n_parts],
             DynamicsKernels::PerPair(rows) => {
                 if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {
-                    return Err(CgpdmError::Format(format!(
-                        "per-pair dynamics kernels must form a {n_parts}x{n_parts} matrix"
-                    )));
+                    return Err(CgpdmError::setting(
+                        "dynamics_kernels",
+                        format!("per-pair dynamics kernels must form a {n_parts}x{n_parts} matrix"),
+                    ));
                 }
                 rows.into_iter().flatten().collect()
             }
@@ -513,7 +514,7 @@ impl Cgpdm {
     /// and the predictor is rebuilt.
     ///
     /// # Errors
-    /// [`CgpdmError::ParamLength`], a non-finite value, or a factorisation failure.
+    /// [`CgpdmError::ParamLength`], [`CgpdmError::NonFiniteParam`], or a factorisation failure.
     pub fn set_params(&mut self, theta: &[f64]) -> Result<(), CgpdmError> {
         if theta.len() != self.layout.len() {
             return Err(CgpdmError::ParamLength {
@@ -522,10 +523,10 @@ impl Cgpdm {
             });
         }
         if let Some(i) = theta.iter().position(|v| !v.is_finite()) {
-            return Err(CgpdmError::NonFiniteObjective(format!(
-                "parameter {i} = {}",
-                theta[i]
-            )));
+            return Err(CgpdmError::NonFiniteParam {
+                index: i,
+                value: theta[i],
+            });
         }
         let n = self.n_frames();
         let n_parts = self.n_parts();
@@ -625,9 +626,10 @@ impl Cgpdm {
 fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {
     if let DynamicsWeight::Custom(l) = w {
         if !(l.is_finite() && l > 0.0) {
-            return Err(CgpdmError::Format(format!(
-                "the dynamics weight must be positive and finite, got {l}"
-            )));
+            return Err(CgpdmError::setting(
+                "dynamics_weight",
+                format!("the dynamics weight must be positive and finite, got {l}"),
+            ));
         }
     }
     Ok(())
@@ -635,10 +637,13 @@ fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {
 
 pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
     if !(p.initial_variance > 0.0 && p.initial_variance.is_finite()) {
-        return Err(CgpdmError::Format(format!(
-            "initial-state prior variance must be positive and finite, got {}",
-            p.initial_variance
-        )));
+        return Err(CgpdmError::setting(
+            "priors.initial_variance",
+            format!(
+                "initial-state prior variance must be positive and finite, got {}",
+                p.initial_variance
+            ),
+        ));
     }
     for (name, v) in [
         ("noise prior", p.noise_prior),
@@ -646,9 +651,10 @@ pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
         ("scale prior", p.scale_prior),
     ] {
         if !(v >= 0.0 && v.is_finite()) {
-            return Err(CgpdmError::Format(format!(
-                "the {name} must be a finite number ≥ 0, got {v}"
-            )));
+            return Err(CgpdmError::setting(
+                "priors",
+                format!("the {name} must be a finite number ≥ 0, got {v}"),
+            ));
         }
     }
     Ok(())

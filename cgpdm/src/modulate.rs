@@ -109,10 +109,13 @@ impl Cgpdm {
     pub fn set_couplings(&mut self, couplings: Couplings) -> Result<(), CgpdmError> {
         let n = self.n_parts();
         if couplings.n_parts() != n {
-            return Err(CgpdmError::Format(format!(
-                "couplings for {} parts given to a model with {n} parts",
-                couplings.n_parts()
-            )));
+            return Err(CgpdmError::setting(
+                "couplings",
+                format!(
+                    "couplings for {} parts given to a model with {n} parts",
+                    couplings.n_parts()
+                ),
+            ));
         }
         let changed: Vec<usize> = (0..n)
             .filter(|&r| {

@@ -237,9 +237,7 @@ impl Cgpdm {
                         }
                     };
                     if !value.is_finite() {
-                        return Err(CgpdmError::NonFiniteObjective(format!(
-                            "generated latent of part {r} at frame {t}"
-                        )));
+                        return Err(CgpdmError::NonFiniteRollout { part: r, frame: t });
                     }
                     latents[r][(t, c)] = value;
                 }

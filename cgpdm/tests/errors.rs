@@ -67,7 +67,7 @@ fn building_rejects_bad_settings() {
         initial_variance: 0.0,
         ..Priors::legacy()
     }));
-    assert!(matches!(e, CgpdmError::Format(_)), "{e}");
+    assert!(matches!(e, CgpdmError::InvalidSetting { .. }), "{e}");
     // An ARD kernel that reads more columns than the lagged input of part 0 has (2·1).
     let wide = AnyKernel::rbf_ard(1.0, &[1.0, 1.0, 1.0]).unwrap();
     let e = new(CgpdmConfig::new(two_parts()).with_dynamics_kernels(DynamicsKernels::Same(wide)));
@@ -81,7 +81,7 @@ fn building_rejects_bad_settings() {
         2
     ]])),
     );
-    assert!(matches!(e, CgpdmError::Format(_)), "{e}");
+    assert!(matches!(e, CgpdmError::InvalidSetting { .. }), "{e}");
     // Sequences that do not add up, or one too short for order 2.
     let config = CgpdmConfig::new(two_parts());
     assert!(matches!(
@@ -177,6 +177,12 @@ fn generation_and_access_reject_bad_arguments() {
     assert!(matches!(
         m2.set_params(&p[1..]),
         Err(CgpdmError::ParamLength { .. })
+    ));
+    let mut pn = p.clone();
+    pn[3] = f64::INFINITY;
+    assert!(matches!(
+        m2.set_params(&pn),
+        Err(CgpdmError::NonFiniteParam { index: 3, value }) if value == f64::INFINITY
     ));
     let mut f = model.objective_fn(Learn::All).unwrap();
     let x = f.initial();

@@ -504,7 +504,7 @@ impl Gpdm {
         obj.evaluate(&p0, &mut g)?;
         let report = optimizer
             .run(&mut obj, &p0, observer)
-            .map_err(|e| GpdmError::Gplvm(GplvmError::Optim(e.to_string())))?;
+            .map_err(|e| GpdmError::Gplvm(GplvmError::Optim(e)))?;
         self.set_params(&report.x)?;
         Ok(report)
     }

@@ -62,9 +62,9 @@ pub enum GplvmError {
     /// A kernel failed (bad parameters, wrong input width...).
     #[error(transparent)]
     Kernel(#[from] KernelError),
-    /// The optimiser refused the start point (its message).
+    /// The optimiser refused the start point.
     #[error("optimiser: {0}")]
-    Optim(String),
+    Optim(#[from] optim::OptimError),
     /// A data matrix with a NaN or infinite entry.
     #[error("{what} has a non-finite entry at row {row}, column {col}")]
     NonFiniteData {

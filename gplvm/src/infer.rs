@@ -145,7 +145,7 @@ impl Gplvm {
             };
             let report = optimizer
                 .run(&mut f, &x0, &mut ())
-                .map_err(|e| GplvmError::Optim(e.to_string()))?;
+                .map_err(GplvmError::Optim)?;
             for c in 0..q {
                 out[(r, c)] = report.x[c];
             }

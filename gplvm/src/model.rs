@@ -383,7 +383,7 @@ impl Gplvm {
         obj.evaluate(&p0, &mut g)?;
         let report = optimizer
             .run(&mut obj, &p0, observer)
-            .map_err(|e| GplvmError::Optim(e.to_string()))?;
+            .map_err(GplvmError::Optim)?;
         self.set_params(&report.x)?;
         Ok(report)
     }

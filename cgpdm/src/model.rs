@@ -467,7 +467,7 @@ impl Cgpdm {
 
     /// The threads an objective evaluation may use: with two or more, the observation terms
     /// and the dynamics terms are evaluated side by side (same results bit for bit; models
-    /// with fewer than [`gplvm::threads::PARALLEL_MIN_FRAMES`] frames stay on one thread). Not
+    /// with fewer than [`gplvm::PARALLEL_MIN_FRAMES`] frames stay on one thread). Not
     /// saved with the model; [`Threads::Available`] after building or loading.
     pub fn threads(&self) -> Threads {
         self.threads

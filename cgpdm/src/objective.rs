@@ -38,7 +38,7 @@ use crate::{Cgpdm, CgpdmError, Couplings};
 ///
 /// The observation terms and the dynamics terms depend on the latents and couplings but not
 /// on each other, so they live in two halves ([`ObservationWork`], [`DynamicsWork`]) that
-/// run side by side when [`Cgpdm::threads`] allows ([`gplvm::threads::run_both`]); each
+/// run side by side when [`Cgpdm::threads`] allows (`gplvm`'s two-term thread split); each
 /// writes its own gradient buffers, summed in a fixed order afterwards.
 #[derive(Debug)]
 pub(crate) struct Evaluator {

@@ -108,7 +108,7 @@ pub struct GpdmSettings {
     /// ε², variance of the Gaussian prior on the first `order` points of each sequence.
     pub initial_prior_variance: f64,
     /// Threads for one objective evaluation: with two or more, the observation and the
-    /// dynamics terms are evaluated side by side (same results; see [`gplvm::threads`]).
+    /// dynamics terms are evaluated side by side (same results; see [`gplvm::Threads`]).
     pub threads: Threads,
     /// Dense observation term, or the sparse bound with M inducing inputs in the latent space
     /// (initialised by k-means on the PCA latents and learned).
@@ -570,8 +570,8 @@ pub struct GpdmParts {
 }
 
 /// Fewest frames for which the objective evaluates its two terms side by side (defined in
-/// [`gplvm::threads`]).
-pub use gplvm::threads::PARALLEL_MIN_FRAMES;
+/// `gplvm`).
+pub use gplvm::PARALLEL_MIN_FRAMES;
 
 /// The GPDM negative log posterior over the flat parameters, with its workspace.
 #[derive(Debug)]

@@ -13,10 +13,11 @@
 //! CGPDM), [`sparse`] (its inducing-point counterpart, the collapsed bound of Titsias 2009,
 //! linear in N), [`term`] (the Gaussian term of one GP through its kernel, dense or sparse by
 //! a [`Sparsity`] setting: the GPLVM's observation term and the GPDM's two terms),
-//! [`inducing`] (initial inducing inputs), [`pca`], [`prior`] (hyperpriors), [`params`]
-//! (flat parameter layout), [`model`] (the GPLVM), [`predict`] (posteriors, Y at new
-//! latents), [`infer`] (latents for new Y), [`threads`] (independent terms of the GPDM and
-//! CGPDM objectives side by side).
+//! [`inducing`] (initial inducing inputs), [`pca`], [`prior`] (hyperpriors), [`model`] (the
+//! GPLVM), [`predict`] (posteriors, Y at new latents), [`infer`] (latents for new Y). The
+//! setting [`Threads`] says how many threads an objective evaluation of the GPDM and CGPDM may
+//! use; the packing of flat parameter vectors and the two-term thread split are plumbing
+//! shared with those crates (hidden modules, not part of the documented API).
 //!
 //! For more than a few thousand observations, make the observation term sparse:
 //! `GplvmSettings { sparsity: Sparsity::Inducing(64), ..Default::default() }` (64 inducing
@@ -47,6 +48,7 @@ pub mod gaussian;
 pub mod inducing;
 pub mod infer;
 pub mod model;
+#[doc(hidden)]
 pub mod params;
 pub mod pca;
 pub mod predict;
@@ -54,6 +56,7 @@ pub mod prior;
 pub mod simd;
 pub mod sparse;
 pub mod term;
+#[doc(hidden)]
 pub mod threads;
 
 pub use error::{GaussianError, GplvmError};
@@ -64,4 +67,4 @@ pub use prior::Hyperprior;
 pub use simd::clear_upper_simd_state;
 pub use sparse::SparseTerm;
 pub use term::{DenseTerm, GpTerm, Sparsity, TermGrads};
-pub use threads::Threads;
+pub use threads::{PARALLEL_MIN_FRAMES, Threads};

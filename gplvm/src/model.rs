@@ -13,7 +13,7 @@
 //! ```
 //!
 //! Fitting runs an [`optim::Optimizer`] (SCG by default) on the flat vector of
-//! [`crate::params`]; a point where K cannot be factorised is reported to the
+//! [`Gplvm::params`]; a point where K cannot be factorised is reported to the
 //! optimiser as +∞, so it backs off.
 
 use faer::{Mat, MatRef};
@@ -309,8 +309,8 @@ impl Gplvm {
         GplvmObjective::new(self)
     }
 
-    /// The current flat parameter vector (layout of [`crate::params`]: X, then Z for a
-    /// sparse term, then the free kernel parameters and ln w).
+    /// The current flat parameter vector (X column by column, then Z for a sparse
+    /// term, then the free kernel parameters in the kernel's order, then ln w).
     pub fn params(&self) -> Vec<f64> {
         let nq = self.n() * self.q();
         let nz = self.inducing.as_ref().map_or(0, |z| z.nrows() * z.ncols());

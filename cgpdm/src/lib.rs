@@ -85,7 +85,6 @@ pub mod poe;
 pub mod predict;
 pub mod rollout;
 pub mod save;
-pub mod toy;
 
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use config::{

@@ -10,6 +10,7 @@ pub mod paper;
 pub mod plot;
 pub mod report;
 pub mod timer;
+pub mod toy;
 
 use std::path::PathBuf;
 

@@ -6,8 +6,8 @@
 //! changes by exactly Σ_i c_i Δθ_i. With the amplitudes held fixed the same move changes the
 //! likelihood. Checked on the toy model of Fig. 3 (RBF + linear experts).
 
-use cgpdm::toy::{TOY_STEPS, ToyRow, toy_config, toy_data};
 use cgpdm::{Cgpdm, FitOptions, Priors};
+use xtask::toy::{TOY_STEPS, ToyRow, toy_config, toy_data};
 
 /// A toy model fitted briefly (so that the parameters are not all at their start values).
 fn model(hyperprior: bool) -> Cgpdm {

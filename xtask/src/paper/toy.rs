@@ -1,8 +1,8 @@
-//! Fig. 3: the toy examples (both rows), with `cgpdm::toy`.
+//! Fig. 3: the toy examples (both rows), with [`crate::toy`].
 
 use std::path::Path;
 
-use cgpdm::toy::{TOY_ITERATIONS, TOY_STEPS, ToyResult, ToyRow, run_toy};
+use crate::toy::{TOY_ITERATIONS, TOY_STEPS, ToyResult, ToyRow, run_toy};
 
 use super::SEED;
 use crate::csv::{Table, matrix_table};

@@ -1,7 +1,7 @@
 //! The toy experiment of Fig. 3: prints both learned relative coupling matrices and the
-//! reproduction errors. Run with `cargo run --release -p cgpdm --example toy [-- SEED]`.
+//! reproduction errors. Run with `cargo run --release -p xtask --example toy [-- SEED]`.
 
-use cgpdm::toy::{TOY_ITERATIONS, ToyRow, run_toy};
+use xtask::toy::{TOY_ITERATIONS, ToyRow, run_toy};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Optional first argument: the noise seed (default 1, the seed of the tests).

@@ -1,6 +1,6 @@
 //! The toy experiment of Fig. 3 (section 5 of the paper), rows (a) and (b), with the noise seed 1.
 //!
-//! Seed dependence (checked with `cargo run --release -p cgpdm --example toy -- SEED` for noise
+//! Seed dependence (checked with `cargo run --release -p xtask --example toy -- SEED` for noise
 //! seeds 1-5, 300 SCG iterations each, with the library's default priors; the fit itself is
 //! deterministic for a given seed):
 //! * row a: every off-diagonal relative coupling is below 0.01 for all five seeds;
@@ -15,7 +15,7 @@
 //!
 //! The test therefore uses seed 1.
 
-use cgpdm::toy::{TOY_ITERATIONS, ToyResult, ToyRow, run_toy};
+use xtask::toy::{TOY_ITERATIONS, ToyResult, ToyRow, run_toy};
 
 fn check_generation(res: &ToyResult) {
     let name = res.row.name;

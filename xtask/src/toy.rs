@@ -5,7 +5,8 @@
 //! `A_j sin(2π f_m t / 50 + φ_m + 2π j/3) + ε`, amplitudes A = (1, 2, 3), ε ~ N(0, 0.1²) (seeded),
 //! with frequency f_m (cycles per 50 steps) and phase φ_m per part ([`ToyRow`]).
 //! The model: 2-D latents per part, order 2, RBF + linear dynamics kernels
-//! ([`toy_config`]). This module is shared by the tests, the example and `cargo xtask paper`.
+//! ([`toy_config`]). This module (experiment code, not part of the `cgpdm` library) is shared by the toy
+//! tests, the `toy` example and `cargo xtask paper`.
 
 use faer::Mat;
 use gp_kernels::AnyKernel;
@@ -14,7 +15,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 
-use crate::{
+use cgpdm::{
     Cgpdm, CgpdmConfig, CgpdmError, DynamicsKernels, FitOptions, FitReport, InitialState, PartSpec,
 };
 
@@ -166,7 +167,7 @@ pub fn run_toy(
             for j in 0..3 {
                 let v = y[(t, j)];
                 rollout[(t, 3 * m + j)] = v;
-                let centred = v - model.parts[m].mean[j];
+                let centred = v - model.parts()[m].mean()[j];
                 if t < TOY_STEPS {
                     let d = v - data[(t, 3 * m + j)];
                     ss += d * d;

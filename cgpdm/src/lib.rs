@@ -81,6 +81,7 @@ pub mod layout;
 mod model;
 mod modulate;
 mod objective;
+mod one_part;
 pub mod poe;
 pub mod predict;
 pub mod rollout;

@@ -251,6 +251,21 @@ fn check_weighted(
     })
     .unwrap();
 
+    // The library's own conversion gives this GPDM, parameter for parameter.
+    let converted = c.to_gpdm().unwrap();
+    let (pa, pb) = (converted.params(), g.params());
+    assert_eq!(pa.len(), pb.len());
+    for (k, (a, b)) in pa.iter().zip(&pb).enumerate() {
+        assert!(close(*a, *b), "Cgpdm::to_gpdm parameter {k}: {a} vs {b}");
+    }
+    assert_eq!(converted.sequences(), g.sequences());
+    assert_eq!(converted.dynamics_weight(), g.dynamics_weight());
+    assert_eq!(converted.hyperprior(), g.hyperprior());
+    assert!(close(
+        converted.objective().unwrap(),
+        g.objective().unwrap()
+    ));
+
     // Values.
     let mut fc = c.objective_fn(Learn::All).unwrap();
     let tc = c.params();
@@ -345,6 +360,30 @@ fn check_weighted(
             gg[ig]
         );
     }
+}
+
+#[test]
+fn only_a_one_part_model_without_the_extra_priors_converts_to_a_gpdm() {
+    let y = common::random_data(12, &[4], 5);
+    let one = || vec![PartSpec::new("only", (0..4).collect(), 2)];
+    // The default priors include the latent-scale prior, which a GPDM does not have.
+    let c = Cgpdm::new(y.as_ref(), CgpdmConfig::new(one())).unwrap();
+    assert!(matches!(
+        c.to_gpdm(),
+        Err(cgpdm::CgpdmError::InvalidSetting { name: "priors", .. })
+    ));
+    let c = Cgpdm::new(y.as_ref(), CgpdmConfig::legacy(one())).unwrap();
+    let g = c.to_gpdm().unwrap();
+    assert!(close(g.objective().unwrap(), c.objective().unwrap()));
+    let two = vec![
+        PartSpec::new("a", vec![0, 1], 1),
+        PartSpec::new("b", vec![2, 3], 1),
+    ];
+    let c = Cgpdm::new(y.as_ref(), CgpdmConfig::legacy(two)).unwrap();
+    assert!(matches!(
+        c.to_gpdm(),
+        Err(cgpdm::CgpdmError::InvalidSetting { name: "parts", .. })
+    ));
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Settings of a CGPDM before it is built: the parts, the dynamics order, kernels and priors.
 //!
-//! A [`CgpdmConfig`] is plain data (nothing is checked when it is written); [`crate::Cgpdm::new`]
-//! validates it once against the data and reports the first problem as a typed error.
+//! A [`CgpdmConfig`] is plain data (nothing is checked when it is written);
+//! [`CgpdmConfig::check`] validates it once against the data and reports the first problem as a
+//! typed error ([`crate::ValidConfig`]; [`crate::Cgpdm::new`] checks and builds in one call).
 
 use gp_kernels::AnyKernel;
 use serde::{Deserialize, Serialize};

@@ -86,6 +86,7 @@ pub mod poe;
 pub mod predict;
 pub mod rollout;
 pub mod save;
+mod valid;
 
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use config::{
@@ -102,3 +103,4 @@ pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
 pub use rollout::{InitialState, Rollout};
 pub use save::{SavedCgpdm, SavedColumns, SavedPart};
+pub use valid::ValidConfig;

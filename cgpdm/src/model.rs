@@ -10,7 +10,6 @@ use gpdm::lagged::LaggedIndex;
 use gplvm::Threads;
 
 use crate::columns::Columns;
-use crate::config::{DynamicsKernels, default_observation_kernel, fixed_dynamics_kernel};
 use crate::layout::{Layout, Learn};
 use crate::predict::Predictor;
 use crate::{CgpdmConfig, CgpdmError, Couplings, DynamicsWeight, Priors};
@@ -121,12 +120,19 @@ pub struct Cgpdm {
     pub(crate) columns: Columns,
 }
 
-fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
-    CgpdmError::InvalidPart {
-        part,
-        name: name.to_string(),
-        reason,
-    }
+/// What a model is put together from ([`Cgpdm::assemble`]): built from a
+/// [`crate::ValidConfig`] or read from a saved model.
+pub(crate) struct Pieces {
+    pub(crate) parts: Vec<Part>,
+    /// k_{m,r} at index m·M + r.
+    pub(crate) dynamics: Vec<AnyKernel>,
+    pub(crate) couplings: Couplings,
+    pub(crate) learned: Couplings,
+    pub(crate) sequences: Sequences,
+    pub(crate) lagged: LaggedIndex,
+    pub(crate) order: usize,
+    pub(crate) priors: Priors,
+    pub(crate) dynamics_weight: DynamicsWeight,
 }
 
 impl Cgpdm {
@@ -155,146 +161,22 @@ impl Cgpdm {
         sequence_lengths: &[usize],
         config: CgpdmConfig,
     ) -> Result<Self, CgpdmError> {
-        let n_parts = config.parts.len();
-        if n_parts == 0 {
-            return Err(CgpdmError::NoParts);
-        }
-        if !(1..=2).contains(&config.order) {
-            return Err(CgpdmError::InvalidOrder(config.order));
-        }
-        let n = y.nrows();
-        let sequences = Sequences::new(sequence_lengths.to_vec(), n, config.order)?;
-        let lagged = LaggedIndex::new(&sequences, config.order)?;
-        check_priors(&config.priors)?;
-        let mut owner = vec![usize::MAX; y.ncols()];
-        let mut parts = Vec::with_capacity(n_parts);
-        for (p, spec) in config.parts.iter().enumerate() {
-            if spec.columns.is_empty() {
-                return Err(invalid_part(p, &spec.name, "no data columns".into()));
-            }
-            for &c in &spec.columns {
-                if c >= y.ncols() {
-                    return Err(invalid_part(
-                        p,
-                        &spec.name,
-                        format!(
-                            "column {c} out of range: the data has {} columns",
-                            y.ncols()
-                        ),
-                    ));
-                }
-                if owner[c] != usize::MAX {
-                    return Err(CgpdmError::OverlappingParts {
-                        column: c,
-                        first: owner[c],
-                        second: p,
-                    });
-                }
-                owner[c] = p;
-            }
-            let d = spec.columns.len();
-            if spec.latent_dim == 0 || spec.latent_dim > d {
-                return Err(invalid_part(
-                    p,
-                    &spec.name,
-                    format!(
-                        "latent dimension {} must be between 1 and the part's {d} columns",
-                        spec.latent_dim
-                    ),
-                ));
-            }
-            let mut data = Mat::zeros(n, d);
-            let mut mean = vec![0.0; d];
-            for (j, &c) in spec.columns.iter().enumerate() {
-                for i in 0..n {
-                    let v = y[(i, c)];
-                    if !v.is_finite() {
-                        return Err(CgpdmError::NonFiniteData {
-                            row: i,
-                            column: c,
-                            value: v,
-                        });
-                    }
-                    mean[j] += v;
-                }
-                mean[j] /= n as f64;
-                for i in 0..n {
-                    data[(i, j)] = y[(i, c)] - mean[j];
-                }
-            }
-            let latents = crate::init::pca_latents(data.as_ref(), spec.latent_dim);
-            let kernel = spec
-                .observation_kernel
-                .clone()
-                .unwrap_or_else(default_observation_kernel);
-            kernel.validate().map_err(|source| CgpdmError::Kernel {
-                place: format!("observation kernel of part {p}"),
-                source,
-            })?;
-            if let Some(w) = kernel.input_dim() {
-                if w > spec.latent_dim {
-                    return Err(invalid_part(
-                        p,
-                        &spec.name,
-                        format!(
-                            "observation kernel reads {w} columns, latent dimension is {}",
-                            spec.latent_dim
-                        ),
-                    ));
-                }
-            }
-            parts.push(Part {
-                name: spec.name.clone(),
-                columns: spec.columns.clone(),
-                mean,
-                y: data,
-                latents,
-                kernel,
-                scales: spec.scales.then(|| vec![1.0; d]),
-            });
-        }
-        let dynamics = match config.dynamics_kernels {
-            DynamicsKernels::Default => vec![fixed_dynamics_kernel(); n_parts * n_parts],
-            DynamicsKernels::Same(k) => vec![k; n_parts * n_parts],
-            DynamicsKernels::PerPair(rows) => {
-                if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {
-                    return Err(CgpdmError::setting(
-                        "dynamics_kernels",
-                        format!("per-pair dynamics kernels must form a {n_parts}x{n_parts} matrix"),
-                    ));
-                }
-                rows.into_iter().flatten().collect()
-            }
-        };
-        let couplings = Couplings::uniform(n_parts, config.initial_coupling)?;
-        let mut model = Self::assemble(
-            parts,
-            dynamics,
-            couplings.clone(),
-            couplings,
-            sequences,
-            lagged,
-            config.order,
-            config.priors,
-            config.dynamics_weight,
-        )?;
-        model.columns = Columns::of_matrix(y);
-        Ok(model)
+        Self::from_valid(config.check(y, sequence_lengths)?)
     }
 
     /// Puts a model together from checked pieces and builds its predictor.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn assemble(
-        parts: Vec<Part>,
-        dynamics: Vec<AnyKernel>,
-        couplings: Couplings,
-        learned: Couplings,
-        sequences: Sequences,
-        lagged: LaggedIndex,
-        order: usize,
-        priors: Priors,
-        dynamics_weight: DynamicsWeight,
-    ) -> Result<Self, CgpdmError> {
+    pub(crate) fn assemble(pieces: Pieces) -> Result<Self, CgpdmError> {
+        let Pieces {
+            parts,
+            dynamics,
+            couplings,
+            learned,
+            sequences,
+            lagged,
+            order,
+            priors,
+            dynamics_weight,
+        } = pieces;
         check_dynamics_weight(dynamics_weight)?;
         let n_parts = parts.len();
         let n = sequences.n_total();

@@ -29,7 +29,7 @@ use gpdm::Sequences;
 use gpdm::lagged::LaggedIndex;
 use serde::{Deserialize, Serialize};
 
-use crate::model::{Part, check_priors};
+use crate::model::{Part, Pieces, check_priors};
 use crate::{Cgpdm, CgpdmError, Columns, Couplings, DynamicsWeight, Priors};
 
 /// Format tag of a saved CGPDM.
@@ -330,17 +330,17 @@ impl Cgpdm {
                 )));
             }
         }
-        let mut model = Self::assemble(
+        let mut model = Self::assemble(Pieces {
             parts,
             dynamics,
             couplings,
             learned,
             sequences,
             lagged,
-            s.order,
-            s.priors,
-            s.dynamics_weight,
-        )?;
+            order: s.order,
+            priors: s.priors,
+            dynamics_weight: s.dynamics_weight,
+        })?;
         if let Some(cols) = columns {
             model.columns = cols;
         }

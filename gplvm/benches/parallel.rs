@@ -11,7 +11,7 @@
 //! On the 2-core VM of the README, shared with other work at the time, two threads gained
 //! nothing at any N (the second core was busy: a sequential N = 4000 Cholesky got 0.6 CPU
 //! seconds per 0.92 s of wall time), so the models stay sequential inside each term and use
-//! the second core for their second term instead ([`gplvm::threads`]).
+//! the second core for their second term instead ([`gplvm::Threads`]).
 
 use std::hint::black_box;
 

@@ -39,7 +39,7 @@ fn model(n_parts: usize, n: usize) -> Cgpdm {
     let parts = (0..n_parts)
         .map(|m| PartSpec::new(format!("p{m}"), (m * D..(m + 1) * D).collect(), Q))
         .collect();
-    Cgpdm::new(y.as_ref(), &[n], CgpdmConfig::new(parts)).expect("model")
+    Cgpdm::with_sequences(y.as_ref(), &[n], CgpdmConfig::new(parts)).expect("model")
 }
 
 /// The Gram matrices the objective factorises at the model's parameters.
@@ -117,7 +117,7 @@ fn bench_objective(c: &mut Criterion) {
                 ("objective+gradient, available threads", Threads::Available),
             ] {
                 model.set_threads(threads);
-                let mut f = model.objective(Learn::All).unwrap();
+                let mut f = model.objective_fn(Learn::All).unwrap();
                 let x = f.initial();
                 let mut g = vec![0.0; x.len()];
                 group.bench_with_input(BenchmarkId::new(label, n), &n, |b, _| {

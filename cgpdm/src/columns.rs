@@ -8,8 +8,7 @@
 //! [`Rollout::to_rows`]), so generated motion can be written in the recording's own format.
 //!
 //! ```
-//! use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, InitialState, PartSpec, drop_constant_columns};
-//! use faer::Mat;
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, FitOptions, PartSpec, drop_constant_columns};
 //!
 //! // Five columns: two per part and a constant one (a joint that never moves).
 //! let y = Mat::from_fn(30, 5, |t, c| if c == 4 { 2.5 } else { ((t as f64) * 0.3 + c as f64).sin() });
@@ -21,13 +20,12 @@
 //!     PartSpec::new("lower", parts[1].clone(), 1),
 //! ]);
 //! let names = ["a", "b", "c", "d", "k"].map(String::from).to_vec();
-//! let mut model = Cgpdm::new(y.as_ref(), &[30], config)?.with_column_names(names)?;
-//! model.fit(&FitOptions::scg(5), &mut ())?;
+//! let mut model = Cgpdm::new(y.as_ref(), config)?.with_column_names(names)?;
+//! model.fit(&FitOptions::scg(5))?;
 //! assert_eq!(model.part_index("lower")?, 1);
 //! assert_eq!(model.unused_columns(), [4]);
 //!
-//! let start = [InitialState::training_start(0), InitialState::training_start(0)];
-//! let all = model.rollout_mean(&start, 40)?.to_matrix(&model)?;
+//! let all = model.rollout_mean(&model.training_start(), 40)?.to_matrix(&model)?;
 //! assert_eq!((all.nrows(), all.ncols()), (40, 5));
 //! assert!((0..40).all(|t| all[(t, 4)] == 2.5)); // held at its training mean
 //! # Ok::<(), cgpdm::CgpdmError>(())
@@ -150,7 +148,7 @@ pub struct ConstantColumn {
 /// model built afterwards holds those columns at their training mean.
 ///
 /// # Errors
-/// [`CgpdmError::Format`] for a `min_std` that is negative or not finite or a column out of
+/// [`CgpdmError::InvalidSetting`] for a `min_std` that is negative or not finite or a column out of
 /// range; [`CgpdmError::ConstantPart`] when every column of a part is below the threshold (the
 /// lists are then left unchanged).
 pub fn drop_constant_columns(
@@ -159,9 +157,10 @@ pub fn drop_constant_columns(
     min_std: f64,
 ) -> Result<Vec<ConstantColumn>, CgpdmError> {
     if !(min_std.is_finite() && min_std >= 0.0) {
-        return Err(CgpdmError::Format(format!(
-            "the constant-column threshold must be a finite number ≥ 0, got {min_std}"
-        )));
+        return Err(CgpdmError::setting(
+            "min_std",
+            format!("the constant-column threshold must be a finite number ≥ 0, got {min_std}"),
+        ));
     }
     let n = y.nrows().max(1) as f64;
     let std = |c: usize| {
@@ -175,10 +174,13 @@ pub fn drop_constant_columns(
     let mut dropped = Vec::new();
     for (part, cols) in parts.iter().enumerate() {
         if let Some(&c) = cols.iter().find(|&&c| c >= y.ncols()) {
-            return Err(CgpdmError::Format(format!(
-                "part {part}: column {c} out of range: the data has {} columns",
-                y.ncols()
-            )));
+            return Err(CgpdmError::setting(
+                "parts",
+                format!(
+                    "part {part}: column {c} out of range: the data has {} columns",
+                    y.ncols()
+                ),
+            ));
         }
         let before = dropped.len();
         for &column in cols {

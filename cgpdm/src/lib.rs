@@ -16,15 +16,32 @@
 //! [`Cgpdm::apply_preset`]) and the model generates at once ([`Cgpdm::rollout_mean`]).
 //! Fitted models are saved as versioned JSON ([`save`]).
 //!
+//! Fitting a two-part CGPDM to one's own N×4 matrix (one sequence), turning the coupling off
+//! without training again and generating 200 frames of all four columns:
+//!
 //! ```
-//! use cgpdm::{Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, InitialState, PartSpec};
-//! use faer::Mat;
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, PartSpec};
+//!
+//! let y = Mat::from_fn(60, 4, |t, c| (0.3 * t as f64 + c as f64).sin()); // your N×4 data
+//! let parts = vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
+//! let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(parts))?;
+//! model.fit(&FitOptions::scg(30))?;
+//! model.apply_preset(CouplingPreset::Decoupled)?;
+//! let frames = model.rollout_mean(&model.training_start(), 200)?.to_matrix(&model)?;
+//! assert_eq!((frames.nrows(), frames.ncols()), (200, 4));
+//! # Ok::<(), cgpdm::CgpdmError>(())
+//! ```
+//!
+//! The same with the couplings inspected, parts started out of phase, and a save and load:
+//!
+//! ```
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, InitialState, PartSpec};
 //!
 //! // 40 frames of two parts, two channels each.
 //! let y = Mat::from_fn(40, 4, |t, c| ((t as f64) * 0.3 + c as f64).sin());
 //! let parts = vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
-//! let mut model = Cgpdm::new(y.as_ref(), &[40], CgpdmConfig::new(parts))?;
-//! let report = model.fit(&FitOptions::scg(20), &mut ())?;
+//! let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(parts))?;
+//! let report = model.fit(&FitOptions::scg(20))?;
 //! assert!(report.final_value < report.initial_value);
 //! let relative = model.relative_coupling_matrix();
 //! assert_eq!(relative[0][0], 1.0);
@@ -38,10 +55,19 @@
 //!
 //! // Save and load: the same model, bit for bit.
 //! let back = Cgpdm::from_json(&model.to_json()?)?;
-//! assert_eq!(back.objective_value()?.to_bits(), model.objective_value()?.to_bits());
+//! assert_eq!(back.objective()?.to_bits(), model.objective()?.to_bits());
 //! # Ok::<(), cgpdm::CgpdmError>(())
 //! ```
 #![warn(missing_docs)]
+
+/// The dense linear algebra crate of the model's inputs and outputs, re-exported so that a
+/// user's matrices are always of the version this crate was built with.
+pub use faer;
+
+/// The README's examples, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
 
 pub mod columns;
 mod config;
@@ -55,16 +81,17 @@ pub mod layout;
 mod model;
 mod modulate;
 mod objective;
+mod one_part;
 pub mod poe;
 pub mod predict;
 pub mod rollout;
 pub mod save;
-pub mod toy;
+mod valid;
 
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use config::{
-    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
-    default_observation_kernel, learned_dynamics_kernel,
+    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_observation_kernel,
+    fixed_dynamics_kernel, learned_dynamics_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
@@ -76,3 +103,4 @@ pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
 pub use rollout::{InitialState, Rollout};
 pub use save::{SavedCgpdm, SavedColumns, SavedPart};
+pub use valid::ValidConfig;

@@ -10,7 +10,6 @@ use gpdm::lagged::LaggedIndex;
 use gplvm::Threads;
 
 use crate::columns::Columns;
-use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
 use crate::layout::{Layout, Learn};
 use crate::predict::Predictor;
 use crate::{CgpdmConfig, CgpdmError, Couplings, DynamicsWeight, Priors};
@@ -121,15 +120,32 @@ pub struct Cgpdm {
     pub(crate) columns: Columns,
 }
 
-fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
-    CgpdmError::InvalidPart {
-        part,
-        name: name.to_string(),
-        reason,
-    }
+/// What a model is put together from ([`Cgpdm::assemble`]): built from a
+/// [`crate::ValidConfig`] or read from a saved model.
+pub(crate) struct Pieces {
+    pub(crate) parts: Vec<Part>,
+    /// k_{m,r} at index m·M + r.
+    pub(crate) dynamics: Vec<AnyKernel>,
+    pub(crate) couplings: Couplings,
+    pub(crate) learned: Couplings,
+    pub(crate) sequences: Sequences,
+    pub(crate) lagged: LaggedIndex,
+    pub(crate) order: usize,
+    pub(crate) priors: Priors,
+    pub(crate) dynamics_weight: DynamicsWeight,
 }
 
 impl Cgpdm {
+    /// Builds a model for the observations `y` (N frames × any number of columns; each part
+    /// takes its columns), one sequence of N frames, with the settings `config`: nothing is
+    /// learned yet (see [`Cgpdm::with_sequences`], which this is with the lengths `[N]`).
+    ///
+    /// # Errors
+    /// As [`Cgpdm::with_sequences`].
+    pub fn new(y: MatRef<'_, f64>, config: CgpdmConfig) -> Result<Self, CgpdmError> {
+        Self::with_sequences(y, &[y.nrows()], config)
+    }
+
     /// Builds a model for the observations `y` (N frames × any number of columns; each part
     /// takes its columns) stacked from sequences of the given lengths, with the settings
     /// `config`. Nothing is learned yet: each part's latents are initialised by PCA of its
@@ -140,150 +156,27 @@ impl Cgpdm {
     /// latent dimension of 0 or above D_m, non-finite data, an order other than 1 or 2,
     /// sequence lengths that do not add up to N or a sequence shorter than order + 1, a kernel
     /// that is invalid or does not accept its inputs, a non-positive prior variance.
-    pub fn new(
+    pub fn with_sequences(
         y: MatRef<'_, f64>,
         sequence_lengths: &[usize],
         config: CgpdmConfig,
     ) -> Result<Self, CgpdmError> {
-        let n_parts = config.parts.len();
-        if n_parts == 0 {
-            return Err(CgpdmError::NoParts);
-        }
-        if !(1..=2).contains(&config.order) {
-            return Err(CgpdmError::InvalidOrder(config.order));
-        }
-        let n = y.nrows();
-        let sequences = Sequences::new(sequence_lengths.to_vec(), n, config.order)?;
-        let lagged = LaggedIndex::new(&sequences, config.order)?;
-        check_priors(&config.priors)?;
-        let mut owner = vec![usize::MAX; y.ncols()];
-        let mut parts = Vec::with_capacity(n_parts);
-        for (p, spec) in config.parts.iter().enumerate() {
-            if spec.columns.is_empty() {
-                return Err(invalid_part(p, &spec.name, "no data columns".into()));
-            }
-            for &c in &spec.columns {
-                if c >= y.ncols() {
-                    return Err(invalid_part(
-                        p,
-                        &spec.name,
-                        format!(
-                            "column {c} out of range: the data has {} columns",
-                            y.ncols()
-                        ),
-                    ));
-                }
-                if owner[c] != usize::MAX {
-                    return Err(CgpdmError::OverlappingParts {
-                        column: c,
-                        first: owner[c],
-                        second: p,
-                    });
-                }
-                owner[c] = p;
-            }
-            let d = spec.columns.len();
-            if spec.latent_dim == 0 || spec.latent_dim > d {
-                return Err(invalid_part(
-                    p,
-                    &spec.name,
-                    format!(
-                        "latent dimension {} must be between 1 and the part's {d} columns",
-                        spec.latent_dim
-                    ),
-                ));
-            }
-            let mut data = Mat::zeros(n, d);
-            let mut mean = vec![0.0; d];
-            for (j, &c) in spec.columns.iter().enumerate() {
-                for i in 0..n {
-                    let v = y[(i, c)];
-                    if !v.is_finite() {
-                        return Err(CgpdmError::NonFiniteData {
-                            row: i,
-                            column: c,
-                            value: v,
-                        });
-                    }
-                    mean[j] += v;
-                }
-                mean[j] /= n as f64;
-                for i in 0..n {
-                    data[(i, j)] = y[(i, c)] - mean[j];
-                }
-            }
-            let latents = crate::init::pca_latents(data.as_ref(), spec.latent_dim);
-            let kernel = spec
-                .observation_kernel
-                .clone()
-                .unwrap_or_else(default_observation_kernel);
-            kernel.validate().map_err(|source| CgpdmError::Kernel {
-                place: format!("observation kernel of part {p}"),
-                source,
-            })?;
-            if let Some(w) = kernel.input_dim() {
-                if w > spec.latent_dim {
-                    return Err(invalid_part(
-                        p,
-                        &spec.name,
-                        format!(
-                            "observation kernel reads {w} columns, latent dimension is {}",
-                            spec.latent_dim
-                        ),
-                    ));
-                }
-            }
-            parts.push(Part {
-                name: spec.name.clone(),
-                columns: spec.columns.clone(),
-                mean,
-                y: data,
-                latents,
-                kernel,
-                scales: spec.scales.then(|| vec![1.0; d]),
-            });
-        }
-        let dynamics = match config.dynamics_kernels {
-            DynamicsKernels::Default => vec![default_dynamics_kernel(); n_parts * n_parts],
-            DynamicsKernels::Same(k) => vec![k; n_parts * n_parts],
-            DynamicsKernels::PerPair(rows) => {
-                if rows.len() != n_parts || rows.iter().any(|r| r.len() != n_parts) {
-                    return Err(CgpdmError::Format(format!(
-                        "per-pair dynamics kernels must form a {n_parts}x{n_parts} matrix"
-                    )));
-                }
-                rows.into_iter().flatten().collect()
-            }
-        };
-        let couplings = Couplings::uniform(n_parts, config.initial_coupling)?;
-        let mut model = Self::assemble(
-            parts,
-            dynamics,
-            couplings.clone(),
-            couplings,
-            sequences,
-            lagged,
-            config.order,
-            config.priors,
-            config.dynamics_weight,
-        )?;
-        model.columns = Columns::of_matrix(y);
-        Ok(model)
+        Self::from_valid(config.check(y, sequence_lengths)?)
     }
 
     /// Puts a model together from checked pieces and builds its predictor.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn assemble(
-        parts: Vec<Part>,
-        dynamics: Vec<AnyKernel>,
-        couplings: Couplings,
-        learned: Couplings,
-        sequences: Sequences,
-        lagged: LaggedIndex,
-        order: usize,
-        priors: Priors,
-        dynamics_weight: DynamicsWeight,
-    ) -> Result<Self, CgpdmError> {
+    pub(crate) fn assemble(pieces: Pieces) -> Result<Self, CgpdmError> {
+        let Pieces {
+            parts,
+            dynamics,
+            couplings,
+            learned,
+            sequences,
+            lagged,
+            order,
+            priors,
+            dynamics_weight,
+        } = pieces;
         check_dynamics_weight(dynamics_weight)?;
         let n_parts = parts.len();
         let n = sequences.n_total();
@@ -456,7 +349,7 @@ impl Cgpdm {
 
     /// The threads an objective evaluation may use: with two or more, the observation terms
     /// and the dynamics terms are evaluated side by side (same results bit for bit; models
-    /// with fewer than [`gplvm::threads::PARALLEL_MIN_FRAMES`] frames stay on one thread). Not
+    /// with fewer than [`gplvm::PARALLEL_MIN_FRAMES`] frames stay on one thread). Not
     /// saved with the model; [`Threads::Available`] after building or loading.
     pub fn threads(&self) -> Threads {
         self.threads
@@ -503,7 +396,7 @@ impl Cgpdm {
     /// and the predictor is rebuilt.
     ///
     /// # Errors
-    /// [`CgpdmError::ParamLength`], a non-finite value, or a factorisation failure.
+    /// [`CgpdmError::ParamLength`], [`CgpdmError::NonFiniteParam`], or a factorisation failure.
     pub fn set_params(&mut self, theta: &[f64]) -> Result<(), CgpdmError> {
         if theta.len() != self.layout.len() {
             return Err(CgpdmError::ParamLength {
@@ -512,10 +405,10 @@ impl Cgpdm {
             });
         }
         if let Some(i) = theta.iter().position(|v| !v.is_finite()) {
-            return Err(CgpdmError::NonFiniteObjective(format!(
-                "parameter {i} = {}",
-                theta[i]
-            )));
+            return Err(CgpdmError::NonFiniteParam {
+                index: i,
+                value: theta[i],
+            });
         }
         let n = self.n_frames();
         let n_parts = self.n_parts();
@@ -615,9 +508,10 @@ impl Cgpdm {
 fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {
     if let DynamicsWeight::Custom(l) = w {
         if !(l.is_finite() && l > 0.0) {
-            return Err(CgpdmError::Format(format!(
-                "the dynamics weight must be positive and finite, got {l}"
-            )));
+            return Err(CgpdmError::setting(
+                "dynamics_weight",
+                format!("the dynamics weight must be positive and finite, got {l}"),
+            ));
         }
     }
     Ok(())
@@ -625,10 +519,13 @@ fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {
 
 pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
     if !(p.initial_variance > 0.0 && p.initial_variance.is_finite()) {
-        return Err(CgpdmError::Format(format!(
-            "initial-state prior variance must be positive and finite, got {}",
-            p.initial_variance
-        )));
+        return Err(CgpdmError::setting(
+            "priors.initial_variance",
+            format!(
+                "initial-state prior variance must be positive and finite, got {}",
+                p.initial_variance
+            ),
+        ));
     }
     for (name, v) in [
         ("noise prior", p.noise_prior),
@@ -636,9 +533,10 @@ pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
         ("scale prior", p.scale_prior),
     ] {
         if !(v >= 0.0 && v.is_finite()) {
-            return Err(CgpdmError::Format(format!(
-                "the {name} must be a finite number ≥ 0, got {v}"
-            )));
+            return Err(CgpdmError::setting(
+                "priors",
+                format!("the {name} must be a finite number ≥ 0, got {v}"),
+            ));
         }
     }
     Ok(())

@@ -38,7 +38,7 @@ use crate::{Cgpdm, CgpdmError, Couplings};
 ///
 /// The observation terms and the dynamics terms depend on the latents and couplings but not
 /// on each other, so they live in two halves ([`ObservationWork`], [`DynamicsWork`]) that
-/// run side by side when [`Cgpdm::threads`] allows ([`gplvm::threads::run_both`]); each
+/// run side by side when [`Cgpdm::threads`] allows (`gplvm`'s two-term thread split); each
 /// writes its own gradient buffers, summed in a fixed order afterwards.
 #[derive(Debug)]
 pub(crate) struct Evaluator {
@@ -588,7 +588,7 @@ fn noise_prior_indices(model: &Cgpdm) -> Vec<Vec<usize>> {
 
 /// The negative log posterior of a model as an [`optim::Objective`] over its free parameters.
 ///
-/// Built by [`Cgpdm::objective`]. The free parameters are the entries
+/// Built by [`Cgpdm::objective_fn`]. The free parameters are the entries
 /// [`Cgpdm::free_indices`] picks out of the full vector [`Cgpdm::params`]; the rest are held
 /// at the model's values. An evaluation that fails (a matrix that is not positive definite even
 /// with the largest jitter, a non-finite value) returns NaN, which the optimisers treat as "not
@@ -722,7 +722,7 @@ impl Cgpdm {
     ///
     /// # Errors
     /// A kernel that cannot be built.
-    pub fn objective(&self, learn: Learn) -> Result<CgpdmObjective<'_>, CgpdmError> {
+    pub fn objective_fn(&self, learn: Learn) -> Result<CgpdmObjective<'_>, CgpdmError> {
         CgpdmObjective::new(self, learn)
     }
 
@@ -731,8 +731,8 @@ impl Cgpdm {
     ///
     /// # Errors
     /// A factorisation failure.
-    pub fn objective_value(&self) -> Result<f64, CgpdmError> {
-        let mut f = self.objective(Learn::All)?;
+    pub fn objective(&self) -> Result<f64, CgpdmError> {
+        let mut f = self.objective_fn(Learn::All)?;
         let theta = self.params();
         let mut g = vec![0.0; theta.len()];
         f.evaluate_full(&theta, &mut g)

@@ -55,13 +55,13 @@ fn parts() -> Vec<PartSpec> {
 /// The model with the default settings.
 fn model(seed: u64) -> Cgpdm {
     let y = data(seed);
-    Cgpdm::new(y.as_ref(), &[FRAMES], CgpdmConfig::new(parts())).unwrap()
+    Cgpdm::with_sequences(y.as_ref(), &[FRAMES], CgpdmConfig::new(parts())).unwrap()
 }
 
 /// The model with the settings of the first releases ([`CgpdmConfig::legacy`]).
 fn model_legacy(seed: u64) -> Cgpdm {
     let y = data(seed);
-    Cgpdm::new(y.as_ref(), &[FRAMES], CgpdmConfig::legacy(parts())).unwrap()
+    Cgpdm::with_sequences(y.as_ref(), &[FRAMES], CgpdmConfig::legacy(parts())).unwrap()
 }
 
 /// How long the legacy fit runs: its objective never converges (it falls without end along
@@ -126,7 +126,7 @@ fn a_converged_fit_keeps_the_oscillation() {
     // The result depends on the noise; three noise seeds must all pass.
     for seed in 1..=3 {
         let mut m = model(seed);
-        let report = m.fit(&FitOptions::scg(2000), &mut ()).unwrap();
+        let report = m.fit(&FitOptions::scg(2000)).unwrap();
         assert!(
             report.converged(),
             "seed {seed}: {} after {} iterations",
@@ -151,8 +151,7 @@ fn a_converged_fit_keeps_the_oscillation() {
 #[ignore = "slow: 6000 iterations of the legacy fit; run with --ignored"]
 fn the_legacy_settings_collapse_when_run_long() {
     let mut m = model_legacy(1);
-    m.fit(&FitOptions::scg_fixed(LEGACY_ITERATIONS), &mut ())
-        .unwrap();
+    m.fit(&FitOptions::scg_fixed(LEGACY_ITERATIONS)).unwrap();
     let (_, parts) = measure(&mut m, CouplingPreset::AsLearned);
     for (p, (amp, _)) in parts.iter().enumerate() {
         assert!(

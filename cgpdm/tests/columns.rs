@@ -23,7 +23,7 @@ fn model() -> Cgpdm {
         PartSpec::new("lower", vec![3, 4], 1),
     ]);
     let names = ["a", "b", "k", "c", "d", "z"].map(String::from).to_vec();
-    Cgpdm::new(y.as_ref(), &[30], config)
+    Cgpdm::with_sequences(y.as_ref(), &[30], config)
         .unwrap()
         .with_column_names(names)
         .unwrap()
@@ -151,8 +151,8 @@ fn the_column_set_is_saved_and_version_1_files_still_load() {
     assert_eq!(old.columns().means()[2], 0.0);
     assert_eq!(old.columns().means()[0], m.parts()[0].mean()[0]);
     assert_eq!(
-        old.objective_value().unwrap().to_bits(),
-        m.objective_value().unwrap().to_bits()
+        old.objective().unwrap().to_bits(),
+        m.objective().unwrap().to_bits()
     );
 }
 

@@ -22,7 +22,7 @@ fn two_parts() -> Vec<PartSpec> {
 #[test]
 fn building_rejects_bad_settings() {
     let y = data(10, 4);
-    let new = |config: CgpdmConfig| Cgpdm::new(y.as_ref(), &[10], config).unwrap_err();
+    let new = |config: CgpdmConfig| Cgpdm::with_sequences(y.as_ref(), &[10], config).unwrap_err();
     assert!(matches!(new(CgpdmConfig::new(vec![])), CgpdmError::NoParts));
     let e = new(CgpdmConfig::new(vec![PartSpec::new("a", vec![], 1)]));
     assert!(matches!(e, CgpdmError::InvalidPart { part: 0, .. }), "{e}");
@@ -67,7 +67,7 @@ fn building_rejects_bad_settings() {
         initial_variance: 0.0,
         ..Priors::legacy()
     }));
-    assert!(matches!(e, CgpdmError::Format(_)), "{e}");
+    assert!(matches!(e, CgpdmError::InvalidSetting { .. }), "{e}");
     // An ARD kernel that reads more columns than the lagged input of part 0 has (2·1).
     let wide = AnyKernel::rbf_ard(1.0, &[1.0, 1.0, 1.0]).unwrap();
     let e = new(CgpdmConfig::new(two_parts()).with_dynamics_kernels(DynamicsKernels::Same(wide)));
@@ -81,21 +81,21 @@ fn building_rejects_bad_settings() {
         2
     ]])),
     );
-    assert!(matches!(e, CgpdmError::Format(_)), "{e}");
+    assert!(matches!(e, CgpdmError::InvalidSetting { .. }), "{e}");
     // Sequences that do not add up, or one too short for order 2.
     let config = CgpdmConfig::new(two_parts());
     assert!(matches!(
-        Cgpdm::new(y.as_ref(), &[4, 5], config.clone()),
+        Cgpdm::with_sequences(y.as_ref(), &[4, 5], config.clone()),
         Err(CgpdmError::Sequences(_))
     ));
     assert!(matches!(
-        Cgpdm::new(y.as_ref(), &[8, 2], config.clone()),
+        Cgpdm::with_sequences(y.as_ref(), &[8, 2], config.clone()),
         Err(CgpdmError::Sequences(_))
     ));
     // Non-finite data, with its place.
     let mut bad = y.clone();
     bad[(4, 2)] = f64::NAN;
-    let e = Cgpdm::new(bad.as_ref(), &[10], config).unwrap_err();
+    let e = Cgpdm::with_sequences(bad.as_ref(), &[10], config).unwrap_err();
     assert!(
         matches!(
             e,
@@ -178,7 +178,13 @@ fn generation_and_access_reject_bad_arguments() {
         m2.set_params(&p[1..]),
         Err(CgpdmError::ParamLength { .. })
     ));
-    let mut f = model.objective(Learn::All).unwrap();
+    let mut pn = p.clone();
+    pn[3] = f64::INFINITY;
+    assert!(matches!(
+        m2.set_params(&pn),
+        Err(CgpdmError::NonFiniteParam { index: 3, value }) if value == f64::INFINITY
+    ));
+    let mut f = model.objective_fn(Learn::All).unwrap();
     let x = f.initial();
     let mut g = vec![0.0; x.len()];
     assert!(matches!(

@@ -207,7 +207,7 @@ fn check_weighted(
             hyperprior,
             ..cgpdm::Priors::legacy()
         });
-    let mut c = Cgpdm::new(y.as_ref(), lengths, config).unwrap();
+    let mut c = Cgpdm::with_sequences(y.as_ref(), lengths, config).unwrap();
 
     // Random latents and scales, written into both models.
     let mut rng = StdRng::seed_from_u64(seed + 100);
@@ -251,8 +251,23 @@ fn check_weighted(
     })
     .unwrap();
 
+    // The library's own conversion gives this GPDM, parameter for parameter.
+    let converted = c.to_gpdm().unwrap();
+    let (pa, pb) = (converted.params(), g.params());
+    assert_eq!(pa.len(), pb.len());
+    for (k, (a, b)) in pa.iter().zip(&pb).enumerate() {
+        assert!(close(*a, *b), "Cgpdm::to_gpdm parameter {k}: {a} vs {b}");
+    }
+    assert_eq!(converted.sequences(), g.sequences());
+    assert_eq!(converted.dynamics_weight(), g.dynamics_weight());
+    assert_eq!(converted.hyperprior(), g.hyperprior());
+    assert!(close(
+        converted.objective().unwrap(),
+        g.objective().unwrap()
+    ));
+
     // Values.
-    let mut fc = c.objective(Learn::All).unwrap();
+    let mut fc = c.objective_fn(Learn::All).unwrap();
     let tc = c.params();
     let mut gc = vec![0.0; tc.len()];
     let vc = fc.evaluate_full(&tc, &mut gc).unwrap();
@@ -348,6 +363,30 @@ fn check_weighted(
 }
 
 #[test]
+fn only_a_one_part_model_without_the_extra_priors_converts_to_a_gpdm() {
+    let y = common::random_data(12, &[4], 5);
+    let one = || vec![PartSpec::new("only", (0..4).collect(), 2)];
+    // The default priors include the latent-scale prior, which a GPDM does not have.
+    let c = Cgpdm::new(y.as_ref(), CgpdmConfig::new(one())).unwrap();
+    assert!(matches!(
+        c.to_gpdm(),
+        Err(cgpdm::CgpdmError::InvalidSetting { name: "priors", .. })
+    ));
+    let c = Cgpdm::new(y.as_ref(), CgpdmConfig::legacy(one())).unwrap();
+    let g = c.to_gpdm().unwrap();
+    assert!(close(g.objective().unwrap(), c.objective().unwrap()));
+    let two = vec![
+        PartSpec::new("a", vec![0, 1], 1),
+        PartSpec::new("b", vec![2, 3], 1),
+    ];
+    let c = Cgpdm::new(y.as_ref(), CgpdmConfig::legacy(two)).unwrap();
+    assert!(matches!(
+        c.to_gpdm(),
+        Err(cgpdm::CgpdmError::InvalidSetting { name: "parts", .. })
+    ));
+}
+
+#[test]
 fn one_part_equals_gpdm_order_two_with_hyperprior() {
     check(2, &[12], false, true, 1);
 }
@@ -388,10 +427,10 @@ fn balanced_objective_is_linear_in_the_weight() {
             } else {
                 cgpdm::DynamicsWeight::Unit
             });
-        Cgpdm::new(y.as_ref(), &[n], config).unwrap()
+        Cgpdm::with_sequences(y.as_ref(), &[n], config).unwrap()
     };
     let (cb, cu) = (build(true), build(false));
-    let (vb, vu) = (cb.objective_value().unwrap(), cu.objective_value().unwrap());
+    let (vb, vu) = (cb.objective().unwrap(), cu.objective().unwrap());
     assert!(
         (vb - vu).abs() > 1e-3,
         "balancing changed nothing: {vb} vs {vu}"

@@ -13,7 +13,7 @@
 //! ```
 //!
 //! Fitting runs an [`optim::Optimizer`] (SCG by default) on the flat vector of
-//! [`crate::params`]; a point where K cannot be factorised is reported to the
+//! [`Gplvm::params`]; a point where K cannot be factorised is reported to the
 //! optimiser as +∞, so it backs off.
 
 use faer::{Mat, MatRef};
@@ -309,8 +309,8 @@ impl Gplvm {
         GplvmObjective::new(self)
     }
 
-    /// The current flat parameter vector (layout of [`crate::params`]: X, then Z for a
-    /// sparse term, then the free kernel parameters and ln w).
+    /// The current flat parameter vector (X column by column, then Z for a sparse
+    /// term, then the free kernel parameters in the kernel's order, then ln w).
     pub fn params(&self) -> Vec<f64> {
         let nq = self.n() * self.q();
         let nz = self.inducing.as_ref().map_or(0, |z| z.nrows() * z.ncols());
@@ -358,12 +358,20 @@ impl Gplvm {
     }
 
     /// Fits X, the free kernel parameters and W jointly by MAP with `optimizer`
-    /// (its options carry the iteration limit), reporting to `observer`.
+    /// (its options carry the iteration limit).
     ///
     /// # Errors
     /// [`GplvmError::Optim`] when the optimiser refuses the start (non-finite
     /// objective there), and errors of the final parameter update.
-    pub fn fit<O: Observer>(
+    pub fn fit(&mut self, optimizer: &Optimizer) -> Result<Report, GplvmError> {
+        self.fit_observed(optimizer, &mut ())
+    }
+
+    /// [`Gplvm::fit`], reporting every iteration to `observer`.
+    ///
+    /// # Errors
+    /// As [`Gplvm::fit`].
+    pub fn fit_observed<O: Observer>(
         &mut self,
         optimizer: &Optimizer,
         observer: &mut O,
@@ -375,7 +383,7 @@ impl Gplvm {
         obj.evaluate(&p0, &mut g)?;
         let report = optimizer
             .run(&mut obj, &p0, observer)
-            .map_err(|e| GplvmError::Optim(e.to_string()))?;
+            .map_err(GplvmError::Optim)?;
         self.set_params(&report.x)?;
         Ok(report)
     }

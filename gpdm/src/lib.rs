@@ -72,3 +72,8 @@ pub use model::{
 };
 pub use save::SavedGpdm;
 pub use sequences::Sequences;
+
+// Runs the README's code blocks as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -68,3 +68,8 @@ pub use simd::clear_upper_simd_state;
 pub use sparse::SparseTerm;
 pub use term::{DenseTerm, GpTerm, Sparsity, TermGrads};
 pub use threads::{PARALLEL_MIN_FRAMES, Threads};
+
+// Runs the README's code blocks as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -1,6 +1,6 @@
 //! The `cgpdm` command line, driven as a user would: the built binary run with
 //! `std::process::Command` on a small CSV written here and on short real recordings from
-//! `data/`. Needs the `cli` feature (`cargo test -p cgpdm --features cli --test cli`).
+//! `data/` (those only inside the workspace: see `build.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -9,6 +9,7 @@ use serde_json::Value;
 
 const BIN: &str = env!("CARGO_BIN_EXE_cgpdm");
 
+#[cfg(workspace_data)]
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../data")
@@ -342,6 +343,7 @@ fn coupling_presets_and_phase_shift_act_as_documented() {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn bvh_fit_writes_bvh_with_the_recording_skeleton() {
     let dir = workdir("bvh");
     let model = dir.join("walk.json");
@@ -445,6 +447,7 @@ fn bvh_fit_writes_bvh_with_the_recording_skeleton() {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn bvh_explicit_parts_keep_other_joints_at_their_mean() {
     let dir = workdir("parts");
     let model = dir.join("legs.json");
@@ -542,6 +545,7 @@ fn bvh_explicit_parts_keep_other_joints_at_their_mean() {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn c3d_plug_in_gait_angles_fit_and_generate_csv() {
     let dir = workdir("c3d");
     let model = dir.join("gait.json");
@@ -571,6 +575,7 @@ fn c3d_plug_in_gait_angles_fit_and_generate_csv() {
 /// Every class of recording in `data/`, read as a new user would: no options but a few
 /// iterations and down-sampling to keep the test fast. (file, how the data is read, extra
 /// reading option, down-sampling, output format of `generate`.)
+#[cfg(workspace_data)]
 const CLASSES: [(&str, &str, &str, &str, &str); 8] = [
     ("cmu_35_01_walk.bvh", "CMU cgspeed BVH", "", "12", "bvh"),
     (
@@ -626,6 +631,7 @@ const CLASSES: [(&str, &str, &str, &str, &str); 8] = [
 
 /// The model of class `i` of [`CLASSES`], fitted once for every test that asks (2 iterations,
 /// no part options), with the stderr of the fit.
+#[cfg(workspace_data)]
 fn class_model(i: usize) -> (PathBuf, String) {
     use std::sync::{Mutex, OnceLock};
     type Slot = Mutex<Option<(PathBuf, String)>>;
@@ -658,6 +664,7 @@ fn class_model(i: usize) -> (PathBuf, String) {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn every_class_of_recording_fits_with_no_options_and_generates_back() {
     for (i, &(file, class, c3d, _, ext)) in CLASSES.iter().enumerate() {
         let (model, log) = class_model(i);
@@ -770,6 +777,7 @@ fn every_class_of_recording_fits_with_no_options_and_generates_back() {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn show_parts_prints_the_split_joint_by_joint_and_part_takes_markers() {
     // Structure, not names: the Biovision naming (Chest, LeftHip) and CMU's LFingers.
     let out = ok(&["fit", s(&data("bvhtoolbox_mocapbank.bvh")), "--show-parts"]);
@@ -851,6 +859,7 @@ fn show_parts_prints_the_split_joint_by_joint_and_part_takes_markers() {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn lenient_frame_counts_glitches_and_translations_are_options() {
     let dir = workdir("lenient");
     let walk = data("cmu_35_01_walk.bvh");
@@ -1021,6 +1030,7 @@ fn csv_cells_and_byte_order_marks_are_handled_at_read_time() {
 /// by every command) naming the field, instead of passing and failing later when BVH is
 /// written (or showing a coupling of 1e300 as 0).
 #[test]
+#[cfg(workspace_data)]
 fn model_files_are_validated_at_load_naming_the_field() {
     let (model, _) = class_model(0);
     let original = json(&model);
@@ -1112,6 +1122,7 @@ fn model_files_are_validated_at_load_naming_the_field() {
 }
 
 #[test]
+#[cfg(workspace_data)]
 fn bad_input_is_one_line_and_a_non_zero_exit() {
     let (dir, model, _) = fit_toy("errors");
     let walk = data("cmu_35_01_walk.bvh");

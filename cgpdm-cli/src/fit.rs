@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use cgpdm::{Cgpdm, FitOptions, FitReport};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use optim::{Control, Progress};
+use gp_optim::{Control, Progress};
 
 use crate::input::{SavedFormat, SavedKind};
 use crate::modelfile::{FitSummary, ModelFile, Source};
@@ -22,8 +22,8 @@ pub fn fit_with_progress(
     quiet: bool,
 ) -> Result<(FitReport, f64), CliError> {
     let iterations = match &options.optimizer {
-        optim::Optimizer::Scg(o) => o.max_iterations,
-        optim::Optimizer::Minimize(_) => 0,
+        gp_optim::Optimizer::Scg(o) => o.max_iterations,
+        gp_optim::Optimizer::Minimize(_) => 0,
     };
     let started = Instant::now();
     let fancy = !quiet && std::io::stderr().is_terminal();

@@ -8,7 +8,7 @@ use cgpdm::{
 use faer::Mat;
 use gp_kernels::AnyKernel;
 use io_mocap::parts::{ItemPart, ItemSplit, Placement};
-use optim::Convergence;
+use gp_optim::Convergence;
 
 use crate::input::{self, Kind, ReadOptions, Recording};
 use crate::{CliError, DataArgs, ModelArgs};

@@ -128,7 +128,7 @@ pub enum CgpdmError {
     Sequences(#[from] gpdm::GpdmError),
     /// The optimiser refused to start.
     #[error("optimiser: {0}")]
-    Optim(#[from] optim::OptimError),
+    Optim(#[from] gp_optim::OptimError),
     /// A non-finite objective value or gradient where a finite one is needed.
     #[error("the objective is not finite at {0}")]
     NonFiniteObjective(String),

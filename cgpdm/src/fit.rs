@@ -1,6 +1,6 @@
-//! Joint MAP learning of a CGPDM with `optim` (SCG by default).
+//! Joint MAP learning of a CGPDM with `gp-optim` (SCG by default).
 
-use optim::{Convergence, Observer, Optimizer, Report, ScgOptions};
+use gp_optim::{Convergence, Observer, Optimizer, Report, ScgOptions};
 
 use crate::layout::Learn;
 use crate::{Cgpdm, CgpdmError};
@@ -10,7 +10,7 @@ use crate::{Cgpdm, CgpdmError};
 pub const DEFAULT_MAX_ITERATIONS: usize = 5000;
 
 /// The default convergence rule of a fit: stop when the best negative log posterior fell by at
-/// most 10⁻⁴ of its magnitude over the last 100 SCG iterations (see [`optim::Convergence`];
+/// most 10⁻⁴ of its magnitude over the last 100 SCG iterations (see [`gp_optim::Convergence`];
 /// for the CMU walks and the treadmill recording, |L| ≈ 1.8·10⁴–3.2·10⁴, that is less than
 /// 2–3 nats in 100 iterations; they stop after 860 and 2500 iterations). At 10⁻⁵ the treadmill
 /// fit still creeps on at 5000 iterations (1.3 nats per 100) with the same roll-outs.
@@ -98,7 +98,7 @@ pub struct AnnealStage {
     /// Iterations of the stage.
     pub iterations: usize,
     /// Why the stage stopped.
-    pub stop: optim::StopReason,
+    pub stop: gp_optim::StopReason,
 }
 
 /// What a fit did.
@@ -131,7 +131,7 @@ impl FitReport {
     /// over 100 iterations"`, `"converged: scg.m's step and value tolerances"`, `"converged:
     /// zero gradient"`, `"iteration limit"` and so on.
     pub fn stop_description(&self) -> String {
-        use optim::StopReason::*;
+        use gp_optim::StopReason::*;
         match self.optim.stop {
             RelativeChange | SmallGradient => format!(
                 "converged: {}",
@@ -229,7 +229,7 @@ impl Cgpdm {
                     trace: vec![initial_value],
                     iterations: 0,
                     evaluations: 1,
-                    stop: optim::StopReason::ZeroGradient,
+                    stop: gp_optim::StopReason::ZeroGradient,
                 }
             } else {
                 options.optimizer.run(&mut objective, &x0, observer)?

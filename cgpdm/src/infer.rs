@@ -9,7 +9,7 @@
 
 use faer::{Mat, MatRef};
 use gplvm::{Gplvm, Hyperprior};
-use optim::Optimizer;
+use gp_optim::Optimizer;
 
 use crate::{Cgpdm, CgpdmError};
 
@@ -65,7 +65,7 @@ impl Cgpdm {
 
 #[cfg(test)]
 mod tests {
-    use optim::ScgOptions;
+    use gp_optim::ScgOptions;
 
     use crate::{CgpdmConfig, FitOptions, PartSpec};
 

@@ -28,7 +28,7 @@ use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
 use gplvm::GaussianTerm;
 use gplvm::threads::run_both;
-use optim::Objective;
+use gp_optim::Objective;
 
 use crate::layout::Learn;
 use crate::poe::PoeKernel;
@@ -586,7 +586,7 @@ fn noise_prior_indices(model: &Cgpdm) -> Vec<Vec<usize>> {
     out
 }
 
-/// The negative log posterior of a model as an [`optim::Objective`] over its free parameters.
+/// The negative log posterior of a model as an [`gp_optim::Objective`] over its free parameters.
 ///
 /// Built by [`Cgpdm::objective_fn`]. The free parameters are the entries
 /// [`Cgpdm::free_indices`] picks out of the full vector [`Cgpdm::params`]; the rest are held

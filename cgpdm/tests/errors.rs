@@ -196,7 +196,7 @@ fn generation_and_access_reject_bad_arguments() {
     xn[last] = f64::NAN;
     assert!(f.evaluate(&xn, &mut g).is_err());
     // Through the optimiser's interface a failure is NaN with the reason kept.
-    let v = optim::Objective::value_and_gradient(&mut f, &xn, &mut g);
+    let v = gp_optim::Objective::value_and_gradient(&mut f, &xn, &mut g);
     assert!(v.is_nan());
     assert!(f.last_error().is_some());
 }

@@ -9,7 +9,7 @@
 use faer::Mat;
 use gpdm::synthetic::{ClosedCurve, rms_amplitude, rmse};
 use gpdm::{DynamicsWeight, Gpdm, GpdmSettings, Sequences};
-use optim::{Control, Optimizer, Progress, ScgOptions};
+use gp_optim::{Control, Optimizer, Progress, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 

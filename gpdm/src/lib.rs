@@ -26,7 +26,7 @@
 //! ```
 //! use gpdm::synthetic::{ClosedCurve, rmse};
 //! use gpdm::{DynamicsWeight, Gpdm, GpdmSettings, Sequences};
-//! use optim::{Optimizer, ScgOptions};
+//! use gp_optim::{Optimizer, ScgOptions};
 //!
 //! // Two periods of a closed curve seen in 10-D.
 //! let curve = ClosedCurve::new(10, 20.0, 1);

@@ -42,7 +42,7 @@ use gplvm::threads::run_both;
 use gplvm::{
     GpTerm, GplvmError, Hyperprior, ObservationPredictor, Sparsity, TermGrads, Threads, YPrediction,
 };
-use optim::{Objective, Observer, Optimizer, Report};
+use gp_optim::{Objective, Observer, Optimizer, Report};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::DynamicsTerm;

@@ -8,7 +8,7 @@ use gp_kernels::Kernel;
 use gpdm::save::{FORMAT_VERSION, SavedGpdm};
 use gpdm::synthetic::ClosedCurve;
 use gpdm::{Gpdm, GpdmError, GpdmSettings, Sequences};
-use optim::{Optimizer, ScgOptions};
+use gp_optim::{Optimizer, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 

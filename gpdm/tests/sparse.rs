@@ -7,7 +7,7 @@ use gpdm::save::FORMAT_VERSION;
 use gpdm::synthetic::{ClosedCurve, rms_amplitude, rmse};
 use gpdm::{DynamicsWeight, Gpdm, GpdmError, GpdmSettings, Sequences};
 use gplvm::{GplvmError, Sparsity};
-use optim::{Optimizer, ScgOptions};
+use gp_optim::{Optimizer, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 

@@ -64,7 +64,7 @@ pub enum GplvmError {
     Kernel(#[from] KernelError),
     /// The optimiser refused the start point.
     #[error("optimiser: {0}")]
-    Optim(#[from] optim::OptimError),
+    Optim(#[from] gp_optim::OptimError),
     /// A data matrix with a NaN or infinite entry.
     #[error("{what} has a non-finite entry at row {row}, column {col}")]
     NonFiniteData {

@@ -20,7 +20,7 @@
 
 use faer::{Mat, MatRef};
 use gp_kernels::Kernel;
-use optim::{Optimizer, Report};
+use gp_optim::{Optimizer, Report};
 
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};

@@ -26,7 +26,7 @@
 //! ```
 //! use faer::Mat;
 //! use gplvm::{Gplvm, GplvmSettings};
-//! use optim::{Optimizer, ScgOptions};
+//! use gp_optim::{Optimizer, ScgOptions};
 //!
 //! // 30 points on a circle, embedded in 4-D.
 //! let y = Mat::from_fn(30, 4, |i, j| {

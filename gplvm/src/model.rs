@@ -12,13 +12,13 @@
 //! K = k_Y(X, X)   (default k_Y = RBF + bias + white, the white term being the noise β²)
 //! ```
 //!
-//! Fitting runs an [`optim::Optimizer`] (SCG by default) on the flat vector of
+//! Fitting runs an [`gp_optim::Optimizer`] (SCG by default) on the flat vector of
 //! [`Gplvm::params`]; a point where K cannot be factorised is reported to the
 //! optimiser as +∞, so it backs off.
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
-use optim::{Objective, Observer, Optimizer, Report};
+use gp_optim::{Objective, Observer, Optimizer, Report};
 
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};
@@ -301,7 +301,7 @@ impl Gplvm {
         self.latent_prior_variance
     }
 
-    /// An objective over this model's flat parameters (for [`optim`] or FD checks).
+    /// An objective over this model's flat parameters (for [`gp_optim`] or FD checks).
     ///
     /// # Errors
     /// Never for a checked model (a sparse term with M ≥ 1 inducing inputs).

@@ -5,7 +5,7 @@ use gp_kernels::{AnyKernel, Kernel};
 use gplvm::gaussian::LN_2PI;
 use gplvm::pca::pca_init;
 use gplvm::{Gplvm, GplvmError, GplvmSettings, Hyperprior, Sparsity};
-use optim::{Optimizer, ScgOptions};
+use gp_optim::{Optimizer, ScgOptions};
 
 mod common;
 use common::inverse_and_logdet;
@@ -176,9 +176,9 @@ fn fitting_lowers_the_objective_and_predicts_training_data() {
     let mut m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
     let before = m.objective().unwrap();
     let mut calls = 0;
-    let mut observer = |_: &optim::Progress<'_>| {
+    let mut observer = |_: &gp_optim::Progress<'_>| {
         calls += 1;
-        optim::Control::Continue
+        gp_optim::Control::Continue
     };
     let report = m
         .fit_observed(

@@ -12,7 +12,7 @@ mod common;
 
 use common::{chained_rosenbrock, rosenbrock, rosenbrock_start};
 use criterion::{Criterion, criterion_group, criterion_main};
-use optim::{MinimizeOptions, Optimizer, ScgOptions};
+use gp_optim::{MinimizeOptions, Optimizer, ScgOptions};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

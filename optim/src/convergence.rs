@@ -19,7 +19,7 @@ use crate::{OptimError, StopReason};
 /// limit.
 ///
 /// ```
-/// use optim::{scg, Convergence, ScgOptions, StopReason};
+/// use gp_optim::{scg, Convergence, ScgOptions, StopReason};
 ///
 /// // f(x) = Σ i·x_i², minimum 0 at the origin.
 /// let mut f = |x: &[f64], g: &mut [f64]| {
@@ -39,7 +39,7 @@ use crate::{OptimError, StopReason};
 /// let r = scg(&mut f, &[1.0, -2.0, 0.5], &opts, &mut ())?;
 /// assert_eq!(r.stop, StopReason::SmallGradient);
 /// assert!(r.stop.is_converged() && r.value < 1e-12);
-/// # Ok::<(), optim::OptimError>(())
+/// # Ok::<(), gp_optim::OptimError>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Convergence {

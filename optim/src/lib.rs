@@ -13,7 +13,7 @@
 //! here": the optimisers back off. Both return the best point seen in a [`Report`].
 //!
 //! ```
-//! use optim::{minimize, scg, MinimizeOptions, ScgOptions, StopReason};
+//! use gp_optim::{minimize, scg, MinimizeOptions, ScgOptions, StopReason};
 //!
 //! // Rosenbrock's function, minimum 0 at (1, 1).
 //! let mut rosenbrock = |x: &[f64], g: &mut [f64]| {
@@ -31,7 +31,7 @@
 //! assert!(sc.value < 1e-10 && (sc.x[0] - 1.0).abs() < 1e-4);
 //! assert_eq!(sc.stop, StopReason::Converged);
 //! assert!(sc.value <= cg.trace[0] && sc.evaluations < 200);
-//! # Ok::<(), optim::OptimError>(())
+//! # Ok::<(), gp_optim::OptimError>(())
 //! ```
 #![warn(missing_docs)]
 

@@ -2,7 +2,7 @@
 //! allocations in a run does not grow with the number of iterations (beyond the value
 //! trace's amortised doubling).
 
-use optim::{MinimizeOptions, ScgOptions, minimize, scg};
+use gp_optim::{MinimizeOptions, ScgOptions, minimize, scg};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

@@ -1,10 +1,10 @@
-//! The windowed convergence rule ([`optim::Convergence`]) in both optimisers: a quadratic
+//! The windowed convergence rule ([`gp_optim::Convergence`]) in both optimisers: a quadratic
 //! converges by it (and the point it stops at satisfies the rule's own test), a tiny cap still
 //! ends at the iteration limit, and a rule that never fires changes nothing.
 
 mod common;
 use common::*;
-use optim::{
+use gp_optim::{
     Convergence, MinimizeOptions, Objective, Optimizer, Report, ScgOptions, StopReason, minimize,
 };
 

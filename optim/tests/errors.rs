@@ -2,7 +2,7 @@
 
 mod common;
 use common::rosenbrock;
-use optim::{Length, MinimizeOptions, OptimError, Optimizer, ScgOptions};
+use gp_optim::{Length, MinimizeOptions, OptimError, Optimizer, ScgOptions};
 
 fn both() -> [Optimizer; 2] {
     [

@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use optim::{MinimizeOptions, Objective, Optimizer, Report, ScgOptions, StopReason};
+use gp_optim::{MinimizeOptions, Objective, Optimizer, Report, ScgOptions, StopReason};
 use std::cell::Cell;
 
 /// The optimisers under test, with the limits the tests allow them. The limits are set by
@@ -170,7 +170,7 @@ fn returned_value_is_the_best_value_evaluated() {
         // Stop early, mid-descent, so the property is not just "both reached 0".
         let opt = match opt {
             Optimizer::Minimize(_) => Optimizer::Minimize(MinimizeOptions::from_length(7)),
-            Optimizer::Scg(o) => Optimizer::Scg(optim::ScgOptions {
+            Optimizer::Scg(o) => Optimizer::Scg(gp_optim::ScgOptions {
                 max_iterations: 9,
                 ..o
             }),

@@ -2,7 +2,7 @@
 
 mod common;
 use common::*;
-use optim::{
+use gp_optim::{
     Control, Length, MinimizeOptions, Optimizer, Progress, ScgOptions, StopReason, minimize, scg,
 };
 use std::cell::Cell;

@@ -25,7 +25,7 @@ fn quadratic_gradient_matches_finite_differences_and_solves_system() {
     // The gradient is A x − b (an independent formula), and vanishes at x*.
     let mut g = vec![0.0; 8];
     let mut ax = vec![0.0; 8];
-    use optim::Objective;
+    use gp_optim::Objective;
     q.value_and_gradient(&x, &mut g);
     q.apply_a(&x, &mut ax);
     for i in 0..8 {

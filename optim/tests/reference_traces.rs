@@ -21,7 +21,7 @@
 mod common;
 
 use common::{chained_rosenbrock, gradient_error, huber_with_nan, rosenbrock};
-use optim::{MinimizeOptions, Progress, Report, ScgOptions, StopReason, minimize, scg};
+use gp_optim::{MinimizeOptions, Progress, Report, ScgOptions, StopReason, minimize, scg};
 
 /// The tolerance of every comparison, relative to the larger magnitude of the two values.
 const TOL: f64 = 1e-10;
@@ -286,7 +286,7 @@ fn run_ours(run: &Run) -> Ours {
     };
     let mut observer = |p: &Progress<'_>| {
         progress.push((p.iteration, p.evaluations, p.x.to_vec()));
-        optim::Control::Continue
+        gp_optim::Control::Continue
     };
     let report = match run.optimiser.as_str() {
         "minimize" => {

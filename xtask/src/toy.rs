@@ -10,7 +10,7 @@
 
 use faer::Mat;
 use gp_kernels::AnyKernel;
-use optim::Observer;
+use gp_optim::Observer;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;

@@ -17,7 +17,7 @@
 //!   successor. Ties go to the earliest window.
 
 use faer::{Mat, MatRef};
-use optim::Optimizer;
+use gp_optim::Optimizer;
 use serde::{Deserialize, Serialize};
 
 use super::EvalError;

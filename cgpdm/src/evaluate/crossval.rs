@@ -14,7 +14,7 @@
 use std::time::Instant;
 
 use faer::{Mat, MatRef};
-use optim::{Optimizer, ScgOptions};
+use gp_optim::{Optimizer, ScgOptions};
 use serde::{Deserialize, Serialize};
 
 use super::EvalError;

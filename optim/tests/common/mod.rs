@@ -1,7 +1,7 @@
 //! Test problems with known minima, shared by the integration tests.
 #![allow(dead_code)]
 
-use optim::{Objective, Report};
+use gp_optim::{Objective, Report};
 
 /// Extended Rosenbrock (Moré, Garbow, Hillstrom 1981): for each pair (x₂ₖ, x₂ₖ₊₁),
 /// 100 (x₂ₖ₊₁ − x₂ₖ²)² + (1 − x₂ₖ)². Minimum 0 at all ones. `x.len()` must be even.

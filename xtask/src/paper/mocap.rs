@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, FitReport, PartSpec};
 use faer::Mat;
-use optim::{Control, Progress};
+use gp_optim::{Control, Progress};
 
 use crate::plot::{HeatMap, LinePlot, PALETTE, Panel, Series};
 

@@ -132,6 +132,9 @@ pub enum CgpdmError {
     /// A non-finite objective value or gradient where a finite one is needed.
     #[error("the objective is not finite at {0}")]
     NonFiniteObjective(String),
+    /// A back-constraint that cannot be used (see [`crate::BackConstraint`]).
+    #[error("back-constraint: {0}")]
+    InvalidBackConstraint(String),
     /// Settings whose shapes do not fit together (a coupling or kernel matrix that is not M×M).
     #[error("invalid settings: {0}")]
     Format(String),

@@ -2,6 +2,7 @@
 
 use optim::{Convergence, Observer, Optimizer, Report, ScgOptions};
 
+use crate::BackConstraint;
 use crate::layout::Learn;
 use crate::{Cgpdm, CgpdmError};
 
@@ -31,6 +32,9 @@ pub struct FitOptions {
     /// [`crate::DynamicsWeight::Custom`] (default: none). Weights below 1 let the latents
     /// first follow the data and only then the dynamics.
     pub anneal: Vec<f64>,
+    /// Learn each part's latents as a smooth function of its data ([`BackConstraint`]; default
+    /// none: the latents are free parameters).
+    pub back_constraint: Option<BackConstraint>,
 }
 
 impl Default for FitOptions {
@@ -64,6 +68,7 @@ impl FitOptions {
             }),
             learn: Learn::All,
             anneal: Vec::new(),
+            back_constraint: None,
         }
     }
 
@@ -78,6 +83,13 @@ impl FitOptions {
     #[must_use]
     pub fn with_anneal(mut self, weights: Vec<f64>) -> Self {
         self.anneal = weights;
+        self
+    }
+
+    /// The same options with the back-constraint `bc` (see [`FitOptions::back_constraint`]).
+    #[must_use]
+    pub fn with_back_constraint(mut self, bc: Option<BackConstraint>) -> Self {
+        self.back_constraint = bc;
         self
     }
 
@@ -202,31 +214,21 @@ impl Cgpdm {
         options: &FitOptions,
         observer: &mut impl Observer,
     ) -> Result<FitReport, CgpdmError> {
-        let (report, theta, initial_value, n_free) = {
-            let mut objective = self.objective(options.learn)?;
-            let x0 = objective.initial();
-            let mut g = vec![0.0; x0.len()];
-            let initial_value = objective.evaluate(&x0, &mut g)?;
-            if let Some(i) = g.iter().position(|v| !v.is_finite()) {
-                return Err(CgpdmError::NonFiniteObjective(format!(
-                    "the start (gradient entry {i})"
-                )));
+        let (report, theta, initial_value, n_free) = match options.back_constraint {
+            None => {
+                let mut objective = self.objective(options.learn)?;
+                let x0 = objective.initial();
+                let (report, initial_value) = run_from(&mut objective, &x0, options, observer)?;
+                let theta = objective.full_params(&report.x)?;
+                (report, theta, initial_value, x0.len())
             }
-            let n_free = x0.len();
-            let report = if n_free == 0 {
-                Report {
-                    x: Vec::new(),
-                    value: initial_value,
-                    trace: vec![initial_value],
-                    iterations: 0,
-                    evaluations: 1,
-                    stop: optim::StopReason::ZeroGradient,
-                }
-            } else {
-                options.optimizer.run(&mut objective, &x0, observer)?
-            };
-            let theta = objective.full_params(&report.x)?;
-            (report, theta, initial_value, n_free)
+            Some(bc) => {
+                let mut objective = self.back_constrained_objective(options.learn, bc)?;
+                let x0 = objective.initial();
+                let (report, initial_value) = run_from(&mut objective, &x0, options, observer)?;
+                let theta = objective.full_params(&report.x)?;
+                (report, theta, initial_value, x0.len())
+            }
         };
         let learned_before = self.learned.clone();
         self.set_params(&theta)?;
@@ -246,4 +248,52 @@ impl Cgpdm {
             jitter: self.predictor_jitter(),
         })
     }
+}
+
+/// An objective that can be evaluated with a typed error (the model's own and the
+/// back-constrained one).
+trait Evaluate: optim::Objective {
+    fn evaluate_at(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError>;
+}
+
+impl Evaluate for crate::CgpdmObjective<'_> {
+    fn evaluate_at(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
+        self.evaluate(x, grad)
+    }
+}
+
+impl Evaluate for crate::BackConstrainedObjective<'_> {
+    fn evaluate_at(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
+        self.evaluate(x, grad)
+    }
+}
+
+/// Checks the start `x0` (a finite value and gradient) and runs the optimiser of `options`
+/// from it; returns its report and the value at the start.
+fn run_from(
+    objective: &mut impl Evaluate,
+    x0: &[f64],
+    options: &FitOptions,
+    observer: &mut impl Observer,
+) -> Result<(Report, f64), CgpdmError> {
+    let mut g = vec![0.0; x0.len()];
+    let initial_value = objective.evaluate_at(x0, &mut g)?;
+    if let Some(i) = g.iter().position(|v| !v.is_finite()) {
+        return Err(CgpdmError::NonFiniteObjective(format!(
+            "the start (gradient entry {i})"
+        )));
+    }
+    let report = if x0.is_empty() {
+        Report {
+            x: Vec::new(),
+            value: initial_value,
+            trace: vec![initial_value],
+            iterations: 0,
+            evaluations: 1,
+            stop: optim::StopReason::ZeroGradient,
+        }
+    } else {
+        options.optimizer.run(objective, x0, observer)?
+    };
+    Ok((report, initial_value))
 }

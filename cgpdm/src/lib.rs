@@ -43,6 +43,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod backconstraint;
 mod config;
 mod coupling;
 mod error;
@@ -60,6 +61,7 @@ pub mod rollout;
 pub mod save;
 pub mod toy;
 
+pub use backconstraint::{BackConstrainedObjective, BackConstraint};
 pub use config::{
     CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
     default_observation_kernel, learned_dynamics_kernel,

@@ -610,6 +610,22 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
         &out,
     ]);
     assert!(e.contains("unknown column `zz`"), "{e}");
+    // An unknown back-constraint, and an RBF scale that is not positive.
+    for bc in ["cubic", "rbf:0", "rbf:x"] {
+        let e = fails(&[
+            "fit",
+            s(&dir.join("toy.csv")),
+            "--sequence-column",
+            "trial",
+            "--part",
+            "a=a1,a2",
+            "--back-constraint",
+            bc,
+            "-o",
+            &out,
+        ]);
+        assert!(e.contains(&format!("--back-constraint `{bc}`")), "{e}");
+    }
     // Files that are not BVH/C3D/CSV, or not what their extension says.
     let txt = dir.join("notes.txt");
     std::fs::write(&txt, "hello").unwrap();

@@ -2,34 +2,73 @@
 
 mod common;
 
-use cgpdm::{Cgpdm, DynamicsWeight, Learn, Priors};
+use cgpdm::{BackConstraint, Cgpdm, DynamicsWeight, Learn, Priors};
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
     let mut f = model.objective(learn).expect("objective");
     let x = f.initial();
+    let free = f.free_indices().to_vec();
+    fd_check(
+        &x,
+        |x, g| f.evaluate(x, g).unwrap(),
+        |i| format!("parameter {i} (full index {})", free[i]),
+    )
+}
+
+/// Central differences (h = 1e-5) of `f` at `x` against its analytic gradient, entry by entry
+/// (relative error < 1e-5 asserted; `label` names an entry); returns the worst relative error.
+fn fd_check(
+    x: &[f64],
+    mut f: impl FnMut(&[f64], &mut [f64]) -> f64,
+    label: impl Fn(usize) -> String,
+) -> f64 {
     let mut g = vec![0.0; x.len()];
-    f.evaluate(&x, &mut g).expect("evaluate");
+    f(x, &mut g);
     let mut scratch = vec![0.0; x.len()];
     let mut worst: f64 = 0.0;
     for i in 0..x.len() {
         let h = 1e-5;
-        let mut xp = x.clone();
+        let mut xp = x.to_vec();
         xp[i] += h;
-        let fp = f.evaluate(&xp, &mut scratch).unwrap();
+        let fp = f(&xp, &mut scratch);
         xp[i] -= 2.0 * h;
-        let fm = f.evaluate(&xp, &mut scratch).unwrap();
+        let fm = f(&xp, &mut scratch);
         let fd = (fp - fm) / (2.0 * h);
         let err = (fd - g[i]).abs() / (1.0 + g[i].abs());
-        assert!(
-            err < 1e-5,
-            "parameter {i} (full index {}): analytic {} vs FD {fd}",
-            f.free_indices()[i],
-            g[i]
-        );
+        assert!(err < 1e-5, "{}: analytic {} vs FD {fd}", label(i), g[i]);
         worst = worst.max(err);
     }
     worst
+}
+
+#[test]
+fn gradient_back_constrained_linear_and_rbf() {
+    // Every weight of each part's map and every other free parameter, with fixed couplings too.
+    for bc in [BackConstraint::Linear, BackConstraint::Rbf { scale: 0.7 }] {
+        for learn in [Learn::All, Learn::FixedCouplings] {
+            let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 29);
+            let mut f = model.back_constrained_objective(learn, bc).unwrap();
+            let x = f.initial();
+            let worst = fd_check(
+                &x,
+                |x, g| f.evaluate(x, g).unwrap(),
+                |i| format!("{bc:?}, {learn:?}: parameter {i}"),
+            );
+            assert!(worst < 1e-5);
+            // The start reproduces the objective at latents Φ A₀, and moves with A.
+            let theta = f.full_params(&x).unwrap();
+            let mut g = vec![0.0; x.len()];
+            let v = f.evaluate(&x, &mut g).unwrap();
+            let mut plain = model.objective(Learn::All).unwrap();
+            let mut gf = vec![0.0; theta.len()];
+            let v_full = plain.evaluate_full(&theta, &mut gf).unwrap();
+            assert!(
+                (v - v_full).abs() < 1e-9 * (1.0 + v.abs()),
+                "{v} vs {v_full}"
+            );
+        }
+    }
 }
 
 /// Asserts that two models' objectives differ by more than `rel` of the second's magnitude.

@@ -100,7 +100,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     let mut notes = std::mem::take(&mut training.notes);
     let config = prepare::config(&args.model, &training, &mut notes)?;
     training.notes = notes;
-    let fit_options = prepare::fit_options(&args.model);
+    let fit_options = prepare::fit_options(&args.model)?;
     let (rec, y) = (&training.rec, &training.y);
     let quiet = args.quiet;
     let say = |s: &str| {

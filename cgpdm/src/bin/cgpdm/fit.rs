@@ -99,7 +99,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     let mut notes = std::mem::take(&mut training.notes);
     let config = prepare::config(&args.model, &training, &mut notes)?;
     training.notes = notes;
-    let options = prepare::fit_options(&args.model);
+    let options = prepare::fit_options(&args.model)?;
     let Training {
         rec,
         split,
@@ -175,6 +175,7 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
                 .iter()
                 .map(|a| (a.weight, a.iterations))
                 .collect(),
+            back_constraint: options.back_constraint.map(|b| b.describe()),
             seconds,
             free_parameters: report.n_free,
         }),

@@ -165,6 +165,12 @@ pub struct ModelArgs {
     /// `0.1,0.3`), then at the model's own weight (each stage with the same cap and rule).
     #[arg(long, value_delimiter = ',', value_name = "W,W,…")]
     pub anneal: Vec<f64>,
+    /// Learn each part's latents as a smooth function of its data: `none`, `linear` (an affine
+    /// map of the part's centred data) or `rbf` / `rbf:SCALE` (an RBF network on the training
+    /// frames, length-scale SCALE × the median distance between frames; default 1).
+    /// Default: the library's (`cgpdm::FitOptions::default`).
+    #[arg(long, value_name = "none|linear|rbf[:SCALE]")]
+    pub back_constraint: Option<String>,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
     /// no scale prior or noise floor, no convergence rule (the fit runs to --iterations,
     /// default 200). Later options still apply.

@@ -67,6 +67,10 @@ pub struct FitSummary {
     /// The annealing stages before the final fit: (weight, iterations) (absent in older files).
     #[serde(default)]
     pub anneal: Vec<(f64, usize)>,
+    /// The back-constraint the latents were learned with (`linear`, `rbf:SCALE`; `None`: free
+    /// latents; absent in older files).
+    #[serde(default)]
+    pub back_constraint: Option<String>,
     /// Wall-clock seconds of the fit.
     pub seconds: f64,
     /// Number of free parameters.

@@ -2,7 +2,9 @@
 //! the recordings, choose the parts, leave out constant columns, build the configuration.
 //! Shared by `fit` and every command that fits models.
 
-use cgpdm::{CgpdmConfig, DynamicsKernels, DynamicsWeight, FitOptions, PartSpec, Priors};
+use cgpdm::{
+    BackConstraint, CgpdmConfig, DynamicsKernels, DynamicsWeight, FitOptions, PartSpec, Priors,
+};
 use faer::Mat;
 use gp_kernels::AnyKernel;
 use io_mocap::parts::PartSplit;
@@ -279,6 +281,9 @@ pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
     dynamics_kernel(&model.dynamics_kernel, fixed_dynamics(model))?;
     dynamics_weight(&model.dynamics_weight)?;
     priors(model)?;
+    if let Some(spec) = &model.back_constraint {
+        back_constraint(spec)?;
+    }
     Ok(())
 }
 
@@ -381,10 +386,47 @@ pub fn iteration_cap(model: &ModelArgs) -> usize {
 
 /// How to fit: SCG with the iteration cap and the convergence rule (none with `--legacy`, unless
 /// --tolerance or --window were given; none with `--tolerance 0`).
-pub fn fit_options(model: &ModelArgs) -> FitOptions {
+pub fn fit_options(model: &ModelArgs) -> Result<FitOptions, CliError> {
     let rule = (model.tolerance > 0.0 && !model.legacy)
         .then(|| Convergence::relative(model.window, model.tolerance));
-    FitOptions::with_rule(iteration_cap(model), rule).with_anneal(model.anneal.clone())
+    let default = if model.legacy {
+        None
+    } else {
+        FitOptions::default().back_constraint
+    };
+    let bc = match &model.back_constraint {
+        None => default,
+        Some(spec) => back_constraint(spec)?,
+    };
+    Ok(FitOptions::with_rule(iteration_cap(model), rule)
+        .with_anneal(model.anneal.clone())
+        .with_back_constraint(bc))
+}
+
+/// The back-constraint of `--back-constraint`: `none`, `linear`, `rbf` or `rbf:SCALE`.
+pub fn back_constraint(spec: &str) -> Result<Option<BackConstraint>, CliError> {
+    let bad = || {
+        CliError::new(format!(
+            "--back-constraint `{spec}`: expected none, linear, rbf or rbf:SCALE with SCALE > 0"
+        ))
+    };
+    match spec.trim() {
+        "none" => Ok(None),
+        "linear" => Ok(Some(BackConstraint::Linear)),
+        "rbf" => Ok(Some(BackConstraint::Rbf { scale: 1.0 })),
+        other => {
+            let scale: f64 = other
+                .strip_prefix("rbf:")
+                .ok_or_else(bad)?
+                .parse()
+                .map_err(|_| bad())?;
+            if scale.is_finite() && scale > 0.0 {
+                Ok(Some(BackConstraint::Rbf { scale }))
+            } else {
+                Err(bad())
+            }
+        }
+    }
 }
 
 /// Reads the recordings of `data`, checks that every sequence is long enough for dynamics of

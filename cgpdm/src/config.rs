@@ -68,6 +68,7 @@ pub enum DynamicsKernels {
 /// L_prior = Σ_m Σ_{initial rows i} ( ½|x^m_i|²/ε² + q_m/2 ln 2πε² )  +  Σ_i c_i θ_i   (if `hyperprior`)
 ///         + Σ_r Σ_{s ∈ S_r} b·v_r/s                                                   (if `noise_prior` b > 0)
 ///         + Σ_r κ q_r N/2 (v_r − 1 − ln v_r)                                          (if `scale_prior` κ > 0)
+///         + Σ_{active m,r} τ/2 (ln σ²_{m,r})²                                            (if `coupling_prior` τ > 0)
 /// ```
 ///
 /// The first term is the Gaussian prior N(0, ε² I) on the first `order` latent points of every
@@ -98,6 +99,12 @@ pub enum DynamicsKernels {
 /// pulls them towards 0, and plays the role of the entropy of the latents in a variational
 /// bound that integrates them out.
 ///
+/// The fifth is a **log-normal prior on the coupling variances** σ²_{m,r} with median 1 (the
+/// default initial coupling, [`crate::CgpdmConfig::initial_coupling`]) and precision τ in ln
+/// units (a factor e away from 1 costs τ/2): it holds a coupling the data do not determine (an
+/// expert the likelihood hardly sees) near its start instead of letting it wander to 10⁻⁴ or
+/// 10² by chance, at a cost that the data outweigh wherever they pin the coupling.
+///
 /// `noise_floor` ρ is a **floor on each K_r's noise relative to its signal**: K_r gets ν_r I
 /// added, ν_r = ρ v_r, in training and prediction alike (see [`crate::poe`]), where v_r is the
 /// variance of the latents the dynamics of part r predicts. It keeps every part's dynamics
@@ -120,6 +127,9 @@ pub struct Priors {
     /// κ ≥ 0 of the latent-scale prior (0: off; absent in older files).
     #[serde(default)]
     pub scale_prior: f64,
+    /// τ ≥ 0 of the log-normal prior on the coupling variances (0: off; absent in older files).
+    #[serde(default)]
+    pub coupling_prior: f64,
 }
 
 impl Priors {
@@ -133,6 +143,7 @@ impl Priors {
             noise_prior: 0.0,
             noise_floor: 0.0,
             scale_prior: 0.0,
+            coupling_prior: 0.0,
         }
     }
 }
@@ -140,8 +151,11 @@ impl Priors {
 impl Default for Priors {
     /// The recommended priors: ε² = 1, no hyperprior (Wang's p(α) ∝ 1/α is improper: it drives
     /// any hyperparameter the likelihood does not hold towards 0 or ∞ without end), the
-    /// latent-scale prior κ = 3 and the noise floor ρ = 0.03, no noise prior. See the crate's
-    /// README (learning that converges) for the measurements behind these values.
+    /// latent-scale prior κ = 3, the log-normal coupling prior τ = 1, no noise floor, no noise
+    /// prior. See the crate's README (learning that converges) for the measurements behind
+    /// these values; with back-constrained latents ([`crate::FitOptions::back_constraint`],
+    /// the default) τ = 1 holds the learned couplings within 1.2× of each other across
+    /// initialisations on the CMU walk, against more than 100× without it.
     fn default() -> Self {
         Self {
             initial_variance: 1.0,
@@ -149,6 +163,7 @@ impl Default for Priors {
             noise_prior: 0.0,
             noise_floor: 0.0,
             scale_prior: 3.0,
+            coupling_prior: 1.0,
         }
     }
 }

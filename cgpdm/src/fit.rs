@@ -32,8 +32,11 @@ pub struct FitOptions {
     /// [`crate::DynamicsWeight::Custom`] (default: none). Weights below 1 let the latents
     /// first follow the data and only then the dynamics.
     pub anneal: Vec<f64>,
-    /// Learn each part's latents as a smooth function of its data ([`BackConstraint`]; default
-    /// none: the latents are free parameters).
+    /// Learn each part's latents as a function of its data ([`BackConstraint`]; default
+    /// [`BackConstraint::Linear`]: each part's latents an affine map of its centred data, which
+    /// keeps a part whose data repeat from unrolling into a drifting latent path; `None`: free
+    /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`], which
+    /// learns no latents.
     pub back_constraint: Option<BackConstraint>,
 }
 
@@ -45,7 +48,8 @@ impl Default for FitOptions {
 
 impl FitOptions {
     /// SCG with at most `iterations` iterations and the convergence rule
-    /// [`default_convergence`], learning everything.
+    /// [`default_convergence`], learning everything, latents through the default
+    /// back-constraint ([`FitOptions::back_constraint`]).
     pub fn scg(iterations: usize) -> Self {
         Self::with_rule(iterations, Some(default_convergence()))
     }
@@ -53,7 +57,8 @@ impl FitOptions {
     /// SCG that runs to exactly `iterations` iterations unless scg.m's own test
     /// ([`ScgOptions::tol_x`], [`ScgOptions::tol_f`]) stops it: no windowed convergence rule.
     /// This is how fits were run before the rule existed (the old behaviour, which relies on
-    /// stopping early).
+    /// stopping early; the first releases also learned free latents:
+    /// `FitOptions::scg_fixed(n).with_back_constraint(None)` with [`crate::CgpdmConfig::legacy`]).
     pub fn scg_fixed(iterations: usize) -> Self {
         Self::with_rule(iterations, None)
     }
@@ -68,7 +73,7 @@ impl FitOptions {
             }),
             learn: Learn::All,
             anneal: Vec::new(),
-            back_constraint: None,
+            back_constraint: Some(BackConstraint::Linear),
         }
     }
 
@@ -214,7 +219,10 @@ impl Cgpdm {
         options: &FitOptions,
         observer: &mut impl Observer,
     ) -> Result<FitReport, CgpdmError> {
-        let (report, theta, initial_value, n_free) = match options.back_constraint {
+        let bc = options
+            .back_constraint
+            .filter(|_| !matches!(options.learn, Learn::CouplingsOnly));
+        let (report, theta, initial_value, n_free) = match bc {
             None => {
                 let mut objective = self.objective(options.learn)?;
                 let x0 = objective.initial();

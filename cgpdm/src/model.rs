@@ -623,6 +623,7 @@ pub(crate) fn check_priors(p: &Priors) -> Result<(), CgpdmError> {
         ("noise prior", p.noise_prior),
         ("noise floor", p.noise_floor),
         ("scale prior", p.scale_prior),
+        ("coupling prior", p.coupling_prior),
     ] {
         if !(v >= 0.0 && v.is_finite()) {
             return Err(CgpdmError::Format(format!(

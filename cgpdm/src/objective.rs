@@ -6,6 +6,7 @@
 //!   + Σ_r Σ_{initial rows i} ( ½|x^r_i|²/ε² + q_r/2 ln 2πε² )                       (eqn. 5)
 //!   + Σ_i c_i θ_i                          (Wang's p(α) ∝ 1/α, optional; see [`crate::Priors`])
 //!   + Σ_r [ κ q_r N/2 (v_r − 1 − ln v_r) + Σ_{s ∈ S_r} b v_r/s ]   (latent-scale and noise priors, optional)
+//!   + Σ_{active m,r} τ/2 (ln σ²_{m,r})²                     (log-normal coupling prior, optional)
 //!   + constants (N D_r/2 ln 2π)
 //! ```
 //!
@@ -282,6 +283,20 @@ impl Evaluator {
         for &(i, c) in &self.hyper {
             value += c * theta[i];
             grad[i] += c;
+        }
+
+        // Log-normal prior on every active coupling variance, median 1: τ/2 (ln σ²_mr)².
+        let tau = model.priors.coupling_prior;
+        if tau > 0.0 {
+            for m in 0..n_parts {
+                for r in 0..n_parts {
+                    if self.couplings.is_active(m, r) {
+                        let i = layout.coupling_index(m, r);
+                        value += 0.5 * tau * theta[i] * theta[i];
+                        grad[i] += tau * theta[i];
+                    }
+                }
+            }
         }
 
         // Terms in the latent variance v_r of each part (see `crate::Priors`): the noise floor

@@ -92,7 +92,11 @@ pub fn toy_dynamics_kernel() -> AnyKernel {
 
 /// The model of the toy experiment: three parts (`"A"`, `"B"`, `"C"` of three columns each),
 /// 2-D latents, order 2, [`toy_dynamics_kernel`] (hyperparameters learned) for every pair, the
-/// default priors.
+/// default priors but no coupling prior (τ = 0), fitted with free latents ([`run_toy`]): the
+/// paper's model. With the library's back-constraint and coupling prior the 300-iteration toy
+/// fit passes the data noise into the latents of these three-column parts (continuation RMSE
+/// against the clean waves 0.16-0.32 for noise seeds 1-3, against 0.05-0.07 free; seed 2, row a,
+/// drifts in phase either way), and τ = 1 loses row b's E-F pattern for seed 3.
 pub fn toy_config() -> CgpdmConfig {
     let parts = (0..3)
         .map(|m| PartSpec::new(["P1", "P2", "P3"][m], vec![3 * m, 3 * m + 1, 3 * m + 2], 2))
@@ -100,6 +104,10 @@ pub fn toy_config() -> CgpdmConfig {
     CgpdmConfig::new(parts)
         .with_order(2)
         .with_dynamics_kernels(DynamicsKernels::Same(toy_dynamics_kernel()))
+        .with_priors(crate::Priors {
+            coupling_prior: 0.0,
+            ..crate::Priors::default()
+        })
 }
 
 /// Default number of SCG iterations of the toy fit.
@@ -139,7 +147,7 @@ impl ToyResult {
 }
 
 /// Runs one row of the experiment: data with noise seed `seed`, model of [`toy_config`], joint
-/// SCG fit of `iterations` iterations, then a mean roll-out of 100 frames from the training start.
+/// SCG fit of `iterations` iterations with free latents (no back-constraint), then a mean roll-out of 100 frames from the training start.
 ///
 /// # Errors
 /// Any error of fitting or generating.
@@ -151,7 +159,10 @@ pub fn run_toy(
 ) -> Result<ToyResult, CgpdmError> {
     let data = toy_data(row, TOY_STEPS, seed);
     let mut model = Cgpdm::new(data.as_ref(), &[TOY_STEPS], toy_config())?;
-    let report = model.fit(&FitOptions::scg(iterations), observer)?;
+    let report = model.fit(
+        &FitOptions::scg(iterations).with_back_constraint(None),
+        observer,
+    )?;
     let initial = vec![InitialState::training_start(0); 3];
     let out = model.rollout_mean(&initial, 2 * TOY_STEPS)?;
     let mut rollout = Mat::zeros(2 * TOY_STEPS, 9);

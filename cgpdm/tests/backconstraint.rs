@@ -65,7 +65,8 @@ fn a_pose_seen_twice_gets_one_latent_point() {
         }
         // Without the constraint the two frames' latents separate (their dynamics differ).
         let mut free = repeated_pose_model();
-        free.fit(&FitOptions::scg(30), &mut ()).unwrap();
+        free.fit(&FitOptions::scg(30).with_back_constraint(None), &mut ())
+            .unwrap();
         let x = free.parts()[0].latents();
         assert!(max_abs_diff(x.subrows(5, 1), x.subrows(25, 1)) > 1e-4);
     }

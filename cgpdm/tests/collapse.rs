@@ -151,8 +151,11 @@ fn a_converged_fit_keeps_the_oscillation() {
 #[ignore = "slow: 6000 iterations of the legacy fit; run with --ignored"]
 fn the_legacy_settings_collapse_when_run_long() {
     let mut m = model_legacy(1);
-    m.fit(&FitOptions::scg_fixed(LEGACY_ITERATIONS), &mut ())
-        .unwrap();
+    m.fit(
+        &FitOptions::scg_fixed(LEGACY_ITERATIONS).with_back_constraint(None),
+        &mut (),
+    )
+    .unwrap();
     let (_, parts) = measure(&mut m, CouplingPreset::AsLearned);
     for (p, (amp, _)) in parts.iter().enumerate() {
         assert!(

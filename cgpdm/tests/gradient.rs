@@ -88,11 +88,12 @@ fn gradient_two_parts_order_two_two_sequences() {
 fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
     // Each guard alone and both together, balanced, so that every chain rule (ν_r through the
     // experts, the couplings and the latents; b v_r / s through the latents) is exercised.
-    for (prior, floor, scale) in [
-        (0.3, 0.0, 0.0),
-        (0.0, 0.05, 0.0),
-        (0.0, 0.0, 1.5),
-        (0.2, 0.1, 1.0),
+    for (prior, floor, scale, coupling) in [
+        (0.3, 0.0, 0.0, 0.0),
+        (0.0, 0.05, 0.0, 0.0),
+        (0.0, 0.0, 1.5, 0.0),
+        (0.0, 0.0, 0.0, 0.7),
+        (0.2, 0.1, 1.0, 0.4),
     ] {
         let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 19, |c| {
             c.with_dynamics_weight(DynamicsWeight::Balanced)
@@ -100,19 +101,45 @@ fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
                     noise_prior: prior,
                     noise_floor: floor,
                     scale_prior: scale,
+                    coupling_prior: coupling,
                     ..Priors::legacy()
                 })
         });
         let worst = check_gradient(&model, Learn::All);
         assert!(
             worst < 1e-5,
-            "prior {prior}, floor {floor}, scale {scale}: {worst}"
+            "prior {prior}, floor {floor}, scale {scale}, coupling {coupling}: {worst}"
         );
         // The guards change the objective (they are not silently off).
         let plain =
             common::random_model_weighted(&[3, 2], 2, &[7, 6], 2, 19, DynamicsWeight::Balanced);
         assert_objectives_differ(&model, &plain, 1e-6);
     }
+}
+
+#[test]
+fn the_coupling_prior_adds_its_log_normal_term() {
+    // L(τ) − L(0) = τ/2 Σ_{m,r} (ln σ²_mr)², summed here from the model's current (random)
+    // coupling variances.
+    let tau = 0.8;
+    let with = |t: f64| {
+        common::random_model_with(&[3, 2], 2, &[7, 6], 2, 37, |c| {
+            c.with_priors(Priors {
+                coupling_prior: t,
+                ..Priors::default()
+            })
+        })
+    };
+    let (a, b) = (with(tau), with(0.0));
+    let mut want = 0.0;
+    for row in a.couplings().variance_matrix() {
+        for v in row {
+            want += 0.5 * tau * v.ln() * v.ln();
+        }
+    }
+    let got = a.objective_value().unwrap() - b.objective_value().unwrap();
+    assert!(want > 0.1, "{want}");
+    assert!((got - want).abs() < 1e-9 * (1.0 + want), "{got} vs {want}");
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! The toy experiment of Fig. 3 (section 5 of the paper), rows (a) and (b), with the noise seed 1.
 //!
 //! Seed dependence (checked with `cargo run --release -p cgpdm --example toy -- SEED` for noise
-//! seeds 1-5, 300 SCG iterations each, with the library's default priors; the fit itself is
+//! seeds 1-5, 300 SCG iterations each, with the toy's settings, `cgpdm::toy::toy_config`; the fit itself is
 //! deterministic for a given seed):
 //! * row a: every off-diagonal relative coupling is below 0.01 for all five seeds;
 //! * row b: E -> F exceeds D -> F by more than 10× and F -> E exceeds D -> E by more than 10×

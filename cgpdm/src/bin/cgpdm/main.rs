@@ -157,6 +157,10 @@ pub struct ModelArgs {
     /// s, scaled to the latent variance v (0: none). Default: the library's.
     #[arg(long, value_name = "B")]
     pub noise_prior: Option<f64>,
+    /// Precision τ of a log-normal prior on the coupling variances, median 1 (the initial
+    /// coupling): τ/2 (ln σ²)² each (0: none). Default: the library's (1; 0 with --legacy).
+    #[arg(long, value_name = "TAU")]
+    pub coupling_prior: Option<f64>,
     /// Wang et al.'s hyperprior p(α) ∝ 1/α on the kernel hyperparameters and couplings: `on`
     /// or `off`. Default: the library's.
     #[arg(long, value_name = "on|off")]
@@ -168,12 +172,12 @@ pub struct ModelArgs {
     /// Learn each part's latents as a smooth function of its data: `none`, `linear` (an affine
     /// map of the part's centred data) or `rbf` / `rbf:SCALE` (an RBF network on the training
     /// frames, length-scale SCALE × the median distance between frames; default 1).
-    /// Default: the library's (`cgpdm::FitOptions::default`).
+    /// Default: linear (none with --legacy).
     #[arg(long, value_name = "none|linear|rbf[:SCALE]")]
     pub back_constraint: Option<String>,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
-    /// no scale prior or noise floor, no convergence rule (the fit runs to --iterations,
-    /// default 200). Later options still apply.
+    /// no scale, coupling or noise prior, no noise floor, free latents (no back-constraint), no
+    /// convergence rule (the fit runs to --iterations, default 200). Later options still apply.
     #[arg(long)]
     pub legacy: bool,
 }

@@ -266,6 +266,7 @@ pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
         ("--noise-floor", model.noise_floor),
         ("--scale-prior", model.scale_prior),
         ("--noise-prior", model.noise_prior),
+        ("--coupling-prior", model.coupling_prior),
     ] {
         if let Some(v) = v {
             if !(v.is_finite() && v >= 0.0) {
@@ -359,6 +360,9 @@ pub fn priors(model: &ModelArgs) -> Result<Priors, CliError> {
     }
     if let Some(v) = model.noise_prior {
         p.noise_prior = v;
+    }
+    if let Some(v) = model.coupling_prior {
+        p.coupling_prior = v;
     }
     if let Some(h) = &model.hyperprior {
         p.hyperprior = match h.trim() {

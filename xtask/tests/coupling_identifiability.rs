@@ -12,8 +12,11 @@ use cgpdm::{Cgpdm, FitOptions, Priors};
 /// A toy model fitted briefly (so that the parameters are not all at their start values).
 fn model(hyperprior: bool) -> Cgpdm {
     let data = toy_data(&ToyRow::TWO_SAME, TOY_STEPS, 1);
+    // No coupling prior: it charges the coupling variances themselves, which is what would
+    // break the invariance measured here (the likelihood's own identifiability is the question).
     let cfg = toy_config().with_priors(Priors {
         hyperprior,
+        coupling_prior: 0.0,
         ..Priors::default()
     });
     let mut m = Cgpdm::new(data.as_ref(), &[TOY_STEPS], cfg).expect("toy model");

@@ -273,6 +273,33 @@ pub fn stability(
     Ok((rows, spread))
 }
 
+/// Writes the stability study of [`stability`] (its rows and spread) into `rep`: a paragraph
+/// that says what was fitted and the spread of each off-diagonal coupling, then the table.
+pub fn stability_section(rep: &mut crate::report::Report, rows: &[Vec<String>], spread: &[f64]) {
+    rep.paragraph(&format!(
+        "Stability of the learned couplings: the same fit from five perturbed starts (PCA \
+         latents plus N(0, 0.1²) noise, seeds 1-5) and once from the PCA start without the \
+         rule for twice the iterations. Off-diagonal relative couplings in the order \
+         upper→lower, lower→upper; amplitude ratio (period ratio) of each part's 600-frame \
+         mean roll-out over frames 450-600 against its training data, upper / lower \
+         (`cgpdm::evaluate` measures). Spread (largest / smallest over \
+         the seven fits): upper→lower {:.1}×, lower→upper {:.1}×.",
+        spread.first().copied().unwrap_or(f64::NAN),
+        spread.get(1).copied().unwrap_or(f64::NAN)
+    ));
+    rep.table(
+        &[
+            "fit",
+            "iterations",
+            "stopped by",
+            "relative couplings (u→l, l→u)",
+            "amplitude (period) as learned",
+            "amplitude (period) decoupled",
+        ],
+        rows,
+    );
+}
+
 /// The coupling matrix as a heat-map panel.
 pub fn coupling_panel(title: &str, names: &[String], matrix: &[Vec<f64>]) -> Panel {
     Panel::Heat(HeatMap {

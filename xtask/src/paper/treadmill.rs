@@ -119,6 +119,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         ),
         || mocap::fit(&ds, LATENT_DIM, &cgpdm::FitOptions::scg(ITERATIONS), None),
     )?;
+    let (stability_rows, spread) = timer.step(
+        "stability: seeds 1-5 and twice the iterations (7 fits)",
+        || mocap::stability(&ds, LATENT_DIM, &learned),
+    )?;
     let relative = learned.model.learned_couplings().relative_matrix();
     matrix_table("from\\to", &ds.part_names, &relative.concat())
         .write(&out.join("treadmill_coupling.csv"))?;
@@ -167,7 +171,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
          {start}; **down-sampled by {DOWNSAMPLE}** to {:.0} Hz, first {} frames used (one \
          sequence). Parts: {}. Right pelvis, spine and thorax outputs mirror the left ones and \
          are not used. Model and fit as for walking (3-D latents, order 2, fixed RBF + linear + \
-         white dynamics, latent-scale prior, SCG to the default convergence rule, at most \
+         white dynamics, latent-scale and coupling priors, linear back-constraint, SCG to the default convergence rule, at most \
          {ITERATIONS} iterations): objective {:.1} → {:.1} ({} iterations, {}, {:.0} s).",
         1.0 / (ds.frame_time / DOWNSAMPLE as f64),
         1.0 / ds.frame_time,
@@ -183,6 +187,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     header.extend(ds.part_names.iter().cloned());
     rep.paragraph("Learned relative coupling σ²_rr/σ²_mr (`treadmill_coupling.csv`):");
     rep.table(&header, &labelled_matrix_rows(&relative, &ds.part_names));
+    mocap::stability_section(&mut rep, &stability_rows, &spread);
     rep.image("treadmill", "treadmill.png");
     Ok(rep)
 }

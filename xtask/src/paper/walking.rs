@@ -399,9 +399,11 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
     rep.paragraph(&format!(
         "Model: 3-D latents per part (PCA initialisation), order 2, RBF + linear + white \
          dynamics kernel for each of the four pairs with its hyperparameters fixed (variances \
-         1, length-scale 1, white 0.01: the library's default since issue 11, in the manner of \
+         1, length-scale 1, white 0.01: the library's default, in the manner of \
          Wang, Fleet & Hertzmann 2008), RBF + bias + white observation kernels, the \
-         latent-scale prior (κ = 3) and no hyperprior; joint MAP fit of all latents, \
+         latent-scale prior (κ = 3), the log-normal coupling prior (τ = 1) and no hyperprior; \
+         joint MAP fit of all latents (back-constrained: each part's latents a linear map of \
+         its data), \
          observation kernel parameters and coupling variances with SCG until the default \
          convergence rule holds (relative change of the objective ≤ 1e-4 over 100 \
          iterations, at most {ITERATIONS}): objective {:.1} → {:.1}, **{} iterations, {}** \
@@ -412,28 +414,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         learned.report.stop_description(),
         learned.seconds
     ));
-    rep.paragraph(&format!(
-        "Stability of the learned couplings: the same fit from five perturbed starts (PCA \
-         latents plus N(0, 0.1²) noise, seeds 1-5) and once from the PCA start without the \
-         rule for twice the iterations. Off-diagonal relative couplings in the order \
-         upper→lower, lower→upper; amplitude ratio (period ratio) of each part's 600-frame \
-         mean roll-out over frames 450-600 against its training data, upper / lower \
-         (`cgpdm::evaluate` measures). Spread (largest / smallest over \
-         the seven fits): upper→lower {:.1}×, lower→upper {:.1}×.",
-        spread.first().copied().unwrap_or(f64::NAN),
-        spread.get(1).copied().unwrap_or(f64::NAN)
-    ));
-    rep.table(
-        &[
-            "fit",
-            "iterations",
-            "stopped by",
-            "relative couplings (u→l, l→u)",
-            "amplitude (period) as learned",
-            "amplitude (period) decoupled",
-        ],
-        &stability_rows,
-    );
+    mocap::stability_section(&mut rep, &stability_rows, &spread);
     let mut header = vec!["from \\ to".to_string()];
     header.extend(ds.part_names.iter().cloned());
     rep.paragraph(

@@ -1176,3 +1176,46 @@ fn evaluate_prints_every_model_and_writes_the_table() {
     let e = fails(&[&args[..], &["--folds", "11"]].concat());
     assert!(e.contains("fold 0") && e.contains("use fewer folds"), "{e}");
 }
+
+#[test]
+fn the_model_file_records_the_settings_default_and_legacy() {
+    // The defaults (linear back-constraint, coupling prior τ = 1, scale prior, no hyperprior)
+    // and `--legacy` (free latents, Wang's hyperprior, no scale or coupling prior) are both
+    // written to the model file, where a later reader can see how it was fitted.
+    let dir = workdir("settings");
+    let csv = dir.join("toy.csv");
+    write_toy_csv(&csv);
+    let check = |extra: &[&str], name: &str| -> Value {
+        let model = dir.join(name);
+        let mut args = vec!["fit", s(&csv)];
+        args.extend(TOY_PARTS);
+        args.extend(["--latent", "2", "--iterations", "5"]);
+        args.extend(extra);
+        args.extend(["-o", s(&model)]);
+        ok(&args);
+        json(&model)
+    };
+    let d = check(&[], "default.json");
+    assert_eq!(d["fit"]["back_constraint"].as_str(), Some("linear"));
+    assert_eq!(d["fit"]["legacy"].as_bool(), Some(false));
+    let p = &d["model"]["priors"];
+    assert_eq!(p["coupling_prior"].as_f64(), Some(1.0));
+    assert_eq!(p["scale_prior"].as_f64(), Some(3.0));
+    assert_eq!(p["hyperprior"].as_bool(), Some(false));
+
+    let l = check(&["--legacy"], "legacy.json");
+    assert!(l["fit"]["back_constraint"].is_null(), "{}", l["fit"]);
+    assert_eq!(l["fit"]["legacy"].as_bool(), Some(true));
+    let p = &l["model"]["priors"];
+    assert_eq!(p["coupling_prior"].as_f64(), Some(0.0));
+    assert_eq!(p["scale_prior"].as_f64(), Some(0.0));
+    assert_eq!(p["hyperprior"].as_bool(), Some(true));
+
+    // Explicit options override both.
+    let o = check(
+        &["--back-constraint", "none", "--coupling-prior", "0.25"],
+        "options.json",
+    );
+    assert!(o["fit"]["back_constraint"].is_null());
+    assert_eq!(o["model"]["priors"]["coupling_prior"].as_f64(), Some(0.25));
+}

@@ -198,6 +198,10 @@ pub struct ModelArgs {
     /// s, scaled to the latent variance v (0: none). Default: the library's.
     #[arg(long, value_name = "B")]
     pub noise_prior: Option<f64>,
+    /// Precision τ of a log-normal prior on the coupling variances, median 1 (the initial
+    /// coupling): τ/2 (ln σ²)² each (0: none). Default: the library's (1; 0 with --legacy).
+    #[arg(long, value_name = "TAU")]
+    pub coupling_prior: Option<f64>,
     /// Wang et al.'s hyperprior p(α) ∝ 1/α on the kernel hyperparameters and couplings: `on`
     /// or `off`. Default: the library's.
     #[arg(long, value_name = "on|off")]
@@ -206,9 +210,15 @@ pub struct ModelArgs {
     /// `0.1,0.3`), then at the model's own weight (each stage with the same cap and rule).
     #[arg(long, value_delimiter = ',', value_name = "W,W,…")]
     pub anneal: Vec<f64>,
+    /// Learn each part's latents as a smooth function of its data: `none`, `linear` (an affine
+    /// map of the part's centred data) or `rbf` / `rbf:SCALE` (an RBF network on the training
+    /// frames, length-scale SCALE × the median distance between frames; default 1).
+    /// Default: linear (none with --legacy).
+    #[arg(long, value_name = "none|linear|rbf[:SCALE]")]
+    pub back_constraint: Option<String>,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
-    /// no scale prior or noise floor, no convergence rule (the fit runs to --iterations,
-    /// default 200). Later options still apply.
+    /// no scale, coupling or noise prior, no noise floor, free latents (no back-constraint), no
+    /// convergence rule (the fit runs to --iterations, default 200). Later options still apply.
     #[arg(long)]
     pub legacy: bool,
 }

@@ -157,6 +157,9 @@ pub enum CgpdmError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A back-constraint that cannot be used (see [`crate::BackConstraint`]).
+    #[error("back-constraint: {0}")]
+    InvalidBackConstraint(String),
     /// A saved model whose shapes or values do not fit together (see [`crate::save`]).
     #[error("saved model: {0}")]
     BadSavedModel(String),

@@ -2,6 +2,7 @@
 
 use gp_optim::{Convergence, Observer, Optimizer, Report, ScgOptions};
 
+use crate::BackConstraint;
 use crate::layout::Learn;
 use crate::{Cgpdm, CgpdmError};
 
@@ -31,6 +32,12 @@ pub struct FitOptions {
     /// [`crate::DynamicsWeight::Custom`] (default: none). Weights below 1 let the latents
     /// first follow the data and only then the dynamics.
     pub anneal: Vec<f64>,
+    /// Learn each part's latents as a function of its data ([`BackConstraint`]; default
+    /// [`BackConstraint::Linear`]: each part's latents an affine map of its centred data, which
+    /// keeps a part whose data repeat from unrolling into a drifting latent path; `None`: free
+    /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`], which
+    /// learns no latents.
+    pub back_constraint: Option<BackConstraint>,
 }
 
 impl Default for FitOptions {
@@ -41,7 +48,8 @@ impl Default for FitOptions {
 
 impl FitOptions {
     /// SCG with at most `iterations` iterations and the convergence rule
-    /// [`default_convergence`], learning everything.
+    /// [`default_convergence`], learning everything, latents through the default
+    /// back-constraint ([`FitOptions::back_constraint`]).
     pub fn scg(iterations: usize) -> Self {
         Self::with_rule(iterations, Some(default_convergence()))
     }
@@ -49,7 +57,8 @@ impl FitOptions {
     /// SCG that runs to exactly `iterations` iterations unless scg.m's own test
     /// ([`ScgOptions::tol_x`], [`ScgOptions::tol_f`]) stops it: no windowed convergence rule.
     /// This is how fits were run before the rule existed (the old behaviour, which relies on
-    /// stopping early).
+    /// stopping early; the first releases also learned free latents:
+    /// `FitOptions::scg_fixed(n).with_back_constraint(None)` with [`crate::CgpdmConfig::legacy`]).
     pub fn scg_fixed(iterations: usize) -> Self {
         Self::with_rule(iterations, None)
     }
@@ -64,6 +73,7 @@ impl FitOptions {
             }),
             learn: Learn::All,
             anneal: Vec::new(),
+            back_constraint: Some(BackConstraint::Linear),
         }
     }
 
@@ -78,6 +88,13 @@ impl FitOptions {
     #[must_use]
     pub fn with_anneal(mut self, weights: Vec<f64>) -> Self {
         self.anneal = weights;
+        self
+    }
+
+    /// The same options with the back-constraint `bc` (see [`FitOptions::back_constraint`]).
+    #[must_use]
+    pub fn with_back_constraint(mut self, bc: Option<BackConstraint>) -> Self {
+        self.back_constraint = bc;
         self
     }
 
@@ -211,31 +228,24 @@ impl Cgpdm {
         options: &FitOptions,
         observer: &mut impl Observer,
     ) -> Result<FitReport, CgpdmError> {
-        let (report, theta, initial_value, n_free) = {
-            let mut objective = self.objective_fn(options.learn)?;
-            let x0 = objective.initial();
-            let mut g = vec![0.0; x0.len()];
-            let initial_value = objective.evaluate(&x0, &mut g)?;
-            if let Some(i) = g.iter().position(|v| !v.is_finite()) {
-                return Err(CgpdmError::NonFiniteObjective(format!(
-                    "the start (gradient entry {i})"
-                )));
+        let bc = options
+            .back_constraint
+            .filter(|_| !matches!(options.learn, Learn::CouplingsOnly));
+        let (report, theta, initial_value, n_free) = match bc {
+            None => {
+                let mut objective = self.objective_fn(options.learn)?;
+                let x0 = objective.initial();
+                let (report, initial_value) = run_from(&mut objective, &x0, options, observer)?;
+                let theta = objective.full_params(&report.x)?;
+                (report, theta, initial_value, x0.len())
             }
-            let n_free = x0.len();
-            let report = if n_free == 0 {
-                Report {
-                    x: Vec::new(),
-                    value: initial_value,
-                    trace: vec![initial_value],
-                    iterations: 0,
-                    evaluations: 1,
-                    stop: gp_optim::StopReason::ZeroGradient,
-                }
-            } else {
-                options.optimizer.run(&mut objective, &x0, observer)?
-            };
-            let theta = objective.full_params(&report.x)?;
-            (report, theta, initial_value, n_free)
+            Some(bc) => {
+                let mut objective = self.back_constrained_objective(options.learn, bc)?;
+                let x0 = objective.initial();
+                let (report, initial_value) = run_from(&mut objective, &x0, options, observer)?;
+                let theta = objective.full_params(&report.x)?;
+                (report, theta, initial_value, x0.len())
+            }
         };
         let learned_before = self.learned.clone();
         self.set_params(&theta)?;
@@ -255,4 +265,52 @@ impl Cgpdm {
             jitter: self.predictor_jitter(),
         })
     }
+}
+
+/// An objective that can be evaluated with a typed error (the model's own and the
+/// back-constrained one).
+trait Evaluate: gp_optim::Objective {
+    fn evaluate_at(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError>;
+}
+
+impl Evaluate for crate::CgpdmObjective<'_> {
+    fn evaluate_at(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
+        self.evaluate(x, grad)
+    }
+}
+
+impl Evaluate for crate::BackConstrainedObjective<'_> {
+    fn evaluate_at(&mut self, x: &[f64], grad: &mut [f64]) -> Result<f64, CgpdmError> {
+        self.evaluate(x, grad)
+    }
+}
+
+/// Checks the start `x0` (a finite value and gradient) and runs the optimiser of `options`
+/// from it; returns its report and the value at the start.
+fn run_from(
+    objective: &mut impl Evaluate,
+    x0: &[f64],
+    options: &FitOptions,
+    observer: &mut impl Observer,
+) -> Result<(Report, f64), CgpdmError> {
+    let mut g = vec![0.0; x0.len()];
+    let initial_value = objective.evaluate_at(x0, &mut g)?;
+    if let Some(i) = g.iter().position(|v| !v.is_finite()) {
+        return Err(CgpdmError::NonFiniteObjective(format!(
+            "the start (gradient entry {i})"
+        )));
+    }
+    let report = if x0.is_empty() {
+        Report {
+            x: Vec::new(),
+            value: initial_value,
+            trace: vec![initial_value],
+            iterations: 0,
+            evaluations: 1,
+            stop: gp_optim::StopReason::ZeroGradient,
+        }
+    } else {
+        options.optimizer.run(objective, x0, observer)?
+    };
+    Ok((report, initial_value))
 }

@@ -70,6 +70,7 @@ pub use faer;
 struct ReadmeDoctests;
 
 pub mod columns;
+pub mod backconstraint;
 mod config;
 mod coupling;
 mod error;
@@ -89,6 +90,7 @@ pub mod save;
 mod valid;
 
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
+pub use backconstraint::{BackConstrainedObjective, BackConstraint};
 pub use config::{
     CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_observation_kernel,
     fixed_dynamics_kernel, learned_dynamics_kernel,

@@ -28,12 +28,17 @@ impl Cgpdm {
             ));
         }
         let p = &self.priors;
-        if p.noise_prior != 0.0 || p.noise_floor != 0.0 || p.scale_prior != 0.0 {
+        if p.noise_prior != 0.0
+            || p.noise_floor != 0.0
+            || p.scale_prior != 0.0
+            || p.coupling_prior != 0.0
+        {
             return Err(CgpdmError::setting(
                 "priors",
                 format!(
-                    "a GPDM has no noise prior, noise floor or latent-scale prior (here {}, {}, {})",
-                    p.noise_prior, p.noise_floor, p.scale_prior
+                    "a GPDM has no noise prior, noise floor, latent-scale prior or coupling prior \
+                     (here {}, {}, {}, {})",
+                    p.noise_prior, p.noise_floor, p.scale_prior, p.coupling_prior
                 ),
             ));
         }

@@ -372,6 +372,16 @@ fn only_a_one_part_model_without_the_extra_priors_converts_to_a_gpdm() {
         c.to_gpdm(),
         Err(cgpdm::CgpdmError::InvalidSetting { name: "priors", .. })
     ));
+    // So does a log-normal prior on the coupling variance σ²_11, alone.
+    let coupling_prior = CgpdmConfig::legacy(one()).with_priors(cgpdm::Priors {
+        coupling_prior: 1.0,
+        ..cgpdm::Priors::legacy()
+    });
+    let c = Cgpdm::new(y.as_ref(), coupling_prior).unwrap();
+    assert!(matches!(
+        c.to_gpdm(),
+        Err(cgpdm::CgpdmError::InvalidSetting { name: "priors", .. })
+    ));
     let c = Cgpdm::new(y.as_ref(), CgpdmConfig::legacy(one())).unwrap();
     let g = c.to_gpdm().unwrap();
     assert!(close(g.objective().unwrap(), c.objective().unwrap()));

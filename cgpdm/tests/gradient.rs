@@ -2,34 +2,73 @@
 
 mod common;
 
-use cgpdm::{Cgpdm, DynamicsWeight, Learn, Priors};
+use cgpdm::{BackConstraint, Cgpdm, DynamicsWeight, Learn, Priors};
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
     let mut f = model.objective_fn(learn).expect("objective");
     let x = f.initial();
+    let free = f.free_indices().to_vec();
+    fd_check(
+        &x,
+        |x, g| f.evaluate(x, g).unwrap(),
+        |i| format!("parameter {i} (full index {})", free[i]),
+    )
+}
+
+/// Central differences (h = 1e-5) of `f` at `x` against its analytic gradient, entry by entry
+/// (relative error < 1e-5 asserted; `label` names an entry); returns the worst relative error.
+fn fd_check(
+    x: &[f64],
+    mut f: impl FnMut(&[f64], &mut [f64]) -> f64,
+    label: impl Fn(usize) -> String,
+) -> f64 {
     let mut g = vec![0.0; x.len()];
-    f.evaluate(&x, &mut g).expect("evaluate");
+    f(x, &mut g);
     let mut scratch = vec![0.0; x.len()];
     let mut worst: f64 = 0.0;
     for i in 0..x.len() {
         let h = 1e-5;
-        let mut xp = x.clone();
+        let mut xp = x.to_vec();
         xp[i] += h;
-        let fp = f.evaluate(&xp, &mut scratch).unwrap();
+        let fp = f(&xp, &mut scratch);
         xp[i] -= 2.0 * h;
-        let fm = f.evaluate(&xp, &mut scratch).unwrap();
+        let fm = f(&xp, &mut scratch);
         let fd = (fp - fm) / (2.0 * h);
         let err = (fd - g[i]).abs() / (1.0 + g[i].abs());
-        assert!(
-            err < 1e-5,
-            "parameter {i} (full index {}): analytic {} vs FD {fd}",
-            f.free_indices()[i],
-            g[i]
-        );
+        assert!(err < 1e-5, "{}: analytic {} vs FD {fd}", label(i), g[i]);
         worst = worst.max(err);
     }
     worst
+}
+
+#[test]
+fn gradient_back_constrained_linear_and_rbf() {
+    // Every weight of each part's map and every other free parameter, with fixed couplings too.
+    for bc in [BackConstraint::Linear, BackConstraint::Rbf { scale: 0.7 }] {
+        for learn in [Learn::All, Learn::FixedCouplings] {
+            let model = common::random_model(&[3, 2], 2, &[7, 6], 2, 29);
+            let mut f = model.back_constrained_objective(learn, bc).unwrap();
+            let x = f.initial();
+            let worst = fd_check(
+                &x,
+                |x, g| f.evaluate(x, g).unwrap(),
+                |i| format!("{bc:?}, {learn:?}: parameter {i}"),
+            );
+            assert!(worst < 1e-5);
+            // The start reproduces the objective at latents Φ A₀, and moves with A.
+            let theta = f.full_params(&x).unwrap();
+            let mut g = vec![0.0; x.len()];
+            let v = f.evaluate(&x, &mut g).unwrap();
+            let mut plain = model.objective_fn(Learn::All).unwrap();
+            let mut gf = vec![0.0; theta.len()];
+            let v_full = plain.evaluate_full(&theta, &mut gf).unwrap();
+            assert!(
+                (v - v_full).abs() < 1e-9 * (1.0 + v.abs()),
+                "{v} vs {v_full}"
+            );
+        }
+    }
 }
 
 /// Asserts that two models' objectives differ by more than `rel` of the second's magnitude.
@@ -49,11 +88,12 @@ fn gradient_two_parts_order_two_two_sequences() {
 fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
     // Each guard alone and both together, balanced, so that every chain rule (ν_r through the
     // experts, the couplings and the latents; b v_r / s through the latents) is exercised.
-    for (prior, floor, scale) in [
-        (0.3, 0.0, 0.0),
-        (0.0, 0.05, 0.0),
-        (0.0, 0.0, 1.5),
-        (0.2, 0.1, 1.0),
+    for (prior, floor, scale, coupling) in [
+        (0.3, 0.0, 0.0, 0.0),
+        (0.0, 0.05, 0.0, 0.0),
+        (0.0, 0.0, 1.5, 0.0),
+        (0.0, 0.0, 0.0, 0.7),
+        (0.2, 0.1, 1.0, 0.4),
     ] {
         let model = common::random_model_with(&[3, 2], 2, &[7, 6], 2, 19, |c| {
             c.with_dynamics_weight(DynamicsWeight::Balanced)
@@ -61,19 +101,45 @@ fn gradient_with_noise_floor_noise_prior_and_scale_prior() {
                     noise_prior: prior,
                     noise_floor: floor,
                     scale_prior: scale,
+                    coupling_prior: coupling,
                     ..Priors::legacy()
                 })
         });
         let worst = check_gradient(&model, Learn::All);
         assert!(
             worst < 1e-5,
-            "prior {prior}, floor {floor}, scale {scale}: {worst}"
+            "prior {prior}, floor {floor}, scale {scale}, coupling {coupling}: {worst}"
         );
         // The guards change the objective (they are not silently off).
         let plain =
             common::random_model_weighted(&[3, 2], 2, &[7, 6], 2, 19, DynamicsWeight::Balanced);
         assert_objectives_differ(&model, &plain, 1e-6);
     }
+}
+
+#[test]
+fn the_coupling_prior_adds_its_log_normal_term() {
+    // L(τ) − L(0) = τ/2 Σ_{m,r} (ln σ²_mr)², summed here from the model's current (random)
+    // coupling variances.
+    let tau = 0.8;
+    let with = |t: f64| {
+        common::random_model_with(&[3, 2], 2, &[7, 6], 2, 37, |c| {
+            c.with_priors(Priors {
+                coupling_prior: t,
+                ..Priors::default()
+            })
+        })
+    };
+    let (a, b) = (with(tau), with(0.0));
+    let mut want = 0.0;
+    for row in a.couplings().variance_matrix() {
+        for v in row {
+            want += 0.5 * tau * v.ln() * v.ln();
+        }
+    }
+    let got = a.objective().unwrap() - b.objective().unwrap();
+    assert!(want > 0.1, "{want}");
+    assert!((got - want).abs() < 1e-9 * (1.0 + want), "{got} vs {want}");
 }
 
 #[test]

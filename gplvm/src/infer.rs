@@ -25,6 +25,7 @@ use optim::{Optimizer, Report};
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};
 use crate::model::Gplvm;
+use crate::predict::ObservationPredictor;
 
 /// Latents inferred for new observations.
 #[derive(Debug, Clone)]
@@ -37,7 +38,8 @@ pub struct Inferred {
 
 impl Gplvm {
     /// Latent points for the rows of `y_new` (M×D, raw, uncentred), the model
-    /// fixed; see the [module documentation](crate::infer).
+    /// fixed; see the [module documentation](crate::infer). The search for each point starts
+    /// at the training latent of the nearest training observation.
     ///
     /// # Errors
     /// Shape and non-finite errors, predictor errors, an optimiser refusing the start.
@@ -46,23 +48,64 @@ impl Gplvm {
         y_new: MatRef<'_, f64>,
         optimizer: &Optimizer,
     ) -> Result<Inferred, GplvmError> {
+        self.predictor()?.infer_latents(
+            self.latents(),
+            self.y_centered(),
+            self.latent_prior_variance(),
+            y_new,
+            optimizer,
+        )
+    }
+}
+
+impl ObservationPredictor {
+    /// Latent points for the rows of `y_new` (M×D, raw, uncentred) under this observation GP,
+    /// with the Gaussian prior N(0, `prior_variance` I) on each point; see the
+    /// [module documentation](crate::infer). The search for each point starts at the row of
+    /// `start_latents` (S×q) whose centred observation, the same row of `start_outputs`
+    /// (S×D), is nearest to it: the training latents and data for a model that has them, or
+    /// any other pairs of latents and centred predictions (for example the inducing inputs
+    /// and the predictive means there, for a model stored without its training data).
+    ///
+    /// # Errors
+    /// Shape and non-finite errors, no start candidate, an optimiser refusing the start.
+    pub fn infer_latents(
+        &self,
+        start_latents: MatRef<'_, f64>,
+        start_outputs: MatRef<'_, f64>,
+        prior_variance: f64,
+        y_new: MatRef<'_, f64>,
+        optimizer: &Optimizer,
+    ) -> Result<Inferred, GplvmError> {
+        let (n, d, q) = (start_latents.nrows(), self.d(), start_latents.ncols());
         check_shape(
             "new observations",
             (y_new.nrows(), y_new.ncols()),
             y_new.nrows(),
-            self.d(),
+            d,
         )?;
+        check_shape(
+            "start outputs",
+            (start_outputs.nrows(), start_outputs.ncols()),
+            n,
+            d,
+        )?;
+        if n == 0 {
+            return Err(GplvmError::InvalidSetting {
+                name: "start_latents",
+                reason: "no candidate start for the latent search".into(),
+            });
+        }
         check_finite("new observations", y_new)?;
-        let pred = self.predictor()?;
-        let post = pred.posterior();
+        let post = self.posterior();
         let centres = post.centres();
         let nc = centres.nrows();
-        let (n, d, q) = (self.n(), self.d(), self.q());
-        let w: Vec<f64> = self.w().map_or_else(|| vec![1.0; d], <[f64]>::to_vec);
-        let mean = self.mean();
-        let x_train = self.latents();
-        let kernel = self.kernel();
-        let yc = self.y_centered();
+        let w = &self.w;
+        let mean = &self.mean;
+        let x_train = start_latents;
+        let kernel = post.kernel();
+        let yc = start_outputs;
+        let s2 = prior_variance;
         let mut out = Mat::zeros(y_new.nrows(), q);
         let mut reports = Vec::with_capacity(y_new.nrows());
         let mut dtheta = vec![0.0; kernel.n_params()];
@@ -80,7 +123,6 @@ impl Gplvm {
                 }
             }
             let x0: Vec<f64> = (0..q).map(|c| x_train[(best.1, c)] + 1e-6).collect();
-            let s2 = self.latent_prior_variance();
             let mut f = |xs: &[f64], g: &mut [f64]| -> f64 {
                 let xm = Mat::from_fn(1, q, |_, c| xs[c]);
                 let Ok(ks) = post.cross(xm.as_ref()) else {

@@ -59,7 +59,7 @@ pub mod threads;
 pub use error::{GaussianError, GplvmError};
 pub use gaussian::{GaussianEval, GaussianTerm};
 pub use model::{Gplvm, GplvmObjective, GplvmSettings};
-pub use predict::{GpPosterior, ObservationPredictor, YPrediction};
+pub use predict::{GpPosterior, ObservationPredictor, SparseStatistics, YPrediction};
 pub use prior::Hyperprior;
 pub use simd::clear_upper_simd_state;
 pub use sparse::SparseTerm;

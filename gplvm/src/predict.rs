@@ -34,11 +34,10 @@ use gp_kernels::{AnyKernel, Kernel};
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};
 use crate::gaussian::GaussianTerm;
-use crate::sparse::SparseTerm;
 
 /// One fitted GP, factorised once: mean and variance at new inputs (dense or sparse); see the
 /// [module documentation](self).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct GpPosterior {
     kernel: AnyKernel,
     /// X (dense) or Z (sparse).
@@ -89,18 +88,78 @@ impl GpPosterior {
             }
             Some(z) => {
                 check_finite("inducing inputs", z)?;
-                let mut term = SparseTerm::new(n, z.nrows(), d)?;
-                let weights = term.fit_weights(kernel, x, z, y, None)?.to_owned();
-                Ok(Self {
-                    kernel: kernel.clone(),
-                    centres: z.to_owned(),
-                    weights,
-                    chol: term.chol_uu().to_owned(),
-                    chol_b: Some(term.chol_b().to_owned()),
-                    jitter: term.jitter(),
-                })
+                let stats = SparseStatistics::new(kernel, x, z, y)?;
+                Self::from_statistics(kernel, z, &stats)
             }
         }
+    }
+
+    /// The posterior of the sparse bound from its sufficient statistics (see
+    /// [`SparseStatistics`]): with σ² the kernel's white variance, K_uu = k_s(Z, Z) = L Lᵀ
+    /// (jitter as in [`crate::sparse`]),
+    ///
+    /// ```text
+    /// B = I + σ⁻² L⁻¹ Ψ L⁻ᵀ = L_B L_Bᵀ,   a_u = σ⁻² L⁻ᵀ B⁻¹ L⁻¹ K_uf Y,   Ψ = K_uf K_fu
+    /// ```
+    ///
+    /// (the same B and a_u as the bound's, `A Aᵀ = σ⁻² L⁻¹ Ψ L⁻ᵀ`). O(M³): no training input is
+    /// needed, which is what lets a model whose statistics are stored predict without its
+    /// training data, and what a change of a kernel's scale factors costs once the statistics
+    /// of each scaled part are known (the coupling modulation of the CGPDM).
+    ///
+    /// # Errors
+    /// Shapes, non-finite statistics, a kernel without a white part σ² > 0, kernel errors, and
+    /// K_uu or B not positive definite after the jitter schedule.
+    pub fn from_statistics(
+        kernel: &AnyKernel,
+        z: MatRef<'_, f64>,
+        stats: &SparseStatistics,
+    ) -> Result<Self, GplvmError> {
+        let m = z.nrows();
+        let d = stats.kuf_y.ncols();
+        check_shape("Ψ", (stats.psi.nrows(), stats.psi.ncols()), m, m)?;
+        check_shape("K_uf Y", (stats.kuf_y.nrows(), d), m, d)?;
+        check_finite("inducing inputs", z)?;
+        check_finite("Ψ", stats.psi.as_ref())?;
+        check_finite("K_uf Y", stats.kuf_y.as_ref())?;
+        let s2 = crate::sparse::noise_variance(kernel)?;
+        crate::simd::clear_upper_simd_state();
+        let kuu = kernel.cross(z, z)?;
+        crate::simd::clear_upper_simd_state();
+        let mut uu = GaussianTerm::new(m, 0);
+        let jitter = uu.factor_regularised(kuu.as_ref())?;
+        let l = uu.chol();
+        let mut b = stats.psi.clone();
+        crate::sparse::whiten(l, b.as_mut());
+        for j in 0..m {
+            for i in 0..m {
+                b[(i, j)] /= s2;
+            }
+            b[(j, j)] += 1.0;
+        }
+        let mut bt = GaussianTerm::new(m, 0);
+        bt.factor(b.as_ref())?;
+        let lb = bt.chol();
+        let mut weights = stats.kuf_y.clone();
+        for j in 0..d {
+            weights
+                .col_as_slice_mut(j)
+                .iter_mut()
+                .for_each(|v| *v /= s2);
+        }
+        solve_lower_triangular_in_place(l, weights.as_mut(), Par::Seq);
+        solve_lower_triangular_in_place(lb, weights.as_mut(), Par::Seq);
+        solve_upper_triangular_in_place(lb.transpose(), weights.as_mut(), Par::Seq);
+        solve_upper_triangular_in_place(l.transpose(), weights.as_mut(), Par::Seq);
+        crate::simd::clear_upper_simd_state();
+        Ok(Self {
+            kernel: kernel.clone(),
+            centres: z.to_owned(),
+            weights,
+            chol: l.to_owned(),
+            chol_b: Some(lb.to_owned()),
+            jitter,
+        })
     }
 
     /// Whether this is the posterior of a sparse term.
@@ -245,6 +304,60 @@ impl GpPosterior {
     }
 }
 
+/// The sufficient statistics of a sparse GP's posterior besides its kernel and inducing inputs
+/// Z (M×q): Ψ = K_uf K_fu (M×M) and K_uf Y (M×D), with K_uf = k_s(Z, X) the cross covariance
+/// of the inducing and the training inputs (no white part). They are sums over the training
+/// rows, so they are as large as M whatever N is; [`GpPosterior::from_statistics`] turns them
+/// into the posterior.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseStatistics {
+    /// Ψ = K_uf K_fu (M×M, symmetric).
+    pub psi: Mat<f64>,
+    /// K_uf Y (M×D).
+    pub kuf_y: Mat<f64>,
+}
+
+impl SparseStatistics {
+    /// The statistics of the GP with `kernel`, training inputs `x` (N×q), inducing inputs `z`
+    /// (M×q) and outputs `y` (N×D). O(N M² + N M D) time, O(N M) memory.
+    ///
+    /// # Errors
+    /// Shapes, non-finite inputs, kernel errors.
+    pub fn new(
+        kernel: &AnyKernel,
+        x: MatRef<'_, f64>,
+        z: MatRef<'_, f64>,
+        y: MatRef<'_, f64>,
+    ) -> Result<Self, GplvmError> {
+        check_shape("Y", (y.nrows(), y.ncols()), x.nrows(), y.ncols())?;
+        check_finite("X", x)?;
+        check_finite("inducing inputs", z)?;
+        check_finite("Y", y)?;
+        crate::simd::clear_upper_simd_state();
+        let kuf = kernel.cross(z, x)?;
+        crate::simd::clear_upper_simd_state();
+        Ok(Self::from_cross(kuf.as_ref(), y))
+    }
+
+    /// The statistics from a cross covariance `kuf` (M×N) and outputs `y` (N×D).
+    pub fn from_cross(kuf: MatRef<'_, f64>, y: MatRef<'_, f64>) -> Self {
+        let m = kuf.nrows();
+        let mut psi = Mat::zeros(m, m);
+        matmul(
+            psi.as_mut(),
+            Accum::Replace,
+            kuf,
+            kuf.transpose(),
+            1.0,
+            Par::Seq,
+        );
+        let mut kuf_y = Mat::zeros(m, y.ncols());
+        matmul(kuf_y.as_mut(), Accum::Replace, kuf, y, 1.0, Par::Seq);
+        crate::simd::clear_upper_simd_state();
+        Self { psi, kuf_y }
+    }
+}
+
 /// Σ_i v_ij² of column j.
 fn sum_sq(v: MatRef<'_, f64>, j: usize) -> f64 {
     (0..v.nrows()).map(|i| v[(i, j)] * v[(i, j)]).sum()
@@ -264,11 +377,11 @@ pub struct YPrediction {
 /// For centred outputs Y_c with column scales W (the model's W; all ones when absent), the
 /// mean of y_d is m_d + μ_d(x*) of the [`GpPosterior`] of Y_c (the w_d cancel from the
 /// mean), and its variance s(x*) / w_d².
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ObservationPredictor {
     posterior: GpPosterior,
-    mean: Vec<f64>,
-    w: Vec<f64>,
+    pub(crate) mean: Vec<f64>,
+    pub(crate) w: Vec<f64>,
 }
 
 impl ObservationPredictor {
@@ -288,7 +401,22 @@ impl ObservationPredictor {
         mean: &[f64],
         w: Option<&[f64]>,
     ) -> Result<Self, GplvmError> {
-        let d = y_centered.ncols();
+        check_shape("mean", (mean.len(), 1), y_centered.ncols(), 1)?;
+        Self::from_posterior(GpPosterior::new(kernel, x, z, y_centered)?, mean, w)
+    }
+
+    /// A predictor from a fitted posterior of the centred outputs (for example one built by
+    /// [`GpPosterior::from_statistics`]), the data mean (length D) and the scales (length D;
+    /// `None` means all ones).
+    ///
+    /// # Errors
+    /// Shape errors of `mean` and `w`.
+    pub fn from_posterior(
+        posterior: GpPosterior,
+        mean: &[f64],
+        w: Option<&[f64]>,
+    ) -> Result<Self, GplvmError> {
+        let d = posterior.weights().ncols();
         check_shape("mean", (mean.len(), 1), d, 1)?;
         let w = match w {
             Some(w) => {
@@ -298,7 +426,7 @@ impl ObservationPredictor {
             None => vec![1.0; d],
         };
         Ok(Self {
-            posterior: GpPosterior::new(kernel, x, z, y_centered)?,
+            posterior,
             mean: mean.to_vec(),
             w,
         })

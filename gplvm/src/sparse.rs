@@ -204,16 +204,7 @@ impl SparseTerm {
         z: MatRef<'_, f64>,
     ) -> Result<Forward, GplvmError> {
         let (n, m, d) = (self.n, self.m, self.d);
-        let s2 = kernel.white_variance()?;
-        if !(s2.is_finite() && s2 > 0.0) {
-            return Err(GplvmError::InvalidSetting {
-                name: "kernel",
-                reason: format!(
-                    "its white-noise variance is {s2}; the sparse bound needs a white term with \
-                     σ² > 0 (the noise of the bound)"
-                ),
-            });
-        }
+        let s2 = noise_variance(kernel)?;
         let sd = s2.sqrt();
         crate::simd::clear_upper_simd_state();
         kernel.cross_into(z, z, self.kuu.as_mut())?;
@@ -573,6 +564,32 @@ fn check_finite_matrix(what: &'static str, m: &Mat<f64>) -> Result<(), GplvmErro
         }
     }
     Ok(())
+}
+
+/// σ², the white-noise variance of `kernel`: the noise of the sparse bound.
+///
+/// # Errors
+/// Kernel errors, and [`GplvmError::InvalidSetting`] when it is not positive and finite.
+pub(crate) fn noise_variance(kernel: &AnyKernel) -> Result<f64, GplvmError> {
+    let s2 = kernel.white_variance()?;
+    if !(s2.is_finite() && s2 > 0.0) {
+        return Err(GplvmError::InvalidSetting {
+            name: "kernel",
+            reason: format!(
+                "its white-noise variance is {s2}; the sparse bound needs a white term with \
+                 σ² > 0 (the noise of the bound)"
+            ),
+        });
+    }
+    Ok(s2)
+}
+
+/// X ← L⁻¹ X L⁻ᵀ for a symmetric X (M×M) and a lower factor L, symmetrised.
+pub(crate) fn whiten(l: MatRef<'_, f64>, mut x: MatMut<'_, f64>) {
+    solve_lower_triangular_in_place(l, x.rb_mut(), Par::Seq);
+    transpose_in_place(x.rb_mut());
+    solve_lower_triangular_in_place(l, x.rb_mut(), Par::Seq);
+    symmetrise(x);
 }
 
 /// X ← L⁻ᵀ X L⁻¹ for a symmetric X (M×M) and a lower factor L: two triangular solves with a

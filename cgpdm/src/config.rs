@@ -172,6 +172,83 @@ impl Default for Priors {
 /// GPDM. The initial-state prior and the hyperprior are not weighted.
 pub use gpdm::DynamicsWeight;
 
+/// How each part's observation term and dynamics term is computed; dense below a size, sparse
+/// above (gplvm's [`Sparsity`], the same vocabulary as the GPLVM's and the GPDM's).
+pub use gplvm::Sparsity;
+
+/// Frames up to which [`ModelSparsity::Auto`] keeps every term dense; from one more frame on,
+/// every term is sparse with [`AUTO_INDUCING`] inducing inputs. Chosen from the crossover of
+/// the benchmark `cargo bench -p cgpdm --bench sparse` (two parts, D = 30 each, q = 3, order
+/// 2): the sparse objective with 128 inducing inputs is as fast as the dense one near 500
+/// frames and faster above (see the crate's README, "Long recordings").
+pub const AUTO_DENSE_MAX_FRAMES: usize = 500;
+
+/// Inducing inputs per term of [`ModelSparsity::Auto`] above [`AUTO_DENSE_MAX_FRAMES`].
+pub const AUTO_INDUCING: usize = 128;
+
+/// Dense or sparse Gaussian terms for the whole model: the 2M terms of M parts (each part's
+/// observation term, its latents → its data, and each part's dynamics term K_r).
+///
+/// A sparse term is the collapsed bound of Titsias (2009) ([`gplvm::sparse`]) with M inducing
+/// inputs, learned with everything else. Part m's observation term has its inducing inputs in
+/// its own latent space (M × q_m). Part r's dynamics term has them in the **joint lagged
+/// space of all parts** (M × Σ_m p·q_m), the space the product-of-experts kernel K_r of eqn. 9
+/// reads: each expert k_{m,r} reads its part's block of the same inducing inputs, so K_uu,r =
+/// σ_r⁴ Σ_m k_{m,r}(Z^m_r, Z^m_r)/σ⁴_{m,r} is again a PoE kernel and the white part σ_r² is the
+/// noise of the bound. Modulating the couplings of part r changes only the scale factors of
+/// K_r's experts: the inducing inputs stay, and only K_uu,r and B_r are refactorised
+/// ([`crate::Cgpdm::set_couplings`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelSparsity {
+    /// Dense up to [`AUTO_DENSE_MAX_FRAMES`] frames, every term sparse with
+    /// [`AUTO_INDUCING`] inducing inputs above (the default).
+    #[default]
+    Auto,
+    /// The observation terms and the dynamics terms as given (an inducing count must be at
+    /// most the term's number of inputs: N for the observation terms, the number of dynamics
+    /// outputs for the dynamics terms).
+    Terms {
+        /// Every part's observation term.
+        observation: Sparsity,
+        /// Every part's dynamics term.
+        dynamics: Sparsity,
+    },
+}
+
+impl ModelSparsity {
+    /// Every term exact (the paper's model).
+    pub const DENSE: ModelSparsity = ModelSparsity::Terms {
+        observation: Sparsity::Dense,
+        dynamics: Sparsity::Dense,
+    };
+
+    /// Every term sparse with `m` inducing inputs.
+    pub fn inducing(m: usize) -> Self {
+        ModelSparsity::Terms {
+            observation: Sparsity::Inducing(m),
+            dynamics: Sparsity::Inducing(m),
+        }
+    }
+
+    /// The (observation, dynamics) settings for a model of `frames` frames.
+    pub fn resolve(self, frames: usize) -> (Sparsity, Sparsity) {
+        match self {
+            ModelSparsity::Auto if frames <= AUTO_DENSE_MAX_FRAMES => {
+                (Sparsity::Dense, Sparsity::Dense)
+            }
+            ModelSparsity::Auto => (
+                Sparsity::Inducing(AUTO_INDUCING),
+                Sparsity::Inducing(AUTO_INDUCING),
+            ),
+            ModelSparsity::Terms {
+                observation,
+                dynamics,
+            } => (observation, dynamics),
+        }
+    }
+}
+
 /// All settings of a CGPDM.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CgpdmConfig {
@@ -189,6 +266,9 @@ pub struct CgpdmConfig {
     /// serialised without this field reads as `Unit`).
     #[serde(default)]
     pub dynamics_weight: DynamicsWeight,
+    /// Dense or sparse terms (default [`ModelSparsity::Auto`]; absent in older configs).
+    #[serde(default)]
+    pub sparsity: ModelSparsity,
 }
 
 impl CgpdmConfig {
@@ -201,6 +281,7 @@ impl CgpdmConfig {
             initial_coupling: 1.0,
             priors: Priors::default(),
             dynamics_weight: DynamicsWeight::Unit,
+            sparsity: ModelSparsity::Auto,
         }
     }
 
@@ -240,6 +321,20 @@ impl CgpdmConfig {
     pub fn with_dynamics_weight(mut self, weight: DynamicsWeight) -> Self {
         self.dynamics_weight = weight;
         self
+    }
+
+    /// The same settings with dense or sparse terms as `sparsity` says.
+    #[must_use]
+    pub fn with_sparsity(mut self, sparsity: ModelSparsity) -> Self {
+        self.sparsity = sparsity;
+        self
+    }
+
+    /// The same settings with every term sparse with `m` inducing inputs
+    /// ([`ModelSparsity::inducing`]).
+    #[must_use]
+    pub fn with_inducing(self, m: usize) -> Self {
+        self.with_sparsity(ModelSparsity::inducing(m))
     }
 
     /// The same settings with priors `priors`.

@@ -114,6 +114,22 @@ pub enum CgpdmError {
         #[source]
         source: gplvm::GaussianError,
     },
+    /// A Gaussian term (dense or sparse) or its inducing inputs could not be set up or
+    /// evaluated for a reason other than a kernel or a factorisation (an inducing count of 0 or
+    /// above the term's inputs, inducing inputs of the wrong shape, a kernel without the white
+    /// part a sparse term needs as its noise).
+    #[error("{place}: {source}")]
+    Term {
+        /// Which term (for example `dynamics term of part 1`).
+        place: String,
+        /// The term's error.
+        #[source]
+        source: gplvm::GplvmError,
+    },
+    /// The model was stored compactly, without its training data (see
+    /// [`crate::Cgpdm::to_saved_compact`]), and the operation needs them.
+    #[error("{0} needs the training data, which a compact model does not keep")]
+    Compact(String),
     /// Latent inference for new observations failed (see [`crate::Cgpdm::infer_latents`]).
     #[error("latent inference for part {part}: {source}")]
     Inference {
@@ -139,7 +155,7 @@ pub enum CgpdmError {
     #[error("saved model: {0}")]
     BadSavedModel(String),
     /// A saved model of a format version this library does not read.
-    #[error("saved model has format version {found}; this library reads version {supported}")]
+    #[error("saved model has format version {found}; this library reads versions 1 to {supported}")]
     UnknownFormatVersion {
         /// Version in the file.
         found: u32,
@@ -161,4 +177,18 @@ pub enum CgpdmError {
     /// An I/O error while saving or loading.
     #[error("I/O: {0}")]
     Io(#[from] std::io::Error),
+}
+
+impl CgpdmError {
+    /// The error of a Gaussian term at `place`: kernel and factorisation failures keep their
+    /// own variants ([`CgpdmError::Kernel`], [`CgpdmError::Gaussian`]), the rest is
+    /// [`CgpdmError::Term`].
+    pub(crate) fn term(place: impl Into<String>) -> impl FnOnce(gplvm::GplvmError) -> Self {
+        let place = place.into();
+        move |e| match e {
+            gplvm::GplvmError::Kernel(source) => CgpdmError::Kernel { place, source },
+            gplvm::GplvmError::Gaussian(source) => CgpdmError::Gaussian { place, source },
+            source => CgpdmError::Term { place, source },
+        }
+    }
 }

@@ -5,10 +5,12 @@
 //! y*'s columns of part m plus the Gaussian prior N(0, ε² I) of the first latent points of a
 //! sequence (eqn. 5, ε² = [`crate::Priors::initial_variance`]); each frame on its own, the
 //! training latents, the kernels and the scales W^m held fixed. The dynamics is not used, so a
-//! frame's latent point never depends on the frames after it.
+//! frame's latent point never depends on the frames after it. A dense or sparse observation GP
+//! alike: the model's own fitted posterior is used. The search starts at the training latent
+//! whose frame is nearest to y*; a compact model, which keeps no training frames, starts it at
+//! the inducing input whose predicted frame is nearest.
 
 use faer::{Mat, MatRef};
-use gplvm::{Gplvm, Hyperprior};
 use optim::Optimizer;
 
 use crate::{Cgpdm, CgpdmError};
@@ -42,22 +44,28 @@ impl Cgpdm {
             let y_part = Mat::from_fn(y.nrows(), part.columns.len(), |i, k| {
                 y[(i, part.columns[k])]
             });
-            let gplvm = Gplvm::from_parts(
-                part.y.clone(),
-                part.mean.clone(),
-                part.latents.clone(),
-                part.kernel.clone(),
-                part.scales.clone(),
-                Hyperprior::Flat,
-                self.priors.initial_variance,
-            )
-            .map_err(err)?;
-            out.push(
-                gplvm
-                    .infer_latents(y_part.as_ref(), optimizer)
-                    .map_err(err)?
-                    .x,
-            );
+            let predictor = &self.predictor.observation[m];
+            let inferred = if self.compact.is_some() {
+                // No training frames: start from the inducing inputs and their predictions.
+                let centres = predictor.posterior().centres();
+                let outputs = predictor.posterior().mean(centres).map_err(err)?;
+                predictor.infer_latents(
+                    centres,
+                    outputs.as_ref(),
+                    self.priors.initial_variance,
+                    y_part.as_ref(),
+                    optimizer,
+                )
+            } else {
+                predictor.infer_latents(
+                    part.latents.as_ref(),
+                    part.y.as_ref(),
+                    self.priors.initial_variance,
+                    y_part.as_ref(),
+                    optimizer,
+                )
+            };
+            out.push(inferred.map_err(err)?.x);
         }
         Ok(out)
     }

@@ -6,7 +6,14 @@
 //! 2. observation kernel parameters of each part (the kernel's own flat layout);
 //! 3. ln w^m_d, the log scales of each part that learns W (none otherwise);
 //! 4. dynamics kernel parameters of k_{m,r}, pairs in row-major order (m·M + r);
-//! 5. ln σ²_{m,r}, row-major (m·M + r); entries of cut experts are present but never free.
+//! 5. ln σ²_{m,r}, row-major (m·M + r); entries of cut experts are present but never free;
+//! 6. the inducing inputs of each part's sparse observation term (M_Y × q_m, column-major;
+//!    none for a dense term);
+//! 7. the inducing inputs of each part's sparse dynamics term (M_X × Σ_m p·q_m, column-major, in
+//!    the joint lagged space; none for a dense term).
+//!
+//! A dense model has no entries in groups 6 and 7, so its layout is the one of the dense
+//! models of earlier releases.
 //!
 //! The *free* parameters an optimiser sees are a subset of this vector, chosen by [`Learn`] and
 //! the kernels' fixed masks; [`crate::CgpdmObjective`] maps between the two.
@@ -40,6 +47,8 @@ pub struct Layout {
     /// Offsets of k_{m,r}'s parameters relative to `dynamics.start` (length M² + 1).
     pub(crate) dyn_offsets: Vec<usize>,
     pub(crate) coupling: Range<usize>,
+    pub(crate) observation_inducing: Vec<Range<usize>>,
+    pub(crate) dynamics_inducing: Vec<Range<usize>>,
 }
 
 impl Layout {
@@ -50,6 +59,7 @@ impl Layout {
         obs_params: &[usize],
         scale_dims: &[usize],
         dyn_params: &[usize],
+        inducing_sizes: (&[usize], &[usize]),
     ) -> Self {
         let n_parts = latent_dims.len();
         let mut at = 0;
@@ -67,6 +77,8 @@ impl Layout {
         }
         let dynamics = take(*dyn_offsets.last().unwrap_or(&0));
         let coupling = take(n_parts * n_parts);
+        let observation_inducing = inducing_sizes.0.iter().map(|&s| take(s)).collect();
+        let dynamics_inducing = inducing_sizes.1.iter().map(|&s| take(s)).collect();
         Self {
             n,
             n_parts,
@@ -76,12 +88,16 @@ impl Layout {
             dynamics,
             dyn_offsets,
             coupling,
+            observation_inducing,
+            dynamics_inducing,
         }
     }
 
     /// Length of the full parameter vector.
     pub fn len(&self) -> usize {
-        self.coupling.end
+        self.dynamics_inducing
+            .last()
+            .map_or(self.coupling.end, |r| r.end)
     }
 
     /// Whether the vector is empty (never, for a valid model).
@@ -108,6 +124,18 @@ impl Layout {
     /// The range of part m's observation kernel parameters.
     pub fn observation(&self, m: usize) -> Range<usize> {
         self.observation[m].clone()
+    }
+
+    /// The range of the inducing inputs of part m's observation term (column-major; empty for
+    /// a dense term).
+    pub fn observation_inducing(&self, m: usize) -> Range<usize> {
+        self.observation_inducing[m].clone()
+    }
+
+    /// The range of the inducing inputs of part r's dynamics term (column-major, joint lagged
+    /// space; empty for a dense term).
+    pub fn dynamics_inducing(&self, r: usize) -> Range<usize> {
+        self.dynamics_inducing[r].clone()
     }
 
     /// The range of part m's log scales (empty if the part has none).

@@ -43,11 +43,13 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod compact;
 mod config;
 mod coupling;
 mod error;
 pub mod evaluate;
 mod fit;
+pub mod inducing;
 pub mod infer;
 mod init;
 pub mod layout;
@@ -60,9 +62,11 @@ pub mod rollout;
 pub mod save;
 pub mod toy;
 
+pub use compact::COMPACT_START_FRAMES;
 pub use config::{
-    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_dynamics_kernel,
-    default_observation_kernel, learned_dynamics_kernel,
+    AUTO_DENSE_MAX_FRAMES, AUTO_INDUCING, CgpdmConfig, DynamicsKernels, DynamicsWeight,
+    ModelSparsity, PartSpec, Priors, Sparsity, default_dynamics_kernel, default_observation_kernel,
+    learned_dynamics_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
@@ -73,4 +77,4 @@ pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
 pub use rollout::{InitialState, Rollout};
-pub use save::{SavedCgpdm, SavedPart};
+pub use save::{SavedCgpdm, SavedCompactPart, SavedMatrix, SavedPart};

@@ -8,6 +8,7 @@ use gp_kernels::{AnyKernel, Kernel};
 use gpdm::Sequences;
 use gpdm::lagged::LaggedIndex;
 use gplvm::Threads;
+use gplvm::params::{pack_matrix, unpack_matrix};
 
 use crate::config::{DynamicsKernels, default_dynamics_kernel, default_observation_kernel};
 use crate::layout::{Layout, Learn};
@@ -28,6 +29,11 @@ pub struct Part {
     pub(crate) kernel: AnyKernel,
     /// Scales w_d of Wang's W (natural units), if learned.
     pub(crate) scales: Option<Vec<f64>>,
+    /// Inducing inputs of a sparse observation term (M_Y × q_m).
+    pub(crate) inducing: Option<Mat<f64>>,
+    /// Inducing inputs of a sparse dynamics term K_r of this part (M_X × Σ_m p·q_m, the joint
+    /// lagged space of all parts).
+    pub(crate) dynamics_inducing: Option<Mat<f64>>,
 }
 
 impl Part {
@@ -75,6 +81,27 @@ impl Part {
     pub fn scales(&self) -> Option<&[f64]> {
         self.scales.as_deref()
     }
+
+    /// The inducing inputs of the part's observation term (M_Y × q_m), if it is sparse.
+    pub fn observation_inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// The inducing inputs of the part's dynamics term K_r (M_X × Σ_m p·q_m, in the joint
+    /// lagged space of [`Cgpdm::lagged_inputs`]), if it is sparse.
+    pub fn dynamics_inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.dynamics_inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// Dense, or sparse with M_Y inducing inputs: the part's observation term.
+    pub fn observation_sparsity(&self) -> crate::Sparsity {
+        crate::inducing::sparsity_of(self.inducing.as_ref())
+    }
+
+    /// Dense, or sparse with M_X inducing inputs: the part's dynamics term.
+    pub fn dynamics_sparsity(&self) -> crate::Sparsity {
+        crate::inducing::sparsity_of(self.dynamics_inducing.as_ref())
+    }
 }
 
 /// A coupled Gaussian process dynamical model (Velychko et al. 2014, section 4).
@@ -116,6 +143,8 @@ pub struct Cgpdm {
     pub(crate) predictor: Predictor,
     /// Threads an objective evaluation may use (a runtime choice, not saved).
     pub(crate) threads: Threads,
+    /// What a compact model keeps instead of its training data (see [`crate::compact`]).
+    pub(crate) compact: Option<crate::compact::Compact>,
 }
 
 fn invalid_part(part: usize, name: &str, reason: String) -> CgpdmError {
@@ -238,8 +267,11 @@ impl Cgpdm {
                 latents,
                 kernel,
                 scales: spec.scales.then(|| vec![1.0; d]),
+                inducing: None,
+                dynamics_inducing: None,
             });
         }
+        crate::inducing::initialise(&mut parts, &lagged, config.sparsity.resolve(n))?;
         let dynamics = match config.dynamics_kernels {
             DynamicsKernels::Default => vec![default_dynamics_kernel(); n_parts * n_parts],
             DynamicsKernels::Same(k) => vec![k; n_parts * n_parts],
@@ -266,7 +298,8 @@ impl Cgpdm {
         )
     }
 
-    /// Puts a model together from checked pieces and builds its predictor.
+    /// Puts a model together from checked pieces and builds its predictor from the training
+    /// data.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn assemble(
         parts: Vec<Part>,
@@ -279,9 +312,36 @@ impl Cgpdm {
         priors: Priors,
         dynamics_weight: DynamicsWeight,
     ) -> Result<Self, CgpdmError> {
+        let mut model = Self::assemble_checked(
+            parts,
+            dynamics,
+            couplings,
+            learned,
+            sequences,
+            lagged,
+            order,
+            priors,
+            dynamics_weight,
+        )?;
+        model.predictor = Predictor::build(&model)?;
+        Ok(model)
+    }
+
+    /// Puts a model together from checked pieces, without a predictor.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn assemble_checked(
+        parts: Vec<Part>,
+        dynamics: Vec<AnyKernel>,
+        couplings: Couplings,
+        learned: Couplings,
+        sequences: Sequences,
+        lagged: LaggedIndex,
+        order: usize,
+        priors: Priors,
+        dynamics_weight: DynamicsWeight,
+    ) -> Result<Self, CgpdmError> {
         check_dynamics_weight(dynamics_weight)?;
         let n_parts = parts.len();
-        let n = sequences.n_total();
         let mut blocks = Vec::with_capacity(n_parts);
         let mut at = 0;
         for part in &parts {
@@ -311,20 +371,8 @@ impl Cgpdm {
                 }
             }
         }
-        let layout = Layout::new(
-            n,
-            &parts.iter().map(Part::latent_dim).collect::<Vec<_>>(),
-            &parts
-                .iter()
-                .map(|p| p.kernel.n_params())
-                .collect::<Vec<_>>(),
-            &parts
-                .iter()
-                .map(|p| p.scales.as_ref().map_or(0, Vec::len))
-                .collect::<Vec<_>>(),
-            &dynamics.iter().map(Kernel::n_params).collect::<Vec<_>>(),
-        );
-        let mut model = Self {
+        let layout = layout_of(&parts, &dynamics, at)?;
+        let model = Self {
             parts,
             dynamics,
             couplings,
@@ -338,8 +386,8 @@ impl Cgpdm {
             blocks,
             predictor: Predictor::default(),
             threads: Threads::Available,
+            compact: None,
         };
-        model.predictor = Predictor::build(&model)?;
         Ok(model)
     }
 
@@ -461,19 +509,19 @@ impl Cgpdm {
         let mut theta = vec![0.0; self.layout.len()];
         let n_parts = self.n_parts();
         for (m, part) in self.parts.iter().enumerate() {
-            let lat = &mut theta[self.layout.latents(m)];
-            let n = self.n_frames();
-            for j in 0..part.latent_dim() {
-                for i in 0..n {
-                    lat[j * n + i] = part.latents[(i, j)];
-                }
-            }
+            pack_matrix(part.latents.as_ref(), &mut theta[self.layout.latents(m)]);
             part.kernel
                 .params_into(&mut theta[self.layout.observation(m)]);
             if let Some(w) = &part.scales {
                 for (t, w) in theta[self.layout.scales(m)].iter_mut().zip(w) {
                     *t = w.ln();
                 }
+            }
+            if let Some(z) = &part.inducing {
+                pack_matrix(z.as_ref(), &mut theta[self.layout.observation_inducing(m)]);
+            }
+            if let Some(z) = &part.dynamics_inducing {
+                pack_matrix(z.as_ref(), &mut theta[self.layout.dynamics_inducing(m)]);
             }
         }
         for m in 0..n_parts {
@@ -492,8 +540,10 @@ impl Cgpdm {
     /// and the predictor is rebuilt.
     ///
     /// # Errors
-    /// [`CgpdmError::ParamLength`], a non-finite value, or a factorisation failure.
+    /// [`CgpdmError::ParamLength`], a non-finite value, a factorisation failure, or a compact
+    /// model ([`CgpdmError::Compact`]).
     pub fn set_params(&mut self, theta: &[f64]) -> Result<(), CgpdmError> {
+        self.require_data("setting the parameters")?;
         if theta.len() != self.layout.len() {
             return Err(CgpdmError::ParamLength {
                 expected: self.layout.len(),
@@ -506,16 +556,10 @@ impl Cgpdm {
                 theta[i]
             )));
         }
-        let n = self.n_frames();
         let n_parts = self.n_parts();
         for m in 0..n_parts {
-            let lat = &theta[self.layout.latents(m)];
             let part = &mut self.parts[m];
-            for j in 0..part.latents.ncols() {
-                for i in 0..n {
-                    part.latents[(i, j)] = lat[j * n + i];
-                }
-            }
+            unpack_matrix(&theta[self.layout.latents(m)], part.latents.as_mut());
             part.kernel
                 .set_params(&theta[self.layout.observation(m)])
                 .map_err(|source| CgpdmError::Kernel {
@@ -526,6 +570,12 @@ impl Cgpdm {
                 for (w, t) in w.iter_mut().zip(&theta[self.layout.scales(m)]) {
                     *w = t.exp();
                 }
+            }
+            if let Some(z) = &mut part.inducing {
+                unpack_matrix(&theta[self.layout.observation_inducing(m)], z.as_mut());
+            }
+            if let Some(z) = &mut part.dynamics_inducing {
+                unpack_matrix(&theta[self.layout.dynamics_inducing(m)], z.as_mut());
             }
         }
         for m in 0..n_parts {
@@ -548,8 +598,9 @@ impl Cgpdm {
     }
 
     /// The indices of the free parameters (in the full vector) for a fit of kind `learn`:
-    /// latents, scales and every parameter a kernel does not mark fixed, as `learn` selects;
-    /// parameters of cut experts are never free.
+    /// latents, scales, every parameter a kernel does not mark fixed and the inducing inputs of
+    /// sparse terms, as `learn` selects (in the order of the full vector); parameters of cut
+    /// experts are never free.
     pub fn free_indices(&self, learn: Learn) -> Vec<usize> {
         let n_parts = self.n_parts();
         let others = !matches!(learn, Learn::CouplingsOnly);
@@ -597,8 +648,42 @@ impl Cgpdm {
                 }
             }
         }
+        if others {
+            for m in 0..n_parts {
+                free.extend(self.layout.observation_inducing(m));
+            }
+            for m in 0..n_parts {
+                free.extend(self.layout.dynamics_inducing(m));
+            }
+        }
         free
     }
+}
+
+/// The parameter layout of a model with these parts, dynamics kernels and joint lagged width
+/// (the inducing inputs checked on the way).
+pub(crate) fn layout_of(
+    parts: &[Part],
+    dynamics: &[AnyKernel],
+    width: usize,
+) -> Result<Layout, CgpdmError> {
+    // The latents' rows: N, or none for a compact model.
+    let n = parts.first().map_or(0, |p| p.latents.nrows());
+    let inducing_sizes = crate::inducing::check(parts, width)?;
+    Ok(Layout::new(
+        n,
+        &parts.iter().map(Part::latent_dim).collect::<Vec<_>>(),
+        &parts
+            .iter()
+            .map(|p| p.kernel.n_params())
+            .collect::<Vec<_>>(),
+        &parts
+            .iter()
+            .map(|p| p.scales.as_ref().map_or(0, Vec::len))
+            .collect::<Vec<_>>(),
+        &dynamics.iter().map(Kernel::n_params).collect::<Vec<_>>(),
+        (&inducing_sizes.0, &inducing_sizes.1),
+    ))
 }
 
 fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {

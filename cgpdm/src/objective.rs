@@ -15,19 +15,23 @@
 //! latents of every part, the experts' hyperparameters and the coupling variances of column r).
 //!
 //! K_Y^r = k_Y^r(X^r, X^r) and K_r is the product-of-experts Gram of [`crate::poe`] on the joint
-//! lagged input Z = [Z¹ | … | Z^M]. Both kinds of term go through the shared
-//! [`gplvm::GaussianTerm`] (value, dL/dK, dL/dw with one Cholesky factorisation each; only the
-//! lower triangles of the Gram matrices and of the symmetric dL/dK are formed); dL/dK is
-//! back-propagated by the kernels into the hyperparameters and the inputs, dL/dZ is scattered
-//! back into the latents of every part, dL/dX^r_out = K_r⁻¹ X^r_out into the outputs, and the
-//! gradients of the PoE kernel's white variance and factors are chain-ruled to the coupling
-//! variances (see [`crate::Couplings::backprop_column`]). Scales are learned as ln w
-//! (∂L/∂ln w = w ∂L/∂w).
+//! lagged input Z = [Z¹ | … | Z^M]. All 2M terms go through the one Gaussian term of `gplvm`,
+//! [`gplvm::GpTerm`]: exact (one Cholesky factorisation each; only the lower triangles of the
+//! Gram matrices and of the symmetric dL/dK are formed), or, for a sparse model
+//! ([`crate::ModelSparsity`]), the collapsed bound of Titsias (2009) with inducing inputs (in
+//! part m's latent space for its observation term, in the joint lagged space for K_r; see
+//! [`crate::inducing`]), which replaces each −ln p by an upper bound and costs O(N M²). The
+//! kernels back-propagate into the hyperparameters, the inputs and the inducing inputs; dL/dZ
+//! is scattered back into the latents of every part, dL/dX^r_out (λ_r K_r⁻¹ X^r_out when
+//! dense) into the outputs, and the gradients of the PoE kernel's white variance and factors
+//! are chain-ruled to the coupling variances (see [`crate::Couplings::backprop_column`]).
+//! Scales are learned as ln w (∂L/∂ln w = w ∂L/∂w).
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
-use gplvm::GaussianTerm;
+use gplvm::params::{pack_matrix, unpack_checked};
 use gplvm::threads::run_both;
+use gplvm::{GpTerm, TermGrads};
 use optim::Objective;
 
 use crate::layout::Learn;
@@ -62,13 +66,44 @@ pub(crate) struct Evaluator {
     pub(crate) jitter: f64,
 }
 
+/// The inducing inputs of one sparse term and their gradient (empty for a dense term).
+#[derive(Debug)]
+struct Inducing {
+    z: Option<Mat<f64>>,
+    dz: Mat<f64>,
+}
+
+impl Inducing {
+    fn new(z: Option<&Mat<f64>>) -> Self {
+        Self {
+            dz: z.map_or_else(|| Mat::zeros(0, 0), |z| Mat::zeros(z.nrows(), z.ncols())),
+            z: z.cloned(),
+        }
+    }
+
+    /// Takes the inducing inputs from their block of θ and clears their gradient.
+    fn load(&mut self, what: &'static str, theta: &[f64]) -> Result<(), CgpdmError> {
+        if let Some(z) = &mut self.z {
+            unpack_checked(what, theta, z.as_mut()).map_err(CgpdmError::term(what))?;
+            self.dz.fill(0.0);
+        }
+        Ok(())
+    }
+
+    /// Writes dL/dZ into its block of the gradient (nothing for a dense term).
+    fn store(&self, grad: &mut [f64]) {
+        if self.z.is_some() {
+            pack_matrix(self.dz.as_ref(), grad);
+        }
+    }
+}
+
 /// The observation terms of all parts (paper eqns. 1-2), with their workspace.
 #[derive(Debug)]
 struct ObservationWork {
     kernels: Vec<AnyKernel>,
-    terms: Vec<GaussianTerm>,
-    k: Mat<f64>,
-    dl_dk: Mat<f64>,
+    terms: Vec<GpTerm>,
+    inducing: Vec<Inducing>,
     w: Vec<Vec<f64>>,
     dl_dw: Vec<Vec<f64>>,
 }
@@ -77,16 +112,15 @@ struct ObservationWork {
 #[derive(Debug)]
 struct DynamicsWork {
     poe: Vec<PoeKernel>,
-    terms: Vec<GaussianTerm>,
-    k: Mat<f64>,
-    dl_dk: Mat<f64>,
+    terms: Vec<GpTerm>,
+    inducing: Vec<Inducing>,
     /// ∂L/∂X^m of the dynamics terms.
     dx: Vec<Mat<f64>>,
     z: Mat<f64>,
     dz: Mat<f64>,
     x_out: Vec<Mat<f64>>,
-    /// λ_r K_r⁻¹ X^r_out of the current part (n_out × q_max).
-    d_out: Mat<f64>,
+    /// ∂L/∂X^r_out of each part.
+    d_out: Vec<Mat<f64>>,
     /// λ_r of every part.
     lambda: Vec<f64>,
     d_poe: Vec<Vec<f64>>,
@@ -119,13 +153,50 @@ impl Evaluator {
                 &model.couplings,
                 dyn_params,
                 &model.layout.dyn_offsets,
+                0.0,
             )?);
         }
+        let term = |n: usize, d: usize, sparsity, place: String| {
+            GpTerm::new(n, d, sparsity).map_err(CgpdmError::term(place))
+        };
+        let obs_terms = model
+            .parts
+            .iter()
+            .enumerate()
+            .map(|(m, p)| {
+                term(
+                    n,
+                    p.data_dim(),
+                    p.observation_sparsity(),
+                    format!("observation term of part {m}"),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let dyn_terms = model
+            .parts
+            .iter()
+            .enumerate()
+            .map(|(r, p)| {
+                term(
+                    n_out,
+                    p.latent_dim(),
+                    p.dynamics_sparsity(),
+                    format!("dynamics term of part {r}"),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         let latents = || -> Vec<Mat<f64>> {
             model
                 .parts
                 .iter()
                 .map(|p| Mat::zeros(n, p.latent_dim()))
+                .collect()
+        };
+        let outputs = || -> Vec<Mat<f64>> {
+            model
+                .parts
+                .iter()
+                .map(|p| Mat::zeros(n_out, p.latent_dim()))
                 .collect()
         };
         Ok(Self {
@@ -134,13 +205,12 @@ impl Evaluator {
             dx: latents(),
             observation: ObservationWork {
                 kernels: model.parts.iter().map(|p| p.kernel.clone()).collect(),
-                terms: model
+                terms: obs_terms,
+                inducing: model
                     .parts
                     .iter()
-                    .map(|p| GaussianTerm::new(n, p.data_dim()))
+                    .map(|p| Inducing::new(p.inducing.as_ref()))
                     .collect(),
-                k: Mat::zeros(n, n),
-                dl_dk: Mat::zeros(n, n),
                 w: model
                     .parts
                     .iter()
@@ -155,30 +225,17 @@ impl Evaluator {
             dynamics: DynamicsWork {
                 d_poe: poe.iter().map(|k| vec![0.0; k.n_params()]).collect(),
                 poe,
-                terms: model
+                terms: dyn_terms,
+                inducing: model
                     .parts
                     .iter()
-                    .map(|p| GaussianTerm::new(n_out, p.latent_dim()))
+                    .map(|p| Inducing::new(p.dynamics_inducing.as_ref()))
                     .collect(),
-                k: Mat::zeros(n_out, n_out),
-                dl_dk: Mat::zeros(n_out, n_out),
                 dx: latents(),
                 z: Mat::zeros(n_out, width),
                 dz: Mat::zeros(n_out, width),
-                x_out: model
-                    .parts
-                    .iter()
-                    .map(|p| Mat::zeros(n_out, p.latent_dim()))
-                    .collect(),
-                d_out: Mat::zeros(
-                    n_out,
-                    model
-                        .parts
-                        .iter()
-                        .map(|p| p.latent_dim())
-                        .max()
-                        .unwrap_or(0),
-                ),
+                x_out: outputs(),
+                d_out: outputs(),
                 lambda: (0..n_parts).map(|r| model.dynamics_lambda(r)).collect(),
                 scratch: vec![0.0; n_parts],
                 floor: vec![0.0; n_parts],
@@ -231,6 +288,17 @@ impl Evaluator {
                     self.couplings.set_ln_active(m, r, v);
                 }
             }
+        }
+
+        for m in 0..n_parts {
+            self.observation.inducing[m].load(
+                "observation inducing inputs",
+                &theta[layout.observation_inducing(m)],
+            )?;
+            self.dynamics.inducing[m].load(
+                "dynamics inducing inputs",
+                &theta[layout.dynamics_inducing(m)],
+            )?;
         }
 
         // The variance v_r of each part's latents (for the noise floor ν_r = ρ v_r and the
@@ -323,13 +391,9 @@ impl Evaluator {
         }
 
         for m in 0..n_parts {
-            let q = self.dx[m].ncols();
-            let dst = &mut grad[layout.latents(m)];
-            for j in 0..q {
-                for i in 0..n {
-                    dst[j * n + i] = self.dx[m][(i, j)];
-                }
-            }
+            pack_matrix(self.dx[m].as_ref(), &mut grad[layout.latents(m)]);
+            self.observation.inducing[m].store(&mut grad[layout.observation_inducing(m)]);
+            self.dynamics.inducing[m].store(&mut grad[layout.dynamics_inducing(m)]);
         }
         if !value.is_finite() {
             return Err(CgpdmError::NonFiniteObjective(
@@ -341,9 +405,9 @@ impl Evaluator {
 }
 
 impl ObservationWork {
-    /// Σ_m of the observation terms: adds ∂L/∂X^m into `dx[m]` and writes the kernels' and
-    /// scales' gradients into `grad` (the full gradient up to the dynamics parameters).
-    /// Returns (value, largest jitter).
+    /// Σ_m of the observation terms: adds ∂L/∂X^m into `dx[m]`, writes the kernels' and
+    /// scales' gradients into `grad` (the full gradient up to the dynamics parameters) and
+    /// ∂L/∂Z into the inducing inputs' own buffers. Returns (value, largest jitter).
     fn evaluate(
         &mut self,
         model: &Cgpdm,
@@ -355,19 +419,13 @@ impl ObservationWork {
         let layout = &model.layout;
         let (mut value, mut jitter) = (0.0, 0.0f64);
         for m in 0..model.n_parts() {
-            let place = || format!("observation kernel of part {m}");
+            let place = || format!("observation term of part {m}");
             let kernel = &mut self.kernels[m];
             let range = layout.observation(m);
             kernel
                 .set_params(&theta[range.clone()])
                 .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            kernel
-                .gram_lower_into(x[m].as_ref(), self.k.as_mut())
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
+                    place: format!("observation kernel of part {m}"),
                     source,
                 })?;
             let scales = layout.scales(m);
@@ -375,31 +433,29 @@ impl ObservationWork {
             for (w, t) in self.w[m].iter_mut().zip(&theta[scales.clone()]) {
                 *w = t.exp();
             }
+            self.dl_dw[m].fill(0.0);
+            let inducing = &mut self.inducing[m];
+            let z = inducing.z.as_ref().map(Mat::as_ref);
+            let dz = z.is_some().then(|| inducing.dz.as_mut());
             let eval = self.terms[m]
-                .evaluate_lower(
-                    self.k.as_ref(),
+                .evaluate(
+                    kernel,
+                    x[m].as_ref(),
+                    z,
                     model.parts[m].y.as_ref(),
                     has_w.then_some(self.w[m].as_slice()),
-                    self.dl_dk.as_mut(),
-                    has_w.then_some(self.dl_dw[m].as_mut_slice()),
+                    1.0,
+                    TermGrads {
+                        dx: dx[m].as_mut(),
+                        dtheta: &mut grad[range],
+                        dy: None,
+                        dw: has_w.then_some(self.dl_dw[m].as_mut_slice()),
+                        dz,
+                    },
                 )
-                .map_err(|source| CgpdmError::Gaussian {
-                    place: format!("observation term of part {m}"),
-                    source,
-                })?;
+                .map_err(CgpdmError::term(place()))?;
             value += eval.value;
             jitter = jitter.max(eval.jitter);
-            kernel
-                .backprop_gram_lower(
-                    x[m].as_ref(),
-                    self.dl_dk.as_ref(),
-                    &mut grad[range],
-                    dx[m].as_mut(),
-                )
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
             for ((g, d), w) in grad[scales].iter_mut().zip(&self.dl_dw[m]).zip(&self.w[m]) {
                 *g += d * w;
             }
@@ -410,9 +466,9 @@ impl ObservationWork {
 }
 
 impl DynamicsWork {
-    /// Σ_r of the dynamics terms: writes ∂L/∂X^m into `self.dx[m]` and the experts' and
-    /// couplings' gradients into `grad` (the full gradient from the dynamics parameters
-    /// on). Returns (value, largest jitter).
+    /// Σ_r of the dynamics terms: writes ∂L/∂X^m into `self.dx[m]`, the experts' and
+    /// couplings' gradients into `grad` (the full gradient from the dynamics parameters on)
+    /// and ∂L/∂Z into the inducing inputs' own buffers. Returns (value, largest jitter).
     fn evaluate(
         &mut self,
         model: &Cgpdm,
@@ -427,7 +483,7 @@ impl DynamicsWork {
         for d in &mut self.dx {
             d.fill(0.0);
         }
-        // One PoE Gram per part on the joint lagged input.
+        // One PoE term per part on the joint lagged input.
         for ((xm, block), out) in x.iter().zip(&model.blocks).zip(&mut self.x_out) {
             model.lagged.inputs_into(
                 xm.as_ref(),
@@ -441,54 +497,37 @@ impl DynamicsWork {
         let (d_dyn, tail) = grad.split_at_mut(layout.dynamics.len());
         let d_coupling = &mut tail[..n_parts * n_parts];
         for r in 0..n_parts {
-            let place = || format!("product-of-experts dynamics kernel of part {r}");
+            let place = || format!("dynamics term of part {r}");
             let poe = &mut self.poe[r];
-            poe.refresh(dyn_theta, &layout.dyn_offsets, couplings)?;
-            poe.full()
-                .gram_lower_into(self.z.as_ref(), self.k.as_mut())
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            crate::poe::add_to_diagonal(self.k.as_mut(), self.floor[r]);
-            let eval = self.terms[r]
-                .evaluate_lower(
-                    self.k.as_ref(),
-                    self.x_out[r].as_ref(),
-                    None,
-                    self.dl_dk.as_mut(),
-                    None,
-                )
-                .map_err(|source| CgpdmError::Gaussian {
-                    place: format!("dynamics term of part {r}"),
-                    source,
-                })?;
+            poe.refresh(dyn_theta, &layout.dyn_offsets, couplings, self.floor[r])?;
             let lambda = self.lambda[r];
-            value += lambda * eval.value;
-            jitter = jitter.max(eval.jitter);
-            if lambda != 1.0 {
-                gplvm::gaussian::scale_lower(self.dl_dk.as_mut(), lambda);
-            }
-            // ∂L/∂ν_r = tr(∂L/∂K_r) (λ_r included); chain-ruled to the latents by the caller.
-            self.d_floor[r] = if self.floor[r] > 0.0 {
-                (0..self.dl_dk.nrows()).map(|i| self.dl_dk[(i, i)]).sum()
-            } else {
-                0.0
-            };
             let d_full = &mut self.d_poe[r];
             d_full.fill(0.0);
-            poe.full()
-                .backprop_gram_lower(
+            self.d_out[r].fill(0.0);
+            let inducing = &mut self.inducing[r];
+            let z = inducing.z.as_ref().map(Mat::as_ref);
+            let dz = z.is_some().then(|| inducing.dz.as_mut());
+            let eval = self.terms[r]
+                .evaluate(
+                    poe.full(),
                     self.z.as_ref(),
-                    self.dl_dk.as_ref(),
-                    d_full,
-                    self.dz.as_mut(),
+                    z,
+                    self.x_out[r].as_ref(),
+                    None,
+                    lambda,
+                    TermGrads {
+                        dx: self.dz.as_mut(),
+                        dtheta: d_full,
+                        dy: Some(self.d_out[r].as_mut()),
+                        dw: None,
+                        dz,
+                    },
                 )
-                .map_err(|source| CgpdmError::Kernel {
-                    place: place(),
-                    source,
-                })?;
-            poe.split_gradient(
+                .map_err(CgpdmError::term(place()))?;
+            value += eval.value;
+            jitter = jitter.max(eval.jitter);
+            // ∂L/∂ν_r (λ_r included); chain-ruled to the latents by the caller.
+            let d_floor = poe.split_gradient(
                 d_full,
                 couplings,
                 &layout.dyn_offsets,
@@ -496,18 +535,10 @@ impl DynamicsWork {
                 d_coupling,
                 &mut self.scratch,
             );
-            // ∂L/∂X_out = λ_r K_r⁻¹ X_out.
-            let alpha = self.terms[r].alpha();
-            let q = alpha.ncols();
-            let mut d_out = self.d_out.as_mut().subcols_mut(0, q);
-            for j in 0..q {
-                for i in 0..alpha.nrows() {
-                    d_out[(i, j)] = lambda * alpha[(i, j)];
-                }
-            }
+            self.d_floor[r] = if self.floor[r] > 0.0 { d_floor } else { 0.0 };
             model
                 .lagged
-                .scatter_outputs_grad(d_out.as_ref(), self.dx[r].as_mut());
+                .scatter_outputs_grad(self.d_out[r].as_ref(), self.dx[r].as_mut());
         }
         for m in 0..n_parts {
             let b = &model.blocks[m];
@@ -605,6 +636,7 @@ pub struct CgpdmObjective<'m> {
 
 impl<'m> CgpdmObjective<'m> {
     pub(crate) fn new(model: &'m Cgpdm, learn: Learn) -> Result<Self, CgpdmError> {
+        model.require_data("the objective")?;
         let theta = model.params();
         Ok(Self {
             evaluator: Evaluator::new(model)?,
@@ -721,7 +753,7 @@ impl Cgpdm {
     /// evaluating it or handing it to an optimiser.
     ///
     /// # Errors
-    /// A kernel that cannot be built.
+    /// A kernel or a term that cannot be built, or a compact model ([`CgpdmError::Compact`]).
     pub fn objective(&self, learn: Learn) -> Result<CgpdmObjective<'_>, CgpdmError> {
         CgpdmObjective::new(self, learn)
     }

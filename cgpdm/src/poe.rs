@@ -12,18 +12,20 @@
 //! (σ²_{m,r} = ∞) has no term at all.
 //!
 //! Flat parameter layout of the built kernel (the pinned `gp-kernels` layout of a sum of a white
-//! term and scaled terms): `[ln σ_r², (ln c_{m,r}, θ_{m,r}…) for each active m in order]`.
+//! term and scaled terms): `[ln (σ_r² + ν_r), (ln c_{m,r}, θ_{m,r}…) for each active m in order]`.
 //! The white variance and the factors are functions of the coupling variances; their gradients
 //! are chain-ruled to ln σ²_{m,r} by [`Couplings::backprop_column`].
 //!
 //! **Noise floor** ([`crate::Priors::noise_floor`] ρ > 0): the Gram matrix used in training and
 //! prediction is K_r + ν_r I with ν_r = ρ v_r, v_r the variance of part r's latents (the signal
-//! the dynamics predicts); ν_r depends on the latents only, and its gradient reaches them as
-//! tr(∂L/∂K_r) · ρ ∂v_r/∂X^r ([`add_to_diagonal`]).
+//! the dynamics predicts). The floor is part of the white term, whose variance is
+//! s_r = σ_r² + ν_r (stored as ln s_r), so that a sparse K_r has it in the noise of its bound
+//! like a dense one on its diagonal. ν_r depends on the latents only: from ∂L/∂ln s_r,
+//! ∂L/∂ln σ_r² = ∂L/∂ln s_r · σ_r²/s_r goes to the couplings and ∂L/∂ν_r = ∂L/∂ln s_r / s_r
+//! (returned by [`PoeKernel::split_gradient`]) to the latents, as ∂L/∂ν_r · ρ ∂v_r/∂X^r.
 
 use std::ops::Range;
 
-use faer::MatMut;
 use gp_kernels::{AnyKernel, Kernel};
 
 use crate::{CgpdmError, Couplings};
@@ -33,16 +35,16 @@ use crate::{CgpdmError, Couplings};
 #[derive(Debug, Clone)]
 pub struct PoeKernel {
     r: usize,
-    /// The full kernel of eqn. 9 (white + scaled experts): Gram matrices and training.
+    /// The full kernel of eqn. 9 (white + scaled experts): Gram matrices, training, and (its
+    /// cross covariances hold no white part) prediction.
     full: AnyKernel,
-    /// The experts alone (no white term): the cross covariance k_r(z, Z) used for prediction,
-    /// where the δ term vanishes off the training set.
-    signal: AnyKernel,
     /// Active experts m, in order.
     active: Vec<usize>,
     /// For each active expert, where its factor sits in `full`'s parameters (its θ follows).
     offsets: Vec<usize>,
     params: Vec<f64>,
+    /// The noise floor ν_r in the white term.
+    floor: f64,
 }
 
 fn kernel_err(place: String) -> impl FnOnce(gp_kernels::KernelError) -> CgpdmError {
@@ -51,8 +53,8 @@ fn kernel_err(place: String) -> impl FnOnce(gp_kernels::KernelError) -> CgpdmErr
 
 impl PoeKernel {
     /// Builds the kernel of part `r` from the expert kernels `experts[m]` = k_{m,r}, the
-    /// column blocks of the joint input, and the couplings, with the parameters taken from
-    /// `dyn_params` (layout of [`PoeKernel::refresh`]).
+    /// column blocks of the joint input, the couplings and the noise floor ν_r = `floor`, with
+    /// the parameters taken from `dyn_params` (layout of [`PoeKernel::refresh`]).
     ///
     /// # Errors
     /// A kernel error from the combinators (an empty column block).
@@ -63,13 +65,13 @@ impl PoeKernel {
         couplings: &Couplings,
         dyn_params: &[f64],
         dyn_offsets: &[usize],
+        floor: f64,
     ) -> Result<Self, CgpdmError> {
         let n = couplings.n_parts();
         let poe_var = couplings.poe_variance(r);
         let mut white = AnyKernel::white(poe_var.max(f64::MIN_POSITIVE));
         white.fix_all(true);
         let mut terms = Vec::with_capacity(n + 1);
-        let mut signal_terms = Vec::with_capacity(n);
         let mut active = Vec::new();
         let mut offsets = Vec::new();
         let mut offset = 1;
@@ -84,23 +86,21 @@ impl PoeKernel {
             active.push(m);
             offsets.push(offset);
             offset += 1 + experts[m].n_params();
-            signal_terms.push(term.clone());
             terms.push(term);
         }
         let mut all = vec![white];
         all.extend(terms);
         let full = AnyKernel::sum(all);
-        let signal = AnyKernel::sum(signal_terms);
         debug_assert_eq!(full.n_params(), offset);
         let mut k = Self {
             r,
             full,
-            signal,
             active,
             offsets,
             params: vec![0.0; offset],
+            floor,
         };
-        k.refresh(dyn_params, dyn_offsets, couplings)?;
+        k.refresh(dyn_params, dyn_offsets, couplings, floor)?;
         Ok(k)
     }
 
@@ -119,14 +119,14 @@ impl PoeKernel {
         &self.full
     }
 
-    /// The experts' part of eqn. 9 without the white term (cross covariances for prediction).
-    pub fn signal(&self) -> &AnyKernel {
-        &self.signal
+    /// The noise floor ν_r in the white term.
+    pub fn floor(&self) -> f64 {
+        self.floor
     }
 
     /// Sets the parameters from the flat vector of all expert parameters (`dyn_params`, where
-    /// k_{m,r}'s parameters are `dyn_params[dyn_offsets[m·M + r]..dyn_offsets[m·M + r + 1]]`)
-    /// and the couplings. Allocation-free.
+    /// k_{m,r}'s parameters are `dyn_params[dyn_offsets[m·M + r]..dyn_offsets[m·M + r + 1]]`),
+    /// the couplings and the noise floor ν_r = `floor`. Allocation-free.
     ///
     /// # Errors
     /// A non-finite parameter.
@@ -135,9 +135,15 @@ impl PoeKernel {
         dyn_params: &[f64],
         dyn_offsets: &[usize],
         couplings: &Couplings,
+        floor: f64,
     ) -> Result<(), CgpdmError> {
         let (r, n) = (self.r, couplings.n_parts());
-        self.params[0] = couplings.ln_poe_variance(r);
+        self.floor = floor;
+        self.params[0] = if floor == 0.0 {
+            couplings.ln_poe_variance(r)
+        } else {
+            (couplings.poe_variance(r) + floor).ln()
+        };
         for (a, &m) in self.active.iter().enumerate() {
             let o = self.offsets[a];
             self.params[o] = couplings.ln_factor(m, r).unwrap_or(0.0);
@@ -146,9 +152,6 @@ impl PoeKernel {
         }
         self.full
             .set_params(&self.params)
-            .map_err(kernel_err(format!("product-of-experts kernel of part {r}")))?;
-        self.signal
-            .set_params(&self.params[1..])
             .map_err(kernel_err(format!("product-of-experts kernel of part {r}")))?;
         Ok(())
     }
@@ -161,9 +164,10 @@ impl PoeKernel {
     /// Splits a gradient with respect to the full kernel's parameters (`d_full`, as returned by
     /// `backprop_gram`) and *adds* it into
     /// * `d_dyn` (layout of [`PoeKernel::refresh`]): ∂L/∂θ_{m,r} for each active m, and
-    /// * `d_ln_coupling[k·M + r]`: ∂L/∂ln σ²_{k,r} (chain rule of [`Couplings::backprop_column`]).
+    /// * `d_ln_coupling[k·M + r]`: ∂L/∂ln σ²_{k,r} (chain rule of [`Couplings::backprop_column`]),
     ///
-    /// `scratch` has length M.
+    /// and returns ∂L/∂ν_r, the gradient with respect to the noise floor (see the
+    /// [module documentation](self)). `scratch` has length M.
     pub fn split_gradient(
         &self,
         d_full: &[f64],
@@ -172,7 +176,7 @@ impl PoeKernel {
         d_dyn: &mut [f64],
         d_ln_coupling: &mut [f64],
         scratch: &mut [f64],
-    ) {
+    ) -> f64 {
         let (r, n) = (self.r, couplings.n_parts());
         scratch.fill(0.0);
         for (a, &m) in self.active.iter().enumerate() {
@@ -183,16 +187,16 @@ impl PoeKernel {
                 *g += d;
             }
         }
-        couplings.backprop_column(r, d_full[0], scratch, d_ln_coupling);
-    }
-}
-
-/// Adds `nu` to the diagonal of `k` (the noise floor ν_r of [`crate::Priors::noise_floor`]; only
-/// the diagonal is touched, nothing happens for ν = 0).
-pub fn add_to_diagonal(mut k: MatMut<'_, f64>, nu: f64) {
-    if nu != 0.0 {
-        for i in 0..k.nrows().min(k.ncols()) {
-            k[(i, i)] += nu;
-        }
+        let (poe, s) = (
+            couplings.poe_variance(r),
+            couplings.poe_variance(r) + self.floor,
+        );
+        let d_ln_poe = if self.floor == 0.0 {
+            d_full[0]
+        } else {
+            d_full[0] * poe / s
+        };
+        couplings.backprop_column(r, d_ln_poe, scratch, d_ln_coupling);
+        d_full[0] / s
     }
 }

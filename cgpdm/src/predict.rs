@@ -1,56 +1,50 @@
-//! The factorised state a model generates from: per part, the observation GP's weights and the
-//! product-of-experts dynamics GP's factorisation and weights.
+//! The factorised state a model generates from: per part, the observation GP's posterior and
+//! the product-of-experts dynamics GP's posterior, dense or sparse.
 //!
 //! Dynamics prediction for part r at a new joint lagged input z (eqn. 9 off the training set,
-//! where the δ term vanishes):
+//! where the δ term vanishes), dense:
 //!
 //! ```text
 //! mean_r(z) = k_r(z, Z) K_r⁻¹ X^r_out,   k_r(z, Z) = σ_r⁴ Σ_m k_{m,r}(z^m, Z^m)/σ⁴_{m,r}
 //! var_r(z)  = k_r(z, z) − k_r(z, Z) K_r⁻¹ k_r(Z, z)          (k_r(z, z) includes σ_r²)
 //! ```
 //!
-//! Observation prediction for part m at latent x: mean k_Y(x, X^m) K_Y⁻¹ Y^m + ȳ^m (the scales
-//! W cancel in the mean). Changing the couplings of part r rebuilds only part r's dynamics
-//! entry (see [`crate::Cgpdm::set_coupling`]).
+//! and sparse, with the inducing inputs Z_r of K_r and the posterior of the bound
+//! ([`gplvm::GpPosterior`]): mean_r(z) = k_r(z, Z_r) a_u, var_r(z) = k_r(z, z) − k_r(z, Z_r)
+//! (K_uu⁻¹ − (K_uu + σ⁻² K_uf K_fu)⁻¹) k_r(Z_r, z). Observation prediction for part m at latent
+//! x: its observation GP's mean + ȳ^m (the scales W cancel in the mean).
+//!
+//! Changing the couplings of part r rebuilds only part r's dynamics posterior (see
+//! [`crate::Cgpdm::set_coupling`]): a dense K_r is formed and factorised again; a sparse one
+//! is rebuilt from statistics per pair of experts kept since the last fit
+//! ([`crate::inducing`]), in O(M_X³), without a pass over the training frames.
 
-use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, Par};
+use faer::Mat;
 use gp_kernels::{AnyKernel, Kernel};
-use gplvm::GaussianTerm;
+use gplvm::{GpPosterior, ObservationPredictor};
 
+use crate::inducing::{ExpertStatistics, joint_lagged};
 use crate::poe::PoeKernel;
 use crate::{Cgpdm, CgpdmError};
 
-/// Factorised dynamics GP of one part.
+/// The fitted dynamics GP of one part.
 #[derive(Debug, Clone)]
 pub(crate) struct DynamicsCache {
     pub(crate) poe: PoeKernel,
-    /// Lower Cholesky factor L of K_r (+ jitter), kept for predictive variances
-    /// (k K_r⁻¹ kᵀ = |L⁻¹ kᵀ|²).
-    pub(crate) chol: Mat<f64>,
-    /// K_r⁻¹ X^r_out (N_out × q_r).
-    pub(crate) alpha: Mat<f64>,
-    /// Jitter the factorisation needed.
-    pub(crate) jitter: f64,
-    /// The noise floor ν_r added to K_r's diagonal (0 without a floor).
-    pub(crate) floor: f64,
-}
-
-/// Factorised observation GP of one part.
-#[derive(Debug, Clone)]
-pub(crate) struct ObservationCache {
-    /// K_Y⁻¹ Y^m (N × D_m).
-    pub(crate) alpha: Mat<f64>,
-    pub(crate) jitter: f64,
+    /// Dense: centres = the joint lagged training inputs, weights K_r⁻¹ X^r_out. Sparse: the
+    /// bound's posterior on the inducing inputs Z_r.
+    pub(crate) posterior: GpPosterior,
+    /// The per-expert statistics a sparse K_r is rebuilt from after a change of couplings.
+    pub(crate) stats: Option<ExpertStatistics>,
 }
 
 /// Everything a model needs to generate without refactorising.
 #[derive(Debug, Clone)]
 pub(crate) struct Predictor {
-    /// Joint lagged training inputs Z (N_out × Σ p q_m).
+    /// Joint lagged training inputs Z (N_out × Σ p q_m); no rows for a compact model.
     pub(crate) z: Mat<f64>,
     pub(crate) dynamics: Vec<DynamicsCache>,
-    pub(crate) observation: Vec<ObservationCache>,
+    pub(crate) observation: Vec<ObservationPredictor>,
 }
 
 impl Default for Predictor {
@@ -63,43 +57,41 @@ impl Default for Predictor {
     }
 }
 
+/// The flat vector of every expert's parameters (layout of `Layout::dyn_offsets`).
+pub(crate) fn dynamics_params(model: &Cgpdm) -> Vec<f64> {
+    let mut t = vec![0.0; model.layout.dynamics.len()];
+    for (i, k) in model.dynamics.iter().enumerate() {
+        k.params_into(&mut t[model.layout.dyn_offsets[i]..model.layout.dyn_offsets[i + 1]]);
+    }
+    t
+}
+
+/// The experts k_{m,r}, m = 0..M, of part r.
+pub(crate) fn experts(model: &Cgpdm, r: usize) -> Vec<&AnyKernel> {
+    let n_parts = model.n_parts();
+    (0..n_parts)
+        .map(|m| &model.dynamics[m * n_parts + r])
+        .collect()
+}
+
 impl Predictor {
-    /// Builds the whole predictor of `model` (every part's observation and dynamics GP).
+    /// Builds the whole predictor of `model` (every part's observation and dynamics GP) from
+    /// its training data.
     pub(crate) fn build(model: &Cgpdm) -> Result<Self, CgpdmError> {
-        let n = model.n_frames();
-        let n_out = model.lagged.n_out();
-        let width = model.blocks.last().map_or(0, |b| b.end);
-        let mut z = Mat::zeros(n_out, width);
-        for (m, part) in model.parts.iter().enumerate() {
-            let b = &model.blocks[m];
-            model.lagged.inputs_into(
-                part.latents.as_ref(),
-                z.as_mut().subcols_mut(b.start, b.len()),
-            );
-        }
+        let z = joint_lagged(&model.parts, &model.lagged);
         let mut observation = Vec::with_capacity(model.n_parts());
-        let mut k = Mat::zeros(n, n);
         for (m, part) in model.parts.iter().enumerate() {
-            part.kernel
-                .gram_into(part.latents.as_ref(), k.as_mut())
-                .map_err(|source| CgpdmError::Kernel {
-                    place: format!("observation kernel of part {m}"),
-                    source,
-                })?;
-            let mut term = GaussianTerm::new(n, part.data_dim());
-            let jitter = term
-                .factor(k.as_ref())
-                .map_err(|source| CgpdmError::Gaussian {
-                    place: format!("observation GP of part {m}"),
-                    source,
-                })?;
-            let mut alpha = part.y.clone();
-            term.solve_in_place(alpha.as_mut())
-                .map_err(|source| CgpdmError::Gaussian {
-                    place: format!("observation GP of part {m}"),
-                    source,
-                })?;
-            observation.push(ObservationCache { alpha, jitter });
+            observation.push(
+                ObservationPredictor::new(
+                    &part.kernel,
+                    part.latents.as_ref(),
+                    part.observation_inducing(),
+                    part.y.as_ref(),
+                    &part.mean,
+                    part.scales.as_deref(),
+                )
+                .map_err(CgpdmError::term(format!("observation GP of part {m}")))?,
+            );
         }
         let mut p = Self {
             z,
@@ -107,25 +99,27 @@ impl Predictor {
             observation,
         };
         for r in 0..model.n_parts() {
-            let d = p.build_dynamics(model, r)?;
+            let latents = model.parts[r].latents.as_ref();
+            let mut means = vec![0.0; latents.ncols()];
+            let floor =
+                model.priors.noise_floor * crate::init::latent_variance(latents, &mut means);
+            let d = p.build_dynamics(model, r, floor, None)?;
             p.dynamics.push(d);
         }
         Ok(p)
     }
 
-    fn build_dynamics(&self, model: &Cgpdm, r: usize) -> Result<DynamicsCache, CgpdmError> {
-        let n_parts = model.n_parts();
-        let n_out = model.lagged.n_out();
-        let theta: Vec<f64> = {
-            let mut t = vec![0.0; model.layout.dynamics.len()];
-            for (i, k) in model.dynamics.iter().enumerate() {
-                k.params_into(&mut t[model.layout.dyn_offsets[i]..model.layout.dyn_offsets[i + 1]]);
-            }
-            t
-        };
-        let experts: Vec<&AnyKernel> = (0..n_parts)
-            .map(|m| &model.dynamics[m * n_parts + r])
-            .collect();
+    /// The dynamics posterior of part r with the model's couplings and the noise floor
+    /// `floor`; a sparse one from `stats` when given, else from the training data.
+    pub(crate) fn build_dynamics(
+        &self,
+        model: &Cgpdm,
+        r: usize,
+        floor: f64,
+        stats: Option<ExpertStatistics>,
+    ) -> Result<DynamicsCache, CgpdmError> {
+        let theta = dynamics_params(model);
+        let experts = experts(model, r);
         let poe = PoeKernel::build(
             r,
             &experts,
@@ -133,49 +127,57 @@ impl Predictor {
             &model.couplings,
             &theta,
             &model.layout.dyn_offsets,
+            floor,
         )?;
-        let mut k = Mat::zeros(n_out, n_out);
-        poe.full()
-            .gram_into(self.z.as_ref(), k.as_mut())
-            .map_err(|source| CgpdmError::Kernel {
-                place: format!("product-of-experts dynamics kernel of part {r}"),
-                source,
-            })?;
-        let latents = model.parts[r].latents.as_ref();
-        let mut means = vec![0.0; latents.ncols()];
-        let floor = model.priors.noise_floor * crate::init::latent_variance(latents, &mut means);
-        crate::poe::add_to_diagonal(k.as_mut(), floor);
-        let q = model.parts[r].latent_dim();
-        let mut term = GaussianTerm::new(n_out, q);
         let place = || format!("dynamics GP of part {r}");
-        let jitter = term
-            .factor(k.as_ref())
-            .map_err(|source| CgpdmError::Gaussian {
-                place: place(),
-                source,
-            })?;
-        let mut alpha = Mat::zeros(n_out, q);
-        model
-            .lagged
-            .outputs_into(model.parts[r].latents.as_ref(), alpha.as_mut());
-        term.solve_in_place(alpha.as_mut())
-            .map_err(|source| CgpdmError::Gaussian {
-                place: place(),
-                source,
-            })?;
+        let part = &model.parts[r];
+        let x_out = || {
+            let mut x_out = Mat::zeros(model.lagged.n_out(), part.latent_dim());
+            model
+                .lagged
+                .outputs_into(part.latents.as_ref(), x_out.as_mut());
+            x_out
+        };
+        let (posterior, stats) = match part.dynamics_inducing() {
+            None => {
+                let posterior =
+                    GpPosterior::new(poe.full(), self.z.as_ref(), None, x_out().as_ref())
+                        .map_err(CgpdmError::term(place()))?;
+                (posterior, None)
+            }
+            Some(z_r) => {
+                let stats = match stats {
+                    Some(s) => s,
+                    None => ExpertStatistics::new(
+                        &experts,
+                        &model.blocks,
+                        z_r,
+                        self.z.as_ref(),
+                        x_out().as_ref(),
+                    )?,
+                };
+                let posterior = GpPosterior::from_statistics(
+                    poe.full(),
+                    z_r,
+                    &stats.combine(&model.couplings, r),
+                )
+                .map_err(CgpdmError::term(place()))?;
+                (posterior, Some(stats))
+            }
+        };
         Ok(DynamicsCache {
             poe,
-            chol: term.chol().to_owned(),
-            alpha,
-            jitter,
-            floor,
+            posterior,
+            stats,
         })
     }
 
-    /// Rebuilds part r's PoE kernel, refactorises K_r and recomputes its weights (after a change
-    /// of the couplings of column r). Nothing else is touched.
+    /// Rebuilds part r's PoE kernel and its dynamics posterior for the model's couplings
+    /// (after a change of the couplings of column r), with the same noise floor. Nothing else
+    /// is touched; a sparse K_r needs no training data.
     pub(crate) fn rebuild_dynamics(&mut self, model: &Cgpdm, r: usize) -> Result<(), CgpdmError> {
-        let d = self.build_dynamics(model, r)?;
+        let old = &self.dynamics[r];
+        let d = self.build_dynamics(model, r, old.poe.floor(), old.stats.clone())?;
         self.dynamics[r] = d;
         Ok(())
     }
@@ -184,48 +186,28 @@ impl Predictor {
     pub(crate) fn max_jitter(&self) -> f64 {
         self.dynamics
             .iter()
-            .map(|d| d.jitter)
-            .chain(self.observation.iter().map(|o| o.jitter))
+            .map(|d| d.posterior.jitter())
+            .chain(self.observation.iter().map(ObservationPredictor::jitter))
             .fold(0.0, f64::max)
     }
 
     /// Observation mean of part m at the latent points `x` (T×q_m), data mean added back.
     pub(crate) fn observe(
         &self,
-        model: &Cgpdm,
         m: usize,
         x: faer::MatRef<'_, f64>,
     ) -> Result<Mat<f64>, CgpdmError> {
-        let part = &model.parts[m];
-        let kx = part
-            .kernel
-            .cross(x, part.latents.as_ref())
-            .map_err(|source| CgpdmError::Kernel {
-                place: format!("observation kernel of part {m}"),
-                source,
-            })?;
-        let mut y = Mat::zeros(x.nrows(), part.data_dim());
-        matmul(
-            y.as_mut(),
-            Accum::Replace,
-            kx.as_ref(),
-            self.observation[m].alpha.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        for j in 0..part.data_dim() {
-            for i in 0..x.nrows() {
-                y[(i, j)] += part.mean[j];
-            }
-        }
-        Ok(y)
+        self.observation[m]
+            .predict_mean(x)
+            .map_err(CgpdmError::term(format!("observation GP of part {m}")))
     }
 }
 
 impl Cgpdm {
     /// The joint lagged training input Z = [Z¹ | … | Z^M] (N_out × Σ_m p·q_m) at the current
     /// latents: row i is the dynamics input of output frame i, and block m
-    /// ([`Cgpdm::input_block`]) holds [x^m_{t-1}, …, x^m_{t-p}] (each q_m wide).
+    /// ([`Cgpdm::input_block`]) holds [x^m_{t-1}, …, x^m_{t-p}] (each q_m wide). A compact model
+    /// has none (no rows).
     pub fn lagged_inputs(&self) -> faer::MatRef<'_, f64> {
         self.predictor.z.as_ref()
     }
@@ -243,24 +225,27 @@ impl Cgpdm {
     /// inputs, with the couplings in use (eqn. 8):
     /// K_r = σ_r² I + σ_r⁴ Σ_m K_{m,r}/σ⁴_{m,r}, (K_{m,r})_{ij} = k_{m,r}(z^m_i, z^m_j),
     /// plus the noise floor ν_r I when the model has one ([`crate::Priors::noise_floor`]).
+    /// It is formed whether the model's K_r is dense or sparse (N_out × N_out: for small
+    /// models).
     ///
     /// # Errors
-    /// [`CgpdmError::PartIndex`] for r ≥ M, or a kernel failure.
+    /// [`CgpdmError::PartIndex`] for r ≥ M, [`CgpdmError::Compact`] for a compact model, or a
+    /// kernel failure.
     pub fn dynamics_gram(&self, r: usize) -> Result<Mat<f64>, CgpdmError> {
         self.part(r)?;
-        let d = &self.predictor.dynamics[r];
-        let mut k = d
+        if self.compact.is_some() {
+            return Err(CgpdmError::Compact(
+                "the Gram matrix of the training inputs".into(),
+            ));
+        }
+        self.predictor.dynamics[r]
             .poe
             .full()
             .gram(self.predictor.z.as_ref())
             .map_err(|source| CgpdmError::Kernel {
                 place: format!("product-of-experts dynamics kernel of part {r}"),
                 source,
-            })?;
-        for i in 0..k.nrows() {
-            k[(i, i)] += d.floor;
-        }
-        Ok(k)
+            })
     }
 
     /// The noise floor ν_r = ρ v_r on K_r's diagonal (0 without a floor; see [`crate::poe`]).
@@ -269,7 +254,7 @@ impl Cgpdm {
     /// [`CgpdmError::PartIndex`] for r ≥ M.
     pub fn noise_floor(&self, r: usize) -> Result<f64, CgpdmError> {
         self.part(r)?;
-        Ok(self.predictor.dynamics[r].floor)
+        Ok(self.predictor.dynamics[r].poe.floor())
     }
 
     /// The largest diagonal jitter that any factorisation of the model's predictor needed
@@ -295,6 +280,6 @@ impl Cgpdm {
                 ),
             });
         }
-        self.predictor.observe(self, m, x)
+        self.predictor.observe(m, x)
     }
 }

@@ -9,9 +9,7 @@
 //! Because each part starts from its own state, parts can start out of phase: for example
 //! part 0 from frame 0 of a training sequence and part 1 from frame 20 (the paper's phase shift).
 
-use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
-use faer::{Mat, MatRef, Par};
-use gp_kernels::Kernel;
+use faer::{Mat, MatRef};
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
@@ -89,6 +87,19 @@ impl Cgpdm {
                         frame.saturating_add(p),
                         range.len()
                     )));
+                }
+                if self.is_compact() {
+                    return self
+                        .compact_start(part, *sequence, *frame)
+                        .map(|x| x.to_owned())
+                        .ok_or_else(|| {
+                            bad(format!(
+                                "a compact model keeps only the first {} latent frames of \
+                                 sequence {sequence}: frames {frame}..{} are not among them",
+                                self.compact_start_frames(*sequence),
+                                frame + p
+                            ))
+                        });
                 }
                 let x = &self.parts[part].latents;
                 Ok(Mat::from_fn(p, q, |i, j| x[(range.start + frame + i, j)]))
@@ -174,18 +185,8 @@ impl Cgpdm {
             latents.push(x);
         }
         let pred = &self.predictor;
-        let n_out = pred.z.nrows();
-        let width = pred.z.ncols();
+        let width = self.blocks.last().map_or(0, |b| b.end);
         let mut z = Mat::<f64>::zeros(1, width);
-        let mut kz = Mat::<f64>::zeros(1, n_out);
-        let mut v = Mat::<f64>::zeros(n_out, 1);
-        let mut diag = [0.0];
-        let kernel_err = |r: usize| {
-            move |source| CgpdmError::Kernel {
-                place: format!("product-of-experts dynamics kernel of part {r}"),
-                source,
-            }
-        };
         for t in p..n_frames {
             for (m, x) in latents.iter().enumerate() {
                 let b = &self.blocks[m];
@@ -197,37 +198,26 @@ impl Cgpdm {
                 }
             }
             for r in 0..n_parts {
-                let d = &pred.dynamics[r];
-                d.poe
-                    .signal()
-                    .cross_into(z.as_ref(), pred.z.as_ref(), kz.as_mut())
-                    .map_err(kernel_err(r))?;
-                let std = match &mode {
-                    Mode::Mean => 0.0,
+                let post = &pred.dynamics[r].posterior;
+                let place = || format!("dynamics GP of part {r}");
+                let (mean, std) = match &mode {
+                    Mode::Mean => (
+                        post.mean(z.as_ref()).map_err(CgpdmError::term(place()))?,
+                        0.0,
+                    ),
                     Mode::Sample(_) => {
-                        d.poe
-                            .full()
-                            .diag_into(z.as_ref(), &mut diag)
-                            .map_err(kernel_err(r))?;
-                        for i in 0..n_out {
-                            v[(i, 0)] = kz[(0, i)];
-                        }
-                        solve_lower_triangular_in_place(d.chol.as_ref(), v.as_mut(), Par::Seq);
-                        let explained: f64 = (0..n_out).map(|i| v[(i, 0)] * v[(i, 0)]).sum();
-                        (diag[0] + d.floor - explained).max(0.0).sqrt()
+                        let (mean, var) = post
+                            .mean_and_variance(z.as_ref())
+                            .map_err(CgpdmError::term(place()))?;
+                        (mean, var[0].sqrt())
                     }
                 };
-                let q = d.alpha.ncols();
-                for c in 0..q {
-                    let mut mean = 0.0;
-                    for i in 0..n_out {
-                        mean += kz[(0, i)] * d.alpha[(i, c)];
-                    }
+                for c in 0..mean.ncols() {
                     let value = match &mut mode {
-                        Mode::Mean => mean,
+                        Mode::Mean => mean[(0, c)],
                         Mode::Sample(rng) => {
                             let e: f64 = rng.sample(StandardNormal);
-                            mean + std * e
+                            mean[(0, c)] + std * e
                         }
                     };
                     if !value.is_finite() {
@@ -242,7 +232,7 @@ impl Cgpdm {
         let observations = latents
             .iter()
             .enumerate()
-            .map(|(m, x)| pred.observe(self, m, x.as_ref()))
+            .map(|(m, x)| pred.observe(m, x.as_ref()))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Rollout {
             latents,

@@ -7,12 +7,19 @@
 //! priors. Matrices are stored row by row. Numbers are written with serde_json's
 //! `float_roundtrip`, so a loaded model has bit-identical parameters and objective.
 //!
+//! **Versions.** Version 1 is the dense model of the first releases; a dense model is still
+//! written as version 1, so that older readers keep reading it. Version 2 adds, per part, the
+//! inducing inputs of sparse terms (`observation_inducing`, `dynamics_inducing`, as
+//! [`SavedMatrix`]) and the compact form ([`SavedCompactPart`]: a model without its training
+//! data, see [`crate::compact`]); sparse and compact models are written as version 2. Both
+//! versions are read.
+//!
 //! Loading checks, before building anything, the tag, the version and that every array has the
 //! length its declared shape implies (overflow-checked); mismatches are
 //! [`CgpdmError::BadSavedModel`] or [`CgpdmError::UnknownFormatVersion`]. The assembled model
 //! then goes through the same validation as a new one (kernels accept their inputs, couplings
-//! positive with at least one expert per part, sequences fit the frames) and its predictor is
-//! factorised.
+//! positive with at least one expert per part, sequences fit the frames, inducing inputs of the
+//! right width) and its predictor is factorised (from the statistics, for a compact model).
 
 use std::path::Path;
 
@@ -27,8 +34,61 @@ use crate::{Cgpdm, CgpdmError, Couplings, DynamicsWeight, Priors};
 
 /// Format tag of a saved CGPDM.
 pub const FORMAT: &str = "cgpdm";
-/// Format version written and read by this library.
-pub const FORMAT_VERSION: u32 = 1;
+/// The newest format version this library writes and reads (it reads every version from 1).
+pub const FORMAT_VERSION: u32 = 2;
+
+/// The format version of a dense model (written as the first releases wrote it).
+pub const DENSE_FORMAT_VERSION: u32 = 1;
+
+/// A matrix in a saved model: its shape and its entries row by row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedMatrix {
+    /// Rows.
+    pub rows: usize,
+    /// Columns.
+    pub cols: usize,
+    /// The rows·cols entries, row by row.
+    pub values: Vec<f64>,
+}
+
+impl SavedMatrix {
+    /// The saved form of `m`.
+    pub fn of(m: MatRef<'_, f64>) -> Self {
+        Self {
+            rows: m.nrows(),
+            cols: m.ncols(),
+            values: rows_of(m),
+        }
+    }
+
+    /// The matrix, with its shape checked against its entries (`what` names it in errors).
+    ///
+    /// # Errors
+    /// [`CgpdmError::BadSavedModel`] on a shape that overflows or does not fit the entries,
+    /// or a non-finite entry.
+    pub fn to_mat(&self, what: &str) -> Result<Mat<f64>, CgpdmError> {
+        matrix(what, &self.values, self.rows, self.cols)
+    }
+}
+
+/// What a compact model keeps of a part instead of its data and latents (see
+/// [`crate::compact`]): the sufficient statistics of its two sparse terms, its noise floor and
+/// the first latent frames of each training sequence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedCompactPart {
+    /// C of the observation term (M_Y × k, C Cᵀ = K_uf K_fu; see [`gplvm::SparseStatistics`]).
+    pub observation_cross: SavedMatrix,
+    /// P of the observation term (k × D_m, C P = K_uf Y^m for the centred data).
+    pub observation_projected: SavedMatrix,
+    /// The triangular factor R of the dynamics term's stacked expert cross covariances and
+    /// outputs (k × (M·M_X + q); see [`crate::inducing`]).
+    pub dynamics_factor: SavedMatrix,
+    /// The noise floor ν_r of the dynamics term at the end of the fit.
+    pub noise_floor: f64,
+    /// The first latent frames of each training sequence (at most
+    /// [`crate::compact::COMPACT_START_FRAMES`] rows × q_m each).
+    pub starts: Vec<SavedMatrix>,
+}
 
 /// The serialised form of one part.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -41,14 +101,26 @@ pub struct SavedPart {
     pub latent_dim: usize,
     /// Column means (D_m).
     pub mean: Vec<f64>,
-    /// Centred data Y^m, N×D_m row by row.
+    /// Centred data Y^m, N×D_m row by row (none in a compact model).
+    #[serde(default)]
     pub data: Vec<f64>,
-    /// Latents X^m, N×q_m row by row.
+    /// Latents X^m, N×q_m row by row (none in a compact model).
+    #[serde(default)]
     pub latents: Vec<f64>,
     /// Observation kernel (with its fixed mask).
     pub observation_kernel: AnyKernel,
     /// Scales w_d of W^m (natural units), if learned.
     pub scales: Option<Vec<f64>>,
+    /// Inducing inputs of a sparse observation term (M_Y × q_m; version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub observation_inducing: Option<SavedMatrix>,
+    /// Inducing inputs of a sparse dynamics term (M_X × Σ p·q_m; version 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics_inducing: Option<SavedMatrix>,
+    /// The compact form of the part (version 2): present exactly when the model was saved
+    /// without its training data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub compact: Option<SavedCompactPart>,
 }
 
 /// The serialised form of a [`Cgpdm`].
@@ -132,31 +204,63 @@ fn couplings_from(
 }
 
 impl Cgpdm {
-    /// The serialisable form of this model.
+    /// The serialisable form of this model (version 1 for a dense model, 2 for a sparse one;
+    /// a compact model stays compact, see [`Cgpdm::to_saved_compact`]).
     pub fn to_saved(&self) -> SavedCgpdm {
+        self.saved_form(self.compact.as_ref().map(|c| self.compact_parts(c)))
+    }
+
+    /// The saved form, compact with the given parts (no data, no latents) or full.
+    pub(crate) fn saved_form(&self, compact: Option<Vec<SavedCompactPart>>) -> SavedCgpdm {
         let n_parts = self.n_parts();
+        let dense = self
+            .parts
+            .iter()
+            .all(|p| p.inducing.is_none() && p.dynamics_inducing.is_none());
+        let full = compact.is_none();
+        let mut parts: Vec<SavedPart> = self
+            .parts
+            .iter()
+            .map(|p| SavedPart {
+                name: p.name.clone(),
+                columns: p.columns.clone(),
+                latent_dim: p.latent_dim(),
+                mean: p.mean.clone(),
+                data: if full {
+                    rows_of(p.y.as_ref())
+                } else {
+                    Vec::new()
+                },
+                latents: if full {
+                    rows_of(p.latents.as_ref())
+                } else {
+                    Vec::new()
+                },
+                observation_kernel: p.kernel.clone(),
+                scales: p.scales.clone(),
+                observation_inducing: p.observation_inducing().map(SavedMatrix::of),
+                dynamics_inducing: p.dynamics_inducing().map(SavedMatrix::of),
+                compact: None,
+            })
+            .collect();
+        if let Some(c) = compact {
+            for (p, c) in parts.iter_mut().zip(c) {
+                p.compact = Some(c);
+            }
+        }
         SavedCgpdm {
             format: FORMAT.to_string(),
-            format_version: FORMAT_VERSION,
+            format_version: if dense && full {
+                DENSE_FORMAT_VERSION
+            } else {
+                FORMAT_VERSION
+            },
             n_frames: self.n_frames(),
             order: self.order,
             sequence_lengths: self.sequences.lengths().to_vec(),
             priors: self.priors,
             dynamics_weight: self.dynamics_weight,
-            parts: self
-                .parts
-                .iter()
-                .map(|p| SavedPart {
-                    name: p.name.clone(),
-                    columns: p.columns.clone(),
-                    latent_dim: p.latent_dim(),
-                    mean: p.mean.clone(),
-                    data: rows_of(p.y.as_ref()),
-                    latents: rows_of(p.latents.as_ref()),
-                    observation_kernel: p.kernel.clone(),
-                    scales: p.scales.clone(),
-                })
-                .collect(),
+            parts,
             dynamics_kernels: (0..n_parts)
                 .map(|m| {
                     (0..n_parts)
@@ -182,7 +286,7 @@ impl Cgpdm {
                 s.format
             )));
         }
-        if s.format_version != FORMAT_VERSION {
+        if !(1..=FORMAT_VERSION).contains(&s.format_version) {
             return Err(CgpdmError::UnknownFormatVersion {
                 found: s.format_version,
                 supported: FORMAT_VERSION,
@@ -199,8 +303,15 @@ impl Cgpdm {
         let n = s.n_frames;
         let sequences = Sequences::new(s.sequence_lengths, n, s.order)?;
         let lagged = LaggedIndex::new(&sequences, s.order)?;
+        let compact = s.parts.iter().any(|p| p.compact.is_some());
+        if compact && s.parts.iter().any(|p| p.compact.is_none()) {
+            return Err(bad(
+                "some parts are compact and some are not: a model is compact as a whole".into(),
+            ));
+        }
         let mut seen = std::collections::HashMap::new();
         let mut parts = Vec::with_capacity(n_parts);
+        let mut compact_parts = Vec::new();
         for (m, p) in s.parts.into_iter().enumerate() {
             let d = p.columns.len();
             let what = |f: &str| format!("part {m} ({}) {f}", p.name);
@@ -242,8 +353,15 @@ impl Cgpdm {
                     return Err(bad(what("scales must be positive and finite")));
                 }
             }
-            let y = matrix(&what("data"), &p.data, n, d)?;
-            let latents = matrix(&what("latents"), &p.latents, n, p.latent_dim)?;
+            // A compact part has neither data nor latents.
+            let rows = if compact { 0 } else { n };
+            let y = matrix(&what("data"), &p.data, rows, d)?;
+            let latents = matrix(&what("latents"), &p.latents, rows, p.latent_dim)?;
+            let inducing = |z: &Option<SavedMatrix>, f: &str| {
+                z.as_ref().map(|z| z.to_mat(&what(f))).transpose()
+            };
+            let obs_inducing = inducing(&p.observation_inducing, "observation_inducing")?;
+            let dyn_inducing = inducing(&p.dynamics_inducing, "dynamics_inducing")?;
             p.observation_kernel
                 .validate()
                 .map_err(|source| CgpdmError::Kernel {
@@ -258,7 +376,10 @@ impl Cgpdm {
                 latents,
                 kernel: p.observation_kernel,
                 scales: p.scales,
+                inducing: obs_inducing,
+                dynamics_inducing: dyn_inducing,
             });
+            compact_parts.extend(p.compact);
         }
         if s.dynamics_kernels.len() != n_parts
             || s.dynamics_kernels.iter().any(|r| r.len() != n_parts)
@@ -270,6 +391,20 @@ impl Cgpdm {
         let dynamics: Vec<AnyKernel> = s.dynamics_kernels.into_iter().flatten().collect();
         let learned = couplings_from("learned_couplings", s.learned_couplings, n_parts)?;
         let couplings = couplings_from("couplings", s.couplings, n_parts)?;
+        if compact {
+            let model = Self::assemble_checked(
+                parts,
+                dynamics,
+                couplings,
+                learned,
+                sequences,
+                lagged,
+                s.order,
+                s.priors,
+                s.dynamics_weight,
+            )?;
+            return Self::from_compact_parts(model, compact_parts);
+        }
         Self::assemble(
             parts,
             dynamics,

@@ -149,8 +149,23 @@ pub fn run_toy(
     iterations: usize,
     observer: &mut impl Observer,
 ) -> Result<ToyResult, CgpdmError> {
+    run_toy_with(row, seed, iterations, toy_config(), observer)
+}
+
+/// [`run_toy`] with the model settings `config` instead of [`toy_config`] (for example
+/// `toy_config().with_inducing(16)`, a sparse CGPDM).
+///
+/// # Errors
+/// Any error of building, fitting or generating.
+pub fn run_toy_with(
+    row: &ToyRow,
+    seed: u64,
+    iterations: usize,
+    config: CgpdmConfig,
+    observer: &mut impl Observer,
+) -> Result<ToyResult, CgpdmError> {
     let data = toy_data(row, TOY_STEPS, seed);
-    let mut model = Cgpdm::new(data.as_ref(), &[TOY_STEPS], toy_config())?;
+    let mut model = Cgpdm::new(data.as_ref(), &[TOY_STEPS], config)?;
     let report = model.fit(&FitOptions::scg(iterations), observer)?;
     let initial = vec![InitialState::training_start(0); 3];
     let out = model.rollout_mean(&initial, 2 * TOY_STEPS)?;

@@ -184,3 +184,65 @@ fn threads_do_not_change_value_or_gradient() {
     assert!(g1.iter().zip(&g2).all(|(a, b)| a.to_bits() == b.to_bits()));
     assert!(g1.iter().any(|&v| v != 0.0));
 }
+
+/// Every term sparse (M_Y = 6, M_X = 5 for 13 frames), the dynamics hyperparameters learned:
+/// the gradient with respect to the latents, both kinds of inducing inputs, every kernel
+/// hyperparameter, the scales and the couplings.
+fn sparse_config(c: cgpdm::CgpdmConfig) -> cgpdm::CgpdmConfig {
+    c.with_dynamics_kernels(cgpdm::DynamicsKernels::Same(
+        cgpdm::learned_dynamics_kernel(),
+    ))
+    .with_sparsity(cgpdm::ModelSparsity::Terms {
+        observation: cgpdm::Sparsity::Inducing(6),
+        dynamics: cgpdm::Sparsity::Inducing(5),
+    })
+}
+
+#[test]
+fn gradient_of_sparse_models_order_one_and_two() {
+    for order in [1, 2] {
+        let model = common::random_model_with(&[3, 2], 2, &[7, 6], order, 29, sparse_config);
+        let f = model.objective(Learn::All).unwrap();
+        let layout = model.layout();
+        for m in 0..2 {
+            assert_eq!(layout.observation_inducing(m).len(), 6 * 2);
+            assert_eq!(layout.dynamics_inducing(m).len(), 5 * 4 * order);
+            for i in layout
+                .observation_inducing(m)
+                .chain(layout.dynamics_inducing(m))
+                .chain(layout.dynamics_pair(m, 1 - m))
+            {
+                assert!(f.free_indices().contains(&i), "order {order}: {i} not free");
+            }
+        }
+        drop(f);
+        check_gradient(&model, Learn::All);
+    }
+}
+
+#[test]
+fn gradient_of_sparse_models_with_guards_weights_a_cut_expert_and_mixed_terms() {
+    // Noise floor (in the bound's noise), noise and scale priors, balanced weights, three
+    // parts with a cut expert, and dense observation terms beside sparse dynamics terms.
+    let guarded = |c: cgpdm::CgpdmConfig| {
+        sparse_config(c)
+            .with_dynamics_weight(DynamicsWeight::Balanced)
+            .with_priors(Priors {
+                noise_prior: 0.2,
+                noise_floor: 0.1,
+                scale_prior: 1.0,
+                ..Priors::legacy()
+            })
+    };
+    let mut model = common::random_model_with(&[3, 2, 3], 2, &[14], 2, 37, guarded);
+    model.set_coupling(2, 0, f64::INFINITY).unwrap();
+    check_gradient(&model, Learn::All);
+    check_gradient(&model, Learn::CouplingsOnly);
+    let mixed = common::random_model_with(&[3, 2], 2, &[8, 7], 1, 41, |c| {
+        guarded(c).with_sparsity(cgpdm::ModelSparsity::Terms {
+            observation: cgpdm::Sparsity::Dense,
+            dynamics: cgpdm::Sparsity::Inducing(4),
+        })
+    });
+    check_gradient(&mixed, Learn::All);
+}

@@ -74,7 +74,7 @@ fn bad_files_give_typed_errors() {
             e,
             CgpdmError::UnknownFormatVersion {
                 found: 99,
-                supported: 1
+                supported: cgpdm::save::FORMAT_VERSION
             }
         ),
         "{e}"

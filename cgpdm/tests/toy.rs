@@ -94,3 +94,59 @@ fn fig3_rows_a_and_b() {
     );
     check_generation(&b);
 }
+
+/// The same experiment with a sparse CGPDM: every one of the six terms with 12 inducing inputs
+/// for 50 frames (48 dynamics outputs), learned with the rest. The coupling pattern of Fig. 3
+/// is the same: no part drives another in row a; in row b the same-frequency parts E and F
+/// drive each other much more than D drives either.
+///
+/// Seed dependence (noise seeds 1-5, 300 iterations, M = 12): row a's largest off-diagonal
+/// relative coupling is 0.0037, 0.0012, 0.0031, 0.0004, 0.0001; in row b E -> F over D -> F is
+/// 220, 56, 1800, 1700, 200 and F -> E over D -> E 3100, 1400, 50, 720, 980, so both bounds
+/// below hold for every seed (the reproduction RMSE is 0.089-0.103). As with the dense model,
+/// which of E and F drives the other more depends on the seed. With M = 8 and 24 the same
+/// bounds hold for all five seeds too.
+#[test]
+fn fig3_rows_a_and_b_with_a_sparse_cgpdm() {
+    use cgpdm::toy::{run_toy_with, toy_config};
+    let config = || toy_config().with_inducing(12);
+    let a = run_toy_with(&ToyRow::ALL_DIFFERENT, 1, TOY_ITERATIONS, config(), &mut ()).unwrap();
+    assert_eq!(
+        a.model.parts()[0].dynamics_sparsity(),
+        cgpdm::Sparsity::Inducing(12)
+    );
+    let rel = a.relative_coupling();
+    for r in 0..3 {
+        for m in 0..3 {
+            if m != r {
+                assert!(
+                    rel[m][r] < 0.1,
+                    "sparse row a: relative coupling {m} -> {r} = {}",
+                    rel[m][r]
+                );
+            }
+        }
+    }
+    let b = run_toy_with(&ToyRow::TWO_SAME, 1, TOY_ITERATIONS, config(), &mut ()).unwrap();
+    let rel = b.relative_coupling();
+    let (d, e, f) = (0, 1, 2);
+    assert!(
+        rel[e][f] > 10.0 * rel[d][f],
+        "sparse row b: E->F {} vs D->F {}",
+        rel[e][f],
+        rel[d][f]
+    );
+    assert!(
+        rel[f][e] > 10.0 * rel[d][e],
+        "sparse row b: F->E {} vs D->E {}",
+        rel[f][e],
+        rel[d][e]
+    );
+    for res in [&a, &b] {
+        assert!(
+            res.reproduction_rmse_all < 0.3,
+            "{}",
+            res.reproduction_rmse_all
+        );
+    }
+}

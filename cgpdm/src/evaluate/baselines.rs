@@ -80,7 +80,7 @@ pub fn model_columns(config: &CgpdmConfig) -> Vec<usize> {
 /// coupling (σ² of the white term); the observation kernel of the parts if they all give the
 /// same one and it reads inputs of any width, else the default; the dynamics kernel of the
 /// config if it is one for every pair (else the first pair's, `PerPair`); scales learned if any
-/// part learns them.
+/// part learns them; the same dense or sparse terms.
 pub fn gpdm_config(config: &CgpdmConfig) -> CgpdmConfig {
     let latent: usize = config.parts.iter().map(|p| p.latent_dim).sum();
     let mut part = PartSpec::new("all", model_columns(config), latent);
@@ -115,6 +115,7 @@ pub fn gpdm_config(config: &CgpdmConfig) -> CgpdmConfig {
         initial_coupling: config.initial_coupling,
         priors: config.priors,
         dynamics_weight: config.dynamics_weight,
+        sparsity: config.sparsity,
     }
 }
 

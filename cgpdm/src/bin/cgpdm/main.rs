@@ -4,7 +4,7 @@
 //! ```text
 //! cgpdm fit walk.bvh [--part upper=JOINTS… --part lower=JOINTS…] [--latent 3] [--order 2]
 //!     [--iterations N] [--tolerance F --window W] [--dynamics-kernel rbf+linear+white]
-//!     [--downsample K] [--legacy] -o model.json
+//!     [--downsample K] [--inducing M|dense|auto] [--legacy] -o model.json
 //! cgpdm inspect model.json
 //! cgpdm evaluate walk.bvh … [fit's options] [--folds 4] [--horizon K] [-o table.csv|table.json]
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
@@ -165,6 +165,11 @@ pub struct ModelArgs {
     /// `0.1,0.3`), then at the model's own weight (each stage with the same cap and rule).
     #[arg(long, value_delimiter = ',', value_name = "W,W,…")]
     pub anneal: Vec<f64>,
+    /// Dense or sparse Gaussian terms: `auto` (dense up to 500 frames, above every term sparse
+    /// with 128 inducing inputs), `dense`, or a number M: every part's observation and
+    /// dynamics term sparse with M inducing inputs (learned; linear in the number of frames).
+    #[arg(long, default_value = "auto", value_name = "M|dense|auto")]
+    pub inducing: String,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
     /// no scale prior or noise floor, no convergence rule (the fit runs to --iterations,
     /// default 200). Later options still apply.

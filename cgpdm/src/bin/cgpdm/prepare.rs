@@ -2,7 +2,9 @@
 //! the recordings, choose the parts, leave out constant columns, build the configuration.
 //! Shared by `fit` and every command that fits models.
 
-use cgpdm::{CgpdmConfig, DynamicsKernels, DynamicsWeight, FitOptions, PartSpec, Priors};
+use cgpdm::{
+    CgpdmConfig, DynamicsKernels, DynamicsWeight, FitOptions, ModelSparsity, PartSpec, Priors,
+};
 use faer::Mat;
 use gp_kernels::AnyKernel;
 use io_mocap::parts::PartSplit;
@@ -279,7 +281,22 @@ pub fn check_model_args(model: &ModelArgs) -> Result<(), CliError> {
     dynamics_kernel(&model.dynamics_kernel, fixed_dynamics(model))?;
     dynamics_weight(&model.dynamics_weight)?;
     priors(model)?;
+    sparsity(&model.inducing)?;
     Ok(())
+}
+
+/// The dense or sparse terms of `--inducing`: `auto`, `dense` or a count M ≥ 1.
+pub fn sparsity(spec: &str) -> Result<ModelSparsity, CliError> {
+    match spec.trim() {
+        "auto" => Ok(ModelSparsity::Auto),
+        "dense" => Ok(ModelSparsity::DENSE),
+        other => match other.parse::<usize>() {
+            Ok(m) if m >= 1 => Ok(ModelSparsity::inducing(m)),
+            _ => Err(CliError::new(format!(
+                "--inducing `{spec}`: expected auto, dense or a number of inducing inputs ≥ 1"
+            ))),
+        },
+    }
 }
 
 /// Whether the dynamics hyperparameters stay fixed: by default, not with `--learn-dynamics` or
@@ -488,7 +505,8 @@ pub fn config(
         .with_order(model.order)
         .with_dynamics_kernels(DynamicsKernels::Same(kernel))
         .with_dynamics_weight(dynamics_weight(&model.dynamics_weight)?)
-        .with_priors(priors(model)?))
+        .with_priors(priors(model)?)
+        .with_sparsity(sparsity(&model.inducing)?))
 }
 
 /// Latent dimension of every part of a BVH or C3D recording when --latent is not given (the

@@ -42,6 +42,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod compress;
 mod error;
 pub mod gaussian;
 pub mod inducing;

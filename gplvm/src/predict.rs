@@ -95,17 +95,18 @@ impl GpPosterior {
     }
 
     /// The posterior of the sparse bound from its sufficient statistics (see
-    /// [`SparseStatistics`]): with σ² the kernel's white variance, K_uu = k_s(Z, Z) = L Lᵀ
-    /// (jitter as in [`crate::sparse`]),
+    /// [`SparseStatistics`]: C P = K_uf Y and C Cᵀ = K_uf K_fu): with σ² the kernel's white
+    /// variance and K_uu = k_s(Z, Z) = L Lᵀ (jitter as in [`crate::sparse`]),
     ///
     /// ```text
-    /// B = I + σ⁻² L⁻¹ Ψ L⁻ᵀ = L_B L_Bᵀ,   a_u = σ⁻² L⁻ᵀ B⁻¹ L⁻¹ K_uf Y,   Ψ = K_uf K_fu
+    /// A = L⁻¹ C / σ,   B = I + A Aᵀ = L_B L_Bᵀ,   a_u = σ⁻¹ L⁻ᵀ B⁻¹ A P
     /// ```
     ///
-    /// (the same B and a_u as the bound's, `A Aᵀ = σ⁻² L⁻¹ Ψ L⁻ᵀ`). O(M³): no training input is
-    /// needed, which is what lets a model whose statistics are stored predict without its
-    /// training data, and what a change of a kernel's scale factors costs once the statistics
-    /// of each scaled part are known (the coupling modulation of the CGPDM).
+    /// (the B and a_u of the bound, whose A = L⁻¹ K_uf / σ has A Aᵀ the same). O(M³ + M² k):
+    /// no training input is needed, which is what lets a model whose statistics are stored
+    /// predict without its training data, and what lets a change of a kernel's scale factors
+    /// cost only this once the statistics of each scaled part are known (the coupling
+    /// modulation of the CGPDM).
     ///
     /// # Errors
     /// Shapes, non-finite statistics, a kernel without a white part σ² > 0, kernel errors, and
@@ -116,38 +117,50 @@ impl GpPosterior {
         stats: &SparseStatistics,
     ) -> Result<Self, GplvmError> {
         let m = z.nrows();
-        let d = stats.kuf_y.ncols();
-        check_shape("Ψ", (stats.psi.nrows(), stats.psi.ncols()), m, m)?;
-        check_shape("K_uf Y", (stats.kuf_y.nrows(), d), m, d)?;
+        let k = stats.cross.ncols();
+        let d = stats.projected.ncols();
+        check_shape("C", (stats.cross.nrows(), k), m, k)?;
+        check_shape("P", (stats.projected.nrows(), d), k, d)?;
         check_finite("inducing inputs", z)?;
-        check_finite("Ψ", stats.psi.as_ref())?;
-        check_finite("K_uf Y", stats.kuf_y.as_ref())?;
+        check_finite("C", stats.cross.as_ref())?;
+        check_finite("P", stats.projected.as_ref())?;
         let s2 = crate::sparse::noise_variance(kernel)?;
+        let sd = s2.sqrt();
         crate::simd::clear_upper_simd_state();
         let kuu = kernel.cross(z, z)?;
         crate::simd::clear_upper_simd_state();
         let mut uu = GaussianTerm::new(m, 0);
         let jitter = uu.factor_regularised(kuu.as_ref())?;
         let l = uu.chol();
-        let mut b = stats.psi.clone();
-        crate::sparse::whiten(l, b.as_mut());
-        for j in 0..m {
-            for i in 0..m {
-                b[(i, j)] /= s2;
-            }
-            b[(j, j)] += 1.0;
+        let mut a = stats.cross.clone();
+        for j in 0..k {
+            a.col_as_slice_mut(j).iter_mut().for_each(|v| *v /= sd);
+        }
+        solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
+        let mut b = Mat::zeros(m, m);
+        matmul(
+            b.as_mut(),
+            Accum::Replace,
+            a.as_ref(),
+            a.as_ref().transpose(),
+            1.0,
+            Par::Seq,
+        );
+        for i in 0..m {
+            b[(i, i)] += 1.0;
         }
         let mut bt = GaussianTerm::new(m, 0);
         bt.factor(b.as_ref())?;
         let lb = bt.chol();
-        let mut weights = stats.kuf_y.clone();
-        for j in 0..d {
-            weights
-                .col_as_slice_mut(j)
-                .iter_mut()
-                .for_each(|v| *v /= s2);
-        }
-        solve_lower_triangular_in_place(l, weights.as_mut(), Par::Seq);
+        let mut weights = Mat::zeros(m, d);
+        matmul(
+            weights.as_mut(),
+            Accum::Replace,
+            a.as_ref(),
+            stats.projected.as_ref(),
+            1.0 / sd,
+            Par::Seq,
+        );
         solve_lower_triangular_in_place(lb, weights.as_mut(), Par::Seq);
         solve_upper_triangular_in_place(lb.transpose(), weights.as_mut(), Par::Seq);
         solve_upper_triangular_in_place(l.transpose(), weights.as_mut(), Par::Seq);
@@ -305,21 +318,28 @@ impl GpPosterior {
 }
 
 /// The sufficient statistics of a sparse GP's posterior besides its kernel and inducing inputs
-/// Z (M×q): Ψ = K_uf K_fu (M×M) and K_uf Y (M×D), with K_uf = k_s(Z, X) the cross covariance
-/// of the inducing and the training inputs (no white part). They are sums over the training
-/// rows, so they are as large as M whatever N is; [`GpPosterior::from_statistics`] turns them
-/// into the posterior.
+/// Z (M×q), in a numerically stable form: C (M×k) and P (k×D) with
+///
+/// ```text
+/// C Cᵀ = K_uf K_fu,   C P = K_uf Y,    K_uf = k_s(Z, X) (no white part)
+/// ```
+///
+/// taken from the triangular factor R of [K_fu | Y] = Q R (Q with orthonormal columns; see
+/// [`crate::compress`]): C = R₁ᵀ, P = R₂ for the first k = min(N, M) rows of R = [R₁ | R₂].
+/// They are as large as M whatever N is; [`GpPosterior::from_statistics`] turns them into the
+/// posterior.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SparseStatistics {
-    /// Ψ = K_uf K_fu (M×M, symmetric).
-    pub psi: Mat<f64>,
-    /// K_uf Y (M×D).
-    pub kuf_y: Mat<f64>,
+    /// C (M×k).
+    pub cross: Mat<f64>,
+    /// P (k×D).
+    pub projected: Mat<f64>,
 }
 
 impl SparseStatistics {
     /// The statistics of the GP with `kernel`, training inputs `x` (N×q), inducing inputs `z`
-    /// (M×q) and outputs `y` (N×D). O(N M² + N M D) time, O(N M) memory.
+    /// (M×q) and outputs `y` (N×D), over blocks of [`crate::compress::BLOCK_ROWS`] rows:
+    /// O(N (M + D)²) time, O((M + D)² + block·M) memory.
     ///
     /// # Errors
     /// Shapes, non-finite inputs, kernel errors.
@@ -329,32 +349,39 @@ impl SparseStatistics {
         z: MatRef<'_, f64>,
         y: MatRef<'_, f64>,
     ) -> Result<Self, GplvmError> {
-        check_shape("Y", (y.nrows(), y.ncols()), x.nrows(), y.ncols())?;
+        let (n, m, d) = (x.nrows(), z.nrows(), y.ncols());
+        check_shape("Y", (y.nrows(), d), n, d)?;
         check_finite("X", x)?;
         check_finite("inducing inputs", z)?;
         check_finite("Y", y)?;
-        crate::simd::clear_upper_simd_state();
-        let kuf = kernel.cross(z, x)?;
-        crate::simd::clear_upper_simd_state();
-        Ok(Self::from_cross(kuf.as_ref(), y))
+        let mut compressor = crate::compress::RowCompressor::new(m + d);
+        let mut start = 0;
+        while start < n {
+            let len = crate::compress::BLOCK_ROWS.min(n - start);
+            crate::simd::clear_upper_simd_state();
+            let kuf = kernel.cross(z, x.subrows(start, len))?;
+            crate::simd::clear_upper_simd_state();
+            let rows = Mat::from_fn(len, m + d, |i, j| {
+                if j < m {
+                    kuf[(j, i)]
+                } else {
+                    y[(start + i, j - m)]
+                }
+            });
+            compressor.push(rows.as_ref());
+            start += len;
+        }
+        Ok(Self::from_factor(compressor.finish().as_ref(), m))
     }
 
-    /// The statistics from a cross covariance `kuf` (M×N) and outputs `y` (N×D).
-    pub fn from_cross(kuf: MatRef<'_, f64>, y: MatRef<'_, f64>) -> Self {
-        let m = kuf.nrows();
-        let mut psi = Mat::zeros(m, m);
-        matmul(
-            psi.as_mut(),
-            Accum::Replace,
-            kuf,
-            kuf.transpose(),
-            1.0,
-            Par::Seq,
-        );
-        let mut kuf_y = Mat::zeros(m, y.ncols());
-        matmul(kuf_y.as_mut(), Accum::Replace, kuf, y, 1.0, Par::Seq);
-        crate::simd::clear_upper_simd_state();
-        Self { psi, kuf_y }
+    /// The statistics from the factor R of [K_fu | Y] (its first `m` columns belong to K_fu),
+    /// as [`crate::compress::RowCompressor`] gives it.
+    pub fn from_factor(r: MatRef<'_, f64>, m: usize) -> Self {
+        let k = r.nrows().min(m);
+        Self {
+            cross: r.subrows(0, k).subcols(0, m).transpose().to_owned(),
+            projected: r.subrows(0, k).subcols(m, r.ncols() - m).to_owned(),
+        }
     }
 }
 

@@ -584,14 +584,6 @@ pub(crate) fn noise_variance(kernel: &AnyKernel) -> Result<f64, GplvmError> {
     Ok(s2)
 }
 
-/// X ← L⁻¹ X L⁻ᵀ for a symmetric X (M×M) and a lower factor L, symmetrised.
-pub(crate) fn whiten(l: MatRef<'_, f64>, mut x: MatMut<'_, f64>) {
-    solve_lower_triangular_in_place(l, x.rb_mut(), Par::Seq);
-    transpose_in_place(x.rb_mut());
-    solve_lower_triangular_in_place(l, x.rb_mut(), Par::Seq);
-    symmetrise(x);
-}
-
 /// X ← L⁻ᵀ X L⁻¹ for a symmetric X (M×M) and a lower factor L: two triangular solves with a
 /// transpose between them.
 fn sandwich(l: MatRef<'_, f64>, mut x: MatMut<'_, f64>) {

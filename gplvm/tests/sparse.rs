@@ -324,3 +324,34 @@ proptest! {
         prop_assert!(sparse >= dense - 1e-9 * dense.abs().max(1.0), "sparse {sparse} < dense {dense} for {k:?}");
     }
 }
+
+/// The sparse posterior at Z = X is the exact one, also when K_uu is badly conditioned (13
+/// close points in one dimension: forming K_uf K_fu would square its condition number, the
+/// factored statistics keep it).
+#[test]
+fn posterior_at_the_training_inputs_is_exact_also_when_k_uu_is_ill_conditioned() {
+    let k = AnyKernel::rbf(1.0, 1.0) + AnyKernel::bias(0.1) + AnyKernel::white(0.01);
+    let x = Mat::from_fn(13, 1, |i, _| (i as f64 * 0.37).sin() * 1.2);
+    let y = outputs(13, 2);
+    let dense = gplvm::GpPosterior::new(&k, x.as_ref(), None, y.as_ref()).unwrap();
+    let sparse = gplvm::GpPosterior::new(&k, x.as_ref(), Some(x.as_ref()), y.as_ref()).unwrap();
+    let at = Mat::from_fn(9, 1, |i, _| i as f64 * 0.3 - 1.3);
+    let (md, vd) = dense.mean_and_variance(at.as_ref()).unwrap();
+    let (ms, vs) = sparse.mean_and_variance(at.as_ref()).unwrap();
+    for i in 0..9 {
+        for j in 0..2 {
+            assert!(
+                (md[(i, j)] - ms[(i, j)]).abs() < 1e-6,
+                "{} vs {}",
+                md[(i, j)],
+                ms[(i, j)]
+            );
+        }
+        assert!(
+            (vd[i] - vs[i]).abs() < 1e-6 * vd[i],
+            "{} vs {}",
+            vd[i],
+            vs[i]
+        );
+    }
+}

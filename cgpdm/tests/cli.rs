@@ -275,6 +275,80 @@ fn csv_fit_inspect_generate() {
 }
 
 #[test]
+fn sparse_and_compact_fits_with_inducing() {
+    let dir = workdir("sparse");
+    let csv = dir.join("toy.csv");
+    write_toy_csv(&csv);
+    let fit = |extra: &[&str], out: &Path| {
+        let mut args = vec!["fit", s(&csv)];
+        args.extend(TOY_PARTS);
+        args.extend(["--latent", "2", "--iterations", "25", "-q"]);
+        args.extend(extra);
+        args.extend(["-o", s(out)]);
+        args.iter().map(|a| a.to_string()).collect::<Vec<_>>()
+    };
+    let sparse = dir.join("sparse.json");
+    let args = fit(&["--inducing", "10"], &sparse);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let file = json(&sparse);
+    assert_eq!(file["model"]["format_version"], 2);
+    assert_eq!(
+        file["model"]["parts"][1]["observation_inducing"]["rows"],
+        10
+    );
+    assert_eq!(file["model"]["parts"][0]["dynamics_inducing"]["cols"], 8);
+    let text = ok(&["inspect", s(&sparse)]);
+    assert!(
+        text.contains("observation term sparse, 10 inducing inputs, dynamics term sparse, 10"),
+        "{text}"
+    );
+    assert!(
+        text.contains("objective (negative log posterior)"),
+        "{text}"
+    );
+
+    // The same fit written compactly: no data, the same motion.
+    let compact = dir.join("compact.json");
+    let args = fit(&["--inducing", "10", "--compact"], &compact);
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let file = json(&compact);
+    assert_eq!(file["model"]["parts"][0]["data"], serde_json::json!([]));
+    assert!(file["model"]["parts"][0]["compact"].is_object());
+    let text = ok(&["inspect", s(&compact)]);
+    assert!(text.contains("compact model"), "{text}");
+    let generate = |model: &Path, out: &Path| {
+        ok(&[
+            "generate",
+            s(model),
+            "--frames",
+            "50",
+            "--coupling",
+            "decoupled",
+            "--phase-shift",
+            "b=5",
+            "-o",
+            s(out),
+        ])
+    };
+    let (a, b) = (dir.join("a.csv"), dir.join("b.csv"));
+    generate(&sparse, &a);
+    generate(&compact, &b);
+    assert_eq!(read_csv(&a), read_csv(&b));
+
+    // Bad values are one-line errors.
+    for (extra, needle) in [
+        (vec!["--inducing", "0"], "--inducing"),
+        (vec!["--inducing", "lots"], "--inducing"),
+        (vec!["--inducing", "500"], "500 inducing inputs"),
+        (vec!["--inducing", "dense", "--compact"], "--compact"),
+    ] {
+        let args = fit(&extra, &dir.join("bad.json"));
+        let e = fails(&args.iter().map(String::as_str).collect::<Vec<_>>());
+        assert!(e.contains(needle), "{extra:?}: {e}");
+    }
+}
+
+#[test]
 fn coupling_presets_and_phase_shift_act_as_documented() {
     let (dir, model, _) = fit_toy("coupling");
     let make = |name: &str, extra: &[&str]| {

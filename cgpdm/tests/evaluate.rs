@@ -39,7 +39,8 @@ fn settings() -> EvalSettings {
 
 #[test]
 fn the_fit_never_sees_a_held_out_frame() {
-    for seed in 0..2 {
+    // Dense and sparse models (8 inducing inputs per term for 32 training frames) alike.
+    for (seed, config) in [(0, config()), (1, config()), (0, config().with_inducing(8))] {
         let y = data(48, seed);
         let lengths = [48];
         let plan = FoldPlan::Auto { folds: 3 };
@@ -62,7 +63,7 @@ fn the_fit_never_sees_a_held_out_frame() {
                 train.as_ref(),
                 &fold.training_lengths(),
                 held_out.as_ref(),
-                &config(),
+                &config,
                 &FitOptions::scg(15),
                 &s,
                 &mut |_| {},

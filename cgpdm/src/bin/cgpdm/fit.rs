@@ -140,6 +140,17 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         c,
         args.model.order
     ));
+    if args.compact {
+        for (m, part) in model.parts().iter().enumerate() {
+            if part.observation_inducing().is_none() || part.dynamics_inducing().is_none() {
+                return Err(CliError::new(format!(
+                    "--compact needs every term sparse, but part {m} (`{}`) has a dense term: \
+                     give --inducing M",
+                    part.name()
+                )));
+            }
+        }
+    }
     let (report, seconds) = fit_with_progress(&mut model, &options, quiet)?;
     let file = ModelFile {
         format: crate::modelfile::FORMAT.into(),
@@ -178,7 +189,13 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
             seconds,
             free_parameters: report.n_free,
         }),
-        model: model.to_saved(),
+        model: if args.compact {
+            model
+                .to_saved_compact()
+                .map_err(|e| CliError::new(e.to_string()))?
+        } else {
+            model.to_saved()
+        },
     };
     file.save(&args.output)?;
     if !report.anneal.is_empty() && !quiet {

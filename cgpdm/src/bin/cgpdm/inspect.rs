@@ -80,14 +80,27 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
             ("joints", cols.iter().map(|c| input::joint_of(c)).collect())
         };
         items.dedup();
+        let term = |s: cgpdm::Sparsity| match s {
+            cgpdm::Sparsity::Dense => "dense".to_string(),
+            cgpdm::Sparsity::Inducing(m) => format!("sparse, {m} inducing inputs"),
+        };
         out.push_str(&format!(
-            "  {}: {} data dimensions, latent dimension {}, {} {what}: {}\n",
+            "  {}: {} data dimensions, latent dimension {}, {} {what}: {}; observation term {}, \
+             dynamics term {}\n",
             part.name(),
             part.data_dim(),
             part.latent_dim(),
             items.len(),
-            items.join(", ")
+            items.join(", "),
+            term(part.observation_sparsity()),
+            term(part.dynamics_sparsity())
         ));
+    }
+    if model.is_compact() {
+        out.push_str(
+            "compact model: no training data (it generates, modulates and infers latents; it \
+             cannot be refitted)\n",
+        );
     }
     if !file.fixed_columns.is_empty() {
         out.push_str(&format!(
@@ -99,12 +112,14 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
                 .join(", ")
         ));
     }
-    let objective = model
-        .objective_value()
-        .map_err(|e| CliError::new(format!("objective of the loaded model: {e}")))?;
-    out.push_str(&format!(
-        "objective (negative log posterior): {objective:.4}\n"
-    ));
+    if !model.is_compact() {
+        let objective = model
+            .objective_value()
+            .map_err(|e| CliError::new(format!("objective of the loaded model: {e}")))?;
+        out.push_str(&format!(
+            "objective (negative log posterior): {objective:.4}\n"
+        ));
+    }
     if let Some(fit) = &file.fit {
         out.push_str(&format!(
             "fit: {} of at most {} SCG iterations in {:.1} s ({}), objective {:.4} -> {:.4}, {} free parameters\n",

@@ -186,6 +186,11 @@ pub struct FitArgs {
     /// The model.
     #[command(flatten)]
     pub model: ModelArgs,
+    /// Write the model compactly, without the training data: the sufficient statistics of its
+    /// sparse terms instead (it can generate, modulate and infer latents, not be refitted;
+    /// every term must be sparse, see --inducing).
+    #[arg(long)]
+    pub compact: bool,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,

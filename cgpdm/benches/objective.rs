@@ -16,7 +16,7 @@
 
 use std::hint::black_box;
 
-use cgpdm::{Cgpdm, CgpdmConfig, InitialState, Learn, PartSpec};
+use cgpdm::{Cgpdm, CgpdmConfig, InitialState, Learn, ModelSparsity, PartSpec};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt;
@@ -39,7 +39,12 @@ fn model(n_parts: usize, n: usize) -> Cgpdm {
     let parts = (0..n_parts)
         .map(|m| PartSpec::new(format!("p{m}"), (m * D..(m + 1) * D).collect(), Q))
         .collect();
-    Cgpdm::new(y.as_ref(), &[n], CgpdmConfig::new(parts)).expect("model")
+    Cgpdm::new(
+        y.as_ref(),
+        &[n],
+        CgpdmConfig::new(parts).with_sparsity(ModelSparsity::DENSE),
+    )
+    .expect("model")
 }
 
 /// The Gram matrices the objective factorises at the model's parameters.

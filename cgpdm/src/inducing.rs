@@ -25,7 +25,7 @@
 //! changes only K_uu,r and B_r. A cut expert (σ²_{m,r} = ∞) simply stops reading its block. For
 //! prediction after a modulation the model keeps, per part r, the triangular factor of the
 //! stacked cross covariances of its experts and its outputs, so that the new posterior of K_r
-//! costs O(M² M_X²) and no pass over the training frames ([`ExpertStatistics`]).
+//! costs O(M² M_X²) and no pass over the training frames (`ExpertStatistics`, internal).
 //!
 //! **Initialisation.** From the data, deterministically: k-means ([`gplvm::inducing::kmeans`],
 //! [`KMEANS_ITERATIONS`] rounds from evenly spaced frames) of each part's PCA latents for the

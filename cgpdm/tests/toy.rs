@@ -116,14 +116,10 @@ fn fig3_rows_a_and_b_with_a_sparse_cgpdm() {
         cgpdm::Sparsity::Inducing(12)
     );
     let rel = a.relative_coupling();
-    for r in 0..3 {
-        for m in 0..3 {
+    for (m, row) in rel.iter().enumerate() {
+        for (r, &c) in row.iter().enumerate() {
             if m != r {
-                assert!(
-                    rel[m][r] < 0.1,
-                    "sparse row a: relative coupling {m} -> {r} = {}",
-                    rel[m][r]
-                );
+                assert!(c < 0.1, "sparse row a: relative coupling {m} -> {r} = {c}");
             }
         }
     }

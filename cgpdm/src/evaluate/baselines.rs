@@ -188,7 +188,7 @@ impl Forecaster for ModelForecaster<'_> {
             .rollout_mean(&self.start(t), p + k)
             .map_err(|source| EvalError::Model {
                 model: "forecast".into(),
-                source,
+                source: Box::new(source),
             })?;
         Ok(Self::observations(&r, p))
     }
@@ -199,7 +199,7 @@ impl Forecaster for ModelForecaster<'_> {
             .rollout_mean(&self.start(self.model.order()), frames)
             .map_err(|source| EvalError::Model {
                 model: "roll-out".into(),
-                source,
+                source: Box::new(source),
             })?;
         Ok(Self::observations(&r, 0))
     }

@@ -54,9 +54,9 @@ pub enum EvalError {
     Model {
         /// The model (`cgpdm`, `gpdm`, …).
         model: String,
-        /// The model's error.
+        /// The model's error (boxed: it is much larger than the other variants).
         #[source]
-        source: CgpdmError,
+        source: Box<CgpdmError>,
     },
 }
 
@@ -81,7 +81,7 @@ impl EvalError {
     pub(crate) fn model(model: &'static str) -> impl Fn(CgpdmError) -> Self {
         move |source| EvalError::Model {
             model: model.to_string(),
-            source,
+            source: Box::new(source),
         }
     }
 }

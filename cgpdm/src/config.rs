@@ -176,12 +176,14 @@ pub use gpdm::DynamicsWeight;
 /// above (gplvm's [`Sparsity`], the same vocabulary as the GPLVM's and the GPDM's).
 pub use gplvm::Sparsity;
 
-/// Frames up to which [`ModelSparsity::Auto`] keeps every term dense; from one more frame on,
-/// every term is sparse with [`AUTO_INDUCING`] inducing inputs. Chosen from the crossover of
-/// the benchmark `cargo bench -p cgpdm --bench sparse` (two parts, D = 30 each, q = 3, order
-/// 2): the sparse objective with 128 inducing inputs is as fast as the dense one near 500
-/// frames and faster above (see the crate's README, "Long recordings").
-pub const AUTO_DENSE_MAX_FRAMES: usize = 500;
+/// Frames up to which [`ModelSparsity::Auto`] keeps every term dense (exact); from one more
+/// frame on, every term is sparse with [`AUTO_INDUCING`] inducing inputs. Chosen from the
+/// dense/sparse crossover of the objective + gradient with 128 inducing inputs per term, at
+/// about 250–300 frames (`cargo bench -p gpdm --bench scaling` and `cargo bench -p cgpdm
+/// --bench sparse`: two parts, D = 30 each, q = 3, order 2): below it the exact model is also
+/// the faster one, above it the sparse one is faster (about 3× at 500 frames, 17× at 1,000),
+/// and its cost grows linearly in the frames (see the crate's README, "Long recordings").
+pub const AUTO_DENSE_MAX_FRAMES: usize = 300;
 
 /// Inducing inputs per term of [`ModelSparsity::Auto`] above [`AUTO_DENSE_MAX_FRAMES`].
 pub const AUTO_INDUCING: usize = 128;

@@ -165,7 +165,7 @@ pub struct ModelArgs {
     /// `0.1,0.3`), then at the model's own weight (each stage with the same cap and rule).
     #[arg(long, value_delimiter = ',', value_name = "W,W,…")]
     pub anneal: Vec<f64>,
-    /// Dense or sparse Gaussian terms: `auto` (dense up to 500 frames, above every term sparse
+    /// Dense or sparse Gaussian terms: `auto` (dense up to 300 frames, above every term sparse
     /// with 128 inducing inputs), `dense`, or a number M: every part's observation and
     /// dynamics term sparse with M inducing inputs (learned; linear in the number of frames).
     #[arg(long, default_value = "auto", value_name = "M|dense|auto")]

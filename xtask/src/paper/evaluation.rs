@@ -7,11 +7,11 @@
 
 use std::path::Path;
 
-use cgpdm::FitOptions;
 use cgpdm::evaluate::{
     Baseline, EvalSettings, Evaluation, Progress, RootColumns, Summary, cross_validate,
     table::format_value,
 };
+use cgpdm::{FitOptions, ModelSparsity};
 use plotters::style::RGBColor;
 
 use super::mocap::{self, Dataset};
@@ -28,17 +28,37 @@ pub const ITERATION_COUNTS: [usize; 3] = [200, 600, 2000];
 pub const OWN_RULE_CAP: usize = 10_000;
 
 /// One data set of the evaluation.
-struct Case {
-    key: &'static str,
-    title: String,
-    data: Dataset,
+#[derive(Clone)]
+pub(super) struct Case {
+    /// `walking` or `treadmill`.
+    pub key: &'static str,
+    /// What the data are, for headings.
+    pub title: String,
+    /// The data, split into parts.
+    pub data: Dataset,
     /// The iterations its own section fits with.
-    iterations: usize,
-    root: Option<RootColumns>,
+    pub iterations: usize,
+    /// The root's columns (walking), for the quality measures.
+    pub root: Option<RootColumns>,
+    /// Dense or sparse terms of every CGPDM fitted to it.
+    pub sparsity: ModelSparsity,
 }
 
-fn cases(timer: &mut Stages) -> Result<Vec<Case>, String> {
-    let (walk, skeleton, _) = timer.step("read the walking trials", walking::load)?;
+/// The frame rates of [`cases`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Rate {
+    /// As the walking and treadmill sections down-sample (and cap) them.
+    Sections,
+    /// Every frame at the recordings' own rate (the whole complete treadmill run).
+    Full,
+}
+
+/// The walking and treadmill data sets at `rate`, with the library's default sparsity.
+pub(super) fn cases(timer: &mut Stages, rate: Rate) -> Result<Vec<Case>, String> {
+    let (walk, skeleton, _) = timer.step("read the walking trials", || match rate {
+        Rate::Sections => walking::load(),
+        Rate::Full => walking::load_trials_at(&walking::TRIALS, 1),
+    })?;
     let root = skeleton
         .joints
         .first()
@@ -46,7 +66,10 @@ fn cases(timer: &mut Stages) -> Result<Vec<Case>, String> {
         .unwrap_or_default();
     let col = |ds: &Dataset, name: String| ds.names.iter().position(|n| *n == name);
     let walk_root = col(&walk, format!("{root}.py")).zip(col(&walk, format!("{root}.vyaw")));
-    let (tread, _, _) = timer.step("read the treadmill C3D", treadmill::load)?;
+    let (tread, _, _) = timer.step("read the treadmill C3D", || match rate {
+        Rate::Sections => treadmill::load(),
+        Rate::Full => treadmill::load_at(1, usize::MAX),
+    })?;
     Ok(vec![
         Case {
             key: "walking",
@@ -62,6 +85,7 @@ fn cases(timer: &mut Stages) -> Result<Vec<Case>, String> {
                 height,
                 heading_rate,
             }),
+            sparsity: ModelSparsity::Auto,
         },
         Case {
             key: "treadmill",
@@ -73,6 +97,7 @@ fn cases(timer: &mut Stages) -> Result<Vec<Case>, String> {
             data: tread,
             iterations: treadmill::ITERATIONS,
             root: None,
+            sparsity: ModelSparsity::Auto,
         },
     ])
 }
@@ -86,11 +111,16 @@ fn fit_options(iterations: Option<usize>) -> FitOptions {
     }
 }
 
-fn evaluate(case: &Case, fit: &FitOptions, models: &[Baseline]) -> Result<Evaluation, String> {
+/// Cross-validates the CGPDM of `case` (with its sparsity) and the `models` rows.
+pub(super) fn evaluate(
+    case: &Case,
+    fit: &FitOptions,
+    models: &[Baseline],
+) -> Result<Evaluation, String> {
     let mut settings = EvalSettings::new(case.data.frame_time);
     settings.root = case.root;
     settings.models = models.to_vec();
-    let config = mocap::config(&case.data, walking::LATENT_DIM);
+    let config = mocap::config(&case.data, walking::LATENT_DIM).with_sparsity(case.sparsity);
     let mut progress = |p: Progress<'_>| match p {
         Progress::Fold { fold, of } => eprintln!(
             "        fold {}/{of}: holding out frames {}..{} of sequence {}",
@@ -311,7 +341,7 @@ fn iteration_panels(case: &Case, main: &Evaluation, points: &[IterationPoint]) -
 
 /// Runs the evaluation stage: tables, figures, CSV and the report section.
 pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
-    let cases = cases(timer)?;
+    let cases = cases(timer, Rate::Sections)?;
     let mut rep = Report::new();
     rep.heading(
         2,

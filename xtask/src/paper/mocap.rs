@@ -113,7 +113,17 @@ pub fn fit(
     options: &FitOptions,
     seed: Option<u64>,
 ) -> Result<Learned, String> {
-    let mut model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, config(ds, latent_dim))
+    fit_config(ds, config(ds, latent_dim), options, seed)
+}
+
+/// [`fit`] with the given model settings.
+pub fn fit_config(
+    ds: &Dataset,
+    config: CgpdmConfig,
+    options: &FitOptions,
+    seed: Option<u64>,
+) -> Result<Learned, String> {
+    let mut model = Cgpdm::new(ds.y.as_ref(), &ds.lengths, config)
         .map_err(|e| format!("building the model: {e}"))?;
     if let Some(seed) = seed {
         perturb_latents(&mut model, seed)?;

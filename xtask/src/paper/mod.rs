@@ -1,4 +1,4 @@
-//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|all] [--out DIR]`: reproduces the
+//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|all] [--out DIR]`: reproduces the
 //! paper's experiments from the data shipped in `data/` into one folder (default
 //! `target/paper/`), with a progress line per stage, a `report.md` and a summary of where the
 //! time went.
@@ -12,11 +12,14 @@
 //! - `page`: the HTML page that plays a)–f) side by side ([`walking`]);
 //! - `evaluation`: cross-validated held-out errors and motion quality of the walking and
 //!   treadmill models next to the baselines, and against the number of fit iterations
-//!   ([`evaluation`]).
+//!   ([`evaluation`]);
+//! - `long`: the walking and treadmill data at their own frame rates (not down-sampled),
+//!   dense against sparse terms: fit time, objective, cross-validated evaluation ([`long`]).
 //!
 //! `sync` and `page` need the walking model: asking for either runs `walking` too.
 
 pub mod evaluation;
+pub mod long;
 pub mod mocap;
 pub mod toy;
 pub mod treadmill;
@@ -45,17 +48,20 @@ pub enum Stage {
     Page,
     /// Cross-validation of the walking and treadmill models.
     Evaluation,
+    /// Full-rate recordings, dense against sparse.
+    Long,
 }
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 6] = [
+    pub const ALL: [Stage; 7] = [
         Stage::Toy,
         Stage::Walking,
         Stage::Treadmill,
         Stage::Sync,
         Stage::Page,
         Stage::Evaluation,
+        Stage::Long,
     ];
 
     fn parse(s: &str) -> Option<Vec<Stage>> {
@@ -66,6 +72,7 @@ impl Stage {
             "sync" => vec![Stage::Sync],
             "page" => vec![Stage::Page],
             "evaluation" => vec![Stage::Evaluation],
+            "long" => vec![Stage::Long],
             "all" => Stage::ALL.to_vec(),
             _ => return None,
         })
@@ -96,7 +103,7 @@ pub fn parse_args(args: &[String]) -> Result<Args, String> {
             stages.extend(s);
         } else {
             return Err(format!(
-                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation all)"
+                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long all)"
             ));
         }
     }
@@ -177,6 +184,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
                 let r = timer.run("evaluation (cross-validation)", |t| evaluation::run(out, t))?;
                 report.append(&r);
             }
+            Stage::Long => {
+                let r = timer.run("long recordings (dense and sparse)", |t| long::run(out, t))?;
+                report.append(&r);
+            }
         }
     }
     let summary = timer.summary();
@@ -209,6 +220,10 @@ mod tests {
         assert_eq!(
             parse_args(&strings(&["evaluation"])).unwrap().stages,
             vec![Stage::Evaluation]
+        );
+        assert_eq!(
+            parse_args(&strings(&["long"])).unwrap().stages,
+            vec![Stage::Long]
         );
         assert!(parse_args(&strings(&["fig9"])).is_err());
         assert!(parse_args(&strings(&["--out"])).is_err());

@@ -59,6 +59,12 @@ pub fn longest_complete_run(present: &[bool]) -> (usize, usize) {
 
 /// Reads the angles, keeps the longest complete run, down-samples and splits into parts.
 pub fn load() -> Result<(Dataset, usize, usize), String> {
+    load_at(DOWNSAMPLE, MAX_FRAMES)
+}
+
+/// [`load`] keeping every `downsample`-th frame of the longest complete run, at most
+/// `max_frames` of them (`load_at(1, usize::MAX)`: the whole run at the recording's own rate).
+pub fn load_at(downsample: usize, max_frames: usize) -> Result<(Dataset, usize, usize), String> {
     let path = data_file(FILE);
     let c3d = read_c3d_file(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let rate = c3d.header.frame_rate as f64;
@@ -78,8 +84,8 @@ pub fn load() -> Result<(Dataset, usize, usize), String> {
         .collect();
     let (start, len) = longest_complete_run(&present);
     let frames: Vec<usize> = (start..start + len)
-        .step_by(DOWNSAMPLE)
-        .take(MAX_FRAMES)
+        .step_by(downsample.max(1))
+        .take(max_frames)
         .collect();
     if frames.len() < 10 {
         return Err(format!("{FILE}: only {} complete frames", frames.len()));
@@ -100,7 +106,7 @@ pub fn load() -> Result<(Dataset, usize, usize), String> {
         names,
         y,
         lengths: vec![frames.len()],
-        frame_time: DOWNSAMPLE as f64 / rate,
+        frame_time: downsample.max(1) as f64 / rate,
         part_names: parts.names,
         part_columns: parts.columns,
         excluded: Vec::new(),

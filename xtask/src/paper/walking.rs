@@ -97,6 +97,14 @@ pub fn load() -> Result<(Dataset, Skeleton, RootStart), String> {
 /// [`load`] for any CMU BVH trials in `data/` (each one training sequence; they must share
 /// their channels).
 pub fn load_trials(trials: &[&str]) -> Result<(Dataset, Skeleton, RootStart), String> {
+    load_trials_at(trials, DOWNSAMPLE)
+}
+
+/// [`load_trials`] keeping every `downsample`-th frame (1: the recordings' own rate).
+pub fn load_trials_at(
+    trials: &[&str],
+    downsample: usize,
+) -> Result<(Dataset, Skeleton, RootStart), String> {
     let mut names: Option<Vec<String>> = None;
     let mut values = Vec::new();
     let mut lengths = Vec::new();
@@ -118,7 +126,7 @@ pub fn load_trials(trials: &[&str]) -> Result<(Dataset, Skeleton, RootStart), St
             &bvh,
             &MotionOptions {
                 up: Axis::Y,
-                downsample: DOWNSAMPLE,
+                downsample,
             },
         )
         .map_err(|e| format!("{}: {e}", path.display()))?;

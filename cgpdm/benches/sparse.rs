@@ -16,26 +16,13 @@ use std::hint::black_box;
 
 use cgpdm::{Cgpdm, CgpdmConfig, Learn, ModelSparsity, PartSpec};
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use faer::Mat;
+#[path = "common/long_data.rs"]
+mod long_data;
+use long_data::{D, data};
 
-const D: usize = 30;
 const Q: usize = 3;
 const SIZES: [usize; 7] = [250, 500, 1_000, 2_000, 4_000, 16_000, 64_000];
 const DENSE_UP_TO: usize = 4_000;
-
-/// N frames of two parts of D smooth channels (sines of different frequencies and phases,
-/// one slow drift so that frames do not repeat exactly).
-pub fn data(n: usize) -> Mat<f64> {
-    Mat::from_fn(n, 2 * D, |t, c| {
-        let (m, d) = (c / D, c % D);
-        let f = 0.11 + 0.013 * m as f64;
-        let ph = 0.37 * d as f64 + 1.1 * m as f64;
-        let t = t as f64;
-        (1.0 + 0.05 * d as f64) * (f * t + ph).sin()
-            + 0.3 * (2.0 * f * t + 0.5 * ph).cos()
-            + 0.2 * (0.0007 * t + 0.1 * d as f64).sin()
-    })
-}
 
 /// The two-part model of [`data`] with the given terms.
 pub fn model(n: usize, sparsity: ModelSparsity) -> Cgpdm {

@@ -13,23 +13,12 @@
 use std::time::Instant;
 
 use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, ModelSparsity, PartSpec};
-use faer::Mat;
 use optim::{Control, Progress};
+#[path = "../benches/common/long_data.rs"]
+mod long_data;
+use long_data::{D, data};
 
-const D: usize = 30;
 const Q: usize = 3;
-
-fn data(n: usize) -> Mat<f64> {
-    Mat::from_fn(n, 2 * D, |t, c| {
-        let (m, d) = (c / D, c % D);
-        let f = 0.11 + 0.013 * m as f64;
-        let ph = 0.37 * d as f64 + 1.1 * m as f64;
-        let t = t as f64;
-        (1.0 + 0.05 * d as f64) * (f * t + ph).sin()
-            + 0.3 * (2.0 * f * t + 0.5 * ph).cos()
-            + 0.2 * (0.0007 * t + 0.1 * d as f64).sin()
-    })
-}
 
 /// Peak resident memory of this process (VmHWM), in MiB, where /proc has it.
 fn peak_rss_mib() -> Option<f64> {

@@ -151,6 +151,17 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
         c,
         args.model.order
     ));
+    if args.compact {
+        for (m, part) in model.parts().iter().enumerate() {
+            if part.observation_inducing().is_none() || part.dynamics_inducing().is_none() {
+                return Err(CliError::new(format!(
+                    "--compact needs every term sparse, but part {m} (`{}`) has a dense term: \
+                     give --inducing M",
+                    part.name()
+                )));
+            }
+        }
+    }
     let (report, seconds) = fit_with_progress(&mut model, &options, quiet)?;
     let saved = SavedFormat::of(&rec.format);
     let file = ModelFile {
@@ -190,7 +201,13 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
             seconds,
             free_parameters: report.n_free,
         }),
-        model: model.to_saved(),
+        model: if args.compact {
+            model
+                .to_saved_compact()
+                .map_err(|e| CliError::new(e.to_string()))?
+        } else {
+            model.to_saved()
+        },
     };
     let path = output.path().display().to_string();
     Output::commit_all(vec![(output, file.to_bytes()?)])?;

@@ -4,7 +4,7 @@
 //! ```text
 //! cgpdm fit walk.bvh [--part upper=JOINTS… --part lower=JOINTS…] [--latent 3] [--order 2]
 //!     [--iterations N] [--tolerance F --window W] [--dynamics-kernel rbf+linear+white]
-//!     [--downsample K] [--legacy] -o model.json
+//!     [--downsample K] [--inducing M|dense|auto] [--legacy] -o model.json
 //! cgpdm inspect model.json
 //! cgpdm evaluate walk.bvh … [fit's options] [--folds 4] [--horizon K] [-o table.csv|table.json]
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
@@ -216,6 +216,11 @@ pub struct ModelArgs {
     /// Default: linear (none with --legacy).
     #[arg(long, value_name = "none|linear|rbf[:SCALE]")]
     pub back_constraint: Option<String>,
+    /// Dense or sparse Gaussian terms: `auto` (dense up to 300 frames, above every term sparse
+    /// with 128 inducing inputs), `dense`, or a number M: every part's observation and
+    /// dynamics term sparse with M inducing inputs (learned; linear in the number of frames).
+    #[arg(long, default_value = "auto", value_name = "M|dense|auto")]
+    pub inducing: String,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
     /// no scale, coupling or noise prior, no noise floor, free latents (no back-constraint), no
     /// convergence rule (the fit runs to --iterations, default 200). Later options still apply.
@@ -232,6 +237,11 @@ pub struct FitArgs {
     /// The model.
     #[command(flatten)]
     pub model: ModelArgs,
+    /// Write the model compactly, without the training data: the sufficient statistics of its
+    /// sparse terms instead (it can generate, modulate and infer latents, not be refitted;
+    /// every term must be sparse, see --inducing).
+    #[arg(long)]
+    pub compact: bool,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,

@@ -69,13 +69,15 @@ pub use faer;
 #[doc = include_str!("../README.md")]
 struct ReadmeDoctests;
 
-pub mod columns;
 pub mod backconstraint;
+pub mod columns;
+pub mod compact;
 mod config;
 mod coupling;
 mod error;
 pub mod evaluate;
 mod fit;
+pub mod inducing;
 pub mod infer;
 mod init;
 pub mod layout;
@@ -89,11 +91,13 @@ pub mod rollout;
 pub mod save;
 mod valid;
 
-pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use backconstraint::{BackConstrainedObjective, BackConstraint};
+pub use columns::{Columns, ConstantColumn, drop_constant_columns};
+pub use compact::COMPACT_START_FRAMES;
 pub use config::{
-    CgpdmConfig, DynamicsKernels, DynamicsWeight, PartSpec, Priors, default_observation_kernel,
-    fixed_dynamics_kernel, learned_dynamics_kernel,
+    AUTO_DENSE_MAX_FRAMES, AUTO_INDUCING, CgpdmConfig, DynamicsKernels, DynamicsWeight,
+    ModelSparsity, PartSpec, Priors, Sparsity, default_observation_kernel, fixed_dynamics_kernel,
+    learned_dynamics_kernel,
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
@@ -104,5 +108,5 @@ pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
 pub use rollout::{InitialState, Rollout};
-pub use save::{SavedCgpdm, SavedColumns, SavedPart};
+pub use save::{SavedCgpdm, SavedColumns, SavedCompactPart, SavedMatrix, SavedPart};
 pub use valid::ValidConfig;

@@ -8,6 +8,7 @@ use gp_kernels::{AnyKernel, Kernel};
 use gpdm::Sequences;
 use gpdm::lagged::LaggedIndex;
 use gplvm::Threads;
+use gplvm::params::{pack_matrix, unpack_matrix};
 
 use crate::columns::Columns;
 use crate::layout::{Layout, Learn};
@@ -28,6 +29,11 @@ pub struct Part {
     pub(crate) kernel: AnyKernel,
     /// Scales w_d of Wang's W (natural units), if learned.
     pub(crate) scales: Option<Vec<f64>>,
+    /// Inducing inputs of a sparse observation term (M_Y × q_m).
+    pub(crate) inducing: Option<Mat<f64>>,
+    /// Inducing inputs of a sparse dynamics term K_r of this part (M_X × Σ_m p·q_m, the joint
+    /// lagged space of all parts).
+    pub(crate) dynamics_inducing: Option<Mat<f64>>,
 }
 
 impl Part {
@@ -75,6 +81,27 @@ impl Part {
     pub fn scales(&self) -> Option<&[f64]> {
         self.scales.as_deref()
     }
+
+    /// The inducing inputs of the part's observation term (M_Y × q_m), if it is sparse.
+    pub fn observation_inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// The inducing inputs of the part's dynamics term K_r (M_X × Σ_m p·q_m, in the joint
+    /// lagged space of [`Cgpdm::lagged_inputs`]), if it is sparse.
+    pub fn dynamics_inducing(&self) -> Option<MatRef<'_, f64>> {
+        self.dynamics_inducing.as_ref().map(Mat::as_ref)
+    }
+
+    /// Dense, or sparse with M_Y inducing inputs: the part's observation term.
+    pub fn observation_sparsity(&self) -> crate::Sparsity {
+        crate::inducing::sparsity_of(self.inducing.as_ref())
+    }
+
+    /// Dense, or sparse with M_X inducing inputs: the part's dynamics term.
+    pub fn dynamics_sparsity(&self) -> crate::Sparsity {
+        crate::inducing::sparsity_of(self.dynamics_inducing.as_ref())
+    }
 }
 
 /// A coupled Gaussian process dynamical model (Velychko et al. 2014, section 4).
@@ -118,6 +145,8 @@ pub struct Cgpdm {
     pub(crate) threads: Threads,
     /// Every column of the training matrix, used by a part or not.
     pub(crate) columns: Columns,
+    /// What a compact model keeps instead of its training data (see [`crate::compact`]).
+    pub(crate) compact: Option<crate::compact::Compact>,
 }
 
 /// What a model is put together from ([`Cgpdm::assemble`]): built from a
@@ -164,8 +193,17 @@ impl Cgpdm {
         Self::from_valid(config.check(y, sequence_lengths)?)
     }
 
-    /// Puts a model together from checked pieces and builds its predictor.
+    /// Puts a model together from checked pieces and builds its predictor from the training
+    /// data.
     pub(crate) fn assemble(pieces: Pieces) -> Result<Self, CgpdmError> {
+        let mut model = Self::assemble_checked(pieces)?;
+        model.predictor = Predictor::build(&model)?;
+        Ok(model)
+    }
+
+    /// Puts a model together from checked pieces, without a predictor (a compact model builds
+    /// its own, see [`crate::compact`]).
+    pub(crate) fn assemble_checked(pieces: Pieces) -> Result<Self, CgpdmError> {
         let Pieces {
             parts,
             dynamics,
@@ -179,7 +217,6 @@ impl Cgpdm {
         } = pieces;
         check_dynamics_weight(dynamics_weight)?;
         let n_parts = parts.len();
-        let n = sequences.n_total();
         let parts_columns: Vec<(&[usize], &[f64])> = parts
             .iter()
             .map(|p| (p.columns.as_slice(), p.mean.as_slice()))
@@ -214,20 +251,8 @@ impl Cgpdm {
                 }
             }
         }
-        let layout = Layout::new(
-            n,
-            &parts.iter().map(Part::latent_dim).collect::<Vec<_>>(),
-            &parts
-                .iter()
-                .map(|p| p.kernel.n_params())
-                .collect::<Vec<_>>(),
-            &parts
-                .iter()
-                .map(|p| p.scales.as_ref().map_or(0, Vec::len))
-                .collect::<Vec<_>>(),
-            &dynamics.iter().map(Kernel::n_params).collect::<Vec<_>>(),
-        );
-        let mut model = Self {
+        let layout = layout_of(&parts, &dynamics, at)?;
+        let model = Self {
             parts,
             dynamics,
             couplings,
@@ -242,8 +267,8 @@ impl Cgpdm {
             predictor: Predictor::default(),
             threads: Threads::Available,
             columns: parts_columns,
+            compact: None,
         };
-        model.predictor = Predictor::build(&model)?;
         Ok(model)
     }
 
@@ -365,19 +390,19 @@ impl Cgpdm {
         let mut theta = vec![0.0; self.layout.len()];
         let n_parts = self.n_parts();
         for (m, part) in self.parts.iter().enumerate() {
-            let lat = &mut theta[self.layout.latents(m)];
-            let n = self.n_frames();
-            for j in 0..part.latent_dim() {
-                for i in 0..n {
-                    lat[j * n + i] = part.latents[(i, j)];
-                }
-            }
+            pack_matrix(part.latents.as_ref(), &mut theta[self.layout.latents(m)]);
             part.kernel
                 .params_into(&mut theta[self.layout.observation(m)]);
             if let Some(w) = &part.scales {
                 for (t, w) in theta[self.layout.scales(m)].iter_mut().zip(w) {
                     *t = w.ln();
                 }
+            }
+            if let Some(z) = &part.inducing {
+                pack_matrix(z.as_ref(), &mut theta[self.layout.observation_inducing(m)]);
+            }
+            if let Some(z) = &part.dynamics_inducing {
+                pack_matrix(z.as_ref(), &mut theta[self.layout.dynamics_inducing(m)]);
             }
         }
         for m in 0..n_parts {
@@ -396,8 +421,10 @@ impl Cgpdm {
     /// and the predictor is rebuilt.
     ///
     /// # Errors
-    /// [`CgpdmError::ParamLength`], [`CgpdmError::NonFiniteParam`], or a factorisation failure.
+    /// [`CgpdmError::ParamLength`], [`CgpdmError::NonFiniteParam`], a factorisation failure, or a compact
+    /// model ([`CgpdmError::Compact`]).
     pub fn set_params(&mut self, theta: &[f64]) -> Result<(), CgpdmError> {
+        self.require_data("setting the parameters")?;
         if theta.len() != self.layout.len() {
             return Err(CgpdmError::ParamLength {
                 expected: self.layout.len(),
@@ -410,16 +437,10 @@ impl Cgpdm {
                 value: theta[i],
             });
         }
-        let n = self.n_frames();
         let n_parts = self.n_parts();
         for m in 0..n_parts {
-            let lat = &theta[self.layout.latents(m)];
             let part = &mut self.parts[m];
-            for j in 0..part.latents.ncols() {
-                for i in 0..n {
-                    part.latents[(i, j)] = lat[j * n + i];
-                }
-            }
+            unpack_matrix(&theta[self.layout.latents(m)], part.latents.as_mut());
             part.kernel
                 .set_params(&theta[self.layout.observation(m)])
                 .map_err(|source| CgpdmError::Kernel {
@@ -430,6 +451,12 @@ impl Cgpdm {
                 for (w, t) in w.iter_mut().zip(&theta[self.layout.scales(m)]) {
                     *w = t.exp();
                 }
+            }
+            if let Some(z) = &mut part.inducing {
+                unpack_matrix(&theta[self.layout.observation_inducing(m)], z.as_mut());
+            }
+            if let Some(z) = &mut part.dynamics_inducing {
+                unpack_matrix(&theta[self.layout.dynamics_inducing(m)], z.as_mut());
             }
         }
         for m in 0..n_parts {
@@ -452,8 +479,9 @@ impl Cgpdm {
     }
 
     /// The indices of the free parameters (in the full vector) for a fit of kind `learn`:
-    /// latents, scales and every parameter a kernel does not mark fixed, as `learn` selects;
-    /// parameters of cut experts are never free.
+    /// latents, scales, every parameter a kernel does not mark fixed and the inducing inputs of
+    /// sparse terms, as `learn` selects (in the order of the full vector); parameters of cut
+    /// experts are never free.
     pub fn free_indices(&self, learn: Learn) -> Vec<usize> {
         let n_parts = self.n_parts();
         let others = !matches!(learn, Learn::CouplingsOnly);
@@ -501,8 +529,42 @@ impl Cgpdm {
                 }
             }
         }
+        if others {
+            for m in 0..n_parts {
+                free.extend(self.layout.observation_inducing(m));
+            }
+            for m in 0..n_parts {
+                free.extend(self.layout.dynamics_inducing(m));
+            }
+        }
         free
     }
+}
+
+/// The parameter layout of a model with these parts, dynamics kernels and joint lagged width
+/// (the inducing inputs checked on the way).
+pub(crate) fn layout_of(
+    parts: &[Part],
+    dynamics: &[AnyKernel],
+    width: usize,
+) -> Result<Layout, CgpdmError> {
+    // The latents' rows: N, or none for a compact model.
+    let n = parts.first().map_or(0, |p| p.latents.nrows());
+    let inducing_sizes = crate::inducing::check(parts, width)?;
+    Ok(Layout::new(
+        n,
+        &parts.iter().map(Part::latent_dim).collect::<Vec<_>>(),
+        &parts
+            .iter()
+            .map(|p| p.kernel.n_params())
+            .collect::<Vec<_>>(),
+        &parts
+            .iter()
+            .map(|p| p.scales.as_ref().map_or(0, Vec::len))
+            .collect::<Vec<_>>(),
+        &dynamics.iter().map(Kernel::n_params).collect::<Vec<_>>(),
+        (&inducing_sizes.0, &inducing_sizes.1),
+    ))
 }
 
 fn check_dynamics_weight(w: DynamicsWeight) -> Result<(), CgpdmError> {

@@ -232,7 +232,7 @@ impl Cgpdm {
             dynamics,
             couplings,
         } = valid;
-        let parts = config
+        let mut parts: Vec<Part> = config
             .parts
             .iter()
             .zip(observation)
@@ -246,9 +246,12 @@ impl Cgpdm {
                     y: data,
                     kernel,
                     scales: spec.scales.then(|| vec![1.0; spec.columns.len()]),
+                    inducing: None,
+                    dynamics_inducing: None,
                 }
             })
             .collect();
+        crate::inducing::initialise(&mut parts, &lagged, config.sparsity.resolve(y.nrows()))?;
         let mut model = Self::assemble(Pieces {
             parts,
             dynamics,

@@ -34,11 +34,10 @@ use gp_kernels::{AnyKernel, Kernel};
 use crate::GplvmError;
 use crate::error::{check_finite, check_shape};
 use crate::gaussian::GaussianTerm;
-use crate::sparse::SparseTerm;
 
 /// One fitted GP, factorised once: mean and variance at new inputs (dense or sparse); see the
 /// [module documentation](self).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct GpPosterior {
     kernel: AnyKernel,
     /// X (dense) or Z (sparse).
@@ -89,18 +88,91 @@ impl GpPosterior {
             }
             Some(z) => {
                 check_finite("inducing inputs", z)?;
-                let mut term = SparseTerm::new(n, z.nrows(), d)?;
-                let weights = term.fit_weights(kernel, x, z, y, None)?.to_owned();
-                Ok(Self {
-                    kernel: kernel.clone(),
-                    centres: z.to_owned(),
-                    weights,
-                    chol: term.chol_uu().to_owned(),
-                    chol_b: Some(term.chol_b().to_owned()),
-                    jitter: term.jitter(),
-                })
+                let stats = SparseStatistics::new(kernel, x, z, y)?;
+                Self::from_statistics(kernel, z, &stats)
             }
         }
+    }
+
+    /// The posterior of the sparse bound from its sufficient statistics (see
+    /// [`SparseStatistics`]: C P = K_uf Y and C Cᵀ = K_uf K_fu): with σ² the kernel's white
+    /// variance and K_uu = k_s(Z, Z) = L Lᵀ (jitter as in [`crate::sparse`]),
+    ///
+    /// ```text
+    /// A = L⁻¹ C / σ,   B = I + A Aᵀ = L_B L_Bᵀ,   a_u = σ⁻¹ L⁻ᵀ B⁻¹ A P
+    /// ```
+    ///
+    /// (the B and a_u of the bound, whose A = L⁻¹ K_uf / σ has A Aᵀ the same). O(M³ + M² k):
+    /// no training input is needed, which is what lets a model whose statistics are stored
+    /// predict without its training data, and what lets a change of a kernel's scale factors
+    /// cost only this once the statistics of each scaled part are known (the coupling
+    /// modulation of the CGPDM).
+    ///
+    /// # Errors
+    /// Shapes, non-finite statistics, a kernel without a white part σ² > 0, kernel errors, and
+    /// K_uu or B not positive definite after the jitter schedule.
+    pub fn from_statistics(
+        kernel: &AnyKernel,
+        z: MatRef<'_, f64>,
+        stats: &SparseStatistics,
+    ) -> Result<Self, GplvmError> {
+        let m = z.nrows();
+        let k = stats.cross.ncols();
+        let d = stats.projected.ncols();
+        check_shape("C", (stats.cross.nrows(), k), m, k)?;
+        check_shape("P", (stats.projected.nrows(), d), k, d)?;
+        check_finite("inducing inputs", z)?;
+        check_finite("C", stats.cross.as_ref())?;
+        check_finite("P", stats.projected.as_ref())?;
+        let s2 = crate::sparse::noise_variance(kernel)?;
+        let sd = s2.sqrt();
+        crate::simd::clear_upper_simd_state();
+        let kuu = kernel.cross(z, z)?;
+        crate::simd::clear_upper_simd_state();
+        let mut uu = GaussianTerm::new(m, 0);
+        let jitter = uu.factor_regularised(kuu.as_ref())?;
+        let l = uu.chol();
+        let mut a = stats.cross.clone();
+        for j in 0..k {
+            a.col_as_slice_mut(j).iter_mut().for_each(|v| *v /= sd);
+        }
+        solve_lower_triangular_in_place(l, a.as_mut(), Par::Seq);
+        let mut b = Mat::zeros(m, m);
+        matmul(
+            b.as_mut(),
+            Accum::Replace,
+            a.as_ref(),
+            a.as_ref().transpose(),
+            1.0,
+            Par::Seq,
+        );
+        for i in 0..m {
+            b[(i, i)] += 1.0;
+        }
+        let mut bt = GaussianTerm::new(m, 0);
+        bt.factor(b.as_ref())?;
+        let lb = bt.chol();
+        let mut weights = Mat::zeros(m, d);
+        matmul(
+            weights.as_mut(),
+            Accum::Replace,
+            a.as_ref(),
+            stats.projected.as_ref(),
+            1.0 / sd,
+            Par::Seq,
+        );
+        solve_lower_triangular_in_place(lb, weights.as_mut(), Par::Seq);
+        solve_upper_triangular_in_place(lb.transpose(), weights.as_mut(), Par::Seq);
+        solve_upper_triangular_in_place(l.transpose(), weights.as_mut(), Par::Seq);
+        crate::simd::clear_upper_simd_state();
+        Ok(Self {
+            kernel: kernel.clone(),
+            centres: z.to_owned(),
+            weights,
+            chol: l.to_owned(),
+            chol_b: Some(lb.to_owned()),
+            jitter,
+        })
     }
 
     /// Whether this is the posterior of a sparse term.
@@ -245,6 +317,74 @@ impl GpPosterior {
     }
 }
 
+/// The sufficient statistics of a sparse GP's posterior besides its kernel and inducing inputs
+/// Z (M×q), in a numerically stable form: C (M×k) and P (k×D) with
+///
+/// ```text
+/// C Cᵀ = K_uf K_fu,   C P = K_uf Y,    K_uf = k_s(Z, X) (no white part)
+/// ```
+///
+/// taken from the triangular factor R of [K_fu | Y] = Q R (Q with orthonormal columns; see
+/// [`crate::compress`]): C = R₁ᵀ, P = R₂ for the first k = min(N, M) rows of R = [R₁ | R₂].
+/// They are as large as M whatever N is; [`GpPosterior::from_statistics`] turns them into the
+/// posterior.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SparseStatistics {
+    /// C (M×k).
+    pub cross: Mat<f64>,
+    /// P (k×D).
+    pub projected: Mat<f64>,
+}
+
+impl SparseStatistics {
+    /// The statistics of the GP with `kernel`, training inputs `x` (N×q), inducing inputs `z`
+    /// (M×q) and outputs `y` (N×D), over blocks of [`crate::compress::BLOCK_ROWS`] rows:
+    /// O(N (M + D)²) time, O((M + D)² + block·M) memory.
+    ///
+    /// # Errors
+    /// Shapes, non-finite inputs, kernel errors.
+    pub fn new(
+        kernel: &AnyKernel,
+        x: MatRef<'_, f64>,
+        z: MatRef<'_, f64>,
+        y: MatRef<'_, f64>,
+    ) -> Result<Self, GplvmError> {
+        let (n, m, d) = (x.nrows(), z.nrows(), y.ncols());
+        check_shape("Y", (y.nrows(), d), n, d)?;
+        check_finite("X", x)?;
+        check_finite("inducing inputs", z)?;
+        check_finite("Y", y)?;
+        let mut compressor = crate::compress::RowCompressor::new(m + d);
+        let mut start = 0;
+        while start < n {
+            let len = crate::compress::BLOCK_ROWS.min(n - start);
+            crate::simd::clear_upper_simd_state();
+            let kuf = kernel.cross(z, x.subrows(start, len))?;
+            crate::simd::clear_upper_simd_state();
+            let rows = Mat::from_fn(len, m + d, |i, j| {
+                if j < m {
+                    kuf[(j, i)]
+                } else {
+                    y[(start + i, j - m)]
+                }
+            });
+            compressor.push(rows.as_ref());
+            start += len;
+        }
+        Ok(Self::from_factor(compressor.finish().as_ref(), m))
+    }
+
+    /// The statistics from the factor R of [K_fu | Y] (its first `m` columns belong to K_fu),
+    /// as [`crate::compress::RowCompressor`] gives it.
+    pub fn from_factor(r: MatRef<'_, f64>, m: usize) -> Self {
+        let k = r.nrows().min(m);
+        Self {
+            cross: r.subrows(0, k).subcols(0, m).transpose().to_owned(),
+            projected: r.subrows(0, k).subcols(m, r.ncols() - m).to_owned(),
+        }
+    }
+}
+
 /// Σ_i v_ij² of column j.
 fn sum_sq(v: MatRef<'_, f64>, j: usize) -> f64 {
     (0..v.nrows()).map(|i| v[(i, j)] * v[(i, j)]).sum()
@@ -264,11 +404,11 @@ pub struct YPrediction {
 /// For centred outputs Y_c with column scales W (the model's W; all ones when absent), the
 /// mean of y_d is m_d + μ_d(x*) of the [`GpPosterior`] of Y_c (the w_d cancel from the
 /// mean), and its variance s(x*) / w_d².
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct ObservationPredictor {
     posterior: GpPosterior,
-    mean: Vec<f64>,
-    w: Vec<f64>,
+    pub(crate) mean: Vec<f64>,
+    pub(crate) w: Vec<f64>,
 }
 
 impl ObservationPredictor {
@@ -288,7 +428,22 @@ impl ObservationPredictor {
         mean: &[f64],
         w: Option<&[f64]>,
     ) -> Result<Self, GplvmError> {
-        let d = y_centered.ncols();
+        check_shape("mean", (mean.len(), 1), y_centered.ncols(), 1)?;
+        Self::from_posterior(GpPosterior::new(kernel, x, z, y_centered)?, mean, w)
+    }
+
+    /// A predictor from a fitted posterior of the centred outputs (for example one built by
+    /// [`GpPosterior::from_statistics`]), the data mean (length D) and the scales (length D;
+    /// `None` means all ones).
+    ///
+    /// # Errors
+    /// Shape errors of `mean` and `w`.
+    pub fn from_posterior(
+        posterior: GpPosterior,
+        mean: &[f64],
+        w: Option<&[f64]>,
+    ) -> Result<Self, GplvmError> {
+        let d = posterior.weights().ncols();
         check_shape("mean", (mean.len(), 1), d, 1)?;
         let w = match w {
             Some(w) => {
@@ -298,7 +453,7 @@ impl ObservationPredictor {
             None => vec![1.0; d],
         };
         Ok(Self {
-            posterior: GpPosterior::new(kernel, x, z, y_centered)?,
+            posterior,
             mean: mean.to_vec(),
             w,
         })

@@ -4,8 +4,8 @@ use std::io::IsTerminal;
 use std::time::Instant;
 
 use cgpdm::{Cgpdm, FitOptions, FitReport};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use gp_optim::{Control, Progress};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::input::{SavedFormat, SavedKind};
 use crate::modelfile::{FitSummary, ModelFile, Source};

@@ -8,8 +8,8 @@ use cgpdm::{
 };
 use faer::Mat;
 use gp_kernels::AnyKernel;
-use io_mocap::parts::{ItemPart, ItemSplit, Placement};
 use gp_optim::Convergence;
+use io_mocap::parts::{ItemPart, ItemSplit, Placement};
 
 use crate::input::{self, Kind, ReadOptions, Recording};
 use crate::{CliError, DataArgs, ModelArgs};

@@ -110,9 +110,9 @@ impl Cgpdm {
                     return Err(CgpdmError::setting(
                         "sparsity",
                         format!(
-                        "a compact model needs every term sparse, but the {term} term of part {m} \
+                            "a compact model needs every term sparse, but the {term} term of part {m} \
                          (`{}`) is dense",
-                        part.name
+                            part.name
                         ),
                     ));
                 }

@@ -385,7 +385,8 @@ impl Cgpdm {
         self.threads = threads;
     }
 
-    /// The full parameter vector in the layout of [`crate::layout`] (cut couplings hold 0).
+    /// Every parameter, fixed ones included, in the layout of [`crate::layout`] (cut couplings
+    /// hold 0); a fit learns those of [`Cgpdm::free_indices`].
     pub fn params(&self) -> Vec<f64> {
         let mut theta = vec![0.0; self.layout.len()];
         let n_parts = self.n_parts();

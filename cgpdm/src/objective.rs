@@ -30,9 +30,9 @@
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
+use gp_optim::Objective;
 use gplvm::params::{pack_matrix, unpack_checked};
 use gplvm::threads::run_both;
-use gp_optim::Objective;
 use gplvm::{GpTerm, TermGrads};
 
 use crate::layout::Learn;

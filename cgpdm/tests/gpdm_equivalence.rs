@@ -253,7 +253,7 @@ fn check_weighted(
 
     // The library's own conversion gives this GPDM, parameter for parameter.
     let converted = c.to_gpdm().unwrap();
-    let (pa, pb) = (converted.params(), g.params());
+    let (pa, pb) = (converted.free_params(), g.free_params());
     assert_eq!(pa.len(), pb.len());
     for (k, (a, b)) in pa.iter().zip(&pb).enumerate() {
         assert!(close(*a, *b), "Cgpdm::to_gpdm parameter {k}: {a} vs {b}");
@@ -304,7 +304,7 @@ fn check_weighted(
 
     // The GPDM crate's model.
     let mut fg = g.objective_fn().unwrap();
-    let tg = g.params();
+    let tg = g.free_params();
     let mut gg = vec![0.0; tg.len()];
     let vg = fg.evaluate(&tg, &mut gg).unwrap();
     assert!(close(vc, vg), "objective: CGPDM {vc} vs GPDM {vg}");
@@ -463,7 +463,7 @@ fn balanced_objective_is_linear_in_the_weight() {
     })
     .unwrap();
     let mut fg = g.objective_fn().unwrap();
-    let tg = g.params();
+    let tg = g.free_params();
     let mut gg = vec![0.0; tg.len()];
     let v15 = fg.evaluate(&tg, &mut gg).unwrap();
     assert!(

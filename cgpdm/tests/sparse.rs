@@ -58,10 +58,7 @@ fn with_the_training_inputs_as_inducing_inputs_the_objective_is_the_dense_one() 
                 sparse.parts()[1].observation_sparsity(),
                 Sparsity::Inducing(13)
             );
-            let (d, s) = (
-                dense.objective().unwrap(),
-                sparse.objective().unwrap(),
-            );
+            let (d, s) = (dense.objective().unwrap(), sparse.objective().unwrap());
             assert!(
                 (d - s).abs() <= 1e-8 * d.abs().max(1.0),
                 "order {order}: dense {d}, sparse {s}"
@@ -236,10 +233,7 @@ fn a_compact_model_generates_modulates_and_infers_without_its_data() {
     }
 
     // What it cannot do, as typed errors.
-    assert!(matches!(
-        compact.objective(),
-        Err(CgpdmError::Compact(_))
-    ));
+    assert!(matches!(compact.objective(), Err(CgpdmError::Compact(_))));
     let mut c2 = compact.clone();
     assert!(matches!(
         c2.fit(&cgpdm::FitOptions::scg(5)),

@@ -36,7 +36,7 @@ fn bench(c: &mut Criterion) {
         let model =
             Gpdm::new(y.as_ref(), Q, Sequences::single(n), GpdmSettings::default()).unwrap();
         let mut obj = model.objective_fn().unwrap();
-        let p = model.params();
+        let p = model.free_params();
         let mut g = vec![0.0; p.len()];
         obj.set_threads(Threads::Sequential);
         group.bench_with_input(

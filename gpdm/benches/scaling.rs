@@ -46,7 +46,7 @@ fn bench(c: &mut Criterion) {
                         ..Default::default()
                     };
                     let model = Gpdm::new(y.as_ref(), Q, Sequences::single(n), settings).unwrap();
-                    let p = model.params();
+                    let p = model.free_params();
                     let g = vec![0.0; p.len()];
                     (model.objective_fn().unwrap(), p, g)
                 });

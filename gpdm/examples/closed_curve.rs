@@ -7,9 +7,9 @@
 //! ```
 
 use faer::Mat;
+use gp_optim::{Control, Optimizer, Progress, ScgOptions};
 use gpdm::synthetic::{ClosedCurve, rms_amplitude, rmse};
 use gpdm::{DynamicsWeight, Gpdm, GpdmSettings, Sequences};
-use gp_optim::{Control, Optimizer, Progress, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 

@@ -30,6 +30,7 @@
 
 use faer::{Mat, MatRef};
 use gp_kernels::{AnyKernel, Kernel};
+use gp_optim::{Objective, Observer, Optimizer, Report};
 use gplvm::gaussian::LN_2PI;
 use gplvm::inducing::{KMEANS_ITERATIONS, check_count, check_inputs, kmeans};
 use gplvm::model::{
@@ -42,7 +43,6 @@ use gplvm::threads::run_both;
 use gplvm::{
     GpTerm, GplvmError, Hyperprior, ObservationPredictor, Sparsity, TermGrads, Threads, YPrediction,
 };
-use gp_optim::{Objective, Observer, Optimizer, Report};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::DynamicsTerm;
@@ -420,8 +420,11 @@ impl Gpdm {
         GpdmObjective::new(self)
     }
 
-    /// The flat parameter vector (layout in the [module documentation](self)).
-    pub fn params(&self) -> Vec<f64> {
+    /// The free parameters, the domain of [`Gpdm::objective_fn`] (layout in the
+    /// [module documentation](self); fixed kernel hyperparameters are left out, as "free"
+    /// means everywhere in the workspace, while `params` alone means every parameter, as in
+    /// `gp_kernels::Kernel::params` and `cgpdm::Cgpdm::params`).
+    pub fn free_params(&self) -> Vec<f64> {
         let nq = self.n() * self.q();
         let (zy, zx) = (
             size(self.obs_inducing.as_ref()),
@@ -452,11 +455,11 @@ impl Gpdm {
         p
     }
 
-    /// Sets the parameters from a flat vector.
+    /// Sets the free parameters from a vector laid out as [`Gpdm::free_params`].
     ///
     /// # Errors
     /// Wrong length, non-finite values.
-    pub fn set_params(&mut self, p: &[f64]) -> Result<(), GpdmError> {
+    pub fn set_free_params(&mut self, p: &[f64]) -> Result<(), GpdmError> {
         let mut obj = self.objective_fn()?;
         obj.load(p)?;
         self.x = obj.x.clone();
@@ -476,7 +479,7 @@ impl Gpdm {
     /// As [`GpdmObjective::evaluate`].
     pub fn objective(&self) -> Result<f64, GpdmError> {
         let mut obj = self.objective_fn()?;
-        let p = self.params();
+        let p = self.free_params();
         let mut g = vec![0.0; p.len()];
         obj.evaluate(&p, &mut g)
     }
@@ -499,13 +502,13 @@ impl Gpdm {
         observer: &mut O,
     ) -> Result<Report, GpdmError> {
         let mut obj = self.objective_fn()?;
-        let p0 = self.params();
+        let p0 = self.free_params();
         let mut g = vec![0.0; p0.len()];
         obj.evaluate(&p0, &mut g)?;
         let report = optimizer
             .run(&mut obj, &p0, observer)
             .map_err(|e| GpdmError::Gplvm(GplvmError::Optim(e)))?;
-        self.set_params(&report.x)?;
+        self.set_free_params(&report.x)?;
         Ok(report)
     }
 

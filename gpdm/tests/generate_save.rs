@@ -5,10 +5,10 @@
 
 use faer::Mat;
 use gp_kernels::Kernel;
+use gp_optim::{Optimizer, ScgOptions};
 use gpdm::save::{FORMAT_VERSION, SavedGpdm};
 use gpdm::synthetic::ClosedCurve;
 use gpdm::{Gpdm, GpdmError, GpdmSettings, Sequences};
-use gp_optim::{Optimizer, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 

@@ -3,9 +3,9 @@
 //! the sequence (issue 3's acceptance test).
 
 use faer::Mat;
+use gp_optim::{Optimizer, ScgOptions};
 use gpdm::synthetic::{ClosedCurve, rms_amplitude, rmse};
 use gpdm::{DynamicsWeight, Gpdm, GpdmSettings, Sequences};
-use gp_optim::{Optimizer, ScgOptions};
 
 /// Fits the balanced GPDM (q = 3, order 2) to the curve drawn with `seed`, then rolls out 500
 /// steps from the last two training states. Returns (RMSE of the next 50 frames against the

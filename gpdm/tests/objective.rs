@@ -45,7 +45,7 @@ fn gradient_with_flat_prior_and_fixed_dynamics_parameter() {
     };
     let m = Gpdm::new(y.as_ref(), 2, Sequences::single(10), settings).unwrap();
     // 20 latents + 4 observation + 3 free dynamics parameters.
-    assert_eq!(m.params().len(), 27);
+    assert_eq!(m.free_params().len(), 27);
     fd_check(&perturbed(m));
 }
 
@@ -93,12 +93,12 @@ fn objective_matches_direct_formula_on_two_sequences() {
     )
     .unwrap();
     let w = [0.7, 1.3, 1.1];
-    let mut p = m.params();
+    let mut p = m.free_params();
     let off = n * q + 4 + 4;
     for k in 0..3 {
         p[off + k] = f64::ln(w[k]);
     }
-    m.set_params(&p).unwrap();
+    m.set_free_params(&p).unwrap();
     let x = m.latents().to_owned();
     let yc = Mat::from_fn(n, d, |i, j| {
         y[(i, j)] - (0..n).map(|r| y[(r, j)]).sum::<f64>() / n as f64
@@ -209,7 +209,7 @@ fn threads_do_not_change_value_or_gradient() {
     let seqs = Sequences::new(vec![90, 80], 170, 2).unwrap();
     let m = perturbed(Gpdm::new(y.as_ref(), 2, seqs, settings).unwrap());
     let mut obj = m.objective_fn().unwrap();
-    let p = m.params();
+    let p = m.free_params();
     let (mut g2, mut g1) = (vec![0.0; p.len()], vec![0.0; p.len()]);
     let v2 = obj.evaluate(&p, &mut g2).unwrap();
     obj.set_threads(Threads::Sequential);

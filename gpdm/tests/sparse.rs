@@ -3,11 +3,11 @@
 //! generation, saving and loading, bad settings.
 
 use faer::Mat;
+use gp_optim::{Optimizer, ScgOptions};
 use gpdm::save::FORMAT_VERSION;
 use gpdm::synthetic::{ClosedCurve, rms_amplitude, rmse};
 use gpdm::{DynamicsWeight, Gpdm, GpdmError, GpdmSettings, Sequences};
 use gplvm::{GplvmError, Sparsity};
-use gp_optim::{Optimizer, ScgOptions};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 

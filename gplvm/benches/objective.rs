@@ -44,7 +44,7 @@ fn bench(c: &mut Criterion) {
         let y = data(n);
         let model = Gplvm::new(y.as_ref(), Q, GplvmSettings::default()).unwrap();
         let mut obj = model.objective_fn().unwrap();
-        let p = model.params();
+        let p = model.free_params();
         let mut g = vec![0.0; p.len()];
         group.bench_with_input(BenchmarkId::new("objective+gradient", n), &n, |b, _| {
             b.iter(|| obj.evaluate(black_box(&p), &mut g).unwrap())

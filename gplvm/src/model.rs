@@ -13,7 +13,7 @@
 //! ```
 //!
 //! Fitting runs an [`gp_optim::Optimizer`] (SCG by default) on the flat vector of
-//! [`Gplvm::params`]; a point where K cannot be factorised is reported to the
+//! [`Gplvm::free_params`]; a point where K cannot be factorised is reported to the
 //! optimiser as +∞, so it backs off.
 
 use faer::{Mat, MatRef};
@@ -309,9 +309,12 @@ impl Gplvm {
         GplvmObjective::new(self)
     }
 
-    /// The current flat parameter vector (X column by column, then Z for a sparse
-    /// term, then the free kernel parameters in the kernel's order, then ln w).
-    pub fn params(&self) -> Vec<f64> {
+    /// The free parameters, the domain of [`Gplvm::objective_fn`] (X column by column, then Z
+    /// for a sparse term, then the kernel parameters that are not fixed, in the kernel's order,
+    /// then ln w). "Free" as everywhere in the workspace: fixed kernel hyperparameters are left
+    /// out (`params` alone means every parameter, as in `gp_kernels::Kernel::params` and
+    /// `cgpdm::Cgpdm::params`).
+    pub fn free_params(&self) -> Vec<f64> {
         let nq = self.n() * self.q();
         let nz = self.inducing.as_ref().map_or(0, |z| z.nrows() * z.ncols());
         let mut free = FreeParams::new(&self.kernel);
@@ -330,11 +333,12 @@ impl Gplvm {
         p
     }
 
-    /// Sets the latents, kernel parameters and W from a flat vector.
+    /// Sets the latents, free kernel parameters and W from a vector laid out as
+    /// [`Gplvm::free_params`].
     ///
     /// # Errors
     /// [`GplvmError::Shape`] on a wrong length, kernel errors on non-finite values.
-    pub fn set_params(&mut self, p: &[f64]) -> Result<(), GplvmError> {
+    pub fn set_free_params(&mut self, p: &[f64]) -> Result<(), GplvmError> {
         let mut obj = self.objective_fn()?;
         obj.load(p)?;
         self.x = obj.x.clone();
@@ -352,7 +356,7 @@ impl Gplvm {
     /// As [`GplvmObjective::evaluate`].
     pub fn objective(&self) -> Result<f64, GplvmError> {
         let mut obj = self.objective_fn()?;
-        let p = self.params();
+        let p = self.free_params();
         let mut g = vec![0.0; p.len()];
         obj.evaluate(&p, &mut g)
     }
@@ -377,14 +381,14 @@ impl Gplvm {
         observer: &mut O,
     ) -> Result<Report, GplvmError> {
         let mut obj = self.objective_fn()?;
-        let p0 = self.params();
+        let p0 = self.free_params();
         // Surface a start-point failure as its own typed error.
         let mut g = vec![0.0; p0.len()];
         obj.evaluate(&p0, &mut g)?;
         let report = optimizer
             .run(&mut obj, &p0, observer)
             .map_err(GplvmError::Optim)?;
-        self.set_params(&report.x)?;
+        self.set_free_params(&report.x)?;
         Ok(report)
     }
 

@@ -2,10 +2,10 @@
 
 use faer::Mat;
 use gp_kernels::{AnyKernel, Kernel};
+use gp_optim::{Optimizer, ScgOptions};
 use gplvm::gaussian::LN_2PI;
 use gplvm::pca::pca_init;
 use gplvm::{Gplvm, GplvmError, GplvmSettings, Hyperprior, Sparsity};
-use gp_optim::{Optimizer, ScgOptions};
 
 mod common;
 use common::inverse_and_logdet;
@@ -19,17 +19,17 @@ fn data(n: usize, d: usize) -> Mat<f64> {
 
 /// The model moved off the PCA start and W = 1, so that every term of the gradient counts.
 fn perturbed(mut m: Gplvm) -> Gplvm {
-    let mut p = m.params();
+    let mut p = m.free_params();
     for (i, v) in p.iter_mut().enumerate() {
         *v += 0.05 * ((i * 7 % 5) as f64 - 2.0);
     }
-    m.set_params(&p).unwrap();
+    m.set_free_params(&p).unwrap();
     m
 }
 
 fn fd_check(model: &Gplvm) {
     let mut obj = model.objective_fn().unwrap();
-    let p = model.params();
+    let p = model.free_params();
     let mut g = vec![0.0; p.len()];
     obj.evaluate(&p, &mut g).unwrap();
     let mut scratch = vec![0.0; p.len()];
@@ -79,14 +79,14 @@ fn gradient_respects_fixed_parameters() {
         },
     )
     .unwrap();
-    assert_eq!(m.params().len(), 10 * 2 + 3);
+    assert_eq!(m.free_params().len(), 10 * 2 + 3);
     fd_check(&m);
     let mut m2 = m.clone();
-    let mut p = m.params();
+    let mut p = m.free_params();
     for v in p.iter_mut().skip(20) {
         *v += 0.3;
     }
-    m2.set_params(&p).unwrap();
+    m2.set_free_params(&p).unwrap();
     assert_eq!(
         m2.kernel().params()[1],
         k.params()[1],
@@ -107,13 +107,13 @@ fn objective_matches_direct_formula() {
         sparsity: Sparsity::Dense,
     };
     let mut m = Gplvm::new(y.as_ref(), 2, settings).unwrap();
-    let mut p = m.params();
+    let mut p = m.free_params();
     let nq = 18;
     let w = [0.6, 1.4, 0.9];
     for (k, wk) in w.iter().enumerate() {
         p[nq + 4 + k] = f64::ln(*wk);
     }
-    m.set_params(&p).unwrap();
+    m.set_free_params(&p).unwrap();
     let x = m.latents();
     let (n, d) = (9usize, 3usize);
     // Data centred by hand.
@@ -272,7 +272,7 @@ fn bad_input_is_a_typed_error() {
     let y = data(6, 3);
     let m = Gplvm::new(y.as_ref(), 2, GplvmSettings::default()).unwrap();
     assert!(matches!(
-        m.clone().set_params(&[0.0; 3]),
+        m.clone().set_free_params(&[0.0; 3]),
         Err(GplvmError::Shape { .. })
     ));
     let bad = Mat::from_fn(1, 2, |_, _| f64::INFINITY);
@@ -297,7 +297,7 @@ fn sparse_gradient_matches_finite_differences() {
         assert_eq!(m.sparsity(), Sparsity::Inducing(5));
         // X, Z, the free kernel parameters (the RBF variance is fixed when W is learned), ln w.
         assert_eq!(
-            m.params().len(),
+            m.free_params().len(),
             14 * 2 + 5 * 2 + if learn_w { 3 + 4 } else { 4 }
         );
         fd_check(&perturbed(m));

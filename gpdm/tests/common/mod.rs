@@ -51,18 +51,18 @@ pub fn data(n: usize, d: usize) -> Mat<f64> {
 
 /// The model moved off its start, so that every term of the gradient counts.
 pub fn perturbed(mut m: Gpdm) -> Gpdm {
-    let mut p = m.params();
+    let mut p = m.free_params();
     for (i, v) in p.iter_mut().enumerate() {
         *v += 0.04 * ((i * 7 % 5) as f64 - 2.0);
     }
-    m.set_params(&p).unwrap();
+    m.set_free_params(&p).unwrap();
     m
 }
 
 /// The whole analytic gradient of the objective against central differences (h = 1e-5).
 pub fn fd_check(m: &Gpdm) {
     let mut obj = m.objective_fn().unwrap();
-    let p = m.params();
+    let p = m.free_params();
     let mut g = vec![0.0; p.len()];
     obj.evaluate(&p, &mut g).unwrap();
     let mut s = vec![0.0; p.len()];

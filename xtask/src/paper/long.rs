@@ -1,6 +1,6 @@
 //! The long-recording section: the walking and treadmill data at their own frame rates, without
 //! down-sampling (every walking frame at 120 fps, the whole complete treadmill run at 100 Hz),
-//! fitted once with dense terms and once with every term sparse (issue 12), side by side: fit
+//! fitted once with dense terms and once with every term sparse, side by side: fit
 //! time, objective, and the cross-validated evaluation table of `cgpdm::evaluate`.
 //!
 //! Every fit (the whole-data fits and each fold's) runs a fixed number of SCG iterations,
@@ -154,7 +154,7 @@ fn report(rows: &[Row]) -> Report {
         "The walking trials (every frame, 120 fps) and the whole complete treadmill run \
          (100 Hz), not down-sampled, each fitted with every term dense (the paper's model) and \
          with every term sparse ({INDUCING} inducing inputs per term, the collapsed bound of \
-         Titsias 2009; issue 12). Every fit, of all the data and of each fold, runs \
+         Titsias 2009). Every fit, of all the data and of each fold, runs \
          {ITERATIONS} SCG iterations without a convergence rule (capped so that the dense fits \
          stay within minutes; not converged). The objective is the negative log posterior \
          (for sparse models: its bound, which is never below the dense value at the same \

@@ -36,7 +36,7 @@ use gplvm::{GpPosterior, ObservationPredictor, SparseStatistics};
 
 use crate::inducing::ExpertStatistics;
 use crate::predict::Predictor;
-use crate::save::{FORMAT_VERSION, SavedCgpdm, SavedCompactPart, SavedMatrix};
+use crate::save::{SavedCgpdm, SavedCompactPart, SavedMatrix};
 use crate::{Cgpdm, CgpdmError};
 
 /// The latent frames a compact model keeps from the start of every training sequence (all of
@@ -145,9 +145,7 @@ impl Cgpdm {
             observation,
             starts,
         };
-        let mut saved = self.saved_form(Some(self.compact_parts(&compact)));
-        saved.format_version = FORMAT_VERSION;
-        Ok(saved)
+        Ok(self.saved_form(Some(self.compact_parts(&compact))))
     }
 
     /// Writes the compact form of the model ([`Cgpdm::to_saved_compact`]) as JSON to `path`.

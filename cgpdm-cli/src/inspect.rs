@@ -147,6 +147,42 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
         &names,
         &model.learned_couplings().variance_matrix(),
     ));
+    if model.learned_couplings().gain_learned() {
+        let gains = model.learned_couplings().gains();
+        out.push_str(&format!(
+            "dynamics gains a_r (learned): {}\n",
+            names
+                .iter()
+                .zip(&gains)
+                .map(|(n, a)| format!("{n} {a:.4e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    match model.coupling_intervals() {
+        Ok(intervals) if !intervals.is_empty() => {
+            out.push_str(
+                "95 % intervals of the relative couplings (Laplace in ln σ², conditional on the \
+                 fitted latents and kernels):\n",
+            );
+            for i in intervals {
+                let range = if i.identified {
+                    format!(
+                        "[{:.3e}, {:.3e}] (ln s.d. {:.2})",
+                        i.lower, i.upper, i.ln_sd
+                    )
+                } else {
+                    "not identified (the objective is flat in this direction)".to_string()
+                };
+                out.push_str(&format!(
+                    "  {} -> {}: {:.3e} {range}\n",
+                    names[i.from], names[i.to], i.relative
+                ));
+            }
+        }
+        Ok(_) => {}
+        Err(e) => out.push_str(&format!("coupling intervals: not computed ({e})\n")),
+    }
     print!("{out}");
     Ok(())
 }

@@ -221,8 +221,18 @@ pub struct ModelArgs {
     /// dynamics term sparse with M inducing inputs (learned; linear in the number of frames).
     #[arg(long, default_value = "auto", value_name = "M|dense|auto")]
     pub inducing: String,
+    /// How the parts are trained: `joint` (every part and coupling together, the paper),
+    /// `separate` (each part's own dynamics alone, cross experts cut) or `couplings-only`
+    /// (separate, then only the couplings learned with the parts held). Default: joint.
+    #[arg(long, value_name = "joint|separate|couplings-only")]
+    pub mode: Option<String>,
+    /// Each part's dynamics gain a_r, which scales all experts into it so that the couplings
+    /// need not double as the experts' amplitude: `learned` or `fixed` (a_r = 1, the paper's
+    /// model). Default: learned (fixed with --legacy).
+    #[arg(long, value_name = "learned|fixed")]
+    pub dynamics_gain: Option<String>,
     /// The settings of the first releases: learned dynamics hyperparameters, Wang's hyperprior,
-    /// no scale, coupling or noise prior, no noise floor, free latents (no back-constraint), no
+    /// no scale, coupling or noise prior, no noise floor, fixed dynamics gains, free latents (no back-constraint), no
     /// convergence rule (the fit runs to --iterations, default 200). Later options still apply.
     #[arg(long)]
     pub legacy: bool,

@@ -473,7 +473,20 @@ pub fn fit_options(model: &ModelArgs) -> Result<FitOptions, CliError> {
     };
     Ok(FitOptions::with_rule(iteration_cap(model), rule)
         .with_anneal(model.anneal.clone())
-        .with_back_constraint(bc))
+        .with_back_constraint(bc)
+        .with_mode(training_mode(model.mode.as_deref())?))
+}
+
+/// `--mode`: `joint` (default), `separate` or `couplings-only`.
+pub fn training_mode(spec: Option<&str>) -> Result<cgpdm::TrainingMode, CliError> {
+    match spec.map(str::trim) {
+        None | Some("joint") => Ok(cgpdm::TrainingMode::Joint),
+        Some("separate") => Ok(cgpdm::TrainingMode::Separate),
+        Some("couplings-only") => Ok(cgpdm::TrainingMode::CouplingsOnly),
+        Some(other) => Err(CliError::new(format!(
+            "--mode `{other}`: expected joint, separate or couplings-only"
+        ))),
+    }
 }
 
 /// The back-constraint of `--back-constraint`: `none`, `linear`, `rbf` or `rbf:SCALE`.
@@ -616,7 +629,20 @@ pub fn config(
         .with_dynamics_kernels(DynamicsKernels::Same(kernel))
         .with_dynamics_weight(dynamics_weight(&model.dynamics_weight)?)
         .with_priors(priors(model)?)
-        .with_sparsity(sparsity(&model.inducing)?))
+        .with_sparsity(sparsity(&model.inducing)?)
+        .with_dynamics_gain(dynamics_gain(model)?))
+}
+
+/// `--dynamics-gain`: learned unless `fixed`, or `--legacy` without the option.
+fn dynamics_gain(model: &ModelArgs) -> Result<bool, CliError> {
+    match model.dynamics_gain.as_deref() {
+        None => Ok(!model.legacy),
+        Some("learned") => Ok(true),
+        Some("fixed") => Ok(false),
+        Some(other) => Err(CliError::new(format!(
+            "--dynamics-gain {other}: expected `learned` or `fixed`"
+        ))),
+    }
 }
 
 /// Latent dimension of every part of a BVH or C3D recording when --latent is not given (the

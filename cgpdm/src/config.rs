@@ -287,6 +287,12 @@ pub struct CgpdmConfig {
     /// Dense or sparse terms (default [`ModelSparsity::Auto`]; absent in older configs).
     #[serde(default)]
     pub sparsity: ModelSparsity,
+    /// Learn a dynamics gain a_r for each part, which scales every expert into it (K_r =
+    /// σ_r² I + a_r Σ_m ρ²_{m,r} K_{m,r}; see [`crate::Couplings`]), so that the couplings
+    /// ρ_{m,r} need not double as the experts' amplitude. Default `true`; `false` (and in
+    /// configs serialised before it existed) is the paper's model, a_r = 1.
+    #[serde(default)]
+    pub dynamics_gain: bool,
 }
 
 impl CgpdmConfig {
@@ -300,6 +306,7 @@ impl CgpdmConfig {
             priors: Priors::default(),
             dynamics_weight: DynamicsWeight::Unit,
             sparsity: ModelSparsity::Auto,
+            dynamics_gain: true,
         }
     }
 
@@ -311,6 +318,15 @@ impl CgpdmConfig {
         Self::new(parts)
             .with_dynamics_kernels(DynamicsKernels::Same(learned_dynamics_kernel()))
             .with_priors(Priors::legacy())
+            .with_dynamics_gain(false)
+    }
+
+    /// The same settings with learned (`true`) or fixed dynamics gains
+    /// ([`CgpdmConfig::dynamics_gain`]).
+    #[must_use]
+    pub fn with_dynamics_gain(mut self, learned: bool) -> Self {
+        self.dynamics_gain = learned;
+        self
     }
 
     /// The same settings with dynamics order `order`.

@@ -11,6 +11,18 @@
 //! the expert weights ρ_{m,r} = σ_r²/σ²_{m,r} (they add up to 1 over m), and the factors
 //! c_{m,r} = ρ_{m,r}² = σ_r⁴/σ⁴_{m,r} that scale the expert kernels in eqns. 8-9.
 //! σ²_{m,r} = ∞ (weight 0) *cuts* expert m out of part r; at least one expert per part stays.
+//!
+//! **Dynamics gain.** Each part r may also have a gain a_r > 0 that scales every expert into
+//! it, c_{m,r} = a_r ρ²_{m,r} (a_r = 1 is the paper's model). Without it the amplitude of K_r's
+//! experts is Σ_m ρ²_{m,r} a fixed expert amplitude, which depends on how the weights are split
+//! (it is smallest, 1/M, for equal weights): a fit that needs a smaller amplitude, or a
+//! smaller noise than the experts' own white terms give (their sum is Σ_m ρ²_{m,r} s_{m,r}),
+//! can only get it by equalising the weights, and every relative coupling then reads ≈ 1
+//! whatever the data (the coupling-validity suite, `cargo xtask paper coupling`). The gain
+//! takes the amplitude, so that the split ρ_{m,r} (the couplings) says only which expert
+//! predicts part r. Weight and gain are identified as long as the experts' kernels differ
+//! (they read different parts). A learned gain is stored as ln a_r after the M² log
+//! variances in the parameter vector ([`crate::Layout::gain_index`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +35,12 @@ pub struct Couplings {
     n_parts: usize,
     /// ln σ²_{m,r} at index m·M + r; `None` = cut.
     ln_variance: Vec<Option<f64>>,
+    /// ln a_r, the log dynamics gain of each part (all 0, a_r = 1, unless learned).
+    #[serde(default)]
+    ln_gain: Vec<f64>,
+    /// Whether the gains are learned (free parameters of a fit).
+    #[serde(default)]
+    gain_learned: bool,
 }
 
 impl Couplings {
@@ -45,7 +63,45 @@ impl Couplings {
         Ok(Self {
             n_parts,
             ln_variance: vec![Some(variance.ln()); n_parts * n_parts],
+            ln_gain: vec![0.0; n_parts],
+            gain_learned: false,
         })
+    }
+
+    /// The same couplings with learned (`true`) or fixed dynamics gains (see the
+    /// [module documentation](self)); the gains keep their values.
+    #[must_use]
+    pub fn with_gain_learned(mut self, learned: bool) -> Self {
+        self.gain_learned = learned;
+        self
+    }
+
+    /// Whether the dynamics gains a_r are learned.
+    pub fn gain_learned(&self) -> bool {
+        self.gain_learned
+    }
+
+    /// ln a_r, the log dynamics gain of part r (0 unless learned). Panics on r ≥ M.
+    pub fn ln_gain(&self, r: usize) -> f64 {
+        self.ln_gain[r]
+    }
+
+    /// The dynamics gains a_r of every part.
+    pub fn gains(&self) -> Vec<f64> {
+        self.ln_gain.iter().map(|g| g.exp()).collect()
+    }
+
+    /// Sets ln a_r (the value must be finite; used by the optimiser and by loading).
+    pub(crate) fn set_ln_gain(&mut self, r: usize, ln_gain: f64) {
+        self.ln_gain[r] = ln_gain;
+    }
+
+    /// The gains of `other` (same number of parts), learned or not as there.
+    pub(crate) fn copy_gains_from(&mut self, other: &Couplings) {
+        if other.n_parts == self.n_parts {
+            self.ln_gain.clone_from(&other.ln_gain);
+            self.gain_learned = other.gain_learned;
+        }
     }
 
     /// Couplings from an M×M matrix of variances (`variances[m][r]` = σ²_{m,r}; `f64::INFINITY`
@@ -110,6 +166,8 @@ impl Couplings {
         let c = Self {
             n_parts,
             ln_variance,
+            ln_gain: vec![0.0; n_parts],
+            gain_learned: false,
         };
         c.check_columns()?;
         Ok(c)
@@ -223,11 +281,13 @@ impl Couplings {
             .map_or(0.0, |l| (self.ln_poe_variance(r) - l).exp())
     }
 
-    /// ln c_{m,r} = 2 ln σ_r² − 2 ln σ²_{m,r}, the log of the factor σ_r⁴/σ⁴_{m,r} that scales
-    /// k_{m,r} in eqns. 8-9; `None` for a cut expert.
+    /// ln c_{m,r} = ln a_r + 2 ln σ_r² − 2 ln σ²_{m,r}, the log of the factor a_r σ_r⁴/σ⁴_{m,r}
+    /// that scales k_{m,r} in eqns. 8-9 (a_r the dynamics gain, 1 in the paper); `None` for a
+    /// cut expert.
     pub fn ln_factor(&self, m: usize, r: usize) -> Option<f64> {
         let lr = self.ln_poe_variance(r);
-        self.ln_variance(m, r).map(|l| 2.0 * (lr - l))
+        let g = self.ln_gain[r];
+        self.ln_variance(m, r).map(|l| g + 2.0 * (lr - l))
     }
 
     /// The relative coupling σ²_{r,r}/σ²_{m,r} of Fig. 3 (row m drives column r; the diagonal is 1;
@@ -279,7 +339,8 @@ impl Couplings {
     /// ```
     ///
     /// since ∂ln σ_r²/∂ln σ²_{k,r} = ρ_k and ∂ln c_m/∂ln σ²_{k,r} = 2ρ_k − 2δ_{mk}
-    /// (ρ_k = σ_r²/σ²_{k,r}).
+    /// (ρ_k = σ_r²/σ²_{k,r}); and, when `out` has M² + M entries, ∂L/∂ln a_r = Σ_m g_m into
+    /// `out[M² + r]` (the gain's place, whether it is learned or not).
     pub fn backprop_column(&self, r: usize, d_ln_poe: f64, d_ln_factor: &[f64], out: &mut [f64]) {
         let n = self.n_parts;
         let lr = self.ln_poe_variance(r);
@@ -292,6 +353,9 @@ impl Couplings {
                 let rho = (lr - lk).exp();
                 out[k * n + r] += rho * d_ln_poe + 2.0 * rho * g_sum - 2.0 * d_ln_factor[k];
             }
+        }
+        if out.len() >= n * n + n {
+            out[n * n + r] += g_sum;
         }
     }
 }

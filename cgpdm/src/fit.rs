@@ -38,7 +38,32 @@ pub struct FitOptions {
     /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`], which
     /// learns no latents.
     pub back_constraint: Option<BackConstraint>,
+    /// How the parts are trained: jointly (default, the paper), each alone, or each alone and
+    /// then the couplings ([`TrainingMode`]).
+    pub mode: TrainingMode,
 }
+
+/// How the parts of a CGPDM are trained (the three modes of the vCGPDM, Velychko, Knopp &
+/// Endres, Entropy 2018).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum TrainingMode {
+    /// Every part and coupling together (the paper's learning).
+    #[default]
+    Joint,
+    /// Each part alone: every cross expert k_{m,r} (m ≠ r) cut, the parts' own GPDMs learned
+    /// (latents, observation kernels, self-experts, σ²_{r,r}, gains). The result is a
+    /// decoupled model.
+    Separate,
+    /// [`TrainingMode::Separate`], then the cross experts restored at a relative coupling of
+    /// [`COUPLINGS_ONLY_START`] and only the coupling variances (and the gains) learned, the
+    /// parts' latents, observation kernels and experts held ([`Learn::CouplingsOnly`]).
+    CouplingsOnly,
+}
+
+/// The relative coupling σ²_{r,r}/σ²_{m,r} at which [`TrainingMode::CouplingsOnly`] restores
+/// every cross expert after the separate fit (weak: the couplings are grown from it by the
+/// data).
+pub const COUPLINGS_ONLY_START: f64 = 0.1;
 
 impl Default for FitOptions {
     fn default() -> Self {
@@ -74,7 +99,15 @@ impl FitOptions {
             learn: Learn::All,
             anneal: Vec::new(),
             back_constraint: Some(BackConstraint::Linear),
+            mode: TrainingMode::Joint,
         }
+    }
+
+    /// The same options with training mode `mode` ([`TrainingMode`]).
+    #[must_use]
+    pub fn with_mode(mut self, mode: TrainingMode) -> Self {
+        self.mode = mode;
+        self
     }
 
     /// The same options learning `learn`.
@@ -189,6 +222,63 @@ impl Cgpdm {
     /// # Errors
     /// As [`Cgpdm::fit`].
     pub fn fit_observed(
+        &mut self,
+        options: &FitOptions,
+        observer: &mut impl Observer,
+    ) -> Result<FitReport, CgpdmError> {
+        match options.mode {
+            TrainingMode::Joint => self.fit_annealed(options, observer),
+            TrainingMode::Separate => self.fit_separate(options, observer),
+            TrainingMode::CouplingsOnly => {
+                let initial_value = self.objective()?;
+                let separate = self.fit_separate(options, observer)?;
+                let n = self.n_parts();
+                let mut c = self.couplings.clone();
+                for r in 0..n {
+                    let own = c.variance(r, r)?;
+                    for m in (0..n).filter(|&m| m != r) {
+                        if own.is_finite() {
+                            c.set_variance(m, r, own / COUPLINGS_ONLY_START)?;
+                        }
+                    }
+                }
+                self.set_couplings(c)?;
+                let couplings = FitOptions {
+                    learn: Learn::CouplingsOnly,
+                    anneal: Vec::new(),
+                    ..options.clone()
+                };
+                let mut report = self.fit_stage(&couplings, observer)?;
+                let mut trace = separate.optim.trace.clone();
+                trace.extend_from_slice(&report.optim.trace);
+                report.optim.trace = trace;
+                report.optim.iterations += separate.optim.iterations;
+                report.optim.evaluations += separate.optim.evaluations;
+                if !separate.converged() {
+                    report.optim.stop = separate.optim.stop;
+                }
+                report.initial_value = initial_value;
+                report.anneal = separate.anneal;
+                Ok(report)
+            }
+        }
+    }
+
+    /// The separate fit: every cross expert cut, then the joint fit of what is left.
+    fn fit_separate(
+        &mut self,
+        options: &FitOptions,
+        observer: &mut impl Observer,
+    ) -> Result<FitReport, CgpdmError> {
+        let initial_value = self.objective()?;
+        self.apply_preset(crate::CouplingPreset::Decoupled)?;
+        let mut report = self.fit_annealed(options, observer)?;
+        report.initial_value = initial_value;
+        Ok(report)
+    }
+
+    /// [`Cgpdm::fit_observed`] of the joint mode: the annealing stages, then the fit.
+    fn fit_annealed(
         &mut self,
         options: &FitOptions,
         observer: &mut impl Observer,

@@ -7,6 +7,8 @@
 //! 3. ln w^m_d, the log scales of each part that learns W (none otherwise);
 //! 4. dynamics kernel parameters of k_{m,r}, pairs in row-major order (m·M + r);
 //! 5. ln σ²_{m,r}, row-major (m·M + r); entries of cut experts are present but never free;
+//!    then ln a_r, the dynamics gain of each part (free only when the model learns gains,
+//!    see [`crate::Couplings`]);
 //! 6. the inducing inputs of each part's sparse observation term (M_Y × q_m, column-major;
 //!    none for a dense term);
 //! 7. the inducing inputs of each part's sparse dynamics term (M_X × Σ_m p·q_m, column-major, in
@@ -76,7 +78,7 @@ impl Layout {
             dyn_offsets.push(dyn_offsets.last().copied().unwrap_or(0) + p);
         }
         let dynamics = take(*dyn_offsets.last().unwrap_or(&0));
-        let coupling = take(n_parts * n_parts);
+        let coupling = take(n_parts * n_parts + n_parts);
         let observation_inducing = inducing_sizes.0.iter().map(|&s| take(s)).collect();
         let dynamics_inducing = inducing_sizes.1.iter().map(|&s| take(s)).collect();
         Self {
@@ -103,6 +105,11 @@ impl Layout {
     /// Whether the vector is empty (never, for a valid model).
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The index of ln a_r, the log dynamics gain of part r, in the full vector.
+    pub fn gain_index(&self, r: usize) -> usize {
+        self.coupling.start + self.n_parts * self.n_parts + r
     }
 
     /// The range of k_{m,r}'s parameters in the full vector.

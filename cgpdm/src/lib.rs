@@ -80,6 +80,7 @@ mod fit;
 pub mod inducing;
 pub mod infer;
 mod init;
+pub mod interval;
 pub mod layout;
 mod model;
 mod modulate;
@@ -101,8 +102,12 @@ pub use config::{
 };
 pub use coupling::Couplings;
 pub use error::CgpdmError;
-pub use fit::{AnnealStage, DEFAULT_MAX_ITERATIONS, FitOptions, FitReport, default_convergence};
+pub use fit::{
+    AnnealStage, COUPLINGS_ONLY_START, DEFAULT_MAX_ITERATIONS, FitOptions, FitReport, TrainingMode,
+    default_convergence,
+};
 pub use init::{LATENT_VARIANCE_FRACTION, latent_dim_from_spectrum};
+pub use interval::CouplingInterval;
 pub use layout::{Layout, Learn};
 pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;

@@ -413,6 +413,7 @@ impl Cgpdm {
                 theta[self.layout.coupling_index(m, r)] =
                     self.couplings.ln_variance(m, r).unwrap_or(0.0);
             }
+            theta[self.layout.gain_index(m)] = self.couplings.ln_gain(m);
         }
         theta
     }
@@ -474,6 +475,10 @@ impl Cgpdm {
                     self.couplings.set_ln_active(m, r, v);
                 }
             }
+            if self.couplings.gain_learned() {
+                self.couplings
+                    .set_ln_gain(m, theta[self.layout.gain_index(m)]);
+            }
         }
         self.predictor = Predictor::build(self)?;
         Ok(())
@@ -528,6 +533,9 @@ impl Cgpdm {
                         free.push(self.layout.coupling_index(m, r));
                     }
                 }
+            }
+            if self.couplings.gain_learned() {
+                free.extend((0..n_parts).map(|r| self.layout.gain_index(r)));
             }
         }
         if others {

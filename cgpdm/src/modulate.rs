@@ -101,12 +101,13 @@ impl CouplingPreset {
 
 impl Cgpdm {
     /// Replaces the couplings in use by `couplings` and refactorises the PoE kernel of every
-    /// part whose column changed (only those). The learned couplings are kept.
+    /// part whose column changed (only those). The learned couplings are kept, and so are the
+    /// model's dynamics gains (those of `couplings` are ignored).
     ///
     /// # Errors
     /// Couplings for a different number of parts, or a factorisation failure (then the model is
     /// left as it was).
-    pub fn set_couplings(&mut self, couplings: Couplings) -> Result<(), CgpdmError> {
+    pub fn set_couplings(&mut self, mut couplings: Couplings) -> Result<(), CgpdmError> {
         let n = self.n_parts();
         if couplings.n_parts() != n {
             return Err(CgpdmError::setting(
@@ -117,6 +118,8 @@ impl Cgpdm {
                 ),
             ));
         }
+        // The dynamics gains are learned parameters of the model, not part of a setting.
+        couplings.copy_gains_from(&self.couplings);
         let changed: Vec<usize> = (0..n)
             .filter(|&r| {
                 (0..n).any(|m| couplings.ln_variance(m, r) != self.couplings.ln_variance(m, r))

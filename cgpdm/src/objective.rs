@@ -289,6 +289,15 @@ impl Evaluator {
                     self.couplings.set_ln_active(m, r, v);
                 }
             }
+            if self.couplings.gain_learned() {
+                let v = theta[layout.gain_index(m)];
+                if !v.is_finite() {
+                    return Err(CgpdmError::NonFiniteObjective(format!(
+                        "ln dynamics gain of part {m} = {v}"
+                    )));
+                }
+                self.couplings.set_ln_gain(m, v);
+            }
         }
 
         for m in 0..n_parts {
@@ -510,7 +519,7 @@ impl DynamicsWork {
         let dyn_theta = &theta[layout.dynamics.clone()];
         // `grad` starts at the dynamics parameters; the couplings follow them.
         let (d_dyn, tail) = grad.split_at_mut(layout.dynamics.len());
-        let d_coupling = &mut tail[..n_parts * n_parts];
+        let d_coupling = &mut tail[..n_parts * n_parts + n_parts];
         for r in 0..n_parts {
             let place = || format!("dynamics term of part {r}");
             let poe = &mut self.poe[r];

@@ -19,7 +19,7 @@ impl Cgpdm {
     /// # Errors
     /// [`CgpdmError::InvalidSetting`] for a model with more than one part, or with a prior the
     /// GPDM does not have (a noise prior, a noise floor or a latent-scale prior other than 0,
-    /// see [`crate::Priors`]).
+    /// see [`crate::Priors`]), or with a learned dynamics gain.
     pub fn to_gpdm(&self) -> Result<Gpdm, CgpdmError> {
         if self.n_parts() != 1 {
             return Err(CgpdmError::setting(
@@ -40,6 +40,14 @@ impl Cgpdm {
                      (here {}, {}, {}, {})",
                     p.noise_prior, p.noise_floor, p.scale_prior, p.coupling_prior
                 ),
+            ));
+        }
+        if self.couplings.gain_learned() {
+            return Err(CgpdmError::setting(
+                "dynamics_gain",
+                "a GPDM has no dynamics gain apart from its kernel (build the CGPDM with \
+                 `with_dynamics_gain(false)`)"
+                    .to_string(),
             ));
         }
         let part = &self.parts[0];

@@ -16,8 +16,12 @@
 //! `dynamics_inducing`, as [`SavedMatrix`]) and the compact form ([`SavedCompactPart`]: a model
 //! without its training data, see [`crate::compact`]). A dense model with its data is written
 //! as version 2 ([`DENSE_FORMAT_VERSION`]), so that readers of that version keep reading it;
-//! sparse and compact models as version 3 ([`FORMAT_VERSION`]). Every version from 1 is read;
-//! a version above [`FORMAT_VERSION`] is [`CgpdmError::UnknownFormatVersion`].
+//! sparse and compact models as version 3 ([`SPARSE_FORMAT_VERSION`]). Version 4
+//! ([`FORMAT_VERSION`]) adds the learned dynamics gains (`dynamics_gain`, ln a_r per part, see
+//! [`crate::Couplings`]); a model whose gains are learned is written as version 4, so that a
+//! reader of an older version, which would ignore the gains and evaluate another model, refuses
+//! it instead. Every version from 1 is read (no `dynamics_gain`: the gains are fixed at 1); a
+//! version above [`FORMAT_VERSION`] is [`CgpdmError::UnknownFormatVersion`].
 //!
 //! Loading checks, before building anything, the tag, the version and that every array has the
 //! length its declared shape implies (overflow-checked), and that every coupling's ln σ² is
@@ -41,8 +45,11 @@ use crate::{Cgpdm, CgpdmError, Columns, Couplings, DynamicsWeight, Priors};
 /// Format tag of a saved CGPDM.
 pub const FORMAT: &str = "cgpdm";
 /// The newest format version this library writes and reads (it reads every version from 1):
-/// sparse and compact models.
-pub const FORMAT_VERSION: u32 = 3;
+/// models with learned dynamics gains.
+pub const FORMAT_VERSION: u32 = 4;
+
+/// The format version of a sparse or compact model with fixed dynamics gains.
+pub const SPARSE_FORMAT_VERSION: u32 = 3;
 
 /// The format version of a dense model with its training data.
 pub const DENSE_FORMAT_VERSION: u32 = 2;
@@ -173,6 +180,10 @@ pub struct SavedCgpdm {
     /// All columns of the training matrix (format version 2; absent in version 1 files).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub columns: Option<SavedColumns>,
+    /// The learned dynamics gains ln a_r, one per part (format version 4; absent where the
+    /// gains are fixed at 1, as in every earlier version).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamics_gain: Option<Vec<f64>>,
 }
 
 fn rows_of(m: MatRef<'_, f64>) -> Vec<f64> {
@@ -283,10 +294,12 @@ impl Cgpdm {
         }
         SavedCgpdm {
             format: FORMAT.to_string(),
-            format_version: if dense && full {
+            format_version: if self.couplings.gain_learned() {
+                FORMAT_VERSION
+            } else if dense && full {
                 DENSE_FORMAT_VERSION
             } else {
-                FORMAT_VERSION
+                SPARSE_FORMAT_VERSION
             },
             n_frames: self.n_frames(),
             order: self.order,
@@ -307,6 +320,10 @@ impl Cgpdm {
                 names: self.columns.names.clone(),
                 means: self.columns.means.clone(),
             }),
+            dynamics_gain: self
+                .couplings
+                .gain_learned()
+                .then(|| (0..n_parts).map(|r| self.couplings.ln_gain(r)).collect()),
         }
     }
 
@@ -437,8 +454,28 @@ impl Cgpdm {
             )));
         }
         let dynamics: Vec<AnyKernel> = s.dynamics_kernels.into_iter().flatten().collect();
-        let learned = couplings_from("learned_couplings", s.learned_couplings, n_parts)?;
-        let couplings = couplings_from("couplings", s.couplings, n_parts)?;
+        let mut learned = couplings_from("learned_couplings", s.learned_couplings, n_parts)?;
+        let mut couplings = couplings_from("couplings", s.couplings, n_parts)?;
+        if let Some(gains) = s.dynamics_gain {
+            if gains.len() != n_parts {
+                return Err(bad(format!(
+                    "dynamics_gain has {} values for {n_parts} parts",
+                    gains.len()
+                )));
+            }
+            for (r, &g) in gains.iter().enumerate() {
+                if !g.is_finite() || g.abs() > MAX_LN_COUPLING {
+                    return Err(bad(format!(
+                        "dynamics_gain[{r}] = {g}: ln a must be finite and within ±{MAX_LN_COUPLING}"
+                    )));
+                }
+                for c in [&mut learned, &mut couplings] {
+                    c.set_ln_gain(r, g);
+                }
+            }
+            learned = learned.with_gain_learned(true);
+            couplings = couplings.with_gain_learned(true);
+        }
         if let Some(cols) = &columns {
             if let Some((m, &c)) = parts
                 .iter()

@@ -82,7 +82,8 @@ impl CgpdmConfig {
             observation.push(check_observation_kernel(p, spec)?);
         }
         let dynamics = expand_dynamics_kernels(&self.dynamics_kernels, n_parts)?;
-        let couplings = Couplings::uniform(n_parts, self.initial_coupling)?;
+        let couplings = Couplings::uniform(n_parts, self.initial_coupling)?
+            .with_gain_learned(self.dynamics_gain);
         Ok(ValidConfig {
             y,
             config: self,

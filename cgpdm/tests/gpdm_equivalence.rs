@@ -194,6 +194,7 @@ fn check_weighted(
         spec = spec.with_scales();
     }
     let config = CgpdmConfig::new(vec![spec])
+        .with_dynamics_gain(false)
         .with_order(order)
         .with_dynamics_kernels(DynamicsKernels::Same(expert.clone()))
         .with_initial_coupling(sigma2)
@@ -381,6 +382,19 @@ fn only_a_one_part_model_without_the_extra_priors_converts_to_a_gpdm() {
     assert!(matches!(
         c.to_gpdm(),
         Err(cgpdm::CgpdmError::InvalidSetting { name: "priors", .. })
+    ));
+    // A learned dynamics gain has no GPDM counterpart either.
+    let gain = Cgpdm::new(
+        y.as_ref(),
+        CgpdmConfig::legacy(one()).with_dynamics_gain(true),
+    )
+    .unwrap();
+    assert!(matches!(
+        gain.to_gpdm(),
+        Err(cgpdm::CgpdmError::InvalidSetting {
+            name: "dynamics_gain",
+            ..
+        })
     ));
     let c = Cgpdm::new(y.as_ref(), CgpdmConfig::legacy(one())).unwrap();
     let g = c.to_gpdm().unwrap();

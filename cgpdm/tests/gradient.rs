@@ -220,7 +220,8 @@ fn couplings_only_and_fixed_couplings_select_complementary_parameters() {
     let all = model.free_indices(Learn::All);
     let c = model.free_indices(Learn::CouplingsOnly);
     let rest = model.free_indices(Learn::FixedCouplings);
-    assert_eq!(c.len(), 4);
+    // four coupling variances and the two parts' dynamics gains
+    assert_eq!(c.len(), 4 + 2);
     assert_eq!(c.len() + rest.len(), all.len());
     assert!(c.iter().all(|i| !rest.contains(i)));
     check_gradient(&model, Learn::CouplingsOnly);
@@ -311,4 +312,86 @@ fn gradient_of_sparse_models_with_guards_weights_a_cut_expert_and_mixed_terms() 
         })
     });
     check_gradient(&mixed, Learn::All);
+}
+
+#[test]
+fn dynamics_gains_are_free_and_their_gradient_matches_finite_differences() {
+    use cgpdm::ModelSparsity;
+    for sparse in [false, true] {
+        let model = common::random_model_with(&[3, 2], 2, &[9, 8], 2, 41, |c| {
+            let c = c.with_dynamics_gain(true);
+            if sparse {
+                c.with_sparsity(ModelSparsity::inducing(6))
+            } else {
+                c
+            }
+        });
+        let lay = model.layout();
+        let f = model.objective_fn(Learn::All).unwrap();
+        for r in 0..2 {
+            assert!(f.free_indices().contains(&lay.gain_index(r)));
+        }
+        // the perturbed start moved the gains away from 1
+        assert!(
+            model
+                .couplings()
+                .gains()
+                .iter()
+                .all(|&a| (a - 1.0).abs() > 1e-4)
+        );
+        assert!(check_gradient(&model, Learn::All) < 1e-5);
+        assert!(check_gradient(&model, Learn::CouplingsOnly) < 1e-5);
+        // Fixed gains are not free, and FixedCouplings holds them with the couplings.
+        let fixed =
+            common::random_model_with(&[3, 2], 2, &[9, 8], 2, 41, |c| c.with_dynamics_gain(false));
+        let g = fixed.objective_fn(Learn::All).unwrap();
+        assert!(!g.free_indices().contains(&lay.gain_index(0)));
+        let h = model.objective_fn(Learn::FixedCouplings).unwrap();
+        assert!(!h.free_indices().contains(&lay.gain_index(1)));
+    }
+}
+
+#[test]
+fn a_dynamics_gain_is_the_same_model_as_experts_scaled_by_it() {
+    // K_r = σ_r² I + a_r Σ_m ρ²_{m,r} K_{m,r}: a gain a_r on part r equals fixed gains with every
+    // expert into r scaled by a_r (an independent construction through gp-kernels' scale).
+    use cgpdm::{CgpdmConfig, DynamicsKernels, PartSpec};
+    use gp_kernels::AnyKernel;
+    let y = common::random_data(20, &[3, 3], 5);
+    let parts = || {
+        vec![
+            PartSpec::new("a", vec![0, 1, 2], 2),
+            PartSpec::new("b", vec![3, 4, 5], 2),
+        ]
+    };
+    let gains = [0.3f64, 2.5];
+    let mut with_gain = Cgpdm::new(y.as_ref(), CgpdmConfig::new(parts())).unwrap();
+    let lay = with_gain.layout().clone();
+    let mut theta = with_gain.params();
+    for (r, a) in gains.iter().enumerate() {
+        theta[lay.gain_index(r)] = a.ln();
+    }
+    with_gain.set_params(&theta).unwrap();
+    let kernels: Vec<Vec<AnyKernel>> = (0..2)
+        .map(|m| {
+            (0..2)
+                .map(|r| {
+                    let k = with_gain.dynamics_kernel(m, r).unwrap().clone();
+                    AnyKernel::scale_fixed(gains[r], k)
+                })
+                .collect()
+        })
+        .collect();
+    let scaled = Cgpdm::new(
+        y.as_ref(),
+        CgpdmConfig::new(parts())
+            .with_dynamics_gain(false)
+            .with_dynamics_kernels(DynamicsKernels::PerPair(kernels)),
+    )
+    .unwrap();
+    let (a, b) = (with_gain.objective().unwrap(), scaled.objective().unwrap());
+    assert!((a - b).abs() < 1e-10 * (1.0 + b.abs()), "{a} vs {b}");
+    // and the gain matters: the model at a = 1 differs
+    let plain = Cgpdm::new(y.as_ref(), CgpdmConfig::new(parts())).unwrap();
+    assert_objectives_differ(&plain, &with_gain, 1e-6);
 }

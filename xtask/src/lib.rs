@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 
 pub mod check;
+pub mod coupling;
 pub mod csv;
 pub mod page;
 pub mod paper;

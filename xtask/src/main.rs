@@ -3,7 +3,7 @@
 //! - `cargo xtask check`: `cargo fmt --all -- --check`, `cargo clippy --workspace --all-targets
 //!   -- -D warnings` (also with `--all-features`), `cargo test --workspace --all-features`,
 //!   stopping at the first failure.
-//! - `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|all] [--out DIR]`: regenerates the
+//! - `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|coupling|all] [--out DIR]`: regenerates the
 //!   paper's figures and experiments (default folder `target/paper/`).
 
 use std::process::ExitCode;
@@ -13,7 +13,7 @@ use xtask::{check, paper};
 const USAGE: &str = "usage: cargo xtask <command>
   check                               fmt --check, clippy -D warnings, tests (stops at first failure)
   paper [STAGE...] [--out DIR]        reproduce the paper into DIR (default target/paper/)
-        stages: toy walking treadmill sync page evaluation long all (default: all)";
+        stages: toy walking treadmill sync page evaluation long coupling all (default: all)";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -93,8 +93,8 @@ pub fn toy_dynamics_kernel() -> AnyKernel {
 
 /// The model of the toy experiment: three parts (`"A"`, `"B"`, `"C"` of three columns each),
 /// 2-D latents, order 2, [`toy_dynamics_kernel`] (hyperparameters learned) for every pair, the
-/// default priors but no coupling prior (τ = 0), fitted with free latents ([`run_toy`]): the
-/// paper's model. With the library's back-constraint and coupling prior the 300-iteration toy
+/// default priors but no coupling prior (τ = 0), no dynamics gain (a_r = 1), fitted with free
+/// latents ([`run_toy`]): the paper's model. With the library's back-constraint and coupling prior the 300-iteration toy
 /// fit passes the data noise into the latents of these three-column parts (continuation RMSE
 /// against the clean waves 0.16-0.32 for noise seeds 1-3, against 0.05-0.07 free; seed 2, row a,
 /// drifts in phase either way), and τ = 1 loses row b's E-F pattern for seed 3.
@@ -103,6 +103,7 @@ pub fn toy_config() -> CgpdmConfig {
         .map(|m| PartSpec::new(["P1", "P2", "P3"][m], vec![3 * m, 3 * m + 1, 3 * m + 2], 2))
         .collect();
     CgpdmConfig::new(parts)
+        .with_dynamics_gain(false)
         .with_order(2)
         .with_dynamics_kernels(DynamicsKernels::Same(toy_dynamics_kernel()))
         .with_priors(cgpdm::Priors {

@@ -116,6 +116,7 @@ pub fn gpdm_config(config: &CgpdmConfig) -> CgpdmConfig {
         priors: config.priors,
         dynamics_weight: config.dynamics_weight,
         sparsity: config.sparsity,
+        dynamics_gain: config.dynamics_gain,
     }
 }
 

@@ -1,4 +1,4 @@
-//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|all] [--out DIR]`: reproduces the
+//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|coupling|all] [--out DIR]`: reproduces the
 //! paper's experiments from the data shipped in `data/` into one folder (default
 //! `target/paper/`), with a progress line per stage, a `report.md` and a summary of where the
 //! time went.
@@ -14,10 +14,13 @@
 //!   treadmill models next to the baselines, and against the number of fit iterations
 //!   ([`evaluation`]);
 //! - `long`: the walking and treadmill data at their own frame rates (not down-sampled),
-//!   dense against sparse terms: fit time, objective, cross-validated evaluation ([`long`]).
+//!   dense against sparse terms: fit time, objective, cross-validated evaluation ([`long`]);
+//! - `coupling`: the coupling-validity suite, synthetic systems with known couplings
+//!   ([`coupling`]).
 //!
 //! `sync` and `page` need the walking model: asking for either runs `walking` too.
 
+pub mod coupling;
 pub mod evaluation;
 pub mod long;
 pub mod mocap;
@@ -50,11 +53,13 @@ pub enum Stage {
     Evaluation,
     /// Full-rate recordings, dense against sparse.
     Long,
+    /// The coupling-validity suite.
+    Coupling,
 }
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::Toy,
         Stage::Walking,
         Stage::Treadmill,
@@ -62,6 +67,7 @@ impl Stage {
         Stage::Page,
         Stage::Evaluation,
         Stage::Long,
+        Stage::Coupling,
     ];
 
     fn parse(s: &str) -> Option<Vec<Stage>> {
@@ -73,6 +79,7 @@ impl Stage {
             "page" => vec![Stage::Page],
             "evaluation" => vec![Stage::Evaluation],
             "long" => vec![Stage::Long],
+            "coupling" => vec![Stage::Coupling],
             "all" => Stage::ALL.to_vec(),
             _ => return None,
         })
@@ -103,7 +110,7 @@ pub fn parse_args(args: &[String]) -> Result<Args, String> {
             stages.extend(s);
         } else {
             return Err(format!(
-                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long all)"
+                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long coupling all)"
             ));
         }
     }
@@ -186,6 +193,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             Stage::Long => {
                 let r = timer.run("long recordings (dense and sparse)", |t| long::run(out, t))?;
+                report.append(&r);
+            }
+            Stage::Coupling => {
+                let r = timer.run("coupling-validity suite", |t| coupling::run(out, t))?;
                 report.append(&r);
             }
         }

@@ -1,0 +1,251 @@
+//! `cargo xtask paper coupling`: the coupling-validity suite ([`crate::coupling`]) with the
+//! library's default model and fit: every system over seeds 1-5, observation noise 0.005, 0.02
+//! and 0.1 at 300 frames and lengths 50 and 1,000 at noise 0.02 (the paper's toys at their own
+//! 50 steps and noise 0.1). Writes `coupling_suite.csv` (one row per case), the
+//! `coupling_suite` figure (the learned relative couplings of every case against the category
+//! thresholds) and a report section with the pass counts per system and setting.
+
+use std::path::Path;
+use std::sync::Mutex;
+
+use cgpdm::{CgpdmConfig, FitOptions};
+
+use crate::coupling::{
+    Case, CaseResult, Category, DIRECTED_MIN, STRONG_MIN, System, WEAK_MAX, run_case,
+};
+use crate::csv::Table;
+use crate::plot::{Figure, LinePlot, PALETTE, Panel, Series, format_number};
+use crate::report::Report;
+use crate::timer::Stages;
+
+/// Seeds of every setting.
+pub const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
+/// Observation noise levels of the noise sweep (at [`SWEEP_FRAMES`] frames).
+pub const NOISES: [f64; 3] = [0.005, 0.02, 0.1];
+/// Frames of the noise sweep.
+pub const SWEEP_FRAMES: usize = 300;
+/// Lengths of the length sweep (at noise 0.02).
+pub const LENGTHS: [usize; 2] = [50, 1000];
+
+/// Every case of the stage, in table order.
+pub fn cases() -> Vec<Case> {
+    let mut out = Vec::new();
+    for system in System::ALL {
+        let mut settings: Vec<(usize, f64)> = Vec::new();
+        if system.fixed_size() {
+            settings.push((0, 0.0));
+        } else {
+            settings.extend(NOISES.iter().map(|&n| (SWEEP_FRAMES, n)));
+            settings.extend(LENGTHS.iter().map(|&l| (l, 0.02)));
+        }
+        for (frames, noise) in settings {
+            for &seed in &SEEDS {
+                out.push(Case {
+                    system,
+                    frames,
+                    noise,
+                    seed,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Fits every case with the default model and fit (two at a time, one per core).
+///
+/// # Errors
+/// The first case whose fit failed.
+pub fn run_all(cases: &[Case]) -> Result<Vec<CaseResult>, String> {
+    let next = Mutex::new(0usize);
+    let results: Mutex<Vec<Option<Result<CaseResult, String>>>> =
+        Mutex::new((0..cases.len()).map(|_| None).collect());
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(2);
+    std::thread::scope(|s| {
+        for _ in 0..workers {
+            s.spawn(|| {
+                loop {
+                    let i = {
+                        let mut n = next.lock().unwrap_or_else(|e| e.into_inner());
+                        let i = *n;
+                        *n += 1;
+                        i
+                    };
+                    let Some(case) = cases.get(i) else { break };
+                    let r = run_case(case, CgpdmConfig::new, &FitOptions::default())
+                        .map_err(|e| e.to_string());
+                    results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .unwrap_or_else(|e| e.into_inner())
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err("internal: case not run".into())))
+        .collect()
+}
+
+fn setting_label(case: &Case) -> String {
+    if case.system.fixed_size() {
+        "50 steps, noise 0.1".into()
+    } else {
+        format!("N={}, noise {}", case.frames, case.noise)
+    }
+}
+
+/// Runs the stage into `out`.
+///
+/// # Errors
+/// A failed fit or an unwritable file.
+pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
+    let cases = cases();
+    let results = timer.step("fit every case of the suite", || run_all(&cases))?;
+    let mut csv = Table::new(&[
+        "system",
+        "frames",
+        "noise",
+        "seed",
+        "pair",
+        "expected",
+        "observed",
+        "pass",
+        "m_to_r",
+        "r_to_m",
+        "iterations",
+        "converged",
+    ]);
+    for r in &results {
+        for (e, ok, obs) in &r.checks {
+            csv.row(&[
+                r.case.system.name().to_string(),
+                r.case.frames.to_string(),
+                r.case.noise.to_string(),
+                r.case.seed.to_string(),
+                format!("{}-{}", e.m, e.r),
+                e.category.name().to_string(),
+                obs.clone(),
+                ok.to_string(),
+                format!("{:.4e}", r.relative[e.m][e.r]),
+                format!("{:.4e}", r.relative[e.r][e.m]),
+                r.iterations.to_string(),
+                r.converged.to_string(),
+            ]);
+        }
+    }
+    csv.write(&out.join("coupling_suite.csv"))?;
+
+    // One panel per system: log10 of both relative couplings of its first expected pair (for
+    // the toys, every pair) over the cases, with the category thresholds.
+    let mut panels = Vec::new();
+    for system in System::ALL {
+        let of: Vec<&CaseResult> = results.iter().filter(|r| r.case.system == system).collect();
+        let mut series = Vec::new();
+        for (k, e) in system.expected().iter().enumerate() {
+            let x: Vec<f64> = (0..of.len()).map(|i| i as f64).collect();
+            let lg = |v: f64| v.max(1e-8).log10();
+            let a: Vec<f64> = of.iter().map(|r| lg(r.relative[e.m][e.r])).collect();
+            let b: Vec<f64> = of.iter().map(|r| lg(r.relative[e.r][e.m])).collect();
+            series.push(Series::xy(
+                format!("{}→{} ({})", e.m, e.r, e.category.name()),
+                x.clone(),
+                a,
+                PALETTE[(2 * k) % PALETTE.len()],
+            ));
+            series.push(Series::xy(
+                format!("{}→{}", e.r, e.m),
+                x,
+                b,
+                PALETTE[(2 * k + 1) % PALETTE.len()],
+            ));
+        }
+        panels.push(Panel::Lines(LinePlot {
+            title: format!("{system}"),
+            x_label: "case (settings × seeds)".into(),
+            y_label: "log10 relative coupling".into(),
+            series,
+            vlines: Vec::new(),
+            hlines: vec![WEAK_MAX.log10(), DIRECTED_MIN.log10(), STRONG_MIN.log10()],
+        }));
+    }
+    let fig = Figure {
+        title: "Coupling-validity suite: learned relative couplings (lines: 0.05, 0.1, 0.3)".into(),
+        columns: 2,
+        panels,
+        panel_size: (560, 300),
+    };
+    fig.save(&out.join("coupling_suite"))?;
+
+    let mut report = Report::new();
+    report.heading(2, "Coupling-validity suite");
+    report.paragraph(&format!(
+        "Synthetic systems with a known answer (see `xtask/src/coupling.rs`), fitted with the \
+         library's defaults (`CgpdmConfig::new`, `FitOptions::default()`), seeds {SEEDS:?}. \
+         Categories of a pair: weak = both relative couplings ≤ {WEAK_MAX}; strong = the larger \
+         ≥ {STRONG_MIN}; directed = leader → follower ≥ {DIRECTED_MIN} and ≥ 3× the reverse."
+    ));
+    let mut rows = Vec::new();
+    let (mut pass_all, mut total_all) = (0, 0);
+    for system in System::ALL {
+        let of: Vec<&CaseResult> = results.iter().filter(|r| r.case.system == system).collect();
+        let mut settings: Vec<String> = of.iter().map(|r| setting_label(&r.case)).collect();
+        settings.dedup();
+        for s in settings {
+            let group: Vec<&&CaseResult> =
+                of.iter().filter(|r| setting_label(&r.case) == s).collect();
+            let pass = group.iter().filter(|r| r.passes()).count();
+            pass_all += pass;
+            total_all += group.len();
+            let e = system.expected()[system.expected().len() - 1];
+            let vals: Vec<String> = group
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{}/{}",
+                        format_number(r.relative[e.m][e.r]),
+                        format_number(r.relative[e.r][e.m])
+                    )
+                })
+                .collect();
+            let expected: Vec<String> = system
+                .expected()
+                .iter()
+                .map(|e| match e.category {
+                    Category::Directed => format!("{}→{}", e.m, e.r),
+                    c => format!("{}-{} {}", e.m, e.r, c.name()),
+                })
+                .collect();
+            rows.push(vec![
+                system.name().to_string(),
+                s,
+                expected.join(", "),
+                format!("{pass}/{}", group.len()),
+                vals.join(" "),
+                format!(
+                    "{}/{}",
+                    group.iter().filter(|r| r.converged).count(),
+                    group.len()
+                ),
+            ]);
+        }
+    }
+    report.table(
+        &[
+            "system",
+            "setting",
+            "expected",
+            "seeds passing",
+            "last pair m→r / r→m per seed",
+            "converged",
+        ],
+        &rows,
+    );
+    report.paragraph(&format!(
+        "{pass_all} of {total_all} cases get their expected category."
+    ));
+    report.image("coupling suite", "coupling_suite.png");
+    Ok(report)
+}

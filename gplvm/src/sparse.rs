@@ -23,13 +23,22 @@
 //! at x* is k_s(x*, Z) a_u), E = B⁻¹ and the sandwiches S(X) = L⁻ᵀ X L⁻¹,
 //!
 //! ```text
+//! dF/d(Y W) = (Q + σ²I)⁻¹ Y W = (Y W − σ Aᵀ u) / σ²
 //! dF/dK_uu  = D/2 S(E − I + A Aᵀ) + 1/2 a_u a_uᵀ
-//! dF/dK_uf  = G_P K_uf − a_u (Y W)ᵀ / σ²,     G_P = D/σ² S(E − I) + a_u a_uᵀ / σ²
+//! dF/dK_uf  = D/σ L⁻ᵀ (E − I) A − a_u dF/d(Y W)ᵀ
 //! dF/dk_s(x_i, x_i) = D/(2σ²)
-//! dF/dσ²    = −D/(2σ²)(M − tr E) + ND/(2σ²) − |Y W|²/(2σ⁴) + (|c|² + |u|²)/(2σ²)
-//!             − D/(2σ⁴)(Σ_i k_s(x_i, x_i) − σ² tr(A Aᵀ))
-//! dF/d(Y W) = (Y W − K_fu a_u) / σ²
+//! dF/dσ²    = D/(2σ²)(N − M + tr E) − |dF/d(Y W)|²/2 − D/(2σ⁴)(Σ_i k_s(x_i, x_i) − σ² tr(A Aᵀ))
 //! ```
+//!
+//! dF/dK_uf and dF/d(Y W) are formed from A, the same computed matrix the value uses, with
+//! one triangular solve by L on the left; they are **not** formed as
+//! G_P K_uf = (D/σ² S(E − I) + a_u a_uᵀ/σ²) K_uf, which is the same in exact arithmetic but
+//! multiplies K_uf by an explicit L⁻ᵀ (·) L⁻¹ whose round-off grows with the condition number
+//! of K_uu, divided by σ². On fitted models (long length-scales, σ² ~ 1e-5, no jitter needed)
+//! that form was off by 4e-1 to 8 (relative) in the gradient of the kernel variance, while the value was
+//! exact to 1e-10; the K_uf contribution cancels against the K_uu and diagonal ones there, so
+//! its errors are not damped. dF/dσ² likewise uses |dF/d(Y W)|² instead of the difference
+//! (|c|² + |u|²)/(2σ²) − |Y W|²/(2σ⁴) of two terms of order 1/σ⁴.
 //!
 //! These reach the kernel through its cross back-propagation (K_uu = k_s(Z, Z): dL/dZ from
 //! both arguments, twice the first-argument gradient of a symmetric dL/dK_uu; K_uf: dL/dZ and
@@ -53,7 +62,7 @@
 //! **Any M ≥ 1.** The bound holds for any inducing inputs, so M > N is allowed here (the
 //! models refuse it as a setting, see [`crate::inducing`]); M = 0 is an error.
 //!
-//! All buffers (two M×N matrices, a few M×M and N×D ones) are allocated in
+//! All buffers (two M×N matrices, a few M×M, M×D and N×D ones) are allocated in
 //! [`SparseTerm::new`]; the kernel evaluations allocate their own O(N·q) scratch, as in the
 //! dense path.
 
@@ -82,9 +91,9 @@ pub struct SparseTerm {
     /// Factor L_B of B.
     b_term: GaussianTerm,
     kuu: Mat<f64>,
-    /// K_uf (M×N).
+    /// K_uf (M×N), then dF/dK_uf.
     kuf: Mat<f64>,
-    /// A = L⁻¹ K_uf / σ, then dF/dK_uf (M×N).
+    /// A = L⁻¹ K_uf / σ (M×N).
     a: Mat<f64>,
     /// k_s(x_i, x_i).
     diag: Vec<f64>,
@@ -96,15 +105,17 @@ pub struct SparseTerm {
     dyw: Mat<f64>,
     /// A Y W, then c, (M×D).
     c: Mat<f64>,
-    /// u = L_B⁻ᵀ c, then a_u = L⁻ᵀ u (M×D).
+    /// The predictive weights a_u = L⁻ᵀ u (M×D).
     weights: Mat<f64>,
+    /// u = L_B⁻ᵀ c (M×D).
+    u: Mat<f64>,
     /// A Aᵀ (M×M, full).
     aat: Mat<f64>,
     /// B, then B⁻¹ (M×M).
     e: Mat<f64>,
     /// dF/dK_uu (M×M).
     guu: Mat<f64>,
-    /// G_P (M×M).
+    /// L⁻ᵀ (E − I) (M×M).
     gp: Mat<f64>,
     /// First-argument dL/dZ of K_uu (M×q, q set on the first evaluation).
     dz_uu: Mat<f64>,
@@ -149,6 +160,7 @@ impl SparseTerm {
             dyw: Mat::zeros(n, d),
             c: Mat::zeros(m, d),
             weights: Mat::zeros(m, d),
+            u: Mat::zeros(m, d),
             aat: Mat::zeros(m, m),
             e: Mat::zeros(m, m),
             guu: Mat::zeros(m, m),
@@ -257,17 +269,13 @@ impl SparseTerm {
             Par::Seq,
         );
         solve_lower_triangular_in_place(self.b_term.chol(), self.c.as_mut(), Par::Seq);
-        self.weights.copy_from(self.c.as_ref());
-        solve_upper_triangular_in_place(
-            self.b_term.chol().transpose(),
-            self.weights.as_mut(),
-            Par::Seq,
-        );
-        let (mut cc, mut uu) = (0.0, 0.0);
+        self.u.copy_from(self.c.as_ref());
+        solve_upper_triangular_in_place(self.b_term.chol().transpose(), self.u.as_mut(), Par::Seq);
+        self.weights.copy_from(self.u.as_ref());
+        let mut cc = 0.0;
         for j in 0..d {
             for i in 0..m {
                 cc += self.c[(i, j)] * self.c[(i, j)];
-                uu += self.weights[(i, j)] * self.weights[(i, j)];
             }
         }
         solve_upper_triangular_in_place(
@@ -290,9 +298,6 @@ impl SparseTerm {
         Ok(Forward {
             value,
             s2,
-            cc,
-            uu,
-            yy,
             tr_aat,
             sum_diag,
         })
@@ -346,27 +351,28 @@ impl SparseTerm {
         let s2 = f.s2;
         let value = f.value - nf * log_w + 0.5 * nf * df * LN_2PI;
 
-        // dF/d(Y W) = (Y W − K_fu a_u) / σ², when the outputs or W need it.
-        let want_dyw = dy.is_some() || (w.is_some() && dw.is_some());
-        if want_dyw {
-            self.dyw.copy_from(self.yw.as_ref());
-            matmul(
-                self.dyw.as_mut(),
-                Accum::Add,
-                self.kuf.as_ref().transpose(),
-                self.weights.as_ref(),
-                -1.0,
-                Par::Seq,
-            );
-            for j in 0..d {
-                self.dyw
-                    .col_as_slice_mut(j)
-                    .iter_mut()
-                    .for_each(|v| *v /= s2);
+        let sd = s2.sqrt();
+
+        // dF/d(Y W) = (Q + σ²I)⁻¹ Y W = (Y W − σ Aᵀ u) / σ²: from A, as the value, never
+        // through L⁻ᵀ (whose round-off grows with the condition number of K_uu).
+        self.dyw.copy_from(self.yw.as_ref());
+        matmul(
+            self.dyw.as_mut(),
+            Accum::Add,
+            self.a.as_ref().transpose(),
+            self.u.as_ref(),
+            -sd,
+            Par::Seq,
+        );
+        let mut dyw_sq = 0.0;
+        for j in 0..d {
+            for v in self.dyw.col_as_slice_mut(j) {
+                *v /= s2;
+                dyw_sq += *v * *v;
             }
         }
 
-        // E = B⁻¹; S(E − I) into gp and S(E − I + A Aᵀ) into guu.
+        // E = B⁻¹; S(E − I + A Aᵀ) into guu and L⁻ᵀ (E − I) into gp.
         self.b_term.inverse_into(self.e.as_mut());
         let mut tr_e = 0.0;
         for i in 0..m {
@@ -381,10 +387,10 @@ impl SparseTerm {
             }
         }
         let l = self.kuu_term.chol();
-        sandwich(l, self.gp.as_mut());
         sandwich(l, self.guu.as_mut());
-        // dF/dK_uu = D/2 S(E − I + AAᵀ) + ½ a_u a_uᵀ; G_P = D/σ² S(E − I) + a_u a_uᵀ / σ²;
-        // both symmetrised (the K_uu back-propagation relies on a symmetric dL/dK_uu).
+        solve_upper_triangular_in_place(l.transpose(), self.gp.as_mut(), Par::Seq);
+        // dF/dK_uu = D/2 S(E − I + AAᵀ) + ½ a_u a_uᵀ, symmetrised (the K_uu
+        // back-propagation relies on a symmetric dL/dK_uu).
         for j in 0..m {
             for i in 0..m {
                 let mut aa = 0.0;
@@ -392,31 +398,43 @@ impl SparseTerm {
                     aa += self.weights[(i, k)] * self.weights[(j, k)];
                 }
                 self.guu[(i, j)] = weight * (0.5 * df * self.guu[(i, j)] + 0.5 * aa);
-                self.gp[(i, j)] = (df * self.gp[(i, j)] + aa) / s2;
             }
         }
         symmetrise(self.guu.as_mut());
-        symmetrise(self.gp.as_mut());
-        // dF/dK_uf = G_P K_uf − a_u (Y W)ᵀ / σ² (weighted), over A's buffer.
+        // A jitter j = ρ mean(diag K_uu) (ρ fixed by the schedule's step) moves with K_uu:
+        // dF/dK_uu gains dF/dj · dj/dK_uu = tr(dF/dK_uu) · j / Σ_i K_uu,ii on its diagonal.
+        if self.jitter > 0.0 {
+            let (mut tr, mut sum_kuu) = (0.0, 0.0);
+            for i in 0..m {
+                tr += self.guu[(i, i)];
+                sum_kuu += self.kuu[(i, i)];
+            }
+            let g = tr * self.jitter / sum_kuu;
+            for i in 0..m {
+                self.guu[(i, i)] += g;
+            }
+        }
+        // dF/dK_uf = D/σ L⁻ᵀ (E − I) A − a_u dF/d(Y W)ᵀ (weighted), over K_uf's buffer
+        // (K_uf itself is not needed any more).
         matmul(
-            self.a.as_mut(),
+            self.kuf.as_mut(),
             Accum::Replace,
             self.gp.as_ref(),
-            self.kuf.as_ref(),
-            weight,
+            self.a.as_ref(),
+            weight * df / sd,
             Par::Seq,
         );
         matmul(
-            self.a.as_mut(),
+            self.kuf.as_mut(),
             Accum::Add,
             self.weights.as_ref(),
-            self.yw.as_ref().transpose(),
-            -weight / s2,
+            self.dyw.as_ref().transpose(),
+            -weight,
             Par::Seq,
         );
         crate::simd::clear_upper_simd_state();
-        let ds2 = -0.5 * df / s2 * (mf - tr_e) + 0.5 * nf * df / s2 - 0.5 * f.yy / (s2 * s2)
-            + 0.5 * (f.cc + f.uu) / s2
+        let ds2 = 0.5 * df / s2 * (nf - mf + tr_e)
+            - 0.5 * dyw_sq
             - 0.5 * df / (s2 * s2) * (f.sum_diag - s2 * f.tr_aat);
 
         // Back-propagation into the kernel, Z and X.
@@ -430,7 +448,14 @@ impl SparseTerm {
                 dz[(i, j)] += 2.0 * self.dz_uu[(i, j)];
             }
         }
-        kernel.backprop_cross_both(z, x, self.a.as_ref(), dtheta, dz.rb_mut(), grad_x.rb_mut())?;
+        kernel.backprop_cross_both(
+            z,
+            x,
+            self.kuf.as_ref(),
+            dtheta,
+            dz.rb_mut(),
+            grad_x.rb_mut(),
+        )?;
         let g_diag = weight * 0.5 * df / s2;
         self.diag_grad.fill(g_diag);
         kernel.backprop_diag(x, &self.diag_grad, dtheta, grad_x.rb_mut())?;
@@ -488,9 +513,6 @@ impl SparseTerm {
 struct Forward {
     value: f64,
     s2: f64,
-    cc: f64,
-    uu: f64,
-    yy: f64,
     tr_aat: f64,
     sum_diag: f64,
 }

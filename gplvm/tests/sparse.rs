@@ -355,3 +355,76 @@ fn posterior_at_the_training_inputs_is_exact_also_when_k_uu_is_ill_conditioned()
         );
     }
 }
+
+/// The term with an ill-conditioned K_uu (long length-scale, large signal variance, σ² ~ 1e-5:
+/// the regime of fitted models) and smooth outputs; returns F and dF/dθ, dF/dZ, dF/dX.
+fn ill_conditioned_eval(
+    k: &AnyKernel,
+    x: &Mat<f64>,
+    z: &Mat<f64>,
+    y: &Mat<f64>,
+) -> (f64, f64, Vec<f64>, Mat<f64>, Mat<f64>) {
+    let (n, q, m) = (x.nrows(), x.ncols(), z.nrows());
+    let mut term = SparseTerm::new(n, m, y.ncols()).unwrap();
+    let (mut dx, mut dz) = (Mat::zeros(n, q), Mat::zeros(m, q));
+    let mut dtheta = vec![0.0; k.n_params()];
+    let grads = TermGrads {
+        dx: dx.as_mut(),
+        dtheta: &mut dtheta,
+        dy: None,
+        dw: None,
+        dz: Some(dz.as_mut()),
+    };
+    let e = term
+        .evaluate(k, x.as_ref(), z.as_ref(), y.as_ref(), None, 1.0, grads)
+        .unwrap();
+    (e.value, e.jitter, dtheta, dz, dx)
+}
+
+fn ill_conditioned_setup(m: usize) -> (AnyKernel, Mat<f64>, Mat<f64>, Mat<f64>) {
+    let (n, q, d) = (56, 3, 3);
+    let x = inputs(n, q, 0.9);
+    // Inducing inputs near training inputs, outputs smooth in X: the Nyström approximation
+    // is nearly exact and the bound tight, as after a fit.
+    let z = Mat::from_fn(m, q, |i, j| x[((i * 7 + 2) % n, j)] + 0.05 * (i + j) as f64);
+    let y = Mat::from_fn(n, d, |i, j| {
+        0.4 * x[(i, 0)] - 0.3 * x[(i, 1)] * (j as f64 - 1.0) + 0.1 * x[(i, 2)] * x[(i, 0)]
+    });
+    // ln v, ln ℓ, ln b, ln σ² of a fitted observation kernel (measured on a CGPDM).
+    let k = AnyKernel::rbf(4.64f64.exp(), 2.98f64.exp())
+        + AnyKernel::bias((-2.33f64).exp())
+        + AnyKernel::white((-11.15f64).exp());
+    (k, x, z, y)
+}
+
+/// A jitter sized from the mean of diag K_uu moves with the kernel's variance; the gradient
+/// accounts for it (coinciding inducing inputs force the jitter).
+#[test]
+fn gradient_includes_the_jitter_s_dependence_on_k_uu() {
+    let (k, x, z, y) = ill_conditioned_setup(8);
+    let mut zd = Mat::from_fn(9, z.ncols(), |i, j| z[(i.min(7), j)]);
+    zd[(8, 0)] = z[(7, 0)];
+    let (_, jitter, g, _, _) = ill_conditioned_eval(&k, &x, &zd, &y);
+    assert!(jitter > 0.0);
+    let theta = k.params();
+    let h = 1e-3;
+    for i in 0..theta.len() {
+        let at = |s: f64| {
+            let mut t = theta.clone();
+            t[i] += s;
+            let mut kk = k.clone();
+            kk.set_params(&t).unwrap();
+            let (v, j, ..) = ill_conditioned_eval(&kk, &x, &zd, &y);
+            // The same step of the schedule at every point.
+            assert!((j / jitter - 1.0).abs() < 0.1 || i != 0, "{j} vs {jitter}");
+            v
+        };
+        let fd = (-at(2.0 * h) + 8.0 * at(h) - 8.0 * at(-h) + at(-2.0 * h)) / (12.0 * h);
+        let err = (fd - g[i]).abs() / (1.0 + g[i].abs());
+        assert!(
+            err < 2e-5,
+            "dθ[{i}]: analytic {} vs FD {fd} ({err:.1e})",
+            g[i]
+        );
+    }
+}

@@ -31,9 +31,11 @@ pub enum Learn {
     /// coupling variance (the paper's learning).
     #[default]
     All,
-    /// Everything except the coupling variances, which are held at their current values.
+    /// Everything except the coupling variances and the dynamics gains, which are held at their
+    /// current values.
     FixedCouplings,
-    /// Only the coupling variances σ²_{m,r}; latents, kernels and scales are held.
+    /// Only the coupling variances σ²_{m,r} and (where learned) the dynamics gains a_r;
+    /// latents, kernels and scales are held.
     CouplingsOnly,
 }
 

@@ -39,7 +39,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 
-use cgpdm::{Cgpdm, CgpdmConfig, CgpdmError, FitOptions, PartSpec};
+use cgpdm::{Cgpdm, CgpdmConfig, CgpdmError, CouplingInterval, FitOptions, PartSpec};
 
 use crate::toy::{TOY_STEPS, ToyRow, toy_data};
 
@@ -464,6 +464,10 @@ pub struct CaseResult {
     pub iterations: usize,
     /// Whether the fit stopped by its convergence rule.
     pub converged: bool,
+    /// The 95 % Laplace intervals of the relative couplings ([`Cgpdm::coupling_intervals`]).
+    pub intervals: Vec<CouplingInterval>,
+    /// Seconds of the fit.
+    pub fit_seconds: f64,
     /// The fitted model.
     pub model: Cgpdm,
 }
@@ -472,6 +476,31 @@ impl CaseResult {
     /// Whether every expected pair has its category.
     pub fn passes(&self) -> bool {
         self.checks.iter().all(|c| c.1)
+    }
+
+    /// The interval of the relative coupling m → r, if computed.
+    pub fn interval(&self, m: usize, r: usize) -> Option<&CouplingInterval> {
+        self.intervals.iter().find(|i| i.from == m && i.to == r)
+    }
+
+    /// Whether every expected pair's category is reachable within the 95 % intervals of its two
+    /// couplings (weak: both lower ends ≤ [`WEAK_MAX`]; strong: an upper end ≥ [`STRONG_MIN`];
+    /// directed: the leader's upper end ≥ [`DIRECTED_MIN`] and ≥ [`DIRECTED_RATIO`] × the
+    /// follower's lower end): a case that fails its category but passes this is one the data
+    /// do not decide.
+    pub fn consistent_within_intervals(&self) -> bool {
+        self.checks.iter().all(|(e, _, _)| {
+            let (Some(a), Some(b)) = (self.interval(e.m, e.r), self.interval(e.r, e.m)) else {
+                return false;
+            };
+            match e.category {
+                Category::Weak => a.lower <= WEAK_MAX && b.lower <= WEAK_MAX,
+                Category::Strong => a.upper.max(b.upper) >= STRONG_MIN,
+                Category::Directed => {
+                    a.upper >= DIRECTED_MIN && a.upper >= DIRECTED_RATIO * b.lower
+                }
+            }
+        })
     }
 }
 
@@ -490,7 +519,10 @@ pub fn run_case(
         source: Box::new(e),
     };
     let mut model = Cgpdm::new(y.as_ref(), config(parts)).map_err(wrap)?;
+    let start = std::time::Instant::now();
     let report = model.fit(options).map_err(wrap)?;
+    let fit_seconds = start.elapsed().as_secs_f64();
+    let intervals = model.coupling_intervals().map_err(wrap)?;
     let relative = model.learned_couplings().relative_matrix();
     let checks = case
         .system
@@ -504,6 +536,8 @@ pub fn run_case(
         checks,
         iterations: report.optim.iterations,
         converged: report.converged(),
+        intervals,
+        fit_seconds,
         model,
     })
 }

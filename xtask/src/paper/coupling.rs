@@ -89,6 +89,10 @@ pub fn run_all(cases: &[Case]) -> Result<Vec<CaseResult>, String> {
         .collect()
 }
 
+fn bound(v: Option<f64>) -> String {
+    v.map_or("".into(), |v| format!("{v:.4e}"))
+}
+
 fn setting_label(case: &Case) -> String {
     if case.system.fixed_size() {
         "50 steps, noise 0.1".into()
@@ -114,9 +118,15 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         "observed",
         "pass",
         "m_to_r",
+        "m_to_r_low95",
+        "m_to_r_high95",
         "r_to_m",
+        "r_to_m_low95",
+        "r_to_m_high95",
+        "within_intervals",
         "iterations",
         "converged",
+        "fit_s",
     ]);
     for r in &results {
         for (e, ok, obs) in &r.checks {
@@ -130,9 +140,15 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                 obs.clone(),
                 ok.to_string(),
                 format!("{:.4e}", r.relative[e.m][e.r]),
+                bound(r.interval(e.m, e.r).map(|i| i.lower)),
+                bound(r.interval(e.m, e.r).map(|i| i.upper)),
                 format!("{:.4e}", r.relative[e.r][e.m]),
+                bound(r.interval(e.r, e.m).map(|i| i.lower)),
+                bound(r.interval(e.r, e.m).map(|i| i.upper)),
+                r.consistent_within_intervals().to_string(),
                 r.iterations.to_string(),
                 r.converged.to_string(),
+                format!("{:.2}", r.fit_seconds),
             ]);
         }
     }
@@ -189,6 +205,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     ));
     let mut rows = Vec::new();
     let (mut pass_all, mut total_all) = (0, 0);
+    let fit_total: f64 = results.iter().map(|r| r.fit_seconds).sum();
     for system in System::ALL {
         let of: Vec<&CaseResult> = results.iter().filter(|r| r.case.system == system).collect();
         let mut settings: Vec<String> = of.iter().map(|r| setting_label(&r.case)).collect();
@@ -197,6 +214,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             let group: Vec<&&CaseResult> =
                 of.iter().filter(|r| setting_label(&r.case) == s).collect();
             let pass = group.iter().filter(|r| r.passes()).count();
+            let undecided = group
+                .iter()
+                .filter(|r| !r.passes() && r.consistent_within_intervals())
+                .count();
             pass_all += pass;
             total_all += group.len();
             let e = system.expected()[system.expected().len() - 1];
@@ -223,6 +244,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                 s,
                 expected.join(", "),
                 format!("{pass}/{}", group.len()),
+                undecided.to_string(),
                 vals.join(" "),
                 format!(
                     "{}/{}",
@@ -238,13 +260,16 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             "setting",
             "expected",
             "seeds passing",
+            "failing, but expected category within the 95 % intervals",
             "last pair m→r / r→m per seed",
             "converged",
         ],
         &rows,
     );
     report.paragraph(&format!(
-        "{pass_all} of {total_all} cases get their expected category."
+        "{pass_all} of {total_all} cases get their expected category. Intervals: 95 % \
+         Laplace intervals of each relative coupling (`Cgpdm::coupling_intervals`). Fits took \
+         {fit_total:.0} s in all (two at a time)."
     ));
     report.image("coupling suite", "coupling_suite.png");
     Ok(report)

@@ -8,6 +8,10 @@
 //!                       roll-out from the first p frames
 //! DTW-MSE             = the DTW-aligned MSE ([`super::dtw`]) of the free roll-out's frames p..T
 //!                       against y_p..y_{T−1}
+//! err@h               = √(mean over the C columns of (ŷ_{p+k−1} − y_{p+k−1})²), ŷ the free
+//!                       roll-out, k = max(1, round(h / frame time)): the RMSE (data units) of
+//!                       the k-th predicted frame, k counted as in e_k (k = 1: ŷ_p, one frame
+//!                       time after the last start frame y_{p−1}); none where p+k−1 ≥ T
 //! relative            = error / v,  v = 1/C Σ_c var_t(y_tc)   (1.0: no better than the held-out
 //!                       sequence's own mean)
 //! ```
@@ -15,7 +19,11 @@
 //! ŷ_{t+k−1 | y_{<t}} is the forecaster's k-th frame ahead from the held-out frames before t
 //! (for a model: from the latent points inferred for frames t−p..t−1, see
 //! [`crate::Cgpdm::infer_latents`]). The roll-out's first p frames are the start, not a
-//! prediction, and are left out of mse@K and DTW-MSE.
+//! prediction, and are left out of mse@K, DTW-MSE and err@h.
+//!
+//! The err@h horizons ([`HORIZONS_MS`]) are the ones motion-prediction papers report: 80, 160,
+//! 320, 400 ms and 1 s. At 30 frames per second they are the predicted frames k = 2, 5, 10, 12
+//! and 30 (80 ms is 2.4 frames, 160 ms 4.8, 320 ms 9.6).
 
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
@@ -60,6 +68,95 @@ pub struct HeldOutErrors {
     pub rollout: ErrorValue,
     /// DTW-MSE of the free roll-out over the whole held-out sequence.
     pub dtw: ErrorValue,
+}
+
+/// The horizons of the err@h errors (milliseconds).
+pub const HORIZONS_MS: [u32; 5] = [80, 160, 320, 400, 1000];
+
+/// The free roll-out's error at one horizon (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HorizonError {
+    /// The horizon h (milliseconds).
+    pub ms: u32,
+    /// The predicted frame nearest to it: k = max(1, round(h / frame time)).
+    pub step: usize,
+    /// The RMSE over the columns of the k-th predicted frame (data units); `None` where the
+    /// held-out sequence ends before it.
+    pub rmse: Option<f64>,
+}
+
+impl HorizonError {
+    /// The table column: `err@80ms`, …, `err@1s` (whole seconds in seconds).
+    pub fn column(&self) -> String {
+        horizon_column(self.ms)
+    }
+}
+
+/// The table column of horizon `ms`: `err@80ms`, `err@1s`.
+pub fn horizon_column(ms: u32) -> String {
+    if ms > 0 && ms % 1000 == 0 {
+        format!("err@{}s", ms / 1000)
+    } else {
+        format!("err@{ms}ms")
+    }
+}
+
+/// The predicted frame k nearest to `ms` milliseconds at `frame_time` seconds per frame:
+/// max(1, round(h / frame time)), counted as in the k-step error (k = 1 is the first predicted
+/// frame, one frame time after the last start frame).
+pub fn horizon_step(ms: u32, frame_time: f64) -> usize {
+    (f64::from(ms) / 1000.0 / frame_time).round().max(1.0) as usize
+}
+
+/// The err@h errors (see the module documentation) of the free roll-out `rollout` (at least T
+/// frames, the first `order` of them the start) against `target` (T × C) at the horizons `ms`
+/// (milliseconds), `frame_time` seconds per frame. A horizon past the held-out sequence's end
+/// gets `None`.
+///
+/// # Errors
+/// A frame time that is not positive, a roll-out shorter than T or with other columns, or
+/// non-finite values in the frames compared.
+pub fn horizon_errors(
+    target: MatRef<'_, f64>,
+    order: usize,
+    rollout: MatRef<'_, f64>,
+    frame_time: f64,
+    ms: &[u32],
+) -> Result<Vec<HorizonError>, EvalError> {
+    let (t_len, c) = (target.nrows(), target.ncols());
+    if !(frame_time.is_finite() && frame_time > 0.0) {
+        return Err(EvalError::setting(
+            "frame_time",
+            format!("must be a positive number of seconds, got {frame_time}"),
+        ));
+    }
+    if rollout.nrows() < t_len || rollout.ncols() != c {
+        return Err(EvalError::input(
+            "roll-out",
+            format!(
+                "{}×{} for a held-out sequence of {t_len}×{c}",
+                rollout.nrows(),
+                rollout.ncols()
+            ),
+        ));
+    }
+    ms.iter()
+        .map(|&h| {
+            let step = horizon_step(h, frame_time);
+            let row = order + step - 1;
+            let rmse = if row < t_len && c > 0 {
+                check_finite("held-out data", target.subrows(row, 1))?;
+                check_finite("roll-out", rollout.subrows(row, 1))?;
+                let sq: f64 = (0..c)
+                    .map(|j| (rollout[(row, j)] - target[(row, j)]).powi(2))
+                    .sum();
+                Some((sq / c as f64).sqrt())
+            } else {
+                None
+            };
+            Ok(HorizonError { ms: h, step, rmse })
+        })
+        .collect()
 }
 
 /// Mean column variance of `y`.
@@ -205,6 +302,45 @@ mod tests {
         let e = held_out_errors(&f, y.as_ref(), 0, 40, Band::Frames(0), flat.as_ref()).unwrap();
         assert!((e.rollout.relative - 1.0).abs() < 1e-12, "{e:?}");
         assert!((e.dtw.relative - 1.0).abs() < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn horizon_errors_pick_the_nearest_predicted_frame() {
+        // Frame time 1/30 s: 80 ms -> k = 2, 160 ms -> 5, 320 ms -> 10, 400 ms -> 12, 1 s -> 30.
+        let dt = 1.0 / 30.0;
+        let steps: Vec<usize> = HORIZONS_MS.iter().map(|&h| horizon_step(h, dt)).collect();
+        assert_eq!(steps, [2, 5, 10, 12, 30]);
+        let names: Vec<String> = HORIZONS_MS.iter().map(|&h| horizon_column(h)).collect();
+        assert_eq!(
+            names,
+            ["err@80ms", "err@160ms", "err@320ms", "err@400ms", "err@1s"]
+        );
+        // A tiny example: order 2, 2 columns, T = 14; the roll-out is off by (r, −2r) at row r,
+        // so the RMSE over the columns of row r is √((r² + 4r²)/2) = r √2.5. The k-th predicted
+        // frame is row p + k − 1 = k + 1.
+        let y = Mat::from_fn(14, 2, |t, j| (t * (j + 1)) as f64 * 0.1);
+        let roll = Mat::from_fn(20, 2, |t, j| {
+            y[(t.min(13), j)] + if j == 0 { t as f64 } else { -2.0 * t as f64 }
+        });
+        let e = horizon_errors(y.as_ref(), 2, roll.as_ref(), dt, &HORIZONS_MS).unwrap();
+        let rmse = |row: usize| row as f64 * 2.5f64.sqrt();
+        assert_eq!(e.len(), 5);
+        assert_eq!((e[0].ms, e[0].step), (80, 2));
+        assert!((e[0].rmse.unwrap() - rmse(3)).abs() < 1e-12, "{e:?}");
+        assert!((e[1].rmse.unwrap() - rmse(6)).abs() < 1e-12, "{e:?}");
+        assert!((e[2].rmse.unwrap() - rmse(11)).abs() < 1e-12, "{e:?}");
+        // 400 ms is row 13, the last held-out frame; 1 s (row 31) is past the end: no value.
+        assert!((e[3].rmse.unwrap() - rmse(13)).abs() < 1e-12, "{e:?}");
+        assert_eq!((e[4].step, e[4].rmse), (30, None));
+        assert_eq!(e[4].column(), "err@1s");
+        // One frame less and 400 ms is past the end too, not a panic.
+        let e = horizon_errors(y.subrows(0, 13), 2, roll.as_ref(), dt, &HORIZONS_MS).unwrap();
+        assert_eq!(e[3].rmse, None);
+        assert!(e[2].rmse.is_some());
+        // Frames coarser than a horizon still compare the first predicted frame.
+        assert_eq!(horizon_step(80, 0.5), 1);
+        assert!(horizon_errors(y.as_ref(), 2, roll.as_ref(), 0.0, &HORIZONS_MS).is_err());
+        assert!(horizon_errors(y.as_ref(), 2, roll.subrows(0, 10), dt, &HORIZONS_MS).is_err());
     }
 
     #[test]

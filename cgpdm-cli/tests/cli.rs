@@ -1747,6 +1747,8 @@ fn evaluate_prints_every_model_and_writes_the_table() {
         "gpdm",
         "mean-pose",
         "nearest-neighbour",
+        "zero-velocity",
+        "constant-velocity",
     ] {
         assert!(
             out.lines()
@@ -1755,17 +1757,22 @@ fn evaluate_prints_every_model_and_writes_the_table() {
         );
     }
     assert!(
-        out.contains("mse@5") && out.contains("dtw") && out.contains("amp_a"),
+        out.contains("mse@5")
+            && out.contains("dtw")
+            && out.contains("amp_a")
+            && out.contains("err@80ms")
+            && out.contains("err@1s"),
         "{out}"
     );
     // A progress line per fold and model (two sequences: leave one out).
     let err = stderr(&o);
-    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 5), "{err}");
+    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 7), "{err}");
     let text = std::fs::read_to_string(&table).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert_eq!(&header[..2], ["model", "folds"]);
     assert!(header.contains(&"dtw_mean") && header.contains(&"fit_s_sd"));
-    assert_eq!(text.lines().count(), 6);
+    assert!(header.contains(&"err@400ms_mean") && header.contains(&"err@1s_sd"));
+    assert_eq!(text.lines().count(), 8);
     // JSON keeps every fold.
     let js = dir.join("table.json");
     let mut args = common.to_vec();

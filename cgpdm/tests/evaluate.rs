@@ -105,7 +105,7 @@ fn every_row_on_every_fold_with_progress() {
     .unwrap();
     assert_eq!(eval.folds.len(), 2, "leave one sequence out");
     assert_eq!(eval.horizon, 4);
-    assert_eq!(lines.len(), 2 * (1 + 5));
+    assert_eq!(lines.len(), 2 * (1 + 7));
     let csv = eval.summary.to_csv();
     let names: Vec<&str> = csv
         .lines()
@@ -119,7 +119,9 @@ fn every_row_on_every_fold_with_progress() {
             "cgpdm-decoupled",
             "gpdm",
             "mean-pose",
-            "nearest-neighbour"
+            "nearest-neighbour",
+            "zero-velocity",
+            "constant-velocity"
         ]
     );
     for c in [
@@ -129,6 +131,11 @@ fn every_row_on_every_fold_with_progress() {
         "amp_lower",
         "period_upper",
         "fit_s",
+        "err@80ms",
+        "err@160ms",
+        "err@320ms",
+        "err@400ms",
+        "err@1s",
     ] {
         assert!(eval.summary.columns.iter().any(|k| k == c), "no column {c}");
     }
@@ -145,7 +152,17 @@ fn every_row_on_every_fold_with_progress() {
     // The JSON holds everything and reads back.
     let json = serde_json::to_string(&eval).unwrap();
     let back: cgpdm::evaluate::Evaluation = serde_json::from_str(&json).unwrap();
-    assert_eq!(back.summary.rows.len(), 5);
+    assert_eq!(back.summary.rows.len(), 7);
+    // Every row has the err@ columns (1 s at 10 frames per second: the 10th predicted frame).
+    for r in &eval.summary.rows {
+        let e = eval.summary.get(&r.model, "err@1s").unwrap();
+        assert!(
+            e.mean.is_finite() && e.mean >= 0.0 && e.n == 2,
+            "{}: {e:?}",
+            r.model
+        );
+    }
+    assert_eq!(eval.folds[0].models[0].horizons[4].step, 10);
     assert!(!eval.summary.to_text(&[]).is_empty());
 }
 
@@ -188,4 +205,68 @@ fn bad_settings_are_clear_errors() {
         })
         .is_err()
     );
+}
+
+#[test]
+fn velocity_baselines_on_a_ramp_and_horizons_past_the_fold() {
+    // Two sequences of a ramp in every column (slopes differ per column): constant velocity
+    // predicts the held-out ramp exactly, zero velocity falls behind by k × slope; the
+    // baselines need no fit.
+    let slope = [0.1, -0.2, 0.05, 0.3, 0.0];
+    let ramp = |t: usize, j: usize, start: f64| start + slope[j] * t as f64;
+    let y = Mat::from_fn(50, 5, |i, j| {
+        if i < 25 {
+            ramp(i, j, 0.0)
+        } else {
+            ramp(i - 25, j, 1.0)
+        }
+    });
+    let mut s = settings();
+    s.models = vec![Baseline::ConstantVelocity, Baseline::ZeroVelocity];
+    // 100 ms … 2 s at 10 frames per second: frames 1, 5, 20; 5 s (frame 50) is past the
+    // 25-frame held-out sequences.
+    s.horizons_ms = vec![100, 500, 2000, 5000];
+    let eval = cross_validate(
+        y.as_ref(),
+        &[25, 25],
+        &config(),
+        &FitOptions::scg(1),
+        &s,
+        &mut |_| {},
+    )
+    .unwrap();
+    let names: Vec<&str> = eval.summary.rows.iter().map(|r| r.model.as_str()).collect();
+    assert_eq!(names, ["zero-velocity", "constant-velocity"], "table order");
+    let rms = (slope[..4].iter().map(|b| b * b).sum::<f64>() / 4.0).sqrt();
+    for (column, k) in [("err@100ms", 1.0), ("err@500ms", 5.0), ("err@2s", 20.0)] {
+        let cv = eval.summary.get("constant-velocity", column).unwrap();
+        assert!(cv.mean < 1e-12 && cv.n == 2, "{column}: {cv:?}");
+        let zv = eval.summary.get("zero-velocity", column).unwrap();
+        assert!((zv.mean - k * rms).abs() < 1e-12, "{column}: {zv:?}");
+    }
+    for m in ["constant-velocity", "zero-velocity"] {
+        assert_eq!(eval.summary.get(m, "err@5s"), None);
+        for f in &eval.folds {
+            let h = f.models.iter().find(|s| s.model == m).unwrap().horizons[3];
+            assert_eq!((h.ms, h.step, h.rmse), (5000, 50, None));
+        }
+    }
+    let cv = eval.summary.get("constant-velocity", "dtw").unwrap();
+    assert!(cv.mean < 1e-20, "{cv:?}");
+    let zv = eval.summary.get("zero-velocity", "step1").unwrap();
+    assert!((zv.mean - rms * rms).abs() < 1e-12, "{zv:?}");
+    // The held constant pose has no motion; the ramp is every measure's business alike.
+    assert_eq!(eval.summary.get("zero-velocity", "died").unwrap().mean, 1.0);
+    // "—" in the printed table, empty cells in the CSV.
+    let (header, rows) = eval.summary.cells(&["err@2s", "err@5s"]);
+    assert_eq!(header, ["model", "err@2s", "err@5s"]);
+    assert!(rows.iter().all(|r| r[2] == "—"), "{rows:?}");
+    assert!(eval.summary.columns.iter().any(|c| c == "err@5s"));
+    let csv = eval.summary.to_csv();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let at = header.iter().position(|c| *c == "err@5s_mean").unwrap();
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!((cells[at], cells[at + 1]), ("", ""), "{line}");
+    }
 }

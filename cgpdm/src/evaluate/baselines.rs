@@ -14,7 +14,17 @@
 //!   least `min_run` frames of its sequence (the evaluation uses the horizon K: one second by
 //!   default), so that the replay jumps back to a similar pose instead of sticking to the
 //!   window just before the end; if no window has that many successors, any window with a
-//!   successor. Ties go to the earliest window.
+//!   successor. Ties go to the earliest window;
+//! - `zero-velocity`: the last conditioning frame held for every future frame (Martinez, Black &
+//!   Romero, CVPR 2017): ŷ_{t+k−1} = y_{t−1} for the k-th frame ahead from the held-out frames
+//!   before t, and the roll-out holds y_{p−1};
+//! - `constant-velocity`: the last conditioning frame moved on by its last velocity,
+//!   ŷ_{t+k−1} = y_{t−1} + k (y_{t−1} − y_{t−2}) (the roll-out from y_{p−2}, y_{p−1}).
+//!
+//! Every forecaster sees of the held-out sequence what the models see: the p frames before the
+//! first predicted one (for the models, the latent points inferred for them). So with order
+//! p = 1 there is no previous frame and `constant-velocity` has no velocity: it is then
+//! `zero-velocity`.
 
 use faer::{Mat, MatRef};
 use gp_optim::Optimizer;
@@ -37,16 +47,22 @@ pub enum Baseline {
     MeanPose,
     /// Nearest-neighbour replay of the training frames.
     NearestNeighbour,
+    /// The last conditioning frame, held.
+    ZeroVelocity,
+    /// The last conditioning frame moved on by its last velocity.
+    ConstantVelocity,
 }
 
 impl Baseline {
     /// Every row, in table order.
-    pub const ALL: [Baseline; 5] = [
+    pub const ALL: [Baseline; 7] = [
         Baseline::Cgpdm,
         Baseline::CgpdmDecoupled,
         Baseline::Gpdm,
         Baseline::MeanPose,
         Baseline::NearestNeighbour,
+        Baseline::ZeroVelocity,
+        Baseline::ConstantVelocity,
     ];
 
     /// The row's name in tables and CSV files.
@@ -57,6 +73,8 @@ impl Baseline {
             Baseline::Gpdm => "gpdm",
             Baseline::MeanPose => "mean-pose",
             Baseline::NearestNeighbour => "nearest-neighbour",
+            Baseline::ZeroVelocity => "zero-velocity",
+            Baseline::ConstantVelocity => "constant-velocity",
         }
     }
 
@@ -388,11 +406,106 @@ impl Forecaster for NearestNeighbour<'_> {
     }
 }
 
+/// The last conditioning frame extrapolated: held (`zero-velocity`) or moved on by its last
+/// velocity (`constant-velocity`); see the module documentation.
+#[derive(Debug, Clone)]
+pub struct Extrapolation<'a> {
+    target: MatRef<'a, f64>,
+    order: usize,
+    velocity: bool,
+}
+
+impl<'a> Extrapolation<'a> {
+    /// `zero-velocity` for the held-out `target` (frames × C) and dynamics of order `order`.
+    ///
+    /// # Errors
+    /// An order of 0 or a held-out sequence shorter than it.
+    pub fn zero_velocity(target: MatRef<'a, f64>, order: usize) -> Result<Self, EvalError> {
+        Self::new(target, order, false)
+    }
+
+    /// `constant-velocity` for the held-out `target` (frames × C) and dynamics of order `order`
+    /// (with order 1, `zero-velocity`).
+    ///
+    /// # Errors
+    /// An order of 0 or a held-out sequence shorter than it.
+    pub fn constant_velocity(target: MatRef<'a, f64>, order: usize) -> Result<Self, EvalError> {
+        Self::new(target, order, true)
+    }
+
+    fn new(target: MatRef<'a, f64>, order: usize, velocity: bool) -> Result<Self, EvalError> {
+        let name = if velocity {
+            "constant-velocity"
+        } else {
+            "zero-velocity"
+        };
+        if order == 0 || target.nrows() < order {
+            return Err(EvalError::input(
+                name,
+                format!(
+                    "order {order} for a held-out sequence of {} frames",
+                    target.nrows()
+                ),
+            ));
+        }
+        Ok(Self {
+            target,
+            order,
+            velocity,
+        })
+    }
+
+    /// `k` frames after the held-out frames before `t` (order ≤ t ≤ T).
+    fn extrapolate(&self, t: usize, k: usize) -> Mat<f64> {
+        let last = self.target.row(t - 1);
+        let moving = self.velocity && self.order >= 2;
+        Mat::from_fn(k, self.target.ncols(), |i, j| {
+            if moving {
+                let v = last[j] - self.target[(t - 2, j)];
+                last[j] + (i + 1) as f64 * v
+            } else {
+                last[j]
+            }
+        })
+    }
+}
+
+impl Forecaster for Extrapolation<'_> {
+    fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
+        if t < self.order || t > self.target.nrows() {
+            return Err(EvalError::input(
+                "forecast",
+                format!(
+                    "start {t} outside {}..={} of the held-out sequence",
+                    self.order,
+                    self.target.nrows()
+                ),
+            ));
+        }
+        Ok(self.extrapolate(t, k))
+    }
+
+    fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
+        let p = self.order.min(frames);
+        let mut out = Mat::zeros(frames, self.target.ncols());
+        out.as_mut()
+            .subrows_mut(0, p)
+            .copy_from(self.target.subrows(0, p));
+        if frames > p {
+            let rest = self.extrapolate(self.order, frames - p);
+            out.as_mut()
+                .subrows_mut(p, frames - p)
+                .copy_from(rest.as_ref());
+        }
+        Ok(out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::evaluate::dtw::Band;
-    use crate::evaluate::heldout::held_out_errors;
+    use crate::evaluate::heldout::{held_out_errors, horizon_errors};
 
     fn walk(n: usize, phase: f64) -> Mat<f64> {
         Mat::from_fn(n, 3, |t, j| ((t as f64) * 0.35 + phase + j as f64).sin())
@@ -442,6 +555,109 @@ mod tests {
         assert!(NearestNeighbour::new(train.as_ref(), &[10], target.as_ref(), 0, 1).is_err());
         assert!(NearestNeighbour::new(train.as_ref(), &[9], target.as_ref(), 1, 1).is_err());
         assert!(NearestNeighbour::new(train.as_ref(), &[5, 5], target.as_ref(), 5, 1).is_err());
+    }
+
+    #[test]
+    fn zero_velocity_on_a_constant_sequence_has_no_error() {
+        // A constant held-out sequence: the held frame is every frame, no error at any horizon.
+        let y = Mat::from_fn(20, 3, |_, j| match j {
+            0 => 1.5,
+            1 => -2.0,
+            _ => 0.0,
+        });
+        for order in [1, 2, 3] {
+            let zv = Extrapolation::zero_velocity(y.as_ref(), order).unwrap();
+            let roll = zv.rollout(40).unwrap();
+            for i in 0..40 {
+                for j in 0..3 {
+                    assert_eq!(roll[(i, j)], y[(0, j)]);
+                }
+            }
+            for t in order..=20 {
+                let ahead = zv.ahead(t, 5).unwrap();
+                assert_eq!(ahead.nrows(), 5);
+                for i in 0..5 {
+                    for j in 0..3 {
+                        assert_eq!(ahead[(i, j)], y[(t - 1, j)]);
+                    }
+                }
+            }
+            let e =
+                horizon_errors(y.as_ref(), order, roll.as_ref(), 0.1, &[100, 500, 1000]).unwrap();
+            assert!(e.iter().all(|h| h.rmse == Some(0.0)), "{e:?}");
+        }
+        // With some variance (a step after the start), every held-out error of the held frames
+        // is that of the step alone.
+        let mut y = y;
+        for t in 10..20 {
+            y[(t, 2)] = 1.0;
+        }
+        let zv = Extrapolation::zero_velocity(y.as_ref(), 2).unwrap();
+        let roll = zv.rollout(20).unwrap();
+        let e = held_out_errors(&zv, y.as_ref(), 2, 3, Band::Frames(0), roll.as_ref()).unwrap();
+        // 16 starts t = 2..=17; 1-step: only t = 10 misses (by 1, one of 3 columns); 3-step:
+        // t = 8, 9, 10; the roll-out holds 0 and misses every frame from 10 on.
+        assert!((e.step1.mse - 1.0 / (16.0 * 3.0)).abs() < 1e-15, "{e:?}");
+        assert!((e.step_k.mse - 3.0 / (16.0 * 3.0)).abs() < 1e-15, "{e:?}");
+        assert!(Extrapolation::zero_velocity(y.as_ref(), 0).is_err());
+        assert!(Extrapolation::constant_velocity(y.subrows(0, 1), 2).is_err());
+        assert!(zv.ahead(1, 2).is_err());
+    }
+
+    #[test]
+    fn constant_velocity_follows_a_ramp_and_zero_velocity_falls_behind() {
+        // y_t = a + b t per column: constant velocity predicts it exactly; zero velocity is
+        // off by k b at the k-th frame ahead, its RMSE over the columns k √(mean b²).
+        let (a, b) = ([0.5, -1.0, 2.0], [0.3, -0.7, 1.1]);
+        let y = Mat::from_fn(40, 3, |t, j| a[j] + b[j] * t as f64);
+        let rms_b = (b.iter().map(|v| v * v).sum::<f64>() / 3.0).sqrt();
+        let order = 2;
+        let cv = Extrapolation::constant_velocity(y.as_ref(), order).unwrap();
+        let zv = Extrapolation::zero_velocity(y.as_ref(), order).unwrap();
+        for t in order..=35 {
+            let (c, z) = (cv.ahead(t, 5).unwrap(), zv.ahead(t, 5).unwrap());
+            for i in 0..5 {
+                for j in 0..3 {
+                    assert!((c[(i, j)] - y[(t + i, j)]).abs() < 1e-12);
+                    let k = (i + 1) as f64;
+                    assert!((y[(t + i, j)] - z[(i, j)] - k * b[j]).abs() < 1e-12);
+                }
+            }
+        }
+        let roll_c = cv.rollout(60).unwrap();
+        let roll_z = zv.rollout(60).unwrap();
+        for i in 0..60 {
+            for j in 0..3 {
+                let truth = a[j] + b[j] * i as f64;
+                assert!((roll_c[(i, j)] - truth).abs() < 1e-12, "row {i}");
+            }
+        }
+        let ms: Vec<u32> = (1..=10).map(|k| 100 * k).collect();
+        let ec = horizon_errors(y.as_ref(), order, roll_c.as_ref(), 0.1, &ms).unwrap();
+        let ez = horizon_errors(y.as_ref(), order, roll_z.as_ref(), 0.1, &ms).unwrap();
+        for (k, (c, z)) in (1..=10).zip(ec.iter().zip(&ez)) {
+            assert_eq!((c.step, z.step), (k, k));
+            assert!(c.rmse.unwrap() < 1e-12, "{c:?}");
+            let want = k as f64 * rms_b;
+            assert!((z.rmse.unwrap() - want).abs() < 1e-12, "{z:?} vs {want}");
+        }
+        let e =
+            held_out_errors(&cv, y.as_ref(), order, 5, Band::default(), roll_c.as_ref()).unwrap();
+        for v in [e.step1, e.step_k, e.rollout, e.dtw] {
+            assert!(v.mse < 1e-20, "{e:?}");
+        }
+        let e =
+            held_out_errors(&zv, y.as_ref(), order, 5, Band::Frames(0), roll_z.as_ref()).unwrap();
+        let ms_b = rms_b * rms_b;
+        assert!((e.step1.mse - ms_b).abs() < 1e-12, "{e:?}");
+        assert!((e.step_k.mse - 25.0 * ms_b).abs() < 1e-12, "{e:?}");
+        // mse@5 over the frames 1..=5 ahead: mean of k² = 11.
+        assert!((e.rollout.mse - 11.0 * ms_b).abs() < 1e-12, "{e:?}");
+        // Order 1 sees one frame, so no velocity: constant velocity is zero velocity.
+        let cv1 = Extrapolation::constant_velocity(y.as_ref(), 1).unwrap();
+        let zv1 = Extrapolation::zero_velocity(y.as_ref(), 1).unwrap();
+        assert_eq!(cv1.rollout(30).unwrap(), zv1.rollout(30).unwrap());
+        assert_eq!(cv1.ahead(7, 4).unwrap(), zv1.ahead(7, 4).unwrap());
     }
 
     #[test]

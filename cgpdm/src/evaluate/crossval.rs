@@ -4,8 +4,10 @@
 //! For each fold ([`super::folds`]) the CGPDM and the `gpdm` baseline are built from the
 //! training rows only and fitted with the same [`FitOptions`]; the decoupled model is the
 //! fitted CGPDM with its off-diagonal experts cut; `mean-pose` and `nearest-neighbour` read the
-//! training rows. Each model then gets the held-out errors of [`super::heldout`] and the
-//! measures of [`super::measures`] on one free roll-out from the held-out start of
+//! training rows; `zero-velocity` and `constant-velocity` read only the held-out frames every
+//! model starts from. Each model then gets the held-out errors of [`super::heldout`] (also the
+//! err@h errors at [`EvalSettings::horizons_ms`]) and the measures of [`super::measures`] on
+//! one free roll-out from the held-out start of
 //! max(T, `quality_seconds`/frame time) frames (errors on its first T frames, the measures on
 //! all of it), against the fold's training data. The measures' column groups are the model's
 //! parts (for every model, also the one-part `gpdm` and the baselines) plus the extra groups.
@@ -19,11 +21,14 @@ use serde::{Deserialize, Serialize};
 
 use super::EvalError;
 use super::baselines::{
-    Baseline, MeanPose, ModelForecaster, NearestNeighbour, gpdm_config, model_columns,
+    Baseline, Extrapolation, MeanPose, ModelForecaster, NearestNeighbour, gpdm_config,
+    model_columns,
 };
 use super::dtw::Band;
 use super::folds::{self, Fold, FoldPlan};
-use super::heldout::{Forecaster, HeldOutErrors, held_out_errors};
+use super::heldout::{
+    Forecaster, HORIZONS_MS, HeldOutErrors, HorizonError, held_out_errors, horizon_errors,
+};
 use super::measures::{ColumnGroup, Quality, QualityReference, QualitySettings, RootColumns};
 use super::table::Summary;
 use crate::{Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, FitReport};
@@ -35,6 +40,10 @@ pub struct EvalSettings {
     pub folds: FoldPlan,
     /// The horizon K (frames) of the K-step error and of mse@K; `None`: one second.
     pub horizon: Option<usize>,
+    /// The horizons of the err@h columns (milliseconds; default [`HORIZONS_MS`]: 80, 160, 320,
+    /// 400 ms and 1 s), each at the predicted frame nearest to it
+    /// ([`super::heldout::horizon_step`]).
+    pub horizons_ms: Vec<u32>,
     /// Seconds per frame.
     pub frame_time: f64,
     /// The free roll-out measured by the quality measures lasts at least this long (seconds;
@@ -62,6 +71,7 @@ impl EvalSettings {
         Self {
             folds: FoldPlan::default(),
             horizon: None,
+            horizons_ms: HORIZONS_MS.to_vec(),
             frame_time,
             quality_seconds: 20.0,
             band: Band::default(),
@@ -136,10 +146,14 @@ pub struct ModelScore {
     pub model: String,
     /// The held-out errors.
     pub errors: HeldOutErrors,
+    /// The free roll-out's error at each horizon of [`EvalSettings::horizons_ms`].
+    #[serde(default)]
+    pub horizons: Vec<HorizonError>,
     /// The quality measures of the free roll-out.
     pub quality: Quality,
     /// Seconds spent fitting (the decoupled model reports its CGPDM's fit; 0 for
-    /// `mean-pose` and `nearest-neighbour`, which have nothing to fit).
+    /// `mean-pose`, `nearest-neighbour`, `zero-velocity` and `constant-velocity`, which have
+    /// nothing to fit).
     pub fit_seconds: f64,
     /// The fit, for the models that are fitted.
     pub fit: Option<FitSummary>,
@@ -386,10 +400,18 @@ pub fn evaluate_fold(
             settings.band,
             rollout.as_ref(),
         )?;
+        let horizons = horizon_errors(
+            target.as_ref(),
+            order,
+            rollout.as_ref(),
+            settings.frame_time,
+            &settings.horizons_ms,
+        )?;
         let quality = reference.measure(rollout.as_ref())?;
         Ok(ModelScore {
             model: name.name().to_string(),
             errors,
+            horizons,
             quality,
             fit_seconds,
             fit,
@@ -497,6 +519,23 @@ pub fn evaluate_fold(
             horizon,
         )?;
         let s = score(Baseline::NearestNeighbour, &f, started, 0.0, None)?;
+        push(s, &mut scores, progress);
+    }
+    for (name, velocity) in [
+        (Baseline::ZeroVelocity, false),
+        (Baseline::ConstantVelocity, true),
+    ] {
+        if !want(name) {
+            continue;
+        }
+        progress(Progress::Model { fold, model: name });
+        let started = Instant::now();
+        let f = if velocity {
+            Extrapolation::constant_velocity(target.as_ref(), order)?
+        } else {
+            Extrapolation::zero_velocity(target.as_ref(), order)?
+        };
+        let s = score(name, &f, started, 0.0, None)?;
         push(s, &mut scores, progress);
     }
     // Table order, whatever order the settings list them in.

@@ -8,9 +8,10 @@
 //!   (also used by `cargo xtask paper`'s synchronisation figure);
 //! - [`dtw`](mod@dtw): dynamic time warping with a Sakoe-Chiba band and the DTW-aligned MSE;
 //! - [`folds`]: cross-validation splits (leave one sequence out, contiguous folds);
-//! - [`heldout`]: k-step-ahead errors and free roll-out errors on a held-out sequence;
+//! - [`heldout`]: k-step-ahead errors and free roll-out errors on a held-out sequence (also at
+//!   the horizons motion-prediction papers report, `err@80ms` … `err@1s`);
 //! - [`baselines`]: the rows of every table (`cgpdm`, `cgpdm-decoupled`, `gpdm`, `mean-pose`,
-//!   `nearest-neighbour`) as forecasters;
+//!   `nearest-neighbour`, `zero-velocity`, `constant-velocity`) as forecasters;
 //! - [`crossval`]: the driver ([`cross_validate`]);
 //! - [`table`]: mean ± s.d. over folds, as text, CSV or JSON (serde).
 //!
@@ -31,7 +32,22 @@
 //! let eval = cross_validate(y.as_ref(), &[30, 30], &config, &FitOptions::scg(10), &settings, &mut |_| {})?;
 //! assert_eq!(eval.folds.len(), 2); // leave one sequence out
 //! let names: Vec<&str> = eval.summary.rows.iter().map(|r| r.model.as_str()).collect();
-//! assert_eq!(names, ["cgpdm", "cgpdm-decoupled", "gpdm", "mean-pose", "nearest-neighbour"]);
+//! assert_eq!(
+//!     names,
+//!     [
+//!         "cgpdm",
+//!         "cgpdm-decoupled",
+//!         "gpdm",
+//!         "mean-pose",
+//!         "nearest-neighbour",
+//!         "zero-velocity",
+//!         "constant-velocity",
+//!     ]
+//! );
+//! // The roll-out's error 80 ms (frame 2 of 30 per second) … 1 s ahead (frame 30: past the end
+//! // of these 30-frame held-out sequences, so no value).
+//! assert!(eval.summary.get("cgpdm", "err@80ms").is_some());
+//! assert!(eval.summary.get("cgpdm", "err@1s").is_none());
 //! println!("{}", eval.summary.to_text(&[]));
 //! # Ok::<(), cgpdm::evaluate::EvalError>(())
 //! ```
@@ -55,7 +71,10 @@ pub use crossval::{
 pub use dtw::{Band, Dtw, dtw};
 pub use error::EvalError;
 pub use folds::{Fold, FoldPlan};
-pub use heldout::{ErrorValue, Forecaster, HeldOutErrors, held_out_errors};
+pub use heldout::{
+    ErrorValue, Forecaster, HORIZONS_MS, HeldOutErrors, HorizonError, held_out_errors,
+    horizon_errors,
+};
 pub use measures::{
     ColumnGroup, GroupQuality, PhaseRelation, Quality, QualityReference, QualitySettings,
     RootColumns, RootDrift,

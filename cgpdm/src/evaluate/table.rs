@@ -8,6 +8,7 @@
 //! | `stepK`, `stepK_rel` | K-step-ahead MSE |
 //! | `mse@K`, `mse@K_rel` | MSE of the free roll-out over its first K predicted frames |
 //! | `dtw`, `dtw_rel` | DTW-MSE of the free roll-out over the held-out sequence |
+//! | `err@80ms`, `err@160ms`, `err@320ms`, `err@400ms`, `err@1s` | RMSE over the columns of the free roll-out's predicted frame nearest the horizon (data units; none for a fold that ends before it) |
 //! | `amp_G` | amplitude ratio of group G (the parts, then extra groups) |
 //! | `period_G` | period ratio of group G |
 //! | `phase_A_B_deg` | final cycle-mean phase error of parts A and B (degrees) |
@@ -54,7 +55,8 @@ impl Stat {
 /// One model's row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SummaryRow {
-    /// The model (`cgpdm`, `cgpdm-decoupled`, `gpdm`, `mean-pose`, `nearest-neighbour`).
+    /// The model (`cgpdm`, `cgpdm-decoupled`, `gpdm`, `mean-pose`, `nearest-neighbour`,
+    /// `zero-velocity`, `constant-velocity`).
     pub model: String,
     /// Number of folds.
     pub folds: usize,
@@ -84,6 +86,9 @@ fn scores(s: &ModelScore, horizon: usize) -> Vec<(String, f64)> {
         ("dtw".to_string(), e.dtw.mse),
         ("dtw_rel".to_string(), e.dtw.relative),
     ];
+    for h in &s.horizons {
+        out.push((h.column(), h.rmse.unwrap_or(f64::NAN)));
+    }
     for g in &s.quality.groups {
         out.push((format!("amp_{}", g.name), g.amplitude));
     }
@@ -267,7 +272,8 @@ impl Summary {
     }
 
     /// The columns a short printed table shows: relative k-step errors, mse@K and DTW in data
-    /// units and relative, amplitude and period ratios, phase errors, died, fit time.
+    /// units and relative, the err@h errors, amplitude and period ratios, phase errors, died,
+    /// fit time.
     pub fn headline_columns(&self, horizon: usize) -> Vec<String> {
         let fixed = [
             "step1_rel".to_string(),
@@ -278,6 +284,12 @@ impl Summary {
             "dtw_rel".to_string(),
         ];
         let mut out: Vec<String> = fixed.to_vec();
+        out.extend(
+            self.columns
+                .iter()
+                .filter(|c| c.starts_with("err@"))
+                .cloned(),
+        );
         out.extend(
             self.columns
                 .iter()

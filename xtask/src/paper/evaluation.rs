@@ -169,7 +169,15 @@ struct IterationPoint {
     summary: Summary,
 }
 
-const MODEL_COLOURS: [RGBColor; 5] = [PALETTE[1], PALETTE[2], PALETTE[0], PALETTE[4], PALETTE[3]];
+const MODEL_COLOURS: [RGBColor; 7] = [
+    PALETTE[1],
+    PALETTE[2],
+    PALETTE[0],
+    PALETTE[4],
+    PALETTE[3],
+    PALETTE[5],
+    RGBColor(0, 0, 0),
+];
 
 /// A labelled tick at (x ± half, mean) and an unlabelled bar over mean ± sd at x.
 fn error_bar(
@@ -192,9 +200,17 @@ fn stat(s: &Summary, model: &str, column: &str) -> (f64, f64) {
         .map_or((f64::NAN, f64::NAN), |v| (v.mean, v.sd))
 }
 
+/// Rows left out of the figure (in the tables only): the constant-velocity extrapolation runs
+/// away (held-out DTW-MSE of hundreds of times the variance) and would flatten every other bar.
+const NOT_PLOTTED: [&str; 1] = ["constant-velocity"];
+
 /// Panels of one case's table: DTW-MSE, mse@K (both relative) and the amplitude ratios.
 fn table_panels(case: &Case, eval: &Evaluation) -> Vec<Panel> {
-    let s = &eval.summary;
+    let mut plotted = eval.summary.clone();
+    plotted
+        .rows
+        .retain(|r| !NOT_PLOTTED.contains(&r.model.as_str()));
+    let s = &plotted;
     let k = eval.horizon;
     let per_model = |column: &str, labelled: bool| -> Vec<Series> {
         s.rows
@@ -203,11 +219,19 @@ fn table_panels(case: &Case, eval: &Evaluation) -> Vec<Panel> {
             .flat_map(|(i, r)| {
                 let (m, sd) = stat(s, &r.model, column);
                 let label = if labelled { r.model.as_str() } else { "" };
-                error_bar(label, (i as f64, 0.2), m, sd, MODEL_COLOURS[i % 5], 1)
+                error_bar(
+                    label,
+                    (i as f64, 0.2),
+                    m,
+                    sd,
+                    MODEL_COLOURS[i % MODEL_COLOURS.len()],
+                    1,
+                )
             })
             .collect()
     };
-    let x_label = "model (0 cgpdm, 1 decoupled, 2 gpdm, 3 mean-pose, 4 nearest-neighbour)";
+    let x_label = "model (0 cgpdm, 1 decoupled, 2 gpdm, 3 mean-pose, 4 nearest-neighbour, \
+                   5 zero-velocity; constant-velocity in the tables only)";
     let mut amplitude = Vec::new();
     for (i, r) in s.rows.iter().enumerate() {
         for (part, (dx, width)) in case.data.part_names.iter().zip([(-0.15, 3), (0.15, 1)]) {
@@ -217,7 +241,7 @@ fn table_panels(case: &Case, eval: &Evaluation) -> Vec<Panel> {
                 (i as f64 + dx, 0.1),
                 m,
                 sd,
-                MODEL_COLOURS[i % 5],
+                MODEL_COLOURS[i % MODEL_COLOURS.len()],
                 width,
             ));
         }

@@ -287,11 +287,41 @@ fn draw_lines<DB: DrawingBackend>(
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK.mix(0.3))
             .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend_corner(plot, (x0, x1), (y0, y1)))
             .draw()
             .map_err(err)?;
     }
     Ok(())
+}
+
+/// The corner of a line plot whose outer 40 % × 40 % holds the fewest data points, so that the
+/// legend hides as little as it can (upper right on a tie).
+fn legend_corner(plot: &LinePlot, x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let fraction = |v: f64, (lo, hi): (f64, f64)| (v - lo) / (hi - lo);
+    let in_corner = |px: f64, py: f64, right: bool, upper: bool| {
+        let (fx, fy) = (fraction(px, x), fraction(py, y));
+        (if right { fx >= 0.6 } else { fx <= 0.4 }) && (if upper { fy >= 0.6 } else { fy <= 0.4 })
+    };
+    let mut best = (usize::MAX, SeriesLabelPosition::UpperRight);
+    for (position, right, upper) in corners {
+        let count = plot
+            .series
+            .iter()
+            .flat_map(|s| s.x.iter().zip(&s.y))
+            .filter(|(px, py)| px.is_finite() && py.is_finite())
+            .filter(|(px, py)| in_corner(**px, **py, right, upper))
+            .count();
+        if count < best.0 {
+            best = (count, position);
+        }
+    }
+    best.1
 }
 
 /// Colour of a heat-map cell: white (low) to dark blue (high) on a log scale between the

@@ -230,8 +230,7 @@ fn table_panels(case: &Case, eval: &Evaluation) -> Vec<Panel> {
             })
             .collect()
     };
-    let x_label = "model (0 cgpdm, 1 decoupled, 2 gpdm, 3 mean-pose, 4 nearest-neighbour, \
-                   5 zero-velocity; constant-velocity in the tables only)";
+    let x_label = "model, in the legend's order (constant-velocity: tables only)";
     let mut amplitude = Vec::new();
     for (i, r) in s.rows.iter().enumerate() {
         for (part, (dx, width)) in case.data.part_names.iter().zip([(-0.15, 3), (0.15, 1)]) {

@@ -90,6 +90,7 @@ pub mod poe;
 pub mod predict;
 pub mod rollout;
 pub mod save;
+pub mod stability;
 mod valid;
 
 pub use backconstraint::{BackConstrainedObjective, BackConstraint};

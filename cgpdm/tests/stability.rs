@@ -1,0 +1,577 @@
+//! Issue 19, items 1-3: the Jacobian of the mean dynamics map (against central differences and
+//! against `predict_next`), the Lyapunov spectrum of maps with known spectra, and the
+//! classification of attractors, of test maps and of a fitted model.
+
+mod common;
+
+use cgpdm::faer::Mat;
+use cgpdm::stability::maps::{Henon, Hopf, LinearMap, ProductMap};
+use cgpdm::stability::{
+    Attractor, ClassifyOptions, DynamicsMap, LyapunovOptions, Map, StabilityError, classify,
+    lyapunov_spectrum,
+};
+use cgpdm::{
+    Cgpdm, CgpdmConfig, CouplingPreset, FitOptions, InitialState, ModelSparsity, PartSpec, Sparsity,
+};
+
+// ---- helpers -------------------------------------------------------------------------------
+
+/// Central differences of F: column j is (F(s + h e_j) − F(s − h e_j)) / 2h.
+fn fd_jacobian(map: &dyn Map, s: &[f64], h: f64) -> Mat<f64> {
+    let n = map.dim();
+    let mut j = Mat::zeros(n, n);
+    let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+    for c in 0..n {
+        let mut sp = s.to_vec();
+        let mut sm = s.to_vec();
+        sp[c] += h;
+        sm[c] -= h;
+        map.step(&sp, &mut plus).unwrap();
+        map.step(&sm, &mut minus).unwrap();
+        for r in 0..n {
+            j[(r, c)] = (plus[r] - minus[r]) / (2.0 * h);
+        }
+    }
+    j
+}
+
+/// Largest |analytic − central difference| over the Jacobian's entries, relative to
+/// 1 + max |entry|.
+fn jacobian_error(map: &dyn Map, s: &[f64]) -> f64 {
+    let n = map.dim();
+    let mut analytic = Mat::zeros(n, n);
+    map.jacobian(s, analytic.as_mut()).unwrap();
+    let fd = fd_jacobian(map, s, 1e-5);
+    let mut worst: f64 = 0.0;
+    let mut scale: f64 = 0.0;
+    for r in 0..n {
+        for c in 0..n {
+            worst = worst.max((analytic[(r, c)] - fd[(r, c)]).abs());
+            scale = scale.max(analytic[(r, c)].abs());
+        }
+    }
+    worst / (1.0 + scale)
+}
+
+fn sorted_desc(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(|a, b| b.total_cmp(a));
+    v
+}
+
+/// An orthogonal 4×4 matrix (Gram-Schmidt of a fixed full-rank matrix).
+fn orthogonal4() -> Mat<f64> {
+    let mut q = Mat::from_fn(4, 4, |i, j| {
+        ((i * 7 + j * 3) % 5) as f64 + if i == j { 3.0 } else { 0.0 }
+    });
+    for j in 0..4 {
+        for i in 0..j {
+            let d: f64 = (0..4).map(|k| q[(k, i)] * q[(k, j)]).sum();
+            for k in 0..4 {
+                q[(k, j)] -= d * q[(k, i)];
+            }
+        }
+        let n: f64 = (0..4).map(|k| q[(k, j)] * q[(k, j)]).sum::<f64>().sqrt();
+        for k in 0..4 {
+            q[(k, j)] /= n;
+        }
+    }
+    q
+}
+
+fn hopf() -> Hopf {
+    Hopf {
+        mu: 1.0,
+        omega: 1.0,
+        h: 0.1,
+    }
+}
+
+// ---- test maps: Jacobians ------------------------------------------------------------------
+
+#[test]
+fn the_test_maps_jacobians_match_central_differences() {
+    let q = orthogonal4();
+    let lin = LinearMap::new(Mat::from_fn(4, 4, |i, j| q[(i, j)] + 0.1 * i as f64)).unwrap();
+    let henon = Henon::classical();
+    let one_hopf = hopf();
+    let product = ProductMap {
+        a: hopf(),
+        b: Hopf {
+            mu: 0.5,
+            omega: 2f64.sqrt(),
+            h: 0.1,
+        },
+    };
+    let cases: Vec<(&dyn Map, Vec<f64>)> = vec![
+        (&lin, vec![0.3, -1.0, 2.0, 0.5]),
+        (&henon, vec![0.4, -0.2]),
+        (&one_hopf, vec![0.7, -0.4]),
+        (&product, vec![0.7, -0.4, 0.1, 0.9]),
+    ];
+    for (map, s) in cases {
+        let e = jacobian_error(map, &s);
+        assert!(e < 1e-8, "Jacobian error {e:e}");
+    }
+}
+
+// ---- Lyapunov spectra of known maps --------------------------------------------------------
+
+#[test]
+fn symmetric_linear_map_spectrum_is_the_log_moduli_of_its_eigenvalues() {
+    let eig = [0.9, 0.5, -0.3, 0.2];
+    let q = orthogonal4();
+    let a = Mat::from_fn(4, 4, |i, j| {
+        (0..4).map(|k| q[(i, k)] * eig[k] * q[(j, k)]).sum()
+    });
+    let map = LinearMap::new(a).unwrap();
+    let spec = lyapunov_spectrum(
+        &map,
+        &[1.0, 0.5, -0.2, 0.3],
+        &LyapunovOptions::new(100, 10_000),
+    )
+    .unwrap();
+    let want = sorted_desc(eig.iter().map(|v: &f64| v.abs().ln()).collect());
+    for (got, want) in spec.exponents.iter().zip(&want) {
+        assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    }
+    eprintln!("symmetric: {:?} (want {want:?})", spec.exponents);
+}
+
+#[test]
+fn non_normal_linear_map_with_complex_eigenvalues() {
+    // Real Schur form: a non-normal 2×2 block with eigenvalues 0.7 ± 0.5i (modulus √0.74),
+    // then 0.6 and 0.3, with large couplings above the diagonal; then an orthogonal change of
+    // basis.
+    let (a, b, k) = (0.7, 0.5, 3.0);
+    let t = [
+        [a, -b * k, 2.0, -1.0],
+        [b / k, a, 1.5, 0.5],
+        [0.0, 0.0, 0.6, 4.0],
+        [0.0, 0.0, 0.0, 0.3],
+    ];
+    let q = orthogonal4();
+    let m = Mat::from_fn(4, 4, |i, j| {
+        let mut v = 0.0;
+        for p in 0..4 {
+            for r in 0..4 {
+                v += q[(i, p)] * t[p][r] * q[(j, r)];
+            }
+        }
+        v
+    });
+    let map = LinearMap::new(m).unwrap();
+    let spec = lyapunov_spectrum(
+        &map,
+        &[1.0, 0.0, 0.0, 0.0],
+        &LyapunovOptions::new(100, 10_000),
+    )
+    .unwrap();
+    let modulus = (a * a + b * b).sqrt();
+    let want = [modulus.ln(), modulus.ln(), 0.6f64.ln(), 0.3f64.ln()];
+    for (got, want) in spec.exponents.iter().zip(&want) {
+        assert!((got - want).abs() < 1e-3, "{got} vs {want}");
+    }
+    eprintln!("non-normal: {:?} (want {want:?})", spec.exponents);
+}
+
+#[test]
+fn henon_map_spectrum() {
+    let spec = lyapunov_spectrum(
+        &Henon::classical(),
+        &[0.1, 0.1],
+        &LyapunovOptions::new(1000, 100_000),
+    )
+    .unwrap();
+    let largest = spec.largest();
+    assert!((largest - 0.419).abs() < 0.01, "largest {largest}");
+    assert!(
+        (spec.sum() - 0.3f64.ln()).abs() < 1e-6,
+        "sum {}",
+        spec.sum()
+    );
+    assert!(spec.errors[0] > 0.0 && spec.errors[0] < 0.01);
+    eprintln!(
+        "Hénon: {:?} ± {:?}, sum − ln 0.3 = {:e}",
+        spec.exponents,
+        spec.errors,
+        spec.sum() - 0.3f64.ln()
+    );
+}
+
+#[test]
+fn hopf_map_spectrum() {
+    let map = hopf();
+    let spec = lyapunov_spectrum(&map, &[0.5, 0.0], &LyapunovOptions::new(1000, 10_000)).unwrap();
+    let radial = map.radial_exponent();
+    assert!(spec.exponents[0].abs() < 1e-3, "{:?}", spec.exponents);
+    assert!(
+        ((spec.exponents[1] - radial) / radial).abs() < 0.01,
+        "{:?} vs {radial}",
+        spec.exponents
+    );
+    // Per second at 30 frames per second: × 30.
+    let per_s = spec.per_second(30.0).unwrap();
+    assert!((per_s.exponents[1] - 30.0 * spec.exponents[1]).abs() < 1e-12);
+    assert!(per_s.per_second(30.0).is_err());
+    assert!(spec.per_second(0.0).is_err());
+    eprintln!("Hopf: {:?} (radial closed form {radial})", spec.exponents);
+}
+
+// ---- classification -----------------------------------------------------------------------
+
+fn attractor(map: &dyn Map, s0: &[f64]) -> Attractor {
+    let options = ClassifyOptions {
+        lyapunov: LyapunovOptions::new(1000, 10_000),
+        ..ClassifyOptions::default()
+    };
+    classify(map, s0, &options).unwrap().attractor
+}
+
+#[test]
+fn attractors_of_the_test_maps() {
+    assert_eq!(attractor(&hopf(), &[0.5, 0.0]), Attractor::LimitCycle);
+    let contracting =
+        LinearMap::new(Mat::from_fn(2, 2, |i, j| [[0.8, 0.3], [-0.2, 0.5]][i][j])).unwrap();
+    assert_eq!(attractor(&contracting, &[1.0, 1.0]), Attractor::FixedPoint);
+    let torus = ProductMap {
+        a: hopf(),
+        b: Hopf {
+            mu: 0.5,
+            omega: 2f64.sqrt(),
+            h: 0.1,
+        },
+    };
+    assert_eq!(attractor(&torus, &[0.5, 0.0, 0.0, 0.3]), Attractor::Torus);
+    assert_eq!(
+        attractor(&Henon::classical(), &[0.1, 0.1]),
+        Attractor::Chaotic
+    );
+    let expanding =
+        LinearMap::new(Mat::from_fn(2, 2, |i, j| [[1.1, 0.0], [0.0, 0.5]][i][j])).unwrap();
+    let c = classify(&expanding, &[1.0, 1.0], &ClassifyOptions::default()).unwrap();
+    assert_eq!(c.attractor, Attractor::Diverging);
+    assert!(c.spectrum.is_none() && c.divergence.is_some());
+    // The Hopf map started at its unstable fixed point 0 stays there: a fixed point (the
+    // amplitude rule), although its exponents are positive.
+    assert_eq!(attractor(&hopf(), &[0.0, 0.0]), Attractor::FixedPoint);
+}
+
+/// A map whose value becomes non-finite: Diverging, never a NaN exponent; a non-finite start
+/// state and bad settings are errors.
+#[test]
+fn non_finite_values_are_divergence_or_errors() {
+    struct Blowup;
+    impl Map for Blowup {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn step(&self, s: &[f64], out: &mut [f64]) -> Result<(), StabilityError> {
+            out[0] = if s[0] > 10.0 { f64::NAN } else { 2.0 * s[0] };
+            Ok(())
+        }
+        fn jacobian(
+            &self,
+            _s: &[f64],
+            mut out: cgpdm::faer::MatMut<'_, f64>,
+        ) -> Result<(), StabilityError> {
+            out[(0, 0)] = 2.0;
+            Ok(())
+        }
+    }
+    let options = ClassifyOptions {
+        lyapunov: LyapunovOptions {
+            max_norm: f64::INFINITY,
+            ..LyapunovOptions::new(10, 100)
+        },
+        ..ClassifyOptions::default()
+    };
+    let c = classify(&Blowup, &[1.0], &options).unwrap();
+    assert_eq!(c.attractor, Attractor::Diverging);
+    assert!(matches!(
+        lyapunov_spectrum(&Blowup, &[1.0], &options.lyapunov),
+        Err(StabilityError::Diverged { step: 5, .. })
+    ));
+    assert!(matches!(
+        lyapunov_spectrum(&Blowup, &[f64::NAN], &options.lyapunov),
+        Err(StabilityError::NonFinite { .. })
+    ));
+    assert!(matches!(
+        lyapunov_spectrum(&Blowup, &[1.0, 2.0], &options.lyapunov),
+        Err(StabilityError::Dimension { .. })
+    ));
+    let bad = LyapunovOptions {
+        blocks: 1,
+        ..LyapunovOptions::default()
+    };
+    assert!(matches!(
+        lyapunov_spectrum(&Henon::classical(), &[0.1, 0.1], &bad),
+        Err(StabilityError::InvalidSetting { name: "blocks", .. })
+    ));
+    let singular = LinearMap::new(Mat::from_fn(2, 2, |i, _| i as f64)).unwrap();
+    assert!(matches!(
+        lyapunov_spectrum(&singular, &[1.0, 1.0], &LyapunovOptions::new(0, 10)),
+        Err(StabilityError::DegenerateTangent { .. })
+    ));
+}
+
+// ---- the mean dynamics map of a model ------------------------------------------------------
+
+/// F at training states equals `predict_next` (shift included) to 1e-12, and its Jacobian
+/// matches central differences, at a few states of the model.
+fn check_model_map(model: &Cgpdm, label: &str) {
+    let map = DynamicsMap::new(model).unwrap();
+    let p = model.order();
+    assert_eq!(map.order(), p);
+    let n = map.dim();
+    let mut worst_f: f64 = 0.0;
+    let mut worst_j: f64 = 0.0;
+    for frame in [0, 2, 4] {
+        let start: Vec<InitialState> = (0..model.n_parts())
+            .map(|_| InitialState::FromTraining { sequence: 0, frame })
+            .collect();
+        let s = map.state_from(model, &start).unwrap();
+        let parts = map.parts(&s).unwrap();
+        let refs: Vec<_> = parts.iter().map(|m| m.as_ref()).collect();
+        let next = model.predict_next(&refs).unwrap();
+        let mut f = vec![0.0; n];
+        map.step(&s, &mut f).unwrap();
+        for (r, x) in next.iter().enumerate() {
+            let b = map.block(r).unwrap();
+            let q = x.len();
+            for c in 0..q {
+                worst_f = worst_f.max((f[b.start + c] - x[c]).abs());
+                if p == 2 {
+                    // The shift: the old newest point moves to the second slot.
+                    assert_eq!(f[b.start + q + c], s[b.start + c]);
+                }
+            }
+            assert_eq!(map.latest(&f, r).unwrap(), &f[b.start..b.start + q]);
+        }
+        // Off the training states as well: perturb.
+        let off: Vec<f64> = s
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.05 * ((i * 5 % 7) as f64 - 3.0))
+            .collect();
+        worst_j = worst_j
+            .max(jacobian_error(&map, &s))
+            .max(jacobian_error(&map, &off));
+    }
+    // And against the roll-out: 6 frames of rollout_mean are 4 (order 2) or 5 steps of F.
+    let start = model.training_start();
+    let roll = model.rollout_mean(&start, 6).unwrap();
+    let mut s = map.state_from(model, &start).unwrap();
+    let mut next = vec![0.0; n];
+    for t in p..6 {
+        map.step(&s, &mut next).unwrap();
+        std::mem::swap(&mut s, &mut next);
+        for r in 0..model.n_parts() {
+            for (c, v) in map.latest(&s, r).unwrap().iter().enumerate() {
+                worst_f = worst_f.max((v - roll.latents[r][(t, c)]).abs());
+            }
+        }
+    }
+    eprintln!("{label}: |F − predict_next| ≤ {worst_f:e}, Jacobian FD error {worst_j:e}");
+    assert!(worst_f <= 1e-12, "{label}: F differs by {worst_f:e}");
+    assert!(worst_j < 1e-6, "{label}: Jacobian error {worst_j:e}");
+}
+
+fn sparse(c: CgpdmConfig) -> CgpdmConfig {
+    c.with_sparsity(ModelSparsity::Terms {
+        observation: Sparsity::Inducing(6),
+        dynamics: Sparsity::Inducing(5),
+    })
+}
+
+#[test]
+fn dense_model_map_order_two_two_parts() {
+    let model = common::random_model(&[3, 2], 2, &[12, 10], 2, 1);
+    check_model_map(&model, "dense, order 2, 2 parts");
+}
+
+#[test]
+fn dense_model_map_order_one_three_parts() {
+    let model = common::random_model(&[2, 3, 2], 2, &[14], 1, 2);
+    check_model_map(&model, "dense, order 1, 3 parts");
+}
+
+#[test]
+fn sparse_model_map_orders_one_and_two() {
+    for order in [1, 2] {
+        let model = common::random_model_with(&[3, 2], 2, &[7, 6], order, 3, sparse);
+        check_model_map(&model, &format!("sparse, order {order}, 2 parts"));
+    }
+}
+
+#[test]
+fn learned_kernel_model_map() {
+    // RBF + linear + white with learnable (and perturbed) hyperparameters, order 2.
+    let model = common::random_model_with(&[2, 2, 2], 1, &[12], 2, 4, |c| {
+        c.with_dynamics_kernels(cgpdm::DynamicsKernels::Same(
+            cgpdm::learned_dynamics_kernel(),
+        ))
+    });
+    check_model_map(&model, "learned RBF + linear + white, order 2, 3 parts");
+}
+
+/// Modulation is honoured: after decoupling or cutting an expert, F equals the modulated
+/// model's `predict_next` and the rows of part r have no entries in the columns of a cut
+/// expert m.
+#[test]
+fn modulated_model_maps() {
+    for (sparse_model, order) in [(false, 2), (true, 1)] {
+        let mut model = if sparse_model {
+            common::random_model_with(&[3, 2], 2, &[7, 6], order, 5, sparse)
+        } else {
+            common::random_model(&[3, 2, 2], 2, &[12, 10], order, 5)
+        };
+        let before = {
+            let map = DynamicsMap::new(&model).unwrap();
+            let s = map.state_from(&model, &model.training_start()).unwrap();
+            let mut j = Mat::zeros(map.dim(), map.dim());
+            map.jacobian(&s, j.as_mut()).unwrap();
+            j
+        };
+        model.apply_preset(CouplingPreset::Decoupled).unwrap();
+        check_model_map(&model, &format!("decoupled, sparse {sparse_model}"));
+        let map = DynamicsMap::new(&model).unwrap();
+        let s = map.state_from(&model, &model.training_start()).unwrap();
+        let mut j = Mat::zeros(map.dim(), map.dim());
+        map.jacobian(&s, j.as_mut()).unwrap();
+        let mut changed: f64 = 0.0;
+        for r in 0..model.n_parts() {
+            let br = map.block(r).unwrap();
+            for m in (0..model.n_parts()).filter(|&m| m != r) {
+                for i in br.clone() {
+                    for c in map.block(m).unwrap() {
+                        assert_eq!(j[(i, c)], 0.0, "decoupled: part {r} reads part {m}");
+                        changed = changed.max(before[(i, c)].abs());
+                    }
+                }
+            }
+        }
+        assert!(
+            changed > 0.0,
+            "the coupled model's Jacobian had cross terms"
+        );
+        // Back to the learned couplings, then part 0 driven by part 1 only.
+        model.apply_preset(CouplingPreset::AsLearned).unwrap();
+        model.set_coupling(0, 0, f64::INFINITY).unwrap();
+        check_model_map(
+            &model,
+            &format!("0 driven by the rest, sparse {sparse_model}"),
+        );
+        let map = DynamicsMap::new(&model).unwrap();
+        let s = map.state_from(&model, &model.training_start()).unwrap();
+        let mut j = Mat::zeros(map.dim(), map.dim());
+        map.jacobian(&s, j.as_mut()).unwrap();
+        let b0 = map.block(0).unwrap();
+        let q0 = model.part(0).unwrap().latent_dim();
+        for i in b0.start..b0.start + q0 {
+            for c in b0.clone() {
+                assert_eq!(
+                    j[(i, c)],
+                    0.0,
+                    "a cut self-expert leaves no self-dependence"
+                );
+            }
+        }
+    }
+}
+
+/// A plain GPDM: the `gpdm` crate's dynamics predictor of the GPDM a one-part CGPDM is gives
+/// the same map as the CGPDM, and its own `next`; its Jacobian matches central differences.
+#[test]
+fn gpdm_map_equals_the_one_part_cgpdm() {
+    for order in [1, 2] {
+        let y = common::random_data(20, &[3], 6);
+        let config =
+            CgpdmConfig::legacy(vec![PartSpec::new("only", vec![0, 1, 2], 2)]).with_order(order);
+        let model = Cgpdm::new(y.as_ref(), config).unwrap();
+        let gpdm = model.to_gpdm().unwrap();
+        let pred = gpdm.dynamics_predictor().unwrap();
+        let gmap = DynamicsMap::from_gpdm(&pred).unwrap();
+        let cmap = DynamicsMap::new(&model).unwrap();
+        assert_eq!((gmap.dim(), gmap.order()), (cmap.dim(), order));
+        let s = cmap.state_from(&model, &model.training_start()).unwrap();
+        let (mut fg, mut fc) = (vec![0.0; s.len()], vec![0.0; s.len()]);
+        gmap.step(&s, &mut fg).unwrap();
+        cmap.step(&s, &mut fc).unwrap();
+        let mut mean = vec![0.0; 2];
+        pred.next(
+            cgpdm::faer::MatRef::from_row_major_slice(&s, 1, s.len()),
+            &mut mean,
+        )
+        .unwrap();
+        for c in 0..2 {
+            assert!((fg[c] - mean[c]).abs() <= 1e-12);
+            assert!((fg[c] - fc[c]).abs() <= 1e-9, "{} vs {}", fg[c], fc[c]);
+        }
+        assert!(jacobian_error(&gmap, &s) < 1e-6);
+        check_model_map(&model, &format!("one-part CGPDM, order {order}"));
+    }
+}
+
+#[test]
+fn model_map_errors() {
+    let model = common::random_model(&[3, 2], 2, &[12, 10], 2, 1);
+    let map = DynamicsMap::new(&model).unwrap();
+    let n = map.dim();
+    let mut out = vec![0.0; n];
+    assert!(matches!(
+        map.step(&vec![0.0; n + 1], &mut out),
+        Err(StabilityError::Dimension { .. })
+    ));
+    let mut nan = vec![0.0; n];
+    nan[1] = f64::NAN;
+    assert!(matches!(
+        map.step(&nan, &mut out),
+        Err(StabilityError::NonFinite { .. })
+    ));
+    let mut j = Mat::zeros(n, n + 1);
+    assert!(map.jacobian(&vec![0.0; n], j.as_mut()).is_err());
+    assert!(map.block(2).is_err());
+    assert!(
+        map.state_from(&model, &[InitialState::training_start(0)])
+            .is_err()
+    );
+}
+
+// ---- a fitted model ------------------------------------------------------------------------
+
+/// A one-part model fitted to 100 frames of a clean sinusoid seen in four channels: its mean
+/// dynamics, run from the training start, settles on a limit cycle.
+#[test]
+fn fitted_sinusoid_model_is_a_limit_cycle() {
+    let mut results = Vec::new();
+    for seed in 1..=3u64 {
+        let phase = 0.3 * seed as f64;
+        let y = Mat::from_fn(100, 4, |t, c| {
+            let w = 2.0 * std::f64::consts::PI / 25.0;
+            (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
+        });
+        let config = CgpdmConfig::new(vec![PartSpec::new("only", vec![0, 1, 2, 3], 2)]);
+        let mut model = Cgpdm::new(y.as_ref(), config).unwrap();
+        model.fit(&FitOptions::scg(40)).unwrap();
+        let map = DynamicsMap::new(&model).unwrap();
+        let s0 = map.state_from(&model, &model.training_start()).unwrap();
+        let options = ClassifyOptions {
+            lyapunov: LyapunovOptions::new(2000, 4000),
+            ..ClassifyOptions::default()
+        };
+        let c = classify(&map, &s0, &options).unwrap();
+        let spec = c.spectrum.clone();
+        eprintln!(
+            "seed {seed}: {:?}, exponents {:?} ± {:?}, amplitude {:?}",
+            c.attractor,
+            spec.as_ref().map(|s| s.exponents.clone()),
+            spec.as_ref().map(|s| s.errors.clone()),
+            spec.as_ref().map(|s| s.amplitude)
+        );
+        results.push(c.attractor);
+    }
+    assert!(
+        results.iter().all(|a| *a == Attractor::LimitCycle),
+        "{results:?}"
+    );
+}

@@ -539,39 +539,102 @@ fn model_map_errors() {
 
 // ---- a fitted model ------------------------------------------------------------------------
 
-/// A one-part model fitted to 100 frames of a clean sinusoid seen in four channels: its mean
-/// dynamics, run from the training start, settles on a limit cycle.
+/// Classifies the mean dynamics of a model fitted to 100 frames of a clean sinusoid (period 25
+/// frames) seen in four channels with phase offsets, split into `parts` parts, run from the
+/// training start. The model's initialisation and fit are deterministic, so the "seed" sets the
+/// data: the sinusoid's phase (0.3 · seed).
+fn fitted_sinusoid_attractor(parts: usize, seed: u64) -> Attractor {
+    let phase = 0.3 * seed as f64;
+    let y = Mat::from_fn(100, 4, |t, c| {
+        let w = 2.0 * std::f64::consts::PI / 25.0;
+        (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
+    });
+    let specs = if parts == 1 {
+        vec![PartSpec::new("only", vec![0, 1, 2, 3], 2)]
+    } else {
+        vec![
+            PartSpec::new("a", vec![0, 1], 1),
+            PartSpec::new("b", vec![2, 3], 1),
+        ]
+    };
+    let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(specs)).unwrap();
+    model.fit(&FitOptions::scg(40)).unwrap();
+    let map = DynamicsMap::new(&model).unwrap();
+    let s0 = map.state_from(&model, &model.training_start()).unwrap();
+    let options = ClassifyOptions {
+        lyapunov: LyapunovOptions::new(2000, 4000),
+        ..ClassifyOptions::default()
+    };
+    let c = classify(&map, &s0, &options).unwrap();
+    let spec = c.spectrum.as_ref();
+    eprintln!(
+        "{parts} part(s), seed {seed}: {:?}, exponents {:?} ± {:?}, amplitude {:?}",
+        c.attractor,
+        spec.map(|s| s.exponents.clone()),
+        spec.map(|s| s.errors.clone()),
+        spec.map(|s| s.amplitude)
+    );
+    c.attractor
+}
+
 #[test]
-fn fitted_sinusoid_model_is_a_limit_cycle() {
-    let mut results = Vec::new();
-    for seed in 1..=3u64 {
-        let phase = 0.3 * seed as f64;
-        let y = Mat::from_fn(100, 4, |t, c| {
-            let w = 2.0 * std::f64::consts::PI / 25.0;
-            (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
-        });
-        let config = CgpdmConfig::new(vec![PartSpec::new("only", vec![0, 1, 2, 3], 2)]);
-        let mut model = Cgpdm::new(y.as_ref(), config).unwrap();
-        model.fit(&FitOptions::scg(40)).unwrap();
-        let map = DynamicsMap::new(&model).unwrap();
-        let s0 = map.state_from(&model, &model.training_start()).unwrap();
-        let options = ClassifyOptions {
-            lyapunov: LyapunovOptions::new(2000, 4000),
-            ..ClassifyOptions::default()
-        };
-        let c = classify(&map, &s0, &options).unwrap();
-        let spec = c.spectrum.clone();
-        eprintln!(
-            "seed {seed}: {:?}, exponents {:?} ± {:?}, amplitude {:?}",
-            c.attractor,
-            spec.as_ref().map(|s| s.exponents.clone()),
-            spec.as_ref().map(|s| s.errors.clone()),
-            spec.as_ref().map(|s| s.amplitude)
-        );
-        results.push(c.attractor);
-    }
+fn fitted_one_part_sinusoid_model_is_a_limit_cycle() {
+    let results: Vec<_> = (1..=3)
+        .map(|seed| fitted_sinusoid_attractor(1, seed))
+        .collect();
     assert!(
         results.iter().all(|a| *a == Attractor::LimitCycle),
         "{results:?}"
     );
+}
+
+#[test]
+fn fitted_two_part_sinusoid_model_is_a_limit_cycle() {
+    let results: Vec<_> = (1..=3)
+        .map(|seed| fitted_sinusoid_attractor(2, seed))
+        .collect();
+    assert!(
+        results.iter().all(|a| *a == Attractor::LimitCycle),
+        "{results:?}"
+    );
+}
+
+/// A compact sparse model (saved without its training data) gives the same map as the full
+/// model, before and after a modulation.
+#[test]
+fn compact_model_map_equals_the_full_one() {
+    let mut model = common::random_model_with(&[3, 2], 2, &[30, 26], 2, 12, |c| c.with_inducing(8));
+    let json = serde_json::to_string(&model.to_saved_compact().unwrap()).unwrap();
+    let mut compact = Cgpdm::from_json(&json).unwrap();
+    assert!(compact.is_compact());
+    for preset in [
+        None,
+        Some(CouplingPreset::DrivenBy {
+            driven: 1,
+            driver: 0,
+        }),
+    ] {
+        if let Some(p) = preset {
+            model.apply_preset(p).unwrap();
+            compact.apply_preset(p).unwrap();
+        }
+        let (a, b) = (
+            DynamicsMap::new(&model).unwrap(),
+            DynamicsMap::new(&compact).unwrap(),
+        );
+        let s = a.state_from(&model, &model.training_start()).unwrap();
+        assert_eq!(
+            s,
+            b.state_from(&compact, &compact.training_start()).unwrap()
+        );
+        let (mut fa, mut fb) = (vec![0.0; s.len()], vec![0.0; s.len()]);
+        a.step(&s, &mut fa).unwrap();
+        b.step(&s, &mut fb).unwrap();
+        assert_eq!(fa, fb);
+        let (mut ja, mut jb) = (Mat::zeros(s.len(), s.len()), Mat::zeros(s.len(), s.len()));
+        a.jacobian(&s, ja.as_mut()).unwrap();
+        b.jacobian(&s, jb.as_mut()).unwrap();
+        assert_eq!(ja, jb);
+        check_model_map(&model, &format!("sparse 30 + 26 frames, preset {preset:?}"));
+    }
 }

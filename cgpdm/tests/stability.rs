@@ -285,8 +285,36 @@ fn non_finite_values_are_divergence_or_errors() {
         },
         ..ClassifyOptions::default()
     };
+    /// The same, but the map reports the non-finite value as an error.
+    struct Reporting;
+    impl Map for Reporting {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn step(&self, s: &[f64], out: &mut [f64]) -> Result<(), StabilityError> {
+            Blowup.step(s, out)?;
+            if out[0].is_finite() {
+                Ok(())
+            } else {
+                Err(StabilityError::NonFinite {
+                    what: "value",
+                    step: 0,
+                })
+            }
+        }
+        fn jacobian(
+            &self,
+            s: &[f64],
+            out: cgpdm::faer::MatMut<'_, f64>,
+        ) -> Result<(), StabilityError> {
+            Blowup.jacobian(s, out)
+        }
+    }
     let c = classify(&Blowup, &[1.0], &options).unwrap();
     assert_eq!(c.attractor, Attractor::Diverging);
+    let c = classify(&Reporting, &[1.0], &options).unwrap();
+    assert_eq!(c.attractor, Attractor::Diverging);
+    assert_eq!(c.divergence.map(|d| d.0), Some(5));
     assert!(matches!(
         lyapunov_spectrum(&Blowup, &[1.0], &options.lyapunov),
         Err(StabilityError::Diverged { step: 5, .. })

@@ -119,6 +119,14 @@ impl LyapunovSpectrum {
     }
 }
 
+/// A map's [`StabilityError::NonFinite`] (which does not know the iteration) at step `k`.
+fn at_step(e: StabilityError, k: usize) -> StabilityError {
+    match e {
+        StabilityError::NonFinite { what, .. } => StabilityError::NonFinite { what, step: k },
+        e => e,
+    }
+}
+
 fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
@@ -158,7 +166,8 @@ fn orthonormalise(
 ///
 /// # Errors
 /// Invalid options or start state, a map failure, a non-finite Jacobian,
-/// [`StabilityError::Diverged`] when the state becomes non-finite or its norm passes
+/// [`StabilityError::Diverged`] when the state becomes non-finite (the map returns a
+/// non-finite value or reports one as [`StabilityError::NonFinite`]) or its norm passes
 /// [`LyapunovOptions::max_norm`], and [`StabilityError::DegenerateTangent`] for a singular
 /// Jacobian.
 pub fn lyapunov_spectrum<M: Map + ?Sized>(
@@ -196,7 +205,7 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     let mut max_state_norm = norm(&s);
 
     for k in 0..b_steps + n_steps {
-        map.jacobian(&s, jac.as_mut())?;
+        map.jacobian(&s, jac.as_mut()).map_err(|e| at_step(e, k))?;
         for j in 0..n {
             if jac.col(j).iter().any(|v| !v.is_finite()) {
                 return Err(StabilityError::NonFinite {
@@ -205,7 +214,17 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
                 });
             }
         }
-        map.step(&s, &mut next)?;
+        // A map that reports a non-finite value of its own has diverged like one that
+        // returns it.
+        match map.step(&s, &mut next) {
+            Err(StabilityError::NonFinite { .. }) => {
+                return Err(StabilityError::Diverged {
+                    step: k + 1,
+                    norm: f64::NAN,
+                });
+            }
+            r => r?,
+        }
         let nn = norm(&next);
         max_state_norm = max_state_norm.max(nn);
         if !(nn.is_finite() && nn <= options.max_norm) {

@@ -14,7 +14,8 @@
 //! relative coupling matrix σ²_{r,r}/σ²_{m,r} is Fig. 3's ([`Cgpdm::relative_coupling_matrix`]).
 //! After learning, couplings are changed without re-training ([`Cgpdm::set_coupling`],
 //! [`Cgpdm::apply_preset`]) and the model generates at once ([`Cgpdm::rollout_mean`]).
-//! Fitted models are saved as versioned JSON ([`save`]).
+//! Fitted models are saved as versioned JSON ([`save`]). The stability of the learned or
+//! modulated mean dynamics (its Jacobian, Lyapunov spectrum and attractor) is in [`stability`].
 //!
 //! Fitting a two-part CGPDM to one's own N×4 matrix (one sequence), turning the coupling off
 //! without training again and generating 200 frames of all four columns:

@@ -572,6 +572,15 @@ fn model_map_errors() {
 /// training start. The model's initialisation and fit are deterministic, so the "seed" sets the
 /// data: the sinusoid's phase (0.3 · seed).
 fn fitted_sinusoid_attractor(parts: usize, seed: u64) -> Attractor {
+    fitted_sinusoid_attractor_with(parts, seed, None)
+}
+
+/// [`fitted_sinusoid_attractor`] with a coupling preset applied after the fit.
+fn fitted_sinusoid_attractor_with(
+    parts: usize,
+    seed: u64,
+    preset: Option<CouplingPreset>,
+) -> Attractor {
     let phase = 0.3 * seed as f64;
     let y = Mat::from_fn(100, 4, |t, c| {
         let w = 2.0 * std::f64::consts::PI / 25.0;
@@ -587,6 +596,9 @@ fn fitted_sinusoid_attractor(parts: usize, seed: u64) -> Attractor {
     };
     let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(specs)).unwrap();
     model.fit(&FitOptions::scg(40)).unwrap();
+    if let Some(p) = preset {
+        model.apply_preset(p).unwrap();
+    }
     let map = DynamicsMap::new(&model).unwrap();
     let s0 = map.state_from(&model, &model.training_start()).unwrap();
     let options = ClassifyOptions {
@@ -596,7 +608,7 @@ fn fitted_sinusoid_attractor(parts: usize, seed: u64) -> Attractor {
     let c = classify(&map, &s0, &options).unwrap();
     let spec = c.spectrum.as_ref();
     eprintln!(
-        "{parts} part(s), seed {seed}: {:?}, exponents {:?} ± {:?}, amplitude {:?}",
+        "{parts} part(s), {preset:?}, seed {seed}: {:?}, exponents {:?} ± {:?}, amplitude {:?}",
         c.attractor,
         spec.map(|s| s.exponents.clone()),
         spec.map(|s| s.errors.clone()),
@@ -623,6 +635,19 @@ fn fitted_two_part_sinusoid_model_is_a_limit_cycle() {
         .collect();
     assert!(
         results.iter().all(|a| *a == Attractor::LimitCycle),
+        "{results:?}"
+    );
+}
+
+/// Decoupled after the fit, the two parts of the two-part model are two independent
+/// oscillators: each keeps its own phase, a torus (two exponents ≈ 0).
+#[test]
+fn decoupled_two_part_sinusoid_model_is_a_torus() {
+    let results: Vec<_> = (1..=3)
+        .map(|seed| fitted_sinusoid_attractor_with(2, seed, Some(CouplingPreset::Decoupled)))
+        .collect();
+    assert!(
+        results.iter().all(|a| *a == Attractor::Torus),
         "{results:?}"
     );
 }

@@ -7,19 +7,20 @@
 //! the mean roll-out is s_{t+1} = F(s_t) with, for every part r (see [`crate::predict`]),
 //!
 //! ```text
-//! F(s)^r = [m_r(s), x^r_t, …, x^r_{t-p+2}]                  (the shift, for p = 2: [m_r(s), x^r_t])
+//! F(s)^r = [m_r(s), x^r_t, …, x^r_{t-p+2}]                  (p = 2: [m_r(s), x^r_t], a shift)
 //! m_r(s) = k_r(s, C_r) A_r = Σ_i k_r(s, c_i) a_i             (a_i = row i of A_r, length q_r)
 //! k_r(s, c) = Σ_{m active} c_{m,r} k_{m,r}(s^m, c^m)         (eqn. 9 off the diagonal, no δ term)
 //! ```
 //!
 //! where C_r, A_r are the centres and weights of part r's dynamics posterior: the training
 //! inputs and K_r⁻¹ X^r_out (dense), or the inducing inputs and a_u (sparse);
-//! c_{m,r} = a_r ρ²_{m,r} = a_r σ_r⁴/σ⁴_{m,r} is the factor of [`crate::poe`] with the dynamics
-//! gain a_r (1 unless learned), and a cut expert (σ²_{m,r} = ∞) has no term. The Jacobian ∂F/∂s has the rows
+//! c_{m,r} = a_r ρ²_{m,r} = a_r σ_r⁴/σ⁴_{m,r} is the factor of [`crate::poe`] with the
+//! dynamics gain a_r (1 unless learned), and a cut expert (σ²_{m,r} = ∞) has no term (so its
+//! columns in the rows of part r are 0). The Jacobian ∂F/∂s has the rows
 //!
 //! ```text
-//! ∂m_{r,d}/∂s = Σ_i A_{i,d} ∂k_r(s, c_i)/∂s                  (d = 0..q_r)
-//! ∂x^r_{t-j}/∂s = e_{x^r_{t-j}}ᵀ                              (the shift: rows of the identity)
+//! ∂m_{r,d}/∂s = Σ_i A_{i,d} ∂k_r(s, c_i)/∂s                  (slot 0 of block r, d = 0..q_r)
+//! ∂(slot j of F^r)/∂s = e(slot j−1 of block r)ᵀ              (the shift, j ≥ 1: identity rows)
 //! ```
 //!
 //! computed by back-propagating dL/dK = A_rᵀ through the cross matrix k_r(S, C_r), S = q_r

@@ -256,6 +256,105 @@ fn attractors_of_the_test_maps() {
     assert_eq!(attractor(&hopf(), &[0.0, 0.0]), Attractor::FixedPoint);
 }
 
+/// A circle map locked to a period-5 orbit: r' = r + h(μ r − r³), θ' = θ + 2π/5 − c sin 5θ
+/// (c = 0.1). On r = √μ the five points θ = 2πk/5 form a stable orbit (dθ'/dθ = 1 − 5c = 0.5),
+/// so every exponent is negative while the motion keeps cycling: a limit cycle (locked), not a
+/// fixed point. Its Jacobian here is central differences (the test is of the classification).
+struct LockedCircle;
+
+impl LockedCircle {
+    fn polar(s: &[f64]) -> [f64; 2] {
+        let (r, th) = (s[0].hypot(s[1]), s[1].atan2(s[0]));
+        let (h, mu, c) = (0.1, 1.0, 0.1);
+        let r2 = r + h * (mu * r - r * r * r);
+        let th2 = th + 2.0 * std::f64::consts::PI / 5.0 - c * (5.0 * th).sin();
+        [r2 * th2.cos(), r2 * th2.sin()]
+    }
+}
+
+impl Map for LockedCircle {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn step(&self, s: &[f64], out: &mut [f64]) -> Result<(), StabilityError> {
+        out.copy_from_slice(&Self::polar(s));
+        Ok(())
+    }
+    fn jacobian(
+        &self,
+        s: &[f64],
+        mut out: cgpdm::faer::MatMut<'_, f64>,
+    ) -> Result<(), StabilityError> {
+        let h = 1e-6;
+        for c in 0..2 {
+            let (mut sp, mut sm) = (s.to_vec(), s.to_vec());
+            sp[c] += h;
+            sm[c] -= h;
+            let (p, m) = (Self::polar(&sp), Self::polar(&sm));
+            for i in 0..2 {
+                out[(i, c)] = (p[i] - m[i]) / (2.0 * h);
+            }
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_locked_periodic_orbit_is_a_limit_cycle_and_a_slow_decay_a_fixed_point() {
+    let options = ClassifyOptions {
+        lyapunov: LyapunovOptions::new(1000, 10_000),
+        ..ClassifyOptions::default()
+    };
+    let c = classify(&LockedCircle, &[0.9, 0.1], &options).unwrap();
+    let spec = c.spectrum.as_ref().unwrap();
+    // both exponents negative: ln|1 + h(μ − 3μ)| = ln 0.8 (the radius), ln 0.5 (the phase)
+    assert!(
+        (spec.exponents[0] - 0.8f64.ln()).abs() < 1e-3,
+        "{:?}",
+        spec.exponents
+    );
+    assert!(
+        (spec.exponents[1] - 0.5f64.ln()).abs() < 1e-3,
+        "{:?}",
+        spec.exponents
+    );
+    assert!(
+        spec.exponents.iter().all(|&l| l < -0.1),
+        "{:?}",
+        spec.exponents
+    );
+    assert_eq!(c.attractor, Attractor::LimitCycle);
+    // a rotation that decays by 1e-4 per frame: every exponent inside the tolerance of 0, but
+    // the amplitude falls by e^-1 over the run, so the motion comes to rest
+    let a = 0.9999;
+    let (cs, sn) = (0.3f64.cos(), 0.3f64.sin());
+    let slow = LinearMap::new(Mat::from_fn(2, 2, |i, j| a * [[cs, -sn], [sn, cs]][i][j])).unwrap();
+    let c = classify(&slow, &[1.0, 0.0], &options).unwrap();
+    let spec = c.spectrum.as_ref().unwrap();
+    assert!(
+        spec.exponents.iter().all(|l| l.abs() < 1e-3),
+        "{:?}",
+        spec.exponents
+    );
+    assert!(spec.amplitude < 0.5 * spec.first_amplitude);
+    assert_eq!(c.attractor, Attractor::FixedPoint);
+    // the same rotation without decay keeps its amplitude: not a fixed point
+    let neutral = LinearMap::new(Mat::from_fn(2, 2, |i, j| [[cs, -sn], [sn, cs]][i][j])).unwrap();
+    let c = classify(&neutral, &[1.0, 0.0], &options).unwrap();
+    assert_ne!(c.attractor, Attractor::FixedPoint);
+    let bad = ClassifyOptions {
+        decay_ratio: 0.0,
+        ..options.clone()
+    };
+    assert!(matches!(
+        classify(&LockedCircle, &[0.9, 0.1], &bad),
+        Err(StabilityError::InvalidSetting {
+            name: "decay_ratio",
+            ..
+        })
+    ));
+}
+
 /// A map whose value becomes non-finite: Diverging, never a NaN exponent; a non-finite start
 /// state and bad settings are errors.
 #[test]

@@ -6,10 +6,12 @@ use super::{LyapunovOptions, LyapunovSpectrum, Map, StabilityError, lyapunov_spe
 /// What a trajectory settles on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Attractor {
-    /// A stable fixed point (every exponent < −ε, or a motion whose amplitude decayed to ~0);
-    /// a stable periodic orbit of the map (a fixed point of an iterate Fᵏ) is one too.
+    /// A stable fixed point: the motion's amplitude decays (to ~0, or to less than
+    /// [`ClassifyOptions::decay_ratio`] of itself over the run).
     FixedPoint,
-    /// A limit cycle: λ_1 ≈ 0 (the phase along the cycle), the rest < −ε.
+    /// A limit cycle: λ_1 ≈ 0 (the phase along the cycle), the rest < −ε; or every exponent
+    /// < −ε while the amplitude holds (a stable periodic orbit of the map, a fixed point of an
+    /// iterate Fᵏ: the phase has locked to the frame clock, and the motion still repeats).
     LimitCycle,
     /// A torus: two or more exponents ≈ 0 (quasi-periodic motion), none > ε.
     Torus,
@@ -33,16 +35,20 @@ pub struct ClassifyOptions {
     /// The motion decayed (a fixed point) when its amplitude over the last block is at most
     /// this times (1 + |mean state|) (≥ 0).
     pub amplitude_floor: f64,
+    /// The motion decays (a fixed point) when its amplitude over the last block is below
+    /// this fraction of its amplitude over the first counted block (in (0, 1]).
+    pub decay_ratio: f64,
 }
 
 impl Default for ClassifyOptions {
-    /// The default run, ε_abs = 10⁻³, c = 3, amplitude floor 10⁻⁶.
+    /// The default run, ε_abs = 10⁻³, c = 3, amplitude floor 10⁻⁶, decay ratio 0.5.
     fn default() -> Self {
         Self {
             lyapunov: LyapunovOptions::default(),
             zero_floor: 1e-3,
             error_factor: 3.0,
             amplitude_floor: 1e-6,
+            decay_ratio: 0.5,
         }
     }
 }
@@ -63,6 +69,12 @@ impl ClassifyOptions {
         }
         if !(self.amplitude_floor.is_finite() && self.amplitude_floor >= 0.0) {
             return bad("amplitude_floor", self.amplitude_floor);
+        }
+        if !(self.decay_ratio > 0.0 && self.decay_ratio <= 1.0) {
+            return Err(StabilityError::InvalidSetting {
+                name: "decay_ratio",
+                reason: format!("{} is not in (0, 1]", self.decay_ratio),
+            });
         }
         Ok(())
     }
@@ -104,11 +116,14 @@ pub fn classify_spectrum(
     let scale = spectrum.frame_rate.unwrap_or(1.0);
     let eps = options.tolerances(spectrum);
     let lam: Vec<f64> = spectrum.exponents.iter().map(|v| v / scale).collect();
-    if spectrum.amplitude <= options.amplitude_floor * (1.0 + spectrum.mean_norm) {
+    let at_rest = spectrum.amplitude <= options.amplitude_floor * (1.0 + spectrum.mean_norm);
+    let decaying = spectrum.amplitude < options.decay_ratio * spectrum.first_amplitude;
+    if at_rest || decaying {
         return Ok(Attractor::FixedPoint);
     }
     if lam.iter().zip(&eps).all(|(l, e)| *l < -e) {
-        return Ok(Attractor::FixedPoint);
+        // every direction contracts but the motion holds: a locked periodic orbit
+        return Ok(Attractor::LimitCycle);
     }
     if lam.first().zip(eps.first()).is_some_and(|(l, e)| l > e) {
         return Ok(Attractor::Chaotic);

@@ -76,6 +76,8 @@ pub struct LyapunovSpectrum {
     pub final_state: Vec<f64>,
     /// The amplitude of the motion over the last block: (Σ_c var(s_c))^½.
     pub amplitude: f64,
+    /// The same amplitude over the first counted block (after the burn-in).
+    pub first_amplitude: f64,
     /// |mean state| over the last block.
     pub mean_norm: f64,
     /// The largest ‖s‖₂ of the run (burn-in included).
@@ -202,6 +204,9 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     let mut mean = vec![0.0; n];
     let mut m2 = vec![0.0; n];
     let mut count = 0.0;
+    let mut first_mean = vec![0.0; n];
+    let mut first_m2 = vec![0.0; n];
+    let mut first_count = 0.0;
     let mut max_state_norm = norm(&s);
 
     for k in 0..b_steps + n_steps {
@@ -257,11 +262,11 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
             }
             if c >= last_start {
                 count += 1.0;
-                for i in 0..n {
-                    let d = s[i] - mean[i];
-                    mean[i] += d / count;
-                    m2[i] += d * (s[i] - mean[i]);
-                }
+                welford(&s, &mut mean, &mut m2, count);
+            }
+            if c < block_len {
+                first_count += 1.0;
+                welford(&s, &mut first_mean, &mut first_m2, first_count);
             }
         }
     }
@@ -289,6 +294,7 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| exponents[b].total_cmp(&exponents[a]));
     let amplitude = (m2.iter().sum::<f64>() / count).sqrt();
+    let first_amplitude = (first_m2.iter().sum::<f64>() / first_count).sqrt();
     Ok(LyapunovSpectrum {
         exponents: order.iter().map(|&i| exponents[i]).collect(),
         errors: order.iter().map(|&i| errors[i]).collect(),
@@ -296,10 +302,20 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
         steps: n_steps,
         blocks: n_blocks,
         amplitude,
+        first_amplitude,
         mean_norm: norm(&mean),
         final_state: s,
         max_state_norm,
     })
+}
+
+/// One step of Welford's running mean and sum of squared deviations, the `count`-th sample.
+fn welford(s: &[f64], mean: &mut [f64], m2: &mut [f64], count: f64) {
+    for ((&v, mu), q) in s.iter().zip(mean.iter_mut()).zip(m2.iter_mut()) {
+        let d = v - *mu;
+        *mu += d / count;
+        *q += d * (v - *mu);
+    }
 }
 
 #[cfg(test)]

@@ -52,8 +52,10 @@
 //!
 //! * Diverging: the state became non-finite or its norm passed `max_norm`
 //!   ([`LyapunovOptions::max_norm`]);
-//! * FixedPoint: a ≤ `amplitude_floor` · (1 + |mean state|) (the motion decayed), or every
-//!   λ_i < −ε_i (which includes a stable periodic orbit of the map, a fixed point of an iterate);
+//! * FixedPoint: the motion decays, a ≤ `amplitude_floor` · (1 + |mean state|) or
+//!   a < `decay_ratio` · a_first (a_first: the amplitude over the first counted block);
+//! * LimitCycle: every λ_i < −ε_i while the amplitude holds (a stable periodic orbit of the
+//!   map, a fixed point of an iterate Fᵏ: the phase has locked to the frame clock);
 //! * Chaotic: λ_1 > ε_1;
 //! * LimitCycle: exactly one |λ_i| ≤ ε_i, the rest < −ε_i;
 //! * Torus: two or more |λ_i| ≤ ε_i.

@@ -339,8 +339,9 @@ impl Couplings {
     /// ```
     ///
     /// since ∂ln σ_r²/∂ln σ²_{k,r} = ρ_k and ∂ln c_m/∂ln σ²_{k,r} = 2ρ_k − 2δ_{mk}
-    /// (ρ_k = σ_r²/σ²_{k,r}); and, when `out` has M² + M entries, ∂L/∂ln a_r = Σ_m g_m into
-    /// `out[M² + r]` (the gain's place, whether it is learned or not).
+    /// (ρ_k = σ_r²/σ²_{k,r}); and, when `out` has M² + M entries and the gains are learned,
+    /// ∂L/∂ln a_r = Σ_m g_m into `out[M² + r]` (a fixed gain is not read from the parameter
+    /// vector, so its place gets nothing: the objective does not depend on it).
     pub fn backprop_column(&self, r: usize, d_ln_poe: f64, d_ln_factor: &[f64], out: &mut [f64]) {
         let n = self.n_parts;
         let lr = self.ln_poe_variance(r);
@@ -354,7 +355,7 @@ impl Couplings {
                 out[k * n + r] += rho * d_ln_poe + 2.0 * rho * g_sum - 2.0 * d_ln_factor[k];
             }
         }
-        if out.len() >= n * n + n {
+        if self.gain_learned && out.len() >= n * n + n {
             out[n * n + r] += g_sum;
         }
     }

@@ -341,6 +341,7 @@ impl Cgpdm {
         self.set_params(&theta)?;
         if matches!(options.learn, Learn::FixedCouplings) {
             self.learned = learned_before;
+            self.learned.copy_gains_from(&self.couplings);
         } else {
             self.learned = self.couplings.clone();
         }

@@ -480,6 +480,9 @@ impl Cgpdm {
                     .set_ln_gain(m, theta[self.layout.gain_index(m)]);
             }
         }
+        // The gains scale the experts, they are not a coupling setting: the learned couplings
+        // (what the presets modulate and `AsLearned` restores) carry the model's gains.
+        self.learned.copy_gains_from(&self.couplings);
         self.predictor = Predictor::build(self)?;
         Ok(())
     }

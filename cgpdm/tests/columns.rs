@@ -17,11 +17,17 @@ fn data() -> Mat<f64> {
 }
 
 fn model() -> Cgpdm {
+    model_with_gain(true)
+}
+
+/// The test model, with the learned dynamics gain (the default) or the paper's fixed one.
+fn model_with_gain(learned: bool) -> Cgpdm {
     let y = data();
     let config = CgpdmConfig::new(vec![
         PartSpec::new("upper", vec![0, 1], 1),
         PartSpec::new("lower", vec![3, 4], 1),
-    ]);
+    ])
+    .with_dynamics_gain(learned);
     let names = ["a", "b", "k", "c", "d", "z"].map(String::from).to_vec();
     Cgpdm::with_sequences(y.as_ref(), &[30], config)
         .unwrap()
@@ -125,11 +131,18 @@ fn a_roll_out_goes_back_into_all_columns() {
 
 #[test]
 fn the_column_set_is_saved_and_version_1_files_still_load() {
+    // With learned gains the file is version 4 and keeps its columns.
     let m = model();
     let back = Cgpdm::from_json(&m.to_json().unwrap()).unwrap();
     assert_eq!(back.columns(), m.columns());
+    let v: serde_json::Value = serde_json::from_str(&m.to_json().unwrap()).unwrap();
+    assert_eq!(v["format_version"], cgpdm::save::FORMAT_VERSION);
+    // The paper's model (fixed gains) is still written as version 2, which older readers read.
+    let m = model_with_gain(false);
+    let back = Cgpdm::from_json(&m.to_json().unwrap()).unwrap();
+    assert_eq!(back.columns(), m.columns());
     let mut v: serde_json::Value = serde_json::from_str(&m.to_json().unwrap()).unwrap();
-    assert_eq!(v["format_version"], 2);
+    assert_eq!(v["format_version"], cgpdm::save::DENSE_FORMAT_VERSION);
     // Version 2 without a column set is damaged.
     let mut no_cols = v.clone();
     no_cols.as_object_mut().unwrap().remove("columns");

@@ -347,7 +347,14 @@ fn check_weighted(
         }
     }
     assert_eq!(pairs.len(), tg.len(), "every GPDM parameter is matched");
-    assert_eq!(pairs.len(), tc.len(), "every CGPDM parameter is matched");
+    // The CGPDM vector also holds the place of the dynamics gain, fixed at 1 here (the paper's
+    // model): nothing in the objective reads it, so its gradient is 0.
+    assert_eq!(
+        pairs.len() + 1,
+        tc.len(),
+        "every CGPDM parameter but the fixed gain is matched"
+    );
+    assert_eq!(gc[lay.gain_index(0)], 0.0, "the fixed gain's gradient");
     for (ic, ig, what) in pairs {
         assert_eq!(
             tc[ic].to_bits(),

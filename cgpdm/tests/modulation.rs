@@ -170,9 +170,11 @@ fn learning_with_fixed_couplings_and_only_couplings() {
     let model = common::random_model(&[3, 2], 2, &[14], 2, 12);
     let lay = model.layout().clone();
     let n_parts = 2;
+    // the coupling variances and the dynamics gains (learned by default)
     let coupling_idx: Vec<usize> = (0..n_parts)
         .flat_map(|m| (0..n_parts).map(move |r| (m, r)))
         .map(|(m, r)| lay.coupling_index(m, r))
+        .chain((0..n_parts).map(|r| lay.gain_index(r)))
         .collect();
     let before = model.params();
     let v0 = model.objective().unwrap();
@@ -195,7 +197,7 @@ fn learning_with_fixed_couplings_and_only_couplings() {
     let rep = only
         .fit(&FitOptions::scg(15).with_learn(Learn::CouplingsOnly))
         .unwrap();
-    assert_eq!(rep.n_free, 4);
+    assert_eq!(rep.n_free, n_parts * n_parts + n_parts);
     let after = only.params();
     for i in 0..after.len() {
         if !coupling_idx.contains(&i) {

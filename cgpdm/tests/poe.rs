@@ -36,8 +36,9 @@ fn lagged_by_hand(model: &Cgpdm) -> Mat<f64> {
     Mat::from_fn(rows.len(), width, |i, j| rows[i][j])
 }
 
-/// Eqn. 8 for part r: σ_r² I + Σ_m (σ_r²/σ²_{m,r})² K_{m,r}, with σ_r² = (Σ_m σ⁻²_{m,r})⁻¹ (eqn. 6)
-/// and each K_{m,r} the expert kernel's own Gram on part m's columns.
+/// Eqn. 8 for part r with the dynamics gain a_r (eqn. 8', a_r = 1 in the paper):
+/// σ_r² I + a_r Σ_m (σ_r²/σ²_{m,r})² K_{m,r}, with σ_r² = (Σ_m σ⁻²_{m,r})⁻¹ (eqn. 6) and each
+/// K_{m,r} the expert kernel's own Gram on part m's columns.
 fn eqn8(model: &Cgpdm, z: &Mat<f64>, r: usize) -> Mat<f64> {
     let var = model.couplings().variance_matrix();
     let n_parts = model.n_parts();
@@ -58,7 +59,7 @@ fn eqn8(model: &Cgpdm, z: &Mat<f64>, r: usize) -> Mat<f64> {
             .unwrap()
             .gram(zm.as_ref())
             .unwrap();
-        let c = sigma_r2 * sigma_r2 / (v * v);
+        let c = model.couplings().gains()[r] * sigma_r2 * sigma_r2 / (v * v);
         for j in 0..n {
             for i in 0..n {
                 k[(i, j)] += c * km[(i, j)];

@@ -147,10 +147,16 @@ fn sparse_models_round_trip_and_dense_files_stay_version_two() {
     let e = Cgpdm::from_json(&bad.to_string()).unwrap_err();
     assert!(matches!(e, CgpdmError::BadSavedModel(_)), "{e}");
 
-    let dense = common::random_model(&[3, 2], 2, &[7, 6], 2, 8);
+    // A dense model of the paper's kind (fixed gains) stays version 2; with learned gains
+    // (the default) it is version 4, which older readers refuse instead of misreading.
+    let dense =
+        common::random_model_with(&[3, 2], 2, &[7, 6], 2, 8, |c| c.with_dynamics_gain(false));
     let v: serde_json::Value = serde_json::from_str(&dense.to_json().unwrap()).unwrap();
     assert_eq!(v["format_version"], cgpdm::save::DENSE_FORMAT_VERSION);
     assert!(v["parts"][0].get("observation_inducing").is_none());
+    let dense = common::random_model(&[3, 2], 2, &[7, 6], 2, 8);
+    let v: serde_json::Value = serde_json::from_str(&dense.to_json().unwrap()).unwrap();
+    assert_eq!(v["format_version"], cgpdm::save::FORMAT_VERSION);
 }
 
 #[test]

@@ -62,8 +62,8 @@ fn categories_follow_their_definitions() {
     assert!(!e(Category::Weak).holds(&rel(0.051, 0.01)));
     assert!(e(Category::Strong).holds(&rel(0.01, 0.3)));
     assert!(!e(Category::Strong).holds(&rel(0.29, 0.29)));
-    assert!(e(Category::Directed).holds(&rel(0.3, 0.1)));
-    assert!(!e(Category::Directed).holds(&rel(0.3, 0.11)));
+    assert!(e(Category::Directed).holds(&rel(0.375, 0.125))); // exactly 3×, exact in binary
+    assert!(!e(Category::Directed).holds(&rel(0.375, 0.126)));
     assert!(!e(Category::Directed).holds(&rel(0.09, 0.001)));
     // the reverse direction is not the expected one
     assert!(!e(Category::Directed).holds(&rel(0.001, 0.5)));

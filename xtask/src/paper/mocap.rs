@@ -1,7 +1,7 @@
 //! The pipeline shared by the walking (BVH) and treadmill (C3D) experiments: a data matrix of
 //! exponential maps with named columns, split into an upper and a lower part, a two-part CGPDM
 //! (3-D latents per part, RBF + linear + white dynamics, order 2) fitted jointly to convergence,
-//! its coupling matrix, its latent trajectories and the stability of its couplings.
+//! its coupling matrix, its latent trajectories and the spread of its couplings over seeds.
 
 use std::time::Instant;
 
@@ -104,7 +104,7 @@ pub struct Learned {
 /// Builds and fits the model with `options` (the library's default: SCG until the default
 /// convergence rule holds, at most `cgpdm::DEFAULT_MAX_ITERATIONS`), printing a progress line
 /// every 100 iterations. With `seed`, the PCA initialisation of the latents is perturbed by
-/// N(0, 0.1²) noise drawn from that seed first (for the stability study).
+/// N(0, 0.1²) noise drawn from that seed first (for the seed-spread study).
 pub fn fit(
     ds: &Dataset,
     latent_dim: usize,
@@ -200,13 +200,13 @@ pub fn part_quality(
         .collect()
 }
 
-/// The stability study of a recording: the default fit from the PCA start, from five perturbed
+/// The seed-spread study of a recording: the default fit from the PCA start, from five perturbed
 /// starts (seeds 1-5), and once without the convergence rule for twice the iterations the
 /// default fit took; per fit its iterations, why it stopped, the off-diagonal relative
 /// couplings and the 600-frame mean roll-out's amplitude and period ratio per part (frames
 /// 450-600, as learned and decoupled; [`part_quality`]). Returns the report rows and the spread (largest / smallest) of each
 /// off-diagonal coupling over all seven fits.
-pub fn stability(
+pub fn seed_spread(
     ds: &Dataset,
     latent_dim: usize,
     base: &Learned,
@@ -281,11 +281,11 @@ pub fn stability(
     Ok((rows, spread))
 }
 
-/// Writes the stability study of [`stability`] (its rows and spread) into `rep`: a paragraph
+/// Writes the seed-spread study of [`seed_spread`] (its rows and spread) into `rep`: a paragraph
 /// that says what was fitted and the spread of each off-diagonal coupling, then the table.
-pub fn stability_section(rep: &mut crate::report::Report, rows: &[Vec<String>], spread: &[f64]) {
+pub fn seed_spread_section(rep: &mut crate::report::Report, rows: &[Vec<String>], spread: &[f64]) {
     rep.paragraph(&format!(
-        "Stability of the learned couplings: the same fit from five perturbed starts (PCA \
+        "Seed spread of the learned couplings: the same fit from five perturbed starts (PCA \
          latents plus N(0, 0.1²) noise, seeds 1-5) and once from the PCA start without the \
          rule for twice the iterations. Off-diagonal relative couplings in the order \
          upper→lower, lower→upper; amplitude ratio (period ratio) of each part's 600-frame \

@@ -125,9 +125,9 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         ),
         || mocap::fit(&ds, LATENT_DIM, &cgpdm::FitOptions::scg(ITERATIONS), None),
     )?;
-    let (stability_rows, spread) = timer.step(
-        "stability: seeds 1-5 and twice the iterations (7 fits)",
-        || mocap::stability(&ds, LATENT_DIM, &learned),
+    let (seed_rows, spread) = timer.step(
+        "seed spread: seeds 1-5 and twice the iterations (7 fits)",
+        || mocap::seed_spread(&ds, LATENT_DIM, &learned),
     )?;
     let relative = learned.model.learned_couplings().relative_matrix();
     matrix_table("from\\to", &ds.part_names, &relative.concat())
@@ -193,7 +193,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     header.extend(ds.part_names.iter().cloned());
     rep.paragraph("Learned relative coupling σ²_rr/σ²_mr (`treadmill_coupling.csv`):");
     rep.table(&header, &labelled_matrix_rows(&relative, &ds.part_names));
-    mocap::stability_section(&mut rep, &stability_rows, &spread);
+    mocap::seed_spread_section(&mut rep, &seed_rows, &spread);
     rep.image("treadmill", "treadmill.png");
     Ok(rep)
 }

@@ -276,9 +276,9 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         ),
         || mocap::fit(&ds, LATENT_DIM, &cgpdm::FitOptions::scg(ITERATIONS), None),
     )?;
-    let (stability_rows, spread) = timer.step(
-        "stability: seeds 1-5 and twice the iterations (7 fits)",
-        || mocap::stability(&ds, LATENT_DIM, &learned),
+    let (seed_rows, spread) = timer.step(
+        "seed spread: seeds 1-5 and twice the iterations (7 fits)",
+        || mocap::seed_spread(&ds, LATENT_DIM, &learned),
     )?;
     let relative = learned.model.learned_couplings().relative_matrix();
     let variances = learned.model.learned_couplings().variance_matrix();
@@ -415,7 +415,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Walking, String> {
         learned.report.stop_description(),
         learned.seconds
     ));
-    mocap::stability_section(&mut rep, &stability_rows, &spread);
+    mocap::seed_spread_section(&mut rep, &seed_rows, &spread);
     let mut header = vec!["from \\ to".to_string()];
     header.extend(ds.part_names.iter().cloned());
     rep.paragraph(

@@ -790,3 +790,367 @@ fn compact_model_map_equals_the_full_one() {
         check_model_map(&model, &format!("sparse 30 + 26 frames, preset {preset:?}"));
     }
 }
+
+// ---- issue 19 items 2 (per part) and 3: per-part attractors, rest, phase lock -------------
+
+/// Two coupled phase oscillators on unit circles, embedded in the plane with a radial
+/// contraction so that the map is smooth with a Jacobian:
+///
+/// ```text
+/// θ_1' = θ_1 + ω + K sin(θ_2 − θ_1),   θ_2' = θ_2 + ω + K sin(θ_1 − θ_2),   r_i' = 1 + c (r_i − 1)
+/// s = (r_1 cos θ_1, r_1 sin θ_1, r_2 cos θ_2, r_2 sin θ_2)
+/// ```
+///
+/// The phase difference e = θ_1 − θ_2 follows e' = e − 2K sin e ≈ (1 − 2K) e; the common phase
+/// is neutral; so the exponents are 0, ln|1 − 2K|, ln c, ln c.
+struct PhaseOscillators {
+    omega: f64,
+    k: f64,
+    c: f64,
+}
+
+impl PhaseOscillators {
+    fn polar(s: &[f64]) -> [(f64, f64); 2] {
+        [
+            (s[0].hypot(s[1]), s[1].atan2(s[0])),
+            (s[2].hypot(s[3]), s[3].atan2(s[2])),
+        ]
+    }
+    fn start(theta1: f64, theta2: f64) -> Vec<f64> {
+        vec![theta1.cos(), theta1.sin(), theta2.cos(), theta2.sin()]
+    }
+}
+
+impl Map for PhaseOscillators {
+    fn dim(&self) -> usize {
+        4
+    }
+    fn step(&self, s: &[f64], out: &mut [f64]) -> Result<(), StabilityError> {
+        let [(r1, t1), (r2, t2)] = Self::polar(s);
+        let n1 = t1 + self.omega + self.k * (t2 - t1).sin();
+        let n2 = t2 + self.omega + self.k * (t1 - t2).sin();
+        let (q1, q2) = (1.0 + self.c * (r1 - 1.0), 1.0 + self.c * (r2 - 1.0));
+        out.copy_from_slice(&[q1 * n1.cos(), q1 * n1.sin(), q2 * n2.cos(), q2 * n2.sin()]);
+        Ok(())
+    }
+    fn jacobian(
+        &self,
+        s: &[f64],
+        mut out: cgpdm::faer::MatMut<'_, f64>,
+    ) -> Result<(), StabilityError> {
+        let [(r1, t1), (r2, t2)] = Self::polar(s);
+        let n = [
+            t1 + self.omega + self.k * (t2 - t1).sin(),
+            t2 + self.omega + self.k * (t1 - t2).sin(),
+        ];
+        let q = [1.0 + self.c * (r1 - 1.0), 1.0 + self.c * (r2 - 1.0)];
+        let cd = (t2 - t1).cos();
+        // ∂θ_i'/∂θ_j
+        let dth = [
+            [1.0 - self.k * cd, self.k * cd],
+            [self.k * cd, 1.0 - self.k * cd],
+        ];
+        // ∂θ_j/∂s and ∂r_j/∂s of part j (2 columns each)
+        let polar_grad = |j: usize| {
+            let (x, y) = (s[2 * j], s[2 * j + 1]);
+            let r2 = x * x + y * y;
+            let r = r2.sqrt();
+            ([-y / r2, x / r2], [x / r, y / r])
+        };
+        out.fill(0.0);
+        for i in 0..2 {
+            let (cs, sn) = (n[i].cos(), n[i].sin());
+            for j in 0..2 {
+                let (dtheta, dr) = polar_grad(j);
+                for k in 0..2 {
+                    let d_n = dth[i][j] * dtheta[k];
+                    let d_q = if i == j { self.c * dr[k] } else { 0.0 };
+                    out[(2 * i, 2 * j + k)] = d_q * cs - q[i] * sn * d_n;
+                    out[(2 * i + 1, 2 * j + k)] = d_q * sn + q[i] * cs * d_n;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// s_0, F(s_0), …: `n` states from `s0`.
+fn trajectory(map: &dyn Map, s0: &[f64], n: usize) -> Vec<Vec<f64>> {
+    let mut out = vec![s0.to_vec()];
+    let mut next = vec![0.0; s0.len()];
+    for _ in 1..n {
+        map.step(out.last().unwrap(), &mut next).unwrap();
+        out.push(next.clone());
+    }
+    out
+}
+
+/// Columns `cols` of a trajectory as a frames × |cols| matrix.
+fn columns(traj: &[Vec<f64>], cols: std::ops::Range<usize>) -> Mat<f64> {
+    Mat::from_fn(traj.len(), cols.len(), |t, j| traj[t][cols.start + j])
+}
+
+/// The lock of the two oscillators started with phase error `e0`: (measured, predicted,
+/// attractor, relative-phase exponent, spectrum).
+fn oscillator_lock(
+    k: f64,
+    e0: f64,
+) -> (Option<usize>, Option<f64>, Attractor, Option<f64>, Vec<f64>) {
+    use cgpdm::evaluate::phase::PhasePlane;
+    use cgpdm::stability::{
+        LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,
+        predicted_lock, relative_phase_exponent,
+    };
+    // ω = 2π/20, so that the 200 training frames are whole cycles (the planes' centres at 0).
+    let map = PhaseOscillators {
+        omega: 2.0 * std::f64::consts::PI / 20.0,
+        k,
+        c: 0.5,
+    };
+    // "Training": the locked motion from θ_1 = θ_2 = 0; its planes and learned relation.
+    let train = trajectory(&map, &PhaseOscillators::start(0.0, 0.0), 200);
+    let planes =
+        [0..2, 2..4].map(|r| PhasePlane::from_training(columns(&train, r).as_ref()).unwrap());
+    let phases = |traj: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        [0..2, 2..4]
+            .into_iter()
+            .zip(&planes)
+            .map(|(r, p)| instantaneous_phase(p, columns(traj, r).as_ref()))
+            .collect()
+    };
+    let learned = phases(&train);
+    let relation = phase_relation(&learned[0], &learned[1]);
+    // The shifted start: θ_1 = e0, θ_2 = 0.
+    let s0 = PhaseOscillators::start(e0, 0.0);
+    let run = trajectory(&map, &s0, 300);
+    let ph = phases(&run);
+    let error = phase_error(&ph[0], &ph[1], relation);
+    assert!((error[0] - e0).abs() < 1e-9, "e0 {} vs {e0}", error[0]);
+    let measured = measured_lock(&error, LOCK_TOLERANCE);
+    let options = ClassifyOptions {
+        lyapunov: LyapunovOptions::new(500, 5000),
+        ..ClassifyOptions::default()
+    };
+    let c = classify(&map, &s0, &options).unwrap();
+    let spec = c.spectrum.as_ref().unwrap();
+    let lam2 = relative_phase_exponent(spec, &c.tolerances);
+    let predicted = predicted_lock(spec, &c.tolerances, error[0], LOCK_TOLERANCE).unwrap();
+    (
+        measured,
+        predicted,
+        c.attractor,
+        lam2,
+        spec.exponents.clone(),
+    )
+}
+
+#[test]
+fn coupled_phase_oscillators_lock_as_their_spectrum_predicts() {
+    let map = PhaseOscillators {
+        omega: 0.37,
+        k: 0.1,
+        c: 0.5,
+    };
+    for s in [vec![0.9, 0.2, -0.3, 1.1], vec![0.1, -1.2, 0.7, 0.7]] {
+        let e = jacobian_error(&map, &s);
+        assert!(e < 1e-8, "Jacobian error {e:e}");
+    }
+    let tol = cgpdm::stability::LOCK_TOLERANCE;
+    for (k, e0) in [(0.1, 1.0), (0.15, 2.0), (0.05, 0.8)] {
+        let (measured, predicted, attractor, lam2, exps) = oscillator_lock(k, e0);
+        let closed = (1.0f64 - 2.0 * k).abs().ln();
+        let want = (tol / e0).ln() / closed;
+        eprintln!(
+            "K = {k}, e0 = {e0}: exponents {exps:?}, λ_2 {lam2:?} (ln|1−2K| = {closed}), \
+             predicted {predicted:?} (closed form {want}), measured {measured:?}"
+        );
+        assert_eq!(attractor, Attractor::LimitCycle);
+        let lam2 = lam2.expect("the relative phase contracts");
+        assert!((lam2 - closed).abs() < 1e-3, "{lam2} vs {closed}");
+        let predicted = predicted.unwrap();
+        assert!(
+            (predicted - want).abs() < 1e-2 * want,
+            "{predicted} vs {want}"
+        );
+        let measured = measured.expect("locks") as f64;
+        assert!(
+            measured <= 1.5 * predicted || (measured - predicted).abs() <= 3.0,
+            "measured {measured} vs predicted {predicted}"
+        );
+        assert!(
+            measured >= predicted / 1.5 || (measured - predicted).abs() <= 3.0,
+            "measured {measured} vs predicted {predicted}"
+        );
+    }
+    // Uncoupled: two neutral phases, a torus; the phase error stays at e0 and never locks.
+    let (measured, predicted, attractor, lam2, exps) = oscillator_lock(0.0, 1.0);
+    eprintln!("K = 0: exponents {exps:?}");
+    assert_eq!(attractor, Attractor::Torus);
+    assert_eq!((measured, predicted, lam2), (None, None, None));
+    // Within the tolerance from the start: locked at once (predicted 0, measured 0).
+    let (measured, predicted, ..) = oscillator_lock(0.1, 0.2);
+    assert_eq!((measured, predicted), (Some(0), Some(0.0)));
+}
+
+/// The phase of a latent sinusoid: in the plane of a circle of period 2π/ω, the unwrapped
+/// phase advances by ω per frame, and a copy shifted by φ_0 has the phase difference φ_0 at
+/// every frame.
+#[test]
+fn phase_extraction_of_a_sinusoid_of_known_phase() {
+    use cgpdm::evaluate::phase::PhasePlane;
+    use cgpdm::stability::{instantaneous_phase, phase_error, phase_relation};
+    let (omega, phi0) = (2.0 * std::f64::consts::PI / 25.0, 0.7);
+    let circle = |shift: f64| {
+        Mat::from_fn(200, 3, |t, j| {
+            let a = omega * t as f64 + shift;
+            [1.0 + a.cos(), -2.0 + a.sin(), 0.5][j]
+        })
+    };
+    let (a, b) = (circle(0.0), circle(phi0));
+    let plane = PhasePlane::from_training(a.as_ref()).unwrap();
+    let (pa, pb) = (
+        instantaneous_phase(&plane, a.as_ref()),
+        instantaneous_phase(&plane, b.as_ref()),
+    );
+    for t in 0..200 {
+        assert!((pa[t] - pa[0] - omega * t as f64).abs() < 1e-9, "frame {t}");
+        assert!((pb[t] - pa[t] - phi0).abs() < 1e-9, "frame {t}");
+    }
+    assert!((phase_relation(&pb, &pa) - phi0).abs() < 1e-9);
+    let e = phase_error(&pb, &pa, phi0);
+    assert!(e.iter().all(|v| v.abs() < 1e-9));
+}
+
+/// A limit cycle next to a decaying rotation: the whole keeps moving (a limit cycle), the
+/// rotating part comes to rest (a fixed point); the running amplitude and its rest frame.
+#[test]
+fn a_decaying_part_next_to_a_limit_cycle_is_at_a_fixed_point() {
+    use cgpdm::stability::{block_amplitudes, comes_to_rest, part_attractors, running_amplitude};
+    let (cs, sn) = (0.3f64.cos(), 0.3f64.sin());
+    let map = ProductMap {
+        a: hopf(),
+        b: LinearMap::new(Mat::from_fn(2, 2, |i, j| {
+            0.999 * [[cs, -sn], [sn, cs]][i][j]
+        }))
+        .unwrap(),
+    };
+    let options = ClassifyOptions {
+        lyapunov: LyapunovOptions::new(100, 3000),
+        ..ClassifyOptions::default()
+    };
+    let s0 = [0.5, 0.0, 1.0, 0.0];
+    let c = classify(&map, &s0, &options).unwrap();
+    assert_eq!(c.attractor, Attractor::LimitCycle);
+    let amps = block_amplitudes(&map, &s0, &[0..2, 2..4], &options.lyapunov).unwrap();
+    let spec = c.spectrum.as_ref().unwrap();
+    // The whole's amplitudes are the spectrum's (the same trajectory).
+    assert!((amps.whole.amplitude - spec.amplitude).abs() < 1e-12);
+    assert!((amps.whole.first_amplitude - spec.first_amplitude).abs() < 1e-12);
+    // The rotation's amplitude falls by 0.999^2700 ≈ 0.067 from the first block to the last.
+    let ratio = amps.parts[1].amplitude / amps.parts[1].first_amplitude;
+    eprintln!(
+        "part amplitudes {:?}, decaying part's ratio {ratio}",
+        amps.parts
+    );
+    assert!((ratio - 0.999f64.powi(2700)).abs() < 0.01, "{ratio}");
+    let parts = part_attractors(c.attractor, Some(&amps), &options).unwrap();
+    assert_eq!(parts, [Attractor::LimitCycle, Attractor::FixedPoint]);
+    // The whole at a fixed point or diverging: every part with it.
+    assert_eq!(
+        part_attractors(Attractor::FixedPoint, Some(&amps), &options).unwrap(),
+        [Attractor::FixedPoint; 2]
+    );
+    // Running amplitude of x_t = e^{-μ t} cos(ω t) against the training s.d. 1/√2 (a full
+    // cycle window): ≈ e^{-μ t} (to the window's decay); below 0.1 after t* ≈ ln 10 / μ.
+    let (mu, omega) = (0.01, 2.0 * std::f64::consts::PI / 20.0);
+    let x = Mat::from_fn(400, 1, |t, _| {
+        (-mu * t as f64).exp() * (omega * t as f64).cos()
+    });
+    let rho = running_amplitude(x.as_ref(), &[0], 0.5f64.sqrt(), 20).unwrap();
+    let rest = comes_to_rest(&rho, 20, 0.1).unwrap();
+    // The window ending at frame t has amplitude ≈ e^{-μ (t − 9.5)}.
+    let want = 10f64.ln() / mu + 9.5;
+    eprintln!("rest after {rest:?} (want ≈ {want})");
+    assert!(!rest.extrapolated);
+    assert!((rest.frames - want).abs() < 3.0, "{rest:?} vs {want}");
+    // Seen for 150 frames only: extrapolated from the decay rate, about the same frame.
+    let early = comes_to_rest(&rho[..150], 20, 0.1).unwrap();
+    eprintln!("extrapolated {early:?}");
+    assert!(early.extrapolated);
+    assert!((early.frames - want).abs() < 5.0, "{early:?} vs {want}");
+    // A steady signal never comes to rest.
+    let steady = Mat::from_fn(200, 1, |t, _| (omega * t as f64).cos());
+    let rho = running_amplitude(steady.as_ref(), &[0], 0.5f64.sqrt(), 20).unwrap();
+    assert!(rho.iter().all(|r| (r - 1.0).abs() < 1e-6));
+    assert_eq!(comes_to_rest(&rho, 20, 0.1), None);
+    // Bad input.
+    assert!(running_amplitude(steady.as_ref(), &[0], f64::NAN, 20).is_err());
+    assert!(running_amplitude(steady.as_ref(), &[1], 1.0, 20).is_err());
+    assert!(running_amplitude(steady.as_ref(), &[0], 1.0, 1).is_err());
+    assert!(block_amplitudes(&map, &s0, &[0..2, 3..5], &options.lyapunov).is_err());
+}
+
+/// The model-level report of the fitted two-part sinusoid model: as learned a limit cycle with
+/// every part moving (amplitude ratio near 1, the training period 25 frames), decoupled a
+/// torus; phase-shifted, the learned model locks and the decoupled one keeps its error.
+#[test]
+fn model_stability_of_the_fitted_two_part_sinusoid() {
+    use cgpdm::stability::{PhaseReference, StabilityOptions, model_stability};
+    for seed in [1, 2] {
+        let phase = 0.3 * seed as f64;
+        let y = Mat::from_fn(100, 4, |t, c| {
+            let w = 2.0 * std::f64::consts::PI / 25.0;
+            (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
+        });
+        let specs = vec![
+            PartSpec::new("a", vec![0, 1], 2),
+            PartSpec::new("b", vec![2, 3], 2),
+        ];
+        let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(specs)).unwrap();
+        model.fit(&FitOptions::scg(40)).unwrap();
+        let options = StabilityOptions {
+            frames: 400,
+            ..StabilityOptions::default()
+        };
+        let reference = PhaseReference::new(&model, 400).unwrap();
+        let shifted = vec![
+            InitialState::training_start(0),
+            InitialState::FromTraining {
+                sequence: 0,
+                frame: 6,
+            },
+        ];
+        let learned = model_stability(&model, &shifted, Some(&reference), &options).unwrap();
+        model.apply_preset(CouplingPreset::Decoupled).unwrap();
+        let decoupled = model_stability(&model, &shifted, Some(&reference), &options).unwrap();
+        for (name, r) in [("learned", &learned), ("decoupled", &decoupled)] {
+            eprintln!(
+                "seed {seed} {name}: {:?}, exponents {:?}, parts {:?}, period {:?}, lock {:?}",
+                r.classification.attractor,
+                r.classification.spectrum.as_ref().map(|s| &s.exponents),
+                r.parts
+                    .iter()
+                    .map(|p| (p.attractor, p.amplitude, p.rest))
+                    .collect::<Vec<_>>(),
+                r.period,
+                r.lock
+            );
+        }
+        assert_eq!(learned.classification.attractor, Attractor::LimitCycle);
+        assert_eq!(decoupled.classification.attractor, Attractor::Torus);
+        for r in [&learned, &decoupled] {
+            assert_eq!(r.parts.len(), 2);
+            for p in &r.parts {
+                assert_eq!(p.attractor, r.classification.attractor);
+                let a = p.amplitude.unwrap();
+                assert!((0.5..1.5).contains(&a), "amplitude ratio {a}");
+                assert!(p.rest.is_none());
+            }
+            let period = r.period.unwrap();
+            assert!((period - 25.0).abs() < 2.0, "period {period}");
+        }
+        let lock = decoupled.lock.as_ref().unwrap();
+        assert!(lock.initial_error.abs() > 0.5, "{lock:?}");
+        assert_eq!(lock.predicted, None, "a torus never locks: {lock:?}");
+    }
+}

@@ -54,7 +54,7 @@ impl Default for ClassifyOptions {
 }
 
 impl ClassifyOptions {
-    fn check(&self) -> Result<(), StabilityError> {
+    pub(crate) fn check(&self) -> Result<(), StabilityError> {
         let bad = |name, v: f64| {
             Err(StabilityError::InvalidSetting {
                 name,
@@ -103,6 +103,13 @@ pub struct Classification {
     pub divergence: Option<(usize, f64)>,
 }
 
+/// The fixed-point rule on amplitudes: the motion has come to rest, a ≤ `amplitude_floor` ·
+/// (1 + |mean|), or decays, a < `decay_ratio` · a_first (a, a_first: the amplitude over the last
+/// and the first counted block).
+pub(crate) fn decays(a: f64, a_first: f64, mean_norm: f64, options: &ClassifyOptions) -> bool {
+    a <= options.amplitude_floor * (1.0 + mean_norm) || a < options.decay_ratio * a_first
+}
+
 /// The attractor of a complete spectrum by the rules of the [module documentation](super)
 /// (not [`Attractor::Diverging`]: that needs the run, see [`classify`]).
 ///
@@ -116,9 +123,12 @@ pub fn classify_spectrum(
     let scale = spectrum.frame_rate.unwrap_or(1.0);
     let eps = options.tolerances(spectrum);
     let lam: Vec<f64> = spectrum.exponents.iter().map(|v| v / scale).collect();
-    let at_rest = spectrum.amplitude <= options.amplitude_floor * (1.0 + spectrum.mean_norm);
-    let decaying = spectrum.amplitude < options.decay_ratio * spectrum.first_amplitude;
-    if at_rest || decaying {
+    if decays(
+        spectrum.amplitude,
+        spectrum.first_amplitude,
+        spectrum.mean_norm,
+        options,
+    ) {
         return Ok(Attractor::FixedPoint);
     }
     if lam.iter().zip(&eps).all(|(l, e)| *l < -e) {

@@ -105,6 +105,23 @@ impl<'a> DynamicsMap<'a> {
         self.term(m).map(|t| t.block.clone())
     }
 
+    /// The columns of part m's current slot x^m_t in the joint state (the first q_m columns of
+    /// its block [`DynamicsMap::block`]).
+    ///
+    /// # Errors
+    /// [`StabilityError::InvalidSetting`] for m ≥ M.
+    pub fn slot(&self, m: usize) -> Result<Range<usize>, StabilityError> {
+        self.term(m).map(|t| t.block.start..t.block.start + t.q)
+    }
+
+    /// The current slots of every part ([`DynamicsMap::slot`]).
+    pub fn slots(&self) -> Vec<Range<usize>> {
+        self.terms
+            .iter()
+            .map(|t| t.block.start..t.block.start + t.q)
+            .collect()
+    }
+
     fn term(&self, m: usize) -> Result<&Term<'a>, StabilityError> {
         self.terms
             .get(m)

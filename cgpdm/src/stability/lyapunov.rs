@@ -41,7 +41,7 @@ impl LyapunovOptions {
         }
     }
 
-    fn check(&self) -> Result<(), StabilityError> {
+    pub(crate) fn check(&self) -> Result<(), StabilityError> {
         let bad = |name, reason: String| Err(StabilityError::InvalidSetting { name, reason });
         if self.blocks < 2 || self.blocks > self.steps {
             return bad(

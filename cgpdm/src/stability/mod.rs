@@ -59,20 +59,56 @@
 //! * Chaotic: λ_1 > ε_1;
 //! * LimitCycle: exactly one |λ_i| ≤ ε_i, the rest < −ε_i;
 //! * Torus: two or more |λ_i| ≤ ε_i.
+//!
+//! **Per part** ([`part_attractors`]): over the same run, each part's amplitude
+//! a_m = (Σ_{c ∈ x^m_t} var(s_c))^½ over the first and the last block of its current slot
+//! ([`block_amplitudes`], [`DynamicsMap::slot`]). Part m is at a fixed point when its amplitude
+//! decays by the rule above (a_m ≤ `amplitude_floor` · (1 + |mean|) or
+//! a_m < `decay_ratio` · a_m,first) while the whole keeps moving; otherwise it has the whole's
+//! attractor. When it comes to rest ([`comes_to_rest`]): the first frame of a mean roll-out after
+//! which the running amplitude ratio of its data columns (window one training period, against
+//! the training s.d., as `evaluate` measures amplitude, [`running_amplitude`]) stays below
+//! `died_below` = 0.1, or extrapolated from its decay rate.
+//!
+//! **Phase lock** ([`lock`]): the instantaneous phase of a part is the angle of its latent
+//! trajectory in the plane of the first two principal components of its training latents,
+//! unwrapped; the error e(t) = wrap(φ_a − φ_b − Δ*) against the learned relation Δ* (the circular
+//! mean over the as-learned roll-out, [`PhaseReference`]); the measured lock time is the first
+//! frame after which |e| ≤ tol (0.1π) to the end; the predicted one is
+//! t_pred = ln(tol/|e_0|)/λ_(2), with λ_(2) the exponent second nearest 0 (the relative phase;
+//! none when it is ≥ −ε, as on a torus).
+//!
+//! [`model_stability`] puts these together for a model from a start state.
 
 mod classify;
 mod dynamics;
+pub mod lock;
 mod lyapunov;
 pub mod maps;
+mod parts;
+mod report;
 
 pub use classify::{Attractor, Classification, ClassifyOptions, classify, classify_spectrum};
 pub use dynamics::DynamicsMap;
+pub use lock::{
+    LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,
+    predicted_lock, relative_phase_exponent,
+};
 pub use lyapunov::{LyapunovOptions, LyapunovSpectrum, lyapunov_spectrum};
+pub use parts::{
+    Amplitudes, BlockAmplitude, ComesToRest, MIN_DECAY_RATE, block_amplitudes, comes_to_rest,
+    part_attractors, running_amplitude,
+};
+pub use report::{
+    ModelStability, PartStability, PhaseLock, PhaseReference, StabilityOptions, model_stability,
+    resting_parts,
+};
 
 use faer::MatMut;
 use thiserror::Error;
 
 use crate::CgpdmError;
+use crate::evaluate::EvalError;
 
 /// What can go wrong when evaluating a map or its spectrum.
 #[derive(Debug, Error)]
@@ -125,6 +161,10 @@ pub enum StabilityError {
     /// The model failed (a kernel evaluation, an invalid initial state).
     #[error(transparent)]
     Model(#[from] CgpdmError),
+    /// A data-space measure of `evaluate` failed (a roll-out or training data it cannot
+    /// measure).
+    #[error(transparent)]
+    Measure(#[from] EvalError),
 }
 
 /// A smooth map s ↦ F(s) on ℝⁿ with its Jacobian: the discrete-time dynamical system whose

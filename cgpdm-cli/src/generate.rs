@@ -137,6 +137,68 @@ pub fn apply_couplings(model: &mut Cgpdm, values: &[String]) -> Result<(), CliEr
     Ok(())
 }
 
+/// Parses the `--phase-shift PART=FRAMES` values: the start frame of every part within training
+/// sequence `sequence` (of `seq_len` frames); parts not named start at frame 0.
+pub fn parse_phase_shifts(
+    values: &[String],
+    model: &Cgpdm,
+    sequence: usize,
+    seq_len: usize,
+) -> Result<Vec<usize>, CliError> {
+    let order = model.order();
+    let mut shifts = vec![0usize; model.n_parts()];
+    for s in values {
+        let (p, f) = s
+            .split_once('=')
+            .ok_or_else(|| CliError::new(format!("--phase-shift `{s}`: expected PART=FRAMES")))?;
+        let m = part_index(model, p)
+            .map_err(|e| CliError::new(format!("--phase-shift `{s}`: {}", e.0)))?;
+        let frames: usize = f.trim().parse().map_err(|_| {
+            CliError::new(format!(
+                "--phase-shift `{s}`: `{}` is not a whole number of frames ≥ 0",
+                f.trim()
+            ))
+        })?;
+        if frames.saturating_add(order) > seq_len {
+            return Err(CliError::new(format!(
+                "--phase-shift `{s}`: training sequence {sequence} has {seq_len} frames, a shift of at most {} fits",
+                seq_len.saturating_sub(order)
+            )));
+        }
+        shifts[m] = frames;
+    }
+    Ok(shifts)
+}
+
+/// The warnings for the parts that the model's current couplings drive to a fixed point
+/// ([`cgpdm::stability::resting_parts`], from `initial`): "part NAME comes to rest after about N
+/// frames".
+pub fn rest_warnings(model: &Cgpdm, initial: &[InitialState]) -> Result<Vec<String>, CliError> {
+    let options = cgpdm::stability::StabilityOptions::default();
+    let resting = cgpdm::stability::resting_parts(model, initial, &options)
+        .map_err(|e| CliError::new(format!("checking the setting's stability: {e}")))?;
+    Ok(resting
+        .into_iter()
+        .map(|(m, rest)| {
+            let name = model.parts()[m].name();
+            match rest {
+                Some(r) => format!(
+                    "part {name} comes to rest after about {:.0} frames{}",
+                    r.frames,
+                    if r.extrapolated {
+                        " (extrapolated from its decay)"
+                    } else {
+                        ""
+                    }
+                ),
+                None => format!(
+                    "part {name} comes to rest (its motion decays under this coupling setting)"
+                ),
+            }
+        })
+        .collect())
+}
+
 /// Runs `cgpdm generate`.
 pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
     // Every output checked (and made pending) before anything else.
@@ -204,27 +266,7 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         },
     };
     let seq_len = file.model.sequence_lengths[sequence];
-    let mut shifts = vec![0usize; names.len()];
-    for s in &args.phase_shift {
-        let (p, f) = s
-            .split_once('=')
-            .ok_or_else(|| CliError::new(format!("--phase-shift `{s}`: expected PART=FRAMES")))?;
-        let m = part_index(&model, p)
-            .map_err(|e| CliError::new(format!("--phase-shift `{s}`: {}", e.0)))?;
-        let frames: usize = f.trim().parse().map_err(|_| {
-            CliError::new(format!(
-                "--phase-shift `{s}`: `{}` is not a whole number of frames ≥ 0",
-                f.trim()
-            ))
-        })?;
-        if frames + order > seq_len {
-            return Err(CliError::new(format!(
-                "--phase-shift `{s}`: training sequence {sequence} has {seq_len} frames, a shift of at most {} fits",
-                seq_len - order
-            )));
-        }
-        shifts[m] = frames;
-    }
+    let shifts = parse_phase_shifts(&args.phase_shift, &model, sequence, seq_len)?;
     apply_couplings(&mut model, &args.coupling)?;
     let initial: Vec<InitialState> = shifts
         .iter()
@@ -240,6 +282,14 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
     let values = rollout
         .to_rows(&model)
         .map_err(|e| CliError::new(format!("generating: {e}")))?;
+    // Before anything is written: the parts this setting drives to rest. Advisory: a check that
+    // fails is a note, not an error (the roll-out itself succeeded).
+    match rest_warnings(&model, &initial) {
+        Ok(warnings) => warnings
+            .iter()
+            .for_each(|w| eprintln!("cgpdm: warning: {w}")),
+        Err(e) => eprintln!("cgpdm: note: {e}"),
+    }
     let encode_err = |e: io_mocap::recording::RecordingError| {
         CliError::new(format!("-o {}: {e}", args.output.display()))
     };

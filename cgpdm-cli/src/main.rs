@@ -9,6 +9,8 @@
 //! cgpdm evaluate walk.bvh … [fit's options] [--folds 4] [--horizon K] [-o table.csv|table.json]
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
 //!     [--seed S] [--stochastic] -o out.bvh|out.c3d|out.csv
+//! cgpdm stability model.json [--setting SPEC]… [--phase-shift part=frames] [--frames N]
+//!     [-o table.csv|table.json]
 //! cgpdm fit RECORDING… --show-parts    # the default split, joint by joint (or marker by marker)
 //! ```
 //!
@@ -27,6 +29,7 @@ mod inspect;
 mod modelfile;
 mod output;
 mod prepare;
+mod stability;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -81,6 +84,12 @@ enum Command {
     /// Cross-validate the model `fit` would learn against baselines (held-out errors and
     /// motion-quality measures, mean ± s.d. over folds).
     Evaluate(EvaluateArgs),
+    /// The attractor of a model's mean dynamics under coupling settings (fixed point, limit
+    /// cycle, torus, chaos, divergence), part by part, with the Lyapunov spectrum, the period,
+    /// each part's amplitude and, with --phase-shift, the measured and predicted phase-lock
+    /// time. Each setting: a spectrum of 3000 steps after a burn-in of 500 (10 blocks), and a
+    /// mean roll-out of --frames frames from the start of training sequence 0.
+    Stability(StabilityArgs),
 }
 
 /// What to learn from: the recordings, how they are read and how they are split into parts
@@ -296,6 +305,33 @@ pub struct EvaluateArgs {
     pub output: Option<PathBuf>,
 }
 
+/// Arguments of `cgpdm stability`.
+#[derive(Args)]
+pub struct StabilityArgs {
+    /// A model written by `cgpdm fit`.
+    #[arg(value_name = "MODEL.json")]
+    pub model: PathBuf,
+    /// One coupling setting, in `generate --coupling`'s grammar (`learned`, `decoupled`,
+    /// `A-drives-B`, `scale=X`, `M,R=W`, steps joined by `;`); repeat for several. Without it:
+    /// learned, decoupled, every A-drives-B and scale= at 12 log-spaced points 0.01 … 100.
+    #[arg(long = "setting", value_name = "SPEC", allow_hyphen_values = true)]
+    pub settings: Vec<String>,
+    /// Start part PART FRAMES frames later in training sequence 0 than the others
+    /// (`upper=20`, as `generate` does), and measure how soon the parts lock back into their
+    /// learned phase relation (tolerance 0.1π), against the time the spectrum predicts.
+    #[arg(long, value_name = "PART=FRAMES")]
+    pub phase_shift: Vec<String>,
+    /// Frames of the mean roll-out the amplitudes, period, rest and phase lock are measured
+    /// on (the amplitude ratio and period over its last quarter, as `evaluate` measures them).
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub frames: usize,
+    /// Also write the table: .csv (one row per setting) or .json (a list of objects with
+    /// `setting`, `attractor`, `part_attractor`, `period_frames`, `amplitude`, `lyapunov`,
+    /// `lock_frames_measured`, `lock_frames_predicted`, …).
+    #[arg(short, long, value_name = "TABLE.csv|TABLE.json")]
+    pub output: Option<PathBuf>,
+}
+
 /// Arguments of `cgpdm inspect`.
 #[derive(Args)]
 pub struct InspectArgs {
@@ -391,6 +427,7 @@ fn main() -> ExitCode {
         Command::Inspect(a) => inspect::run(&a),
         Command::Generate(a) => generate::run(&a),
         Command::Evaluate(a) => evaluate::run(&a),
+        Command::Stability(a) => stability::run(&a),
     });
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,

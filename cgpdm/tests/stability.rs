@@ -1053,13 +1053,43 @@ fn a_decaying_part_next_to_a_limit_cycle_is_at_a_fixed_point() {
         amps.parts
     );
     assert!((ratio - 0.999f64.powi(2700)).abs() < 0.01, "{ratio}");
-    let parts = part_attractors(c.attractor, Some(&amps), &options).unwrap();
+    let parts = part_attractors(c.attractor, Some(&amps), &[], 0.1, &options).unwrap();
     assert_eq!(parts, [Attractor::LimitCycle, Attractor::FixedPoint]);
     // The whole at a fixed point or diverging: every part with it.
     assert_eq!(
-        part_attractors(Attractor::FixedPoint, Some(&amps), &options).unwrap(),
+        part_attractors(Attractor::FixedPoint, Some(&amps), &[], 0.1, &options).unwrap(),
         [Attractor::FixedPoint; 2]
     );
+    // A part that holds a small amplitude is at rest against a training amplitude more than
+    // ten times larger (it died down), not against one less than ten times larger.
+    let held = cgpdm::stability::Amplitudes {
+        whole: amps.whole,
+        parts: vec![amps.parts[0], amps.parts[0]],
+    };
+    let a = amps.parts[0].amplitude;
+    assert_eq!(
+        part_attractors(
+            c.attractor,
+            Some(&held),
+            &[None, Some(11.0 * a)],
+            0.1,
+            &options
+        )
+        .unwrap(),
+        [Attractor::LimitCycle, Attractor::FixedPoint]
+    );
+    assert_eq!(
+        part_attractors(
+            c.attractor,
+            Some(&held),
+            &[Some(9.0 * a), None],
+            0.1,
+            &options
+        )
+        .unwrap(),
+        [Attractor::LimitCycle; 2]
+    );
+    assert!(part_attractors(c.attractor, Some(&held), &[None], 0.1, &options).is_err());
     // Running amplitude of x_t = e^{-μ t} cos(ω t) against the training s.d. 1/√2 (a full
     // cycle window): ≈ e^{-μ t} (to the window's decay); below 0.1 after t* ≈ ln 10 / μ.
     let (mu, omega) = (0.01, 2.0 * std::f64::consts::PI / 20.0);

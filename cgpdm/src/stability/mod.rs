@@ -64,8 +64,9 @@
 //! a_m = (Σ_{c ∈ x^m_t} var(s_c))^½ over the first and the last block of its current slot
 //! ([`block_amplitudes`], [`DynamicsMap::slot`]). Part m is at a fixed point when its amplitude
 //! decays by the rule above (a_m ≤ `amplitude_floor` · (1 + |mean|) or
-//! a_m < `decay_ratio` · a_m,first) while the whole keeps moving; otherwise it has the whole's
-//! attractor. When it comes to rest ([`comes_to_rest`]): the first frame of a mean roll-out after
+//! a_m < `decay_ratio` · a_m,first), or has died down below `died_below` = 0.1 of the same
+//! amplitude of its training latents, while the whole keeps moving; otherwise it has the
+//! whole's attractor. When it comes to rest ([`comes_to_rest`]): the first frame of a mean roll-out after
 //! which the running amplitude ratio of its data columns (window one training period, against
 //! the training s.d., as `evaluate` measures amplitude, [`running_amplitude`]) stays below
 //! `died_below` = 0.1, or extrapolated from its decay rate.

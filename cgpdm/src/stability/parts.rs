@@ -170,28 +170,68 @@ pub fn block_amplitudes<M: Map + ?Sized>(
 ///
 /// * the whole diverges or is at a fixed point: every part has the whole's attractor;
 /// * else part m is at a [`Attractor::FixedPoint`] when its own amplitude decays by the
-///   fixed-point rule ([`BlockAmplitude::decays`]) while the whole keeps moving;
+///   fixed-point rule ([`BlockAmplitude::decays`]: a_m ≤ `amplitude_floor` · (1 + |mean|) or
+///   a_m < `decay_ratio` · a_m,first) while the whole keeps moving, or — given its training
+///   amplitude a_m,train (`training[m]`, the same amplitude of its training latents) — when it
+///   has died down by `evaluate`'s rule, a_m < `died_below` · a_m,train (a part that decayed
+///   within the burn-in and is only dragged along at a vanishing amplitude);
 /// * otherwise part m has the whole's attractor.
 ///
 /// # Errors
-/// Invalid thresholds.
+/// Invalid thresholds, or `training` not empty and not one per part.
 pub fn part_attractors(
     whole: Attractor,
     amplitudes: Option<&Amplitudes>,
+    training: &[Option<f64>],
+    died_below: f64,
     options: &ClassifyOptions,
 ) -> Result<Vec<Attractor>, StabilityError> {
     options.check()?;
+    if !(died_below.is_finite() && died_below >= 0.0) {
+        return Err(StabilityError::InvalidSetting {
+            name: "died_below",
+            reason: format!("{died_below} is not finite and ≥ 0"),
+        });
+    }
     let Some(a) = amplitudes else {
         return Ok(Vec::new());
     };
+    if !training.is_empty() {
+        check_len("training amplitudes", training.len(), a.parts.len())?;
+    }
     Ok(a.parts
         .iter()
-        .map(|p| match whole {
-            Attractor::Diverging | Attractor::FixedPoint => whole,
-            _ if p.decays(options) => Attractor::FixedPoint,
-            _ => whole,
+        .enumerate()
+        .map(|(m, p)| {
+            let died = training
+                .get(m)
+                .copied()
+                .flatten()
+                .is_some_and(|t| t.is_finite() && t > 0.0 && p.amplitude < died_below * t);
+            match whole {
+                Attractor::Diverging | Attractor::FixedPoint => whole,
+                _ if p.decays(options) || died => Attractor::FixedPoint,
+                _ => whole,
+            }
         })
         .collect())
+}
+
+/// The amplitude (Σ_c var_t(x_tc))^½ of a part's training latents `x` (frames × q; `None` for
+/// fewer than 2 frames, as in a compact model), the reference of [`part_attractors`].
+pub fn training_amplitude(x: MatRef<'_, f64>) -> Option<f64> {
+    let n = x.nrows();
+    if n < 2 {
+        return None;
+    }
+    let total: f64 = (0..x.ncols())
+        .map(|c| {
+            let col = x.col(c);
+            let mean = col.iter().sum::<f64>() / n as f64;
+            col.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64
+        })
+        .sum();
+    Some(total.sqrt()).filter(|a| a.is_finite())
 }
 
 /// The running amplitude ratio of columns `cols` of a roll-out `x` (frames × columns) against

@@ -8,7 +8,7 @@ use super::lock::{
 };
 use super::parts::{
     Amplitudes, BlockAmplitude, ComesToRest, block_amplitudes, comes_to_rest, part_attractors,
-    running_amplitude,
+    running_amplitude, training_amplitude,
 };
 use super::{
     Attractor, Classification, ClassifyOptions, DynamicsMap, LyapunovOptions, StabilityError,
@@ -226,6 +226,15 @@ impl DataReference {
     }
 }
 
+/// The latent amplitude of every part's training latents ([`training_amplitude`]).
+fn training_amplitudes(model: &Cgpdm) -> Vec<Option<f64>> {
+    model
+        .parts()
+        .iter()
+        .map(|p| training_amplitude(p.latents()))
+        .collect()
+}
+
 /// The matrices side by side (equal rows).
 fn stack(parts: Vec<Mat<f64>>) -> Mat<f64> {
     let n = parts.first().map_or(0, Mat::nrows);
@@ -340,6 +349,8 @@ pub fn model_stability(
     let mut attractors = part_attractors(
         classification.attractor,
         amplitudes.as_ref(),
+        &training_amplitudes(model),
+        options.quality.died_below,
         &options.classify,
     )?;
     if attractors.is_empty() {
@@ -409,8 +420,8 @@ pub fn model_stability(
 
 /// The parts that come to rest under the model's current couplings, from `initial`, without
 /// the spectrum (cheap: the map's trajectory only): part m rests when its latent amplitude
-/// decays by the fixed-point rule ([`BlockAmplitude::decays`]; every part when the whole's
-/// does), over the run of `options.classify.lyapunov`; each with [`comes_to_rest`] on a mean
+/// decays by the fixed-point rule or has died down ([`part_attractors`]; every part when the
+/// whole's amplitude decays), over the run of `options.classify.lyapunov`; each with [`comes_to_rest`] on a mean
 /// roll-out of `options.frames` frames. A run that diverges rests nowhere (empty).
 ///
 /// # Errors
@@ -433,10 +444,16 @@ pub fn resting_parts(
     } else {
         Attractor::LimitCycle
     };
-    let resting: Vec<bool> = part_attractors(whole, Some(&amplitudes), &options.classify)?
-        .iter()
-        .map(|a| *a == Attractor::FixedPoint)
-        .collect();
+    let resting: Vec<bool> = part_attractors(
+        whole,
+        Some(&amplitudes),
+        &training_amplitudes(model),
+        options.quality.died_below,
+        &options.classify,
+    )?
+    .iter()
+    .map(|a| *a == Attractor::FixedPoint)
+    .collect();
     if !resting.contains(&true) {
         return Ok(Vec::new());
     }

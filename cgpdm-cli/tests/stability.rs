@@ -1,0 +1,400 @@
+//! `cgpdm stability` and the rest warning of `cgpdm generate`, driven as a user would: the
+//! built binary on small two-part CSV recordings written here (issue 19, items 2-3 and 5).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_cgpdm");
+
+const ATTRACTORS: [&str; 5] = [
+    "fixed point",
+    "limit cycle",
+    "torus",
+    "chaotic",
+    "diverging",
+];
+
+fn workdir(test: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("stability-{test}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("the cgpdm binary runs")
+}
+
+fn ok(args: &[&str]) -> (String, String) {
+    let o = run(args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "cgpdm {args:?} failed: {err}");
+    (String::from_utf8_lossy(&o.stdout).into_owned(), err)
+}
+
+/// Exit status 1 and one `cgpdm: error:` line (no panic); returns the line.
+fn fails(args: &[&str]) -> String {
+    let o = run(args);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "cgpdm {args:?}: {err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("internal error"),
+        "{err}"
+    );
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one line expected: {err}");
+    assert!(lines[0].starts_with("cgpdm: error: "), "{err}");
+    lines[0].to_string()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Two parts of two columns each oscillating independently: part a with period 20 frames,
+/// part b with period 20·√2 ≈ 28.3 (incommensurate), 160 frames, phases set by `seed`, small
+/// deterministic noise.
+fn write_independent_csv(path: &Path, seed: u64) {
+    let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+    let mut noise = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.04
+    };
+    let (pa, pb) = (0.7 * seed as f64, 1.9 * seed as f64);
+    let mut text = String::from("a1,a2,b1,b2\n");
+    for t in 0..160 {
+        let wa = 2.0 * std::f64::consts::PI * t as f64 / 20.0 + pa;
+        let wb = 2.0 * std::f64::consts::PI * t as f64 / (20.0 * 2f64.sqrt()) + pb;
+        let v = [
+            wa.sin() + noise(),
+            (wa + 1.0).cos() + noise(),
+            1.5 * wb.sin() + noise(),
+            1.5 * (wb + 0.5).cos() + noise(),
+        ];
+        text.push_str(&format!("{},{},{},{}\n", v[0], v[1], v[2], v[3]));
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// Fits the independent two-part CSV of `seed` (latent 2 per part, 40 iterations).
+fn fit(dir: &Path, seed: u64) -> PathBuf {
+    let csv = dir.join(format!("data{seed}.csv"));
+    write_independent_csv(&csv, seed);
+    let model = dir.join(format!("model{seed}.json"));
+    ok(&[
+        "fit",
+        s(&csv),
+        "--part",
+        "a=a1,a2",
+        "--part",
+        "b=b1,b2",
+        "--latent",
+        "2",
+        "--iterations",
+        "40",
+        "--quiet",
+        "-o",
+        s(&model),
+    ]);
+    model
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn row<'a>(table: &'a Value, setting: &str) -> &'a Value {
+    table
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["setting"] == setting)
+        .unwrap_or_else(|| panic!("no row `{setting}` in {table}"))
+}
+
+/// The JSON keys and types of every row.
+fn check_row(r: &Value) {
+    assert!(r["setting"].is_string(), "{r}");
+    let attractor = r["attractor"].as_str().unwrap();
+    assert!(ATTRACTORS.contains(&attractor), "{attractor}");
+    let parts = r["part_attractor"].as_object().unwrap();
+    assert_eq!(parts.keys().collect::<Vec<_>>(), ["a", "b"]);
+    for v in parts.values() {
+        assert!(ATTRACTORS.contains(&v.as_str().unwrap()), "{v}");
+    }
+    let amplitude = r["amplitude"].as_object().unwrap();
+    assert_eq!(amplitude.keys().collect::<Vec<_>>(), ["a", "b"]);
+    for v in amplitude.values() {
+        assert!(v.as_f64().is_some_and(|a| a.is_finite() && a >= 0.0), "{r}");
+    }
+    assert!(r["period_frames"].is_null() || r["period_frames"].as_f64().unwrap() > 1.0);
+    // The state of 2 parts × 2 latent dimensions × order 2: 8 exponents, descending.
+    let lyap: Vec<f64> = r["lyapunov"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(lyap.len(), 8, "{r}");
+    assert!(lyap.windows(2).all(|w| w[0] >= w[1]), "{lyap:?}");
+    for key in ["lock_frames_measured", "lock_frames_predicted"] {
+        assert!(r.get(key).is_some(), "{key} missing: {r}");
+    }
+}
+
+/// Decoupled, the two independent oscillators keep their own phases: a torus, every part a
+/// torus, with a period; as learned, a limit cycle or a torus (the suite's two outcomes for
+/// independent parts), never a fixed point, chaos or divergence; the amplitudes near the
+/// training ones. Data seeds 1-3.
+#[test]
+fn decoupled_independent_oscillators_are_a_torus() {
+    let dir = workdir("torus");
+    for seed in 1..=3 {
+        let model = fit(&dir, seed);
+        let table = dir.join(format!("t{seed}.json"));
+        let (out, _) = ok(&[
+            "stability",
+            s(&model),
+            "--setting",
+            "learned",
+            "--setting",
+            "decoupled",
+            "--frames",
+            "400",
+            "-o",
+            s(&table),
+        ]);
+        eprintln!("seed {seed}:\n{out}");
+        let t = json(&table);
+        assert_eq!(t.as_array().unwrap().len(), 2);
+        for r in t.as_array().unwrap() {
+            check_row(r);
+            // No --phase-shift: no lock.
+            assert!(r["lock_frames_measured"].is_null() && r["lock_frames_predicted"].is_null());
+        }
+        let d = row(&t, "decoupled");
+        assert_eq!(d["attractor"], "torus", "seed {seed}: {d}");
+        assert_eq!(d["part_attractor"]["a"], "torus");
+        assert_eq!(d["part_attractor"]["b"], "torus");
+        // Two exponents ≈ 0 (the two phases), the rest contracting.
+        let lyap: Vec<f64> = d["lyapunov"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert!(lyap[..2].iter().all(|l| l.abs() < 0.01), "{lyap:?}");
+        assert!(lyap[2] < -0.005, "{lyap:?}");
+        for part in ["a", "b"] {
+            let a = d["amplitude"][part].as_f64().unwrap();
+            assert!((0.5..1.5).contains(&a), "seed {seed}: amplitude {part} {a}");
+        }
+        let l = row(&t, "learned");
+        let attractor = l["attractor"].as_str().unwrap();
+        assert!(
+            ["limit cycle", "torus"].contains(&attractor),
+            "seed {seed}: {l}"
+        );
+    }
+}
+
+/// With --phase-shift, the lock times: a torus never locks (both null or measured only by
+/// chance within the tolerance); the predicted lock of a setting whose spectrum has a
+/// contracting relative phase is a positive number of frames. The default settings: learned,
+/// decoupled, both drives, 12 scales; the CSV has one row each.
+#[test]
+fn default_settings_phase_shift_and_csv() {
+    let dir = workdir("defaults");
+    let model = fit(&dir, 1);
+    let table = dir.join("all.json");
+    ok(&[
+        "stability",
+        s(&model),
+        "--phase-shift",
+        "b=7",
+        "--frames",
+        "300",
+        "-o",
+        s(&table),
+    ]);
+    let t = json(&table);
+    let settings: Vec<&str> = t
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["setting"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        settings,
+        [
+            "learned",
+            "decoupled",
+            "a-drives-b",
+            "b-drives-a",
+            "scale=0.01",
+            "scale=0.0231",
+            "scale=0.0534",
+            "scale=0.123",
+            "scale=0.285",
+            "scale=0.658",
+            "scale=1.52",
+            "scale=3.51",
+            "scale=8.11",
+            "scale=18.7",
+            "scale=43.3",
+            "scale=100",
+        ]
+    );
+    for r in t.as_array().unwrap() {
+        if r["attractor"] != "diverging" {
+            check_row(r);
+        }
+        let predicted = &r["lock_frames_predicted"];
+        assert!(
+            predicted.is_null() || predicted.as_f64().unwrap() >= 0.0,
+            "{r}"
+        );
+        let measured = &r["lock_frames_measured"];
+        assert!(measured.is_null() || measured.as_u64().is_some(), "{r}");
+        assert!(r["initial_phase_error"].as_f64().is_some(), "{r}");
+        if r["attractor"] == "torus" {
+            assert!(
+                predicted.is_null() || predicted.as_f64() == Some(0.0),
+                "{r}"
+            );
+        }
+    }
+    // scale=0.01 is nearly decoupled: the same attractor as decoupled.
+    assert_eq!(
+        row(&t, "scale=0.01")["attractor"],
+        row(&t, "decoupled")["attractor"]
+    );
+    let csv = dir.join("all.csv");
+    ok(&[
+        "stability",
+        s(&model),
+        "--setting",
+        "decoupled",
+        "--setting",
+        "a,b=0.5;b,a=2",
+        "--frames",
+        "200",
+        "-o",
+        s(&csv),
+    ]);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    assert!(
+        lines[0].starts_with("setting,attractor,part_attractor.a,part_attractor.b,period_frames"),
+        "{}",
+        lines[0]
+    );
+    assert!(lines[2].starts_with("\"a,b=0.5;b,a=2\","), "{}", lines[2]);
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let dir = workdir("errors");
+    let model = fit(&dir, 2);
+    let m = s(&model);
+    let e = fails(&["stability", m, "--setting", "c-drives-a"]);
+    assert!(e.contains("c-drives-a") && e.contains("part"), "{e}");
+    let e = fails(&["stability", m, "--setting", "sideways"]);
+    assert!(e.contains("unknown coupling"), "{e}");
+    let e = fails(&["stability", m, "--setting", "scale=nan"]);
+    assert!(e.contains("scale"), "{e}");
+    let e = fails(&["stability", m, "--phase-shift", "c=3"]);
+    assert!(e.contains("--phase-shift `c=3`"), "{e}");
+    let e = fails(&["stability", m, "--phase-shift", "b=1000"]);
+    assert!(e.contains("at most"), "{e}");
+    let e = fails(&["stability", m, "--frames", "3"]);
+    assert!(e.contains("--frames"), "{e}");
+    let e = fails(&["stability", m, "-o", s(&dir.join("t.txt"))]);
+    assert!(e.contains(".csv or .json"), "{e}");
+    let e = fails(&["stability", m, "-o", m]);
+    assert!(e.contains("inputs"), "{e}");
+    // A NaN (or a value out of range) in the model file.
+    let text = std::fs::read_to_string(&model).unwrap();
+    let v: Value = serde_json::from_str(&text).unwrap();
+    let needle = serde_json::to_string(&v["model"]["parts"][0]["latents"]).unwrap();
+    let first = needle
+        .split(['[', ',', ']', '{', ':'])
+        .find(|t| t.parse::<f64>().is_ok_and(|x| x != 0.0 && x.fract() != 0.0))
+        .expect("a latent value")
+        .to_string();
+    for bad in ["NaN", "1e999"] {
+        let damaged = dir.join("damaged.json");
+        std::fs::write(&damaged, text.replacen(&first, bad, 1)).unwrap();
+        let e = fails(&["stability", s(&damaged)]);
+        assert!(e.contains("damaged.json"), "{e}");
+    }
+    // The table is not written (nor left half-written) on error.
+    let out = dir.join("never.json");
+    fails(&[
+        "stability",
+        m,
+        "--setting",
+        "learned",
+        "--setting",
+        "sideways",
+        "-o",
+        s(&out),
+    ]);
+    assert!(!out.exists());
+}
+
+/// `generate` warns when the setting drives a part to a fixed point: part a driven only by a
+/// faint expert of b (its own cut; relative weight 10⁻⁸) dies down to a vanishing amplitude;
+/// the learned setting warns of nothing. Data seeds 1 and 3.
+#[test]
+fn generate_warns_when_a_part_comes_to_rest() {
+    let dir = workdir("warn");
+    for seed in [1, 3] {
+        let model = fit(&dir, seed);
+        let out = dir.join("g.csv");
+        let (_, err) = ok(&["generate", s(&model), "--frames", "100", "-o", s(&out)]);
+        assert!(!err.contains("comes to rest"), "seed {seed}: {err}");
+        let (_, err) = ok(&[
+            "generate",
+            s(&model),
+            "--frames",
+            "100",
+            "--coupling",
+            "b,a=1e-8;a,a=0",
+            "-o",
+            s(&out),
+        ]);
+        eprintln!("seed {seed}: {err}");
+        assert!(
+            err.contains("cgpdm: warning: part a comes to rest after about"),
+            "seed {seed}: {err}"
+        );
+        assert!(!err.contains("part b comes to rest"), "seed {seed}: {err}");
+        // The stability table agrees: part a at a fixed point, b still moving.
+        let table = dir.join("w.json");
+        ok(&[
+            "stability",
+            s(&model),
+            "--setting",
+            "b,a=1e-8;a,a=0",
+            "--frames",
+            "300",
+            "-o",
+            s(&table),
+        ]);
+        let t = json(&table);
+        let r = &t[0];
+        assert_eq!(r["part_attractor"]["a"], "fixed point", "{r}");
+        assert_ne!(r["part_attractor"]["b"], "fixed point", "{r}");
+        assert!(r["rest_frames"]["a"].as_f64().is_some(), "{r}");
+    }
+}

@@ -398,3 +398,87 @@ fn generate_warns_when_a_part_comes_to_rest() {
         assert!(r["rest_frames"]["a"].as_f64().is_some(), "{r}");
     }
 }
+
+/// Two parts seeing one sinusoid (period 25 frames) with phase offsets, 100 frames, phase set by
+/// `seed`: the learned model locks them.
+fn write_locked_csv(path: &Path, seed: u64) {
+    let phase = 0.3 * seed as f64;
+    let mut text = String::from("a1,a2,b1,b2\n");
+    for t in 0..100 {
+        let w = 2.0 * std::f64::consts::PI / 25.0;
+        let v: Vec<String> = (0..4)
+            .map(|c| {
+                let c = c as f64;
+                ((w * t as f64 + phase + 0.8 * c).sin() * (1.0 + 0.2 * c)).to_string()
+            })
+            .collect();
+        text.push_str(&v.join(","));
+        text.push('\n');
+    }
+    std::fs::write(path, text).unwrap();
+}
+
+/// Phase-locked parts, b started 6 frames late: as learned a limit cycle that locks back
+/// (measured and predicted lock times both finite; the prediction, from the slowest
+/// contracting mode, is not exceeded by more than half); decoupled a torus whose relative phase
+/// never contracts (no predicted lock) and whose error stays out of the tolerance. Data seeds
+/// 1-3.
+#[test]
+fn locked_parts_lock_back_after_a_phase_shift() {
+    let dir = workdir("lock");
+    for seed in 1..=3 {
+        let csv = dir.join(format!("locked{seed}.csv"));
+        write_locked_csv(&csv, seed);
+        let model = dir.join(format!("locked{seed}.json"));
+        ok(&[
+            "fit",
+            s(&csv),
+            "--part",
+            "a=a1,a2",
+            "--part",
+            "b=b1,b2",
+            "--latent",
+            "2",
+            "--iterations",
+            "40",
+            "--quiet",
+            "-o",
+            s(&model),
+        ]);
+        let table = dir.join(format!("lock{seed}.json"));
+        let (out, _) = ok(&[
+            "stability",
+            s(&model),
+            "--setting",
+            "learned",
+            "--setting",
+            "decoupled",
+            "--phase-shift",
+            "b=6",
+            "--frames",
+            "400",
+            "-o",
+            s(&table),
+        ]);
+        eprintln!("seed {seed}:\n{out}");
+        let t = json(&table);
+        let l = row(&t, "learned");
+        check_row(l);
+        assert_eq!(l["attractor"], "limit cycle", "seed {seed}: {l}");
+        let measured = l["lock_frames_measured"].as_f64().expect("learned locks");
+        let predicted = l["lock_frames_predicted"]
+            .as_f64()
+            .expect("a predicted lock");
+        assert!(
+            predicted > 0.0 && measured <= 1.5 * predicted + 3.0,
+            "seed {seed}: {l}"
+        );
+        // A shift of 6 of 25 frames is a phase error of about 1.5 rad.
+        let e0 = l["initial_phase_error"].as_f64().unwrap().abs();
+        assert!((1.0..2.5).contains(&e0), "seed {seed}: e0 {e0}");
+        let d = row(&t, "decoupled");
+        assert_eq!(d["attractor"], "torus", "seed {seed}: {d}");
+        assert!(d["lock_frames_predicted"].is_null(), "{d}");
+        assert!(d["lock_frames_measured"].is_null(), "{d}");
+    }
+}

@@ -322,7 +322,8 @@ pub struct StabilityArgs {
     #[arg(long, value_name = "PART=FRAMES")]
     pub phase_shift: Vec<String>,
     /// Frames of the mean roll-out the amplitudes, period, rest and phase lock are measured
-    /// on (the amplitude ratio and period over its last quarter, as `evaluate` measures them).
+    /// on (the amplitude ratio and period over its last quarter, as `evaluate` measures them,
+    /// so periods up to N/8 frames are found).
     #[arg(long, default_value_t = 1000, value_name = "N")]
     pub frames: usize,
     /// Also write the table: .csv (one row per setting) or .json (a list of objects with

@@ -482,3 +482,60 @@ fn locked_parts_lock_back_after_a_phase_shift() {
         assert!(d["lock_frames_measured"].is_null(), "{d}");
     }
 }
+
+/// A compact model (no training data or latents) of the locked parts: the attractor, spectrum
+/// and period, no amplitude ratio (null), and a clear error for --phase-shift (the phase planes need the
+/// training latents).
+#[test]
+fn compact_models_have_no_amplitude_ratio_nor_phase() {
+    let dir = workdir("compact");
+    let csv = dir.join("locked.csv");
+    write_locked_csv(&csv, 1);
+    let model = dir.join("compact.json");
+    ok(&[
+        "fit",
+        s(&csv),
+        "--part",
+        "a=a1,a2",
+        "--part",
+        "b=b1,b2",
+        "--latent",
+        "2",
+        "--iterations",
+        "40",
+        "--inducing",
+        "12",
+        "--compact",
+        "--quiet",
+        "-o",
+        s(&model),
+    ]);
+    let table = dir.join("c.json");
+    ok(&[
+        "stability",
+        s(&model),
+        "--setting",
+        "learned",
+        "--frames",
+        "400",
+        "-o",
+        s(&table),
+    ]);
+    let t = json(&table);
+    let r = &t[0];
+    assert!(
+        ATTRACTORS.contains(&r["attractor"].as_str().unwrap()),
+        "{r}"
+    );
+    assert_eq!(r["lyapunov"].as_array().unwrap().len(), 8, "{r}");
+    assert!(
+        r["amplitude"]["a"].is_null() && r["amplitude"]["b"].is_null(),
+        "{r}"
+    );
+    // Locked parts: a limit cycle of the training period, found from the roll-out alone.
+    assert_eq!(r["attractor"], "limit cycle", "{r}");
+    let p = r["period_frames"].as_f64().unwrap();
+    assert!((p - 25.0).abs() < 2.0, "{r}");
+    let e = fails(&["stability", s(&model), "--phase-shift", "b=3"]);
+    assert!(e.contains("compact model"), "{e}");
+}

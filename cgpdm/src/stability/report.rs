@@ -14,7 +14,7 @@ use super::{
     Attractor, Classification, ClassifyOptions, DynamicsMap, LyapunovOptions, StabilityError,
     classify,
 };
-use crate::evaluate::measures::{ColumnGroup, QualityReference, QualitySettings};
+use crate::evaluate::measures::{ColumnGroup, QualityReference, QualitySettings, dominant_period};
 use crate::evaluate::phase::PhasePlane;
 use crate::{Cgpdm, CgpdmError, CouplingPreset, InitialState, Rollout};
 
@@ -109,7 +109,7 @@ pub struct ModelStability {
     /// Every part, in order.
     pub parts: Vec<PartStability>,
     /// The dominant period (frames) of the roll-out's columns over the measured window
-    /// (`evaluate`'s measure) when the motion is periodic or quasi-periodic (a limit cycle or a
+    /// (`evaluate`'s measure, [`dominant_period`]; for a compact model too) when the motion is periodic or quasi-periodic (a limit cycle or a
     /// torus); `None` otherwise.
     pub period: Option<f64>,
     /// The phase lock, when a [`PhaseReference`] was given (and the model has ≥ 2 parts).
@@ -137,6 +137,14 @@ impl PhaseReference {
             return Err(StabilityError::InvalidSetting {
                 name: "phase reference",
                 reason: "a phase relation needs at least 2 parts".into(),
+            });
+        }
+        if model.is_compact() {
+            return Err(StabilityError::InvalidSetting {
+                name: "phase reference",
+                reason: "the phase planes need the training latents, which a compact model \
+                         does not keep"
+                    .into(),
             });
         }
         let planes = model
@@ -281,9 +289,17 @@ fn data_measures(
 ) -> Result<DataMeasures, StabilityError> {
     let n = resting.len();
     let (Some(data), Some(rollout)) = (data, rollout) else {
+        // Without training data (a compact model) only the period, from the roll-out alone.
+        let period = rollout.and_then(|r| {
+            let rows = stack(r.observations.clone());
+            let t = rows.nrows();
+            let w = ((settings.window * t as f64).round() as usize).clamp(2, t);
+            let all: Vec<usize> = (0..rows.ncols()).collect();
+            dominant_period(rows.as_ref().subrows(t - w, w), &all, &[w])
+        });
         return Ok(DataMeasures {
             amplitude: vec![None; n],
-            period: None,
+            period,
             rest: vec![None; n],
         });
     };

@@ -315,12 +315,16 @@ pub fn run(args: &StabilityArgs) -> Result<(), CliError> {
     };
     let mut rows = Vec::with_capacity(models.len());
     for (setting, m) in &models {
-        let result = model_stability(m, &initial, reference.as_ref(), &options)
-            .map_err(|e| CliError::new(format!("setting `{setting}`: {e}")))?;
-        rows.push(Row {
-            setting: setting.clone(),
-            result,
-        });
+        match model_stability(m, &initial, reference.as_ref(), &options) {
+            Ok(result) => rows.push(Row {
+                setting: setting.clone(),
+                result,
+            }),
+            Err(e) if given => return Err(CliError::new(format!("setting `{setting}`: {e}"))),
+            // One of the default settings the model cannot be measured under (a singular
+            // Jacobian, say) does not cost the others.
+            Err(e) => eprintln!("cgpdm: note: setting `{setting}` skipped: {e}"),
+        }
     }
     print_table(&rows, frame_time);
     if let Some((table, out)) = output {

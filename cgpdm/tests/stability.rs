@@ -1179,6 +1179,14 @@ fn model_stability_of_the_fitted_two_part_sinusoid() {
             let period = r.period.unwrap();
             assert!((period - 25.0).abs() < 2.0, "period {period}");
         }
+        // As learned the parts lock back: measured and predicted (from λ_(2), the slowest
+        // contracting mode, so not before the measured lock by more than half).
+        let lock = learned.lock.as_ref().unwrap();
+        let (measured, predicted) = (lock.measured.unwrap() as f64, lock.predicted.unwrap());
+        assert!(
+            predicted > 0.0 && measured <= 1.5 * predicted + 3.0,
+            "{lock:?}"
+        );
         let lock = decoupled.lock.as_ref().unwrap();
         assert!(lock.initial_error.abs() > 0.5, "{lock:?}");
         assert_eq!(lock.predicted, None, "a torus never locks: {lock:?}");

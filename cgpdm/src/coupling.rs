@@ -29,7 +29,15 @@ use serde::{Deserialize, Serialize};
 use crate::CgpdmError;
 
 /// The M×M coupling variances σ²_{m,r} (row m drives column r), stored as ln σ²;
-/// `None` marks a cut expert (σ² = ∞).
+/// `None` marks a cut expert (σ² = ∞); and the dynamics gain a_r of each part.
+///
+/// Expert m predicts part r with variance σ²_{m,r}; the product of the experts (eqn. 7) has the
+/// variance σ_r² = (Σ_m σ_{m,r}⁻²)⁻¹ (eqn. 6) and the weights ρ_{m,r} = σ_r²/σ²_{m,r}, and
+/// expert m's kernel enters K_r scaled by c_{m,r} = a_r ρ²_{m,r} (eqn. 8', a_r = 1 in the
+/// paper). The gain a_r takes the amplitude of all of part r's experts, so that the split
+/// ρ_{m,r} says only which expert predicts part r: with a_r fixed at 1 and fixed expert
+/// kernels, a fit can lower the amplitude Σ_m ρ²_{m,r} only by equalising the weights, and every
+/// relative coupling reads ≈ 1 whatever the data.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Couplings {
     n_parts: usize,
@@ -68,8 +76,8 @@ impl Couplings {
         })
     }
 
-    /// The same couplings with learned (`true`) or fixed dynamics gains (see the
-    /// [module documentation](self)); the gains keep their values.
+    /// The same couplings with learned (`true`) or fixed dynamics gains (see [`Couplings`]);
+    /// the gains keep their values.
     #[must_use]
     pub fn with_gain_learned(mut self, learned: bool) -> Self {
         self.gain_learned = learned;

@@ -1192,3 +1192,48 @@ fn model_stability_of_the_fitted_two_part_sinusoid() {
         assert_eq!(lock.predicted, None, "a torus never locks: {lock:?}");
     }
 }
+
+/// The phase against the learned cycle (`CyclePhase`): two parts on paths that are not circles
+/// about their centres (an off-centre ellipse traversed at a varying speed, and a figure-eight),
+/// in phase on the reference, read an error of 0 at every frame; the second part delayed by k
+/// frames reads 2πk/T; a period the roll-out cannot hold is refused.
+#[test]
+fn phase_against_the_learned_cycle() {
+    use cgpdm::stability::lock::CyclePhase;
+    use std::f64::consts::PI;
+    let period = 25.0;
+    let path = |t: f64, shape: usize| {
+        let u = 2.0 * PI * t / period;
+        let v = u + 0.6 * u.sin(); // non-uniform speed along the path
+        if shape == 0 {
+            [1.5 + 2.0 * v.cos(), 0.5 * v.sin()]
+        } else {
+            [v.sin(), (2.0 * v).sin()] // a figure-eight: crosses itself at the origin
+        }
+    };
+    let traj = |n: usize, shape: usize, delay: f64| {
+        Mat::from_fn(n, 2, |t, c| path(t as f64 - delay, shape)[c])
+    };
+    let reference = [traj(200, 0, 0.0), traj(200, 1, 0.0)];
+    let refs: Vec<_> = reference.iter().map(|x| x.as_ref()).collect();
+    let cycle = CyclePhase::new(&refs, period, 3).unwrap();
+    let wrap = |a: f64| (a + PI).rem_euclid(2.0 * PI) - PI;
+    for k in [0usize, 3, 7] {
+        let other = [traj(120, 0, 0.0), traj(120, 1, k as f64)];
+        let o: Vec<_> = other.iter().map(|x| x.as_ref()).collect();
+        let e = &cycle.errors(&o)[0];
+        assert!(e[0].is_nan(), "frame 0 has no previous point");
+        let want = wrap(2.0 * PI * k as f64 / period);
+        for (t, v) in e.iter().enumerate().skip(1) {
+            assert!(
+                (wrap(v - want)).abs() < 1e-9,
+                "delay {k}, frame {t}: error {v} vs {want}"
+            );
+        }
+    }
+    assert!(
+        CyclePhase::new(&refs, 100.0, 3).is_none(),
+        "3 periods of 100 > 200 frames"
+    );
+    assert!(CyclePhase::new(&refs, f64::NAN, 3).is_none());
+}

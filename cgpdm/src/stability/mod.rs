@@ -92,7 +92,7 @@ mod report;
 pub use classify::{Attractor, Classification, ClassifyOptions, classify, classify_spectrum};
 pub use dynamics::DynamicsMap;
 pub use lock::{
-    LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,
+    CyclePhase, LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,
     predicted_lock, relative_phase_exponent,
 };
 pub use lyapunov::{LyapunovOptions, LyapunovSpectrum, lyapunov_spectrum};
@@ -101,8 +101,8 @@ pub use parts::{
     part_attractors, running_amplitude,
 };
 pub use report::{
-    ModelStability, PartStability, PhaseLock, PhaseReference, StabilityOptions, model_stability,
-    resting_parts,
+    ModelStability, PartStability, PhaseLock, PhaseReference, REFERENCE_CYCLES, StabilityOptions,
+    model_stability, resting_parts,
 };
 
 use faer::MatMut;

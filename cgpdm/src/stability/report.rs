@@ -1,10 +1,10 @@
 //! The stability of a model under its current couplings, part by part, with the data-space
 //! measures of `evaluate` and the phase lock (see the [module documentation](super)).
 
-use faer::Mat;
+use faer::{Mat, MatRef};
 
 use super::lock::{
-    LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation, predicted_lock,
+    CyclePhase, LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_relation, predicted_lock,
 };
 use super::parts::{
     Amplitudes, BlockAmplitude, ComesToRest, block_amplitudes, comes_to_rest, part_attractors,
@@ -116,22 +116,32 @@ pub struct ModelStability {
     pub lock: Option<PhaseLock>,
 }
 
-/// The phase planes of every part and the learned phase relations Δ*_m of part 0 to part m
-/// (m ≥ 1): each from the as-learned mean roll-out from the training start.
+/// The phase reference of a model: the learned joint cycle ([`CyclePhase`], from the as-learned
+/// mean roll-out from the training start, its last [`REFERENCE_CYCLES`] periods), against which
+/// each part's phase is measured; and, for information, the phase planes of the parts and the
+/// constant relations Δ*_m of part 0 to part m in them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhaseReference {
     planes: Vec<PhasePlane>,
     relations: Vec<f64>,
+    cycle: Option<CyclePhase>,
 }
+
+/// Periods of the learned roll-out that make up the reference cycle.
+pub const REFERENCE_CYCLES: usize = 3;
 
 impl PhaseReference {
     /// The reference of `model` (whatever its current couplings: the learned ones are used):
-    /// planes from its training latents ([`PhasePlane::from_training`]), relations from a mean
-    /// roll-out of `frames` frames with the learned couplings from [`Cgpdm::training_start`].
+    /// a mean roll-out of `frames` frames with the learned couplings from
+    /// [`Cgpdm::training_start`], its period (`evaluate`'s [`dominant_period`] of all latent
+    /// columns over the second half), the cycle of its last [`REFERENCE_CYCLES`] periods; the
+    /// phase planes from the training latents ([`PhasePlane::from_training`]). A learned motion
+    /// without a period (a torus, a fixed point) has no cycle: [`PhaseReference::errors`] is
+    /// then undefined (NaN) and no lock is measured.
     ///
     /// # Errors
     /// A model with fewer than 2 parts, a part with a latent dimension below 2 or no training
-    /// latents (compact), a roll-out failure, a relation that is undefined.
+    /// latents (compact), a roll-out failure.
     pub fn new(model: &Cgpdm, frames: usize) -> Result<Self, StabilityError> {
         if model.n_parts() < 2 {
             return Err(StabilityError::InvalidSetting {
@@ -166,37 +176,48 @@ impl PhaseReference {
             .map(|(p, x)| instantaneous_phase(p, x.as_ref()))
             .collect();
         let relations = (1..phases.len())
-            .map(|m| {
-                let r = phase_relation(&phases[0], &phases[m]);
-                if r.is_finite() {
-                    Ok(r)
-                } else {
-                    Err(StabilityError::NonFinite {
-                        what: "learned phase relation",
-                        step: 0,
-                    })
-                }
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(Self { planes, relations })
+            .map(|m| phase_relation(&phases[0], &phases[m]))
+            .collect();
+        let all = stack(roll.latents.clone());
+        let half = all.nrows() / 2;
+        let tail = all.as_ref().subrows(half, all.nrows() - half);
+        let cols: Vec<usize> = (0..all.ncols()).collect();
+        let cycle = dominant_period(tail, &cols, &[tail.nrows()]).and_then(|period| {
+            let latents: Vec<MatRef<'_, f64>> = roll.latents.iter().map(Mat::as_ref).collect();
+            CyclePhase::new(&latents, period, REFERENCE_CYCLES)
+        });
+        Ok(Self {
+            planes,
+            relations,
+            cycle,
+        })
     }
 
-    /// The learned relations Δ*_m of part 0 to part m = 1, …, M−1 (radians).
+    /// The constant relations Δ*_m of part 0 to part m = 1, …, M−1 in the parts' phase planes
+    /// (radians; NaN where undefined).
     pub fn relations(&self) -> &[f64] {
         &self.relations
     }
 
-    /// The phase errors e_m(t) = wrap(φ_0(t) − φ_m(t) − Δ*_m) of a roll-out, m = 1, …, M−1.
+    /// The learned joint cycle, `None` when the learned motion has no period.
+    pub fn cycle(&self) -> Option<&CyclePhase> {
+        self.cycle.as_ref()
+    }
+
+    /// The phase errors e_m(t) = wrap(φ_0(t) − φ_m(t)) of a roll-out against the learned cycle
+    /// ([`CyclePhase`]), m = 1, …, M−1; all NaN without a cycle.
     pub fn errors(&self, rollout: &Rollout) -> Vec<Vec<f64>> {
-        let phases: Vec<Vec<f64>> = self
-            .planes
-            .iter()
-            .zip(&rollout.latents)
-            .map(|(p, x)| instantaneous_phase(p, x.as_ref()))
-            .collect();
-        (1..phases.len())
-            .map(|m| phase_error(&phases[0], &phases[m], self.relations[m - 1]))
-            .collect()
+        match &self.cycle {
+            Some(cycle) => {
+                let latents: Vec<MatRef<'_, f64>> =
+                    rollout.latents.iter().map(Mat::as_ref).collect();
+                cycle.errors(&latents)
+            }
+            None => {
+                let n = rollout.latents.first().map_or(0, Mat::nrows);
+                vec![vec![f64::NAN; n]; rollout.latents.len().saturating_sub(1)]
+            }
+        }
     }
 }
 
@@ -384,7 +405,7 @@ pub fn model_stability(
         _ => None,
     };
     let lock = match (phase, rollout.as_ref()) {
-        (Some(reference), Some(roll)) if model.n_parts() >= 2 => {
+        (Some(reference), Some(roll)) if model.n_parts() >= 2 && reference.cycle().is_some() => {
             let errors = reference.errors(roll);
             let first = |e: &[f64]| e.iter().copied().find(|v| v.is_finite());
             let e0 = errors

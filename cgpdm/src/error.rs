@@ -164,6 +164,18 @@ pub enum CgpdmError {
         /// The frame of the roll-out.
         frame: usize,
     },
+    /// A coupling schedule that cannot be followed (see [`crate::Cgpdm::rollout_mean_switched`]):
+    /// a switch at or beyond the last frame of the roll-out, switches not in strictly increasing
+    /// frame order, or couplings for a different number of parts.
+    #[error("coupling switch {index} (at frame {frame}): {reason}")]
+    InvalidSwitch {
+        /// Position of the switch in the schedule (from 0).
+        index: usize,
+        /// The frame it was to apply from.
+        frame: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A setting outside its allowed range or of the wrong shape (a dynamics weight, a prior,
     /// a coupling or per-pair kernel matrix that is not M×M, a threshold).
     #[error("invalid setting `{name}`: {reason}")]

@@ -8,12 +8,15 @@
 //!
 //! Because each part starts from its own state, parts can start out of phase: for example
 //! part 0 from frame 0 of a training sequence and part 1 from frame 20 (the paper's phase shift).
+//!
+//! The couplings can also change during a roll-out ([`Cgpdm::rollout_mean_switched`]): from a
+//! given frame on, the parts continue under another setting, from the state reached so far.
 
 use faer::{Mat, MatRef};
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
 
-use crate::{Cgpdm, CgpdmError};
+use crate::{Cgpdm, CgpdmError, Couplings};
 
 /// Where a part's roll-out starts: its first `order` latent points.
 #[derive(Debug, Clone, PartialEq)]
@@ -161,14 +164,117 @@ impl Cgpdm {
         self.rollout(initial, n_frames, Mode::Sample(rng))
     }
 
-    // Part r indexes its dynamics cache, its latents and its error message together.
-    #[allow(clippy::needless_range_loop)]
+    /// Mean-prediction roll-out whose couplings follow a schedule: `switches[i] = (frame,
+    /// couplings)` means that from frame `frame` on (the frame generated from the lagged state of
+    /// frames `frame − order, …, frame − 1`), every part's next point is predicted under
+    /// `couplings`, until the next switch. Before the first switch the model's current couplings
+    /// apply. With no switches this is [`Cgpdm::rollout_mean`] bit for bit, and the frames before
+    /// the first switch are always those of [`Cgpdm::rollout_mean`].
+    ///
+    /// The couplings are used as by [`Cgpdm::set_couplings`] (so only the PoE kernels K_r whose
+    /// column changes are refactorised, and the dynamics gains stay the model's); the model
+    /// itself is left as it was: the schedule runs on a copy. A switch at a frame below `order`
+    /// applies to every generated frame (the initial state is given, not generated).
+    ///
+    /// # Errors
+    /// [`CgpdmError::InvalidSwitch`] for a switch at a frame ≥ `n_frames`, switches whose frames
+    /// are not strictly increasing, or couplings for a different number of parts; a factorisation
+    /// failure under a switched setting; and every error of [`Cgpdm::rollout_mean`].
+    pub fn rollout_mean_switched(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+        switches: &[(usize, Couplings)],
+    ) -> Result<Rollout, CgpdmError> {
+        self.rollout_switched::<rand::rngs::StdRng>(initial, n_frames, switches, Mode::Mean)
+    }
+
+    /// Stochastic roll-out whose couplings follow a schedule: [`Cgpdm::rollout_stochastic`] with
+    /// the couplings switched as in [`Cgpdm::rollout_mean_switched`]. The random numbers are
+    /// drawn in the same order as by [`Cgpdm::rollout_stochastic`], so with no switches the two
+    /// agree bit for bit for the same seed.
+    ///
+    /// # Errors
+    /// As [`Cgpdm::rollout_mean_switched`].
+    pub fn rollout_stochastic_switched<R: Rng + ?Sized>(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+        switches: &[(usize, Couplings)],
+        rng: &mut R,
+    ) -> Result<Rollout, CgpdmError> {
+        self.rollout_switched(initial, n_frames, switches, Mode::Sample(rng))
+    }
+
+    fn rollout_switched<R: Rng + ?Sized>(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+        switches: &[(usize, Couplings)],
+        mut mode: Mode<'_, R>,
+    ) -> Result<Rollout, CgpdmError> {
+        let n_parts = self.n_parts();
+        for (index, (frame, couplings)) in switches.iter().enumerate() {
+            let bad = |reason: String| CgpdmError::InvalidSwitch {
+                index,
+                frame: *frame,
+                reason,
+            };
+            if *frame >= n_frames {
+                return Err(bad(format!(
+                    "the roll-out has {n_frames} frames (0..{}), so a switch must be at a frame \
+                     below {n_frames}",
+                    n_frames.saturating_sub(1)
+                )));
+            }
+            if index > 0 && *frame <= switches[index - 1].0 {
+                return Err(bad(format!(
+                    "switches must be in strictly increasing frame order, but the one before is \
+                     at frame {}",
+                    switches[index - 1].0
+                )));
+            }
+            if couplings.n_parts() != n_parts {
+                return Err(bad(format!(
+                    "couplings for {} parts given to a model with {n_parts} parts",
+                    couplings.n_parts()
+                )));
+            }
+        }
+        let mut latents = self.start_latents(initial, n_frames)?;
+        let p = self.order;
+        let first = switches.first().map_or(n_frames, |s| s.0).max(p);
+        self.rollout_steps(&mut latents, p, first, &mut mode)?;
+        if !switches.is_empty() {
+            let mut model = self.clone();
+            for (index, (frame, couplings)) in switches.iter().enumerate() {
+                model.set_couplings(couplings.clone())?;
+                let from = (*frame).max(p);
+                let to = switches.get(index + 1).map_or(n_frames, |s| s.0).max(p);
+                model.rollout_steps(&mut latents, from, to, &mut mode)?;
+            }
+        }
+        self.observe_rollout(latents)
+    }
+
     fn rollout<R: Rng + ?Sized>(
         &self,
         initial: &[InitialState],
         n_frames: usize,
         mut mode: Mode<'_, R>,
     ) -> Result<Rollout, CgpdmError> {
+        let mut latents = self.start_latents(initial, n_frames)?;
+        self.rollout_steps(&mut latents, self.order, n_frames, &mut mode)?;
+        self.observe_rollout(latents)
+    }
+
+    /// The latents of a roll-out of `n_frames` frames with the initial states filled in and the
+    /// rest zero.
+    fn start_latents(
+        &self,
+        initial: &[InitialState],
+        n_frames: usize,
+    ) -> Result<Vec<Mat<f64>>, CgpdmError> {
         let n_parts = self.n_parts();
         let p = self.order;
         if initial.len() != n_parts {
@@ -190,10 +296,26 @@ impl Cgpdm {
             x.as_mut().subrows_mut(0, p).copy_from(x0.as_ref());
             latents.push(x);
         }
+        Ok(latents)
+    }
+
+    /// Generates frames `from..to` of `latents` (every earlier frame already filled in, `from ≥
+    /// order`) under this model's current couplings.
+    // Part r indexes its dynamics cache, its latents and its error message together.
+    #[allow(clippy::needless_range_loop)]
+    fn rollout_steps<R: Rng + ?Sized>(
+        &self,
+        latents: &mut [Mat<f64>],
+        from: usize,
+        to: usize,
+        mode: &mut Mode<'_, R>,
+    ) -> Result<(), CgpdmError> {
+        let n_parts = self.n_parts();
+        let p = self.order;
         let pred = &self.predictor;
         let width = self.blocks.last().map_or(0, |b| b.end);
         let mut z = Mat::<f64>::zeros(1, width);
-        for t in p..n_frames {
+        for t in from..to {
             for (m, x) in latents.iter().enumerate() {
                 let b = &self.blocks[m];
                 let q = x.ncols();
@@ -206,7 +328,7 @@ impl Cgpdm {
             for r in 0..n_parts {
                 let post = &pred.dynamics[r].posterior;
                 let place = || format!("dynamics GP of part {r}");
-                let (mean, std) = match &mode {
+                let (mean, std) = match &*mode {
                     Mode::Mean => (
                         post.mean(z.as_ref()).map_err(CgpdmError::term(place()))?,
                         0.0,
@@ -219,7 +341,7 @@ impl Cgpdm {
                     }
                 };
                 for c in 0..mean.ncols() {
-                    let value = match &mut mode {
+                    let value = match &mut *mode {
                         Mode::Mean => mean[(0, c)],
                         Mode::Sample(rng) => {
                             let e: f64 = rng.sample(StandardNormal);
@@ -233,10 +355,15 @@ impl Cgpdm {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The roll-out of these latents: every part's observation means added.
+    fn observe_rollout(&self, latents: Vec<Mat<f64>>) -> Result<Rollout, CgpdmError> {
         let observations = latents
             .iter()
             .enumerate()
-            .map(|(m, x)| pred.observe(m, x.as_ref()))
+            .map(|(m, x)| self.predictor.observe(m, x.as_ref()))
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Rollout {
             latents,

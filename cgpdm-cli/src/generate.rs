@@ -1,6 +1,6 @@
 //! `cgpdm generate`.
 
-use cgpdm::{Cgpdm, CgpdmError, CouplingPreset, InitialState};
+use cgpdm::{Cgpdm, CgpdmError, CouplingPreset, Couplings, InitialState};
 use io_mocap::recording::{Format, OutputKind};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -137,6 +137,46 @@ pub fn apply_couplings(model: &mut Cgpdm, values: &[String]) -> Result<(), CliEr
     Ok(())
 }
 
+/// Parses the `--switch FRAME:SPEC` values into a coupling schedule for a roll-out of `frames`
+/// frames: from frame FRAME on, the couplings SPEC gives (in `--coupling`'s grammar, applied with
+/// [`apply_couplings`] on top of the setting before it: `model`'s current couplings for the
+/// first switch). Frames must be strictly increasing and below `frames`.
+pub fn parse_switches(
+    values: &[String],
+    model: &Cgpdm,
+    frames: usize,
+) -> Result<Vec<(usize, Couplings)>, CliError> {
+    let mut work = model.clone();
+    let mut schedule: Vec<(usize, Couplings)> = Vec::with_capacity(values.len());
+    for v in values {
+        let bad = |why: String| CliError::new(format!("--switch `{v}`: {why}"));
+        let (f, spec) = v
+            .split_once(':')
+            .ok_or_else(|| bad("expected FRAME:SPEC (e.g. `200:decoupled`)".into()))?;
+        let frame: usize = f.trim().parse().map_err(|_| {
+            bad(format!(
+                "`{}` is not a whole number of frames ≥ 0",
+                f.trim()
+            ))
+        })?;
+        if frame >= frames {
+            return Err(bad(format!(
+                "frame {frame} is not within the roll-out (--frames {frames}: frames 0..{})",
+                frames.saturating_sub(1)
+            )));
+        }
+        if let Some(&(prev, _)) = schedule.last().filter(|(prev, _)| frame <= *prev) {
+            return Err(bad(format!(
+                "switch frames must increase, but the switch before is at frame {prev}"
+            )));
+        }
+        apply_couplings(&mut work, &[spec.to_string()])
+            .map_err(|e| bad(e.0.replacen("--coupling ", "coupling ", 1)))?;
+        schedule.push((frame, work.couplings().clone()));
+    }
+    Ok(schedule)
+}
+
 /// Parses the `--phase-shift PART=FRAMES` values: the start frame of every part within training
 /// sequence `sequence` (of `seq_len` frames); parts not named start at frame 0.
 pub fn parse_phase_shifts(
@@ -268,15 +308,16 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
     let seq_len = file.model.sequence_lengths[sequence];
     let shifts = parse_phase_shifts(&args.phase_shift, &model, sequence, seq_len)?;
     apply_couplings(&mut model, &args.coupling)?;
+    let switches = parse_switches(&args.switch, &model, args.frames)?;
     let initial: Vec<InitialState> = shifts
         .iter()
         .map(|&frame| InitialState::FromTraining { sequence, frame })
         .collect();
     let rollout = if args.stochastic {
         let mut rng = StdRng::seed_from_u64(args.seed);
-        model.rollout_stochastic(&initial, args.frames, &mut rng)
+        model.rollout_stochastic_switched(&initial, args.frames, &switches, &mut rng)
     } else {
-        model.rollout_mean(&initial, args.frames)
+        model.rollout_mean_switched(&initial, args.frames, &switches)
     }
     .map_err(|e| CliError::new(format!("generating: {e}")))?;
     let values = rollout
@@ -284,7 +325,15 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::new(format!("generating: {e}")))?;
     // Before anything is written: the parts this setting drives to rest. Advisory: a check that
     // fails is a note, not an error (the roll-out itself succeeded).
-    match rest_warnings(&model, &initial) {
+    // With switches, the setting in force at the end is the one whose rest matters.
+    let mut last = None;
+    if let Some((_, c)) = switches.last() {
+        let mut m = model.clone();
+        m.set_couplings(c.clone())
+            .map_err(|e| CliError::new(format!("generating: {e}")))?;
+        last = Some(m);
+    }
+    match rest_warnings(last.as_ref().unwrap_or(&model), &initial) {
         Ok(warnings) => warnings
             .iter()
             .for_each(|w| eprintln!("cgpdm: warning: {w}")),
@@ -372,5 +421,12 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         },
         coupling.join(", ")
     );
+    if !switches.is_empty() {
+        println!(
+            "couplings switched at frame{} {}",
+            if switches.len() > 1 { "s" } else { "" },
+            args.switch.join(", ")
+        );
+    }
     Ok(())
 }

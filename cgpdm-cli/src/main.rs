@@ -8,6 +8,7 @@
 //! cgpdm inspect model.json
 //! cgpdm evaluate walk.bvh … [fit's options] [--folds 4] [--horizon K] [-o table.csv|table.json]
 //! cgpdm generate model.json --frames 600 [--coupling PRESET|m,r=weight] [--phase-shift part=frames]
+//!     [--switch frame:PRESET|m,r=weight]
 //!     [--seed S] [--stochastic] -o out.bvh|out.c3d|out.csv
 //! cgpdm stability model.json [--setting SPEC]… [--phase-shift part=frames] [--frames N]
 //!     [-o table.csv|table.json]
@@ -355,6 +356,12 @@ pub struct GenerateArgs {
     /// by `;` or by repeating the option; applied in order.
     #[arg(long, value_name = "PRESET|M,R=W", allow_hyphen_values = true)]
     pub coupling: Vec<String>,
+    /// Change the couplings during the roll-out: from frame FRAME on, the setting SPEC (in
+    /// `--coupling`'s grammar, applied on top of the setting before it), e.g.
+    /// `--switch 200:decoupled --switch 400:scale=10`; repeatable, frames increasing and below
+    /// `--frames`.
+    #[arg(long, value_name = "FRAME:SPEC", allow_hyphen_values = true)]
+    pub switch: Vec<String>,
     /// Start part PART FRAMES frames later in the training sequence than the others
     /// (`upper=20`); repeat for several parts.
     #[arg(long, value_name = "PART=FRAMES")]

@@ -1,39 +1,14 @@
 //! `cgpdm evaluate`: cross-validation of the model `fit` would learn, next to the baselines,
 //! through [`cgpdm::evaluate::cross_validate`].
 
-use std::path::Path;
-
 use cgpdm::evaluate::{
     ColumnGroup, EvalSettings, FoldPlan, Progress, RootColumns, cross_validate, plan_folds, table,
 };
 
 use crate::input::{Format, Recording};
-use crate::output::Output;
+use crate::output::{Output, Table, output_format};
 use crate::prepare;
 use crate::{CliError, EvaluateArgs};
-
-/// The table's format, from `-o`'s extension.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Table {
-    Csv,
-    Json,
-}
-
-fn output_format(path: &Path) -> Result<Table, CliError> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("csv") => Ok(Table::Csv),
-        Some("json") => Ok(Table::Json),
-        _ => Err(CliError::new(format!(
-            "-o {}: the table must end in .csv or .json",
-            path.display()
-        ))),
-    }
-}
 
 /// The root's height and heading-rate columns of BVH data (`Hips.py`, `Hips.vyaw`) and of
 /// C3D markers with a pelvis root (`PELVIS.pz`, `PELVIS.vyaw`).

@@ -90,3 +90,29 @@ impl Output {
         CliError::new(format!("{}: cannot write: {e}", self.path().display()))
     }
 }
+
+/// The format of a table written with `-o` (`evaluate`, `stability`), from its extension.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Table {
+    /// `.csv`: one row per entry.
+    Csv,
+    /// `.json`.
+    Json,
+}
+
+/// The table format of `path`'s extension (case-insensitive), or an error naming `-o`.
+pub fn output_format(path: &Path) -> Result<Table, CliError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("csv") => Ok(Table::Csv),
+        Some("json") => Ok(Table::Json),
+        _ => Err(CliError::new(format!(
+            "-o {}: the table must end in .csv or .json",
+            path.display()
+        ))),
+    }
+}

@@ -1,8 +1,6 @@
 //! `cgpdm stability`: the attractor of a model's mean dynamics under coupling settings, part by
 //! part, through [`cgpdm::stability::model_stability`].
 
-use std::path::Path;
-
 use cgpdm::stability::{
     Attractor, ModelStability, PhaseReference, StabilityOptions, model_stability,
 };
@@ -11,34 +9,11 @@ use serde_json::{Map, Value, json};
 
 use crate::generate::{apply_couplings, parse_phase_shifts};
 use crate::modelfile;
-use crate::output::Output;
+use crate::output::{Output, Table, output_format};
 use crate::{CliError, StabilityArgs};
 
 /// The most frames of the roll-out each setting is measured on.
 pub const MAX_FRAMES: usize = 100_000;
-
-/// The table's format, from `-o`'s extension.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Table {
-    Csv,
-    Json,
-}
-
-fn output_format(path: &Path) -> Result<Table, CliError> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase)
-        .as_deref()
-    {
-        Some("csv") => Ok(Table::Csv),
-        Some("json") => Ok(Table::Json),
-        _ => Err(CliError::new(format!(
-            "-o {}: the table must end in .csv or .json",
-            path.display()
-        ))),
-    }
-}
 
 /// The name of an attractor in the table and the JSON.
 pub fn attractor_name(a: Attractor) -> &'static str {

@@ -3,7 +3,7 @@
 
 use faer::Mat;
 
-use super::{Map, StabilityError, check_len};
+use super::{Map, StabilityError, check_start};
 
 /// Settings of [`lyapunov_spectrum`].
 #[derive(Debug, Clone, PartialEq)]
@@ -179,13 +179,7 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
 ) -> Result<LyapunovSpectrum, StabilityError> {
     options.check()?;
     let n = map.dim();
-    check_len("start state", s0.len(), n)?;
-    if s0.iter().any(|v| !v.is_finite()) {
-        return Err(StabilityError::NonFinite {
-            what: "start state",
-            step: 0,
-        });
-    }
+    check_start(s0, n)?;
     let (b_steps, n_steps, n_blocks) = (options.burn_in, options.steps, options.blocks);
     let block_len = n_steps / n_blocks;
     let block_of = |k: usize| (k / block_len).min(n_blocks - 1);
@@ -201,12 +195,8 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     let mut y = vec![0.0; n * n];
     let mut log_r = vec![0.0; n];
     let mut block_sums = vec![0.0; n_blocks * n];
-    let mut mean = vec![0.0; n];
-    let mut m2 = vec![0.0; n];
-    let mut count = 0.0;
-    let mut first_mean = vec![0.0; n];
-    let mut first_m2 = vec![0.0; n];
-    let mut first_count = 0.0;
+    let mut last_block = Welford::new(n);
+    let mut first_block = Welford::new(n);
     let mut max_state_norm = norm(&s);
 
     for k in 0..b_steps + n_steps {
@@ -261,12 +251,10 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
                 *acc += lr;
             }
             if c >= last_start {
-                count += 1.0;
-                welford(&s, &mut mean, &mut m2, count);
+                last_block.push(&s);
             }
             if c < block_len {
-                first_count += 1.0;
-                welford(&s, &mut first_mean, &mut first_m2, first_count);
+                first_block.push(&s);
             }
         }
     }
@@ -293,28 +281,50 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     }
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| exponents[b].total_cmp(&exponents[a]));
-    let amplitude = (m2.iter().sum::<f64>() / count).sqrt();
-    let first_amplitude = (first_m2.iter().sum::<f64>() / first_count).sqrt();
+
     Ok(LyapunovSpectrum {
         exponents: order.iter().map(|&i| exponents[i]).collect(),
         errors: order.iter().map(|&i| errors[i]).collect(),
         frame_rate: None,
         steps: n_steps,
         blocks: n_blocks,
-        amplitude,
-        first_amplitude,
-        mean_norm: norm(&mean),
+        amplitude: last_block.amplitude(),
+        first_amplitude: first_block.amplitude(),
+        mean_norm: last_block.mean_norm(),
         final_state: s,
         max_state_norm,
     })
 }
 
-/// One step of Welford's running mean and sum of squared deviations, the `count`-th sample.
-fn welford(s: &[f64], mean: &mut [f64], m2: &mut [f64], count: f64) {
-    for ((&v, mu), q) in s.iter().zip(mean.iter_mut()).zip(m2.iter_mut()) {
-        let d = v - *mu;
-        *mu += d / count;
-        *q += d * (v - *mu);
+/// Running mean and sum of squared deviations of a group of coordinates.
+#[derive(Clone)]
+pub(super) struct Welford {
+    count: f64,
+    mean: Vec<f64>,
+    m2: Vec<f64>,
+}
+
+impl Welford {
+    pub(super) fn new(n: usize) -> Self {
+        Self {
+            count: 0.0,
+            mean: vec![0.0; n],
+            m2: vec![0.0; n],
+        }
+    }
+    pub(super) fn push(&mut self, s: &[f64]) {
+        self.count += 1.0;
+        for ((&v, mu), q) in s.iter().zip(self.mean.iter_mut()).zip(self.m2.iter_mut()) {
+            let d = v - *mu;
+            *mu += d / self.count;
+            *q += d * (v - *mu);
+        }
+    }
+    pub(super) fn amplitude(&self) -> f64 {
+        (self.m2.iter().sum::<f64>() / self.count).sqrt()
+    }
+    pub(super) fn mean_norm(&self) -> f64 {
+        self.mean.iter().map(|v| v * v).sum::<f64>().sqrt()
     }
 }
 

@@ -200,6 +200,18 @@ impl<M: Map + ?Sized> Map for &M {
 }
 
 /// Checks that `v` has length `expected`.
+/// A start state of `n` finite values.
+pub(crate) fn check_start(s0: &[f64], n: usize) -> Result<(), StabilityError> {
+    check_len("start state", s0.len(), n)?;
+    if s0.iter().any(|v| !v.is_finite()) {
+        return Err(StabilityError::NonFinite {
+            what: "start state",
+            step: 0,
+        });
+    }
+    Ok(())
+}
+
 pub(crate) fn check_len(
     what: &'static str,
     v: usize,

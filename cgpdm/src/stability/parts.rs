@@ -6,7 +6,10 @@ use std::ops::Range;
 use faer::MatRef;
 
 use super::classify::decays;
-use super::{Attractor, ClassifyOptions, LyapunovOptions, Map, StabilityError, check_len};
+use super::lyapunov::Welford;
+use super::{
+    Attractor, ClassifyOptions, LyapunovOptions, Map, StabilityError, check_len, check_start,
+};
 use crate::evaluate::measures::group_sd;
 
 /// The amplitude of a group of state coordinates J over the first and the last counted block of
@@ -47,38 +50,6 @@ pub struct Amplitudes {
     pub parts: Vec<BlockAmplitude>,
 }
 
-/// Running mean and sum of squared deviations of a group of coordinates.
-#[derive(Clone)]
-struct Welford {
-    count: f64,
-    mean: Vec<f64>,
-    m2: Vec<f64>,
-}
-
-impl Welford {
-    fn new(n: usize) -> Self {
-        Self {
-            count: 0.0,
-            mean: vec![0.0; n],
-            m2: vec![0.0; n],
-        }
-    }
-    fn push(&mut self, s: &[f64]) {
-        self.count += 1.0;
-        for ((&v, mu), q) in s.iter().zip(self.mean.iter_mut()).zip(self.m2.iter_mut()) {
-            let d = v - *mu;
-            *mu += d / self.count;
-            *q += d * (v - *mu);
-        }
-    }
-    fn amplitude(&self) -> f64 {
-        (self.m2.iter().sum::<f64>() / self.count).sqrt()
-    }
-    fn mean_norm(&self) -> f64 {
-        self.mean.iter().map(|v| v * v).sum::<f64>().sqrt()
-    }
-}
-
 /// The amplitudes over the first and last counted block of the trajectory s_{k+1} = F(s_k) from
 /// `s0`, with the burn-in, steps and blocks of `options` (the trajectory of
 /// [`super::lyapunov_spectrum`] with the same options, without its Jacobians): of the whole
@@ -97,13 +68,7 @@ pub fn block_amplitudes<M: Map + ?Sized>(
 ) -> Result<Amplitudes, StabilityError> {
     options.check()?;
     let n = map.dim();
-    check_len("start state", s0.len(), n)?;
-    if s0.iter().any(|v| !v.is_finite()) {
-        return Err(StabilityError::NonFinite {
-            what: "start state",
-            step: 0,
-        });
-    }
+    check_start(s0, n)?;
     if let Some(bad) = slots.iter().find(|r| r.end > n || r.start >= r.end) {
         return Err(StabilityError::InvalidSetting {
             name: "slots",

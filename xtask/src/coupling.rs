@@ -415,40 +415,49 @@ pub fn generate(case: &Case) -> Result<(Mat<f64>, Vec<PartSpec>), SuiteError> {
             noise: case.noise,
         });
     }
-    let mut rng = StdRng::seed_from_u64(case.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xC0);
+    let mut rng = case_rng(case.seed);
     let s = states(system, case.frames, &mut rng);
-    let mut y = Mat::zeros(case.frames, 2 * CHANNELS);
-    for (m, sm) in s.iter().enumerate() {
+    Ok(observe(&s, case.noise, &mut rng))
+}
+
+/// The random stream of a case's seed (phases, observation maps, noise).
+pub fn case_rng(seed: u64) -> StdRng {
+    StdRng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0xC0)
+}
+
+/// Observes the 2-D states of every part (each `frames` long) as the suite does: each state
+/// coordinate scaled to unit RMS, mapped into [`CHANNELS`] channels by a fixed random linear
+/// map (entries N(0, ½), drawn from `rng`), plus i.i.d. N(0, noise²); part m gets columns
+/// 6m..6m+6 and a [`PartSpec`] named A, B, … with latent dimension 2.
+pub fn observe(
+    states: &[Vec<[f64; 2]>],
+    noise: f64,
+    rng: &mut StdRng,
+) -> (Mat<f64>, Vec<PartSpec>) {
+    let frames = states.first().map_or(0, Vec::len);
+    let mut y = Mat::zeros(frames, states.len() * CHANNELS);
+    for (m, sm) in states.iter().enumerate() {
         // unit RMS per state coordinate, so that every system has the same signal size
         let rms = (sm.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum::<f64>()
             / (2.0 * sm.len() as f64))
             .sqrt()
             .max(1e-12);
         let map: Vec<[f64; 2]> = (0..CHANNELS)
-            .map(|_| {
-                [
-                    normal(&mut rng) * 0.5f64.sqrt(),
-                    normal(&mut rng) * 0.5f64.sqrt(),
-                ]
-            })
+            .map(|_| [normal(rng) * 0.5f64.sqrt(), normal(rng) * 0.5f64.sqrt()])
             .collect();
-        for (t, v) in sm.iter().enumerate() {
+        for (t, v) in sm.iter().enumerate().take(frames) {
             for (c, w) in map.iter().enumerate() {
-                y[(t, CHANNELS * m + c)] =
-                    (w[0] * v[0] + w[1] * v[1]) / rms + case.noise * normal(&mut rng);
+                y[(t, CHANNELS * m + c)] = (w[0] * v[0] + w[1] * v[1]) / rms + noise * normal(rng);
             }
         }
     }
-    let parts = (0..2)
+    let parts = (0..states.len())
         .map(|m| {
-            PartSpec::new(
-                ["A", "B"][m],
-                (CHANNELS * m..CHANNELS * (m + 1)).collect(),
-                2,
-            )
+            let name = char::from(b'A' + (m % 26) as u8).to_string();
+            PartSpec::new(name, (CHANNELS * m..CHANNELS * (m + 1)).collect(), 2)
         })
         .collect();
-    Ok((y, parts))
+    (y, parts)
 }
 
 /// The learned answer to one case.

@@ -6,6 +6,7 @@
 pub mod check;
 pub mod coupling;
 pub mod csv;
+pub mod oscillators;
 pub mod page;
 pub mod paper;
 pub mod plot;

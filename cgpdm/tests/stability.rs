@@ -899,7 +899,7 @@ fn oscillator_lock(
     use cgpdm::evaluate::phase::PhasePlane;
     use cgpdm::stability::{
         LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,
-        predicted_lock, relative_phase_exponent,
+        predicted_lock, relative_phase_decay, relative_phase_exponent,
     };
     // ω = 2π/20, so that the 200 training frames are whole cycles (the planes' centres at 0).
     let map = PhaseOscillators {
@@ -935,6 +935,33 @@ fn oscillator_lock(
     let spec = c.spectrum.as_ref().unwrap();
     let lam2 = relative_phase_exponent(spec, &c.tolerances);
     let predicted = predicted_lock(spec, &c.tolerances, error[0], LOCK_TOLERANCE).unwrap();
+    // The relative-phase direction measured directly on the locked orbit: the same exponent
+    // (here the amplitudes contract at ln c = −0.69, faster than the relative phase).
+    let rate = relative_phase_decay(
+        &map,
+        &PhaseOscillators::start(0.3, 0.3),
+        &[0..2, 2..4],
+        (0, 1),
+        20.0,
+        4,
+        1e-3,
+    )
+    .unwrap()
+    .unwrap();
+    let want = ((LOCK_TOLERANCE / error[0].abs()).ln() / (1.0 - 2.0 * k).abs().ln()).max(0.0);
+    match rate.lock_time(error[0], LOCK_TOLERANCE) {
+        Some(t) => assert!(
+            (t - want.ceil()).abs() < 1e-9 || (t - want).abs() < 1e-6,
+            "lock {t} vs {want}"
+        ),
+        None => assert_eq!(k, 0.0),
+    }
+    let rate = rate.rate;
+    match (rate, lam2) {
+        (Some(r), Some(l)) => assert!((r - l).abs() < 1e-3, "λ_φ {r} vs λ_(2) {l}"),
+        (None, None) => {}
+        other => panic!("λ_φ and λ_(2) disagree: {other:?}"),
+    }
     (
         measured,
         predicted,
@@ -942,6 +969,63 @@ fn oscillator_lock(
         lam2,
         spec.exponents.clone(),
     )
+}
+
+/// λ_φ of the phase oscillators with coupling `k` on their locked orbit.
+fn relative_phase_rate_of(k: f64) -> Option<f64> {
+    let map = PhaseOscillators {
+        omega: 2.0 * std::f64::consts::PI / 20.0,
+        k,
+        c: 0.5,
+    };
+    cgpdm::stability::relative_phase_decay(
+        &map,
+        &PhaseOscillators::start(1.0, 1.0),
+        &[0..2, 2..4],
+        (0, 1),
+        20.0,
+        4,
+        1e-3,
+    )
+    .unwrap()
+    .unwrap()
+    .rate
+}
+
+#[test]
+fn the_relative_phase_rate_is_the_closed_form_and_checks_its_input() {
+    use cgpdm::stability::relative_phase_decay;
+    // Strong coupling, K = 0.4: the relative phase contracts at ln 0.2 = −1.61 per frame, faster
+    // than the amplitudes (ln 0.5): λ_(2) is then an amplitude's exponent, λ_φ is not.
+    let r = relative_phase_rate_of(0.4).unwrap();
+    assert!((r - 0.2f64.ln()).abs() < 1e-6, "{r}");
+    assert_eq!(relative_phase_rate_of(0.0), None);
+    let map = PhaseOscillators {
+        omega: 0.3,
+        k: 0.1,
+        c: 0.5,
+    };
+    let s = PhaseOscillators::start(0.0, 0.0);
+    let bad = |blocks: &[std::ops::Range<usize>], period: f64, cycles: usize, floor: f64| {
+        relative_phase_decay(&map, &s, blocks, (0, 1), period, cycles, floor).is_err()
+    };
+    assert!(bad(&[0..2, 2..5], 20.0, 4, 0.0));
+    assert!(bad(&[0..2], 20.0, 4, 0.0));
+    assert!(bad(&[0..2, 2..4], f64::NAN, 4, 0.0));
+    assert!(bad(&[0..2, 2..4], 20.0, 1, 0.0));
+    assert!(bad(&[0..2, 2..4], 20.0, 4, -1.0));
+    assert!(
+        relative_phase_decay(
+            &map,
+            &[0.0, f64::NAN, 1.0, 0.0],
+            &[0..2, 2..4],
+            (0, 1),
+            20.0,
+            4,
+            0.0
+        )
+        .is_err()
+    );
 }
 
 #[test]
@@ -967,6 +1051,12 @@ fn coupled_phase_oscillators_lock_as_their_spectrum_predicts() {
         assert_eq!(attractor, Attractor::LimitCycle);
         let lam2 = lam2.expect("the relative phase contracts");
         assert!((lam2 - closed).abs() < 1e-3, "{lam2} vs {closed}");
+        assert_eq!(
+            relative_phase_rate_of(k).map(|r| (r - closed).abs() < 1e-6),
+            Some(true),
+            "λ_φ {:?} vs ln|1−2K| {closed}",
+            relative_phase_rate_of(k)
+        );
         let predicted = predicted.unwrap();
         assert!(
             (predicted - want).abs() < 1e-2 * want,
@@ -1179,8 +1269,8 @@ fn model_stability_of_the_fitted_two_part_sinusoid() {
             let period = r.period.unwrap();
             assert!((period - 25.0).abs() < 2.0, "period {period}");
         }
-        // As learned the parts lock back: measured and predicted (from λ_(2), the slowest
-        // contracting mode, so not before the measured lock by more than half).
+        // As learned the parts lock back: measured and predicted (the linearised relative
+        // phase, which from a large e_0 runs ahead of the nonlinear one: not after it).
         let lock = learned.lock.as_ref().unwrap();
         let (measured, predicted) = (lock.measured.unwrap() as f64, lock.predicted.unwrap());
         assert!(

@@ -75,9 +75,14 @@
 //! trajectory in the plane of the first two principal components of its training latents,
 //! unwrapped; the error e(t) = wrap(φ_a − φ_b − Δ*) against the learned relation Δ* (the circular
 //! mean over the as-learned roll-out, [`PhaseReference`]); the measured lock time is the first
-//! frame after which |e| ≤ tol (0.1π) to the end; the predicted one is
-//! t_pred = ln(tol/|e_0|)/λ_(2), with λ_(2) the exponent second nearest 0 (the relative phase;
-//! none when it is ≥ −ε, as on a torus).
+//! frame after which |e| ≤ tol (0.1π) to the end, held for at least two learned periods
+//! ([`PhaseReference::hold_frames`]); the predicted one is when the linearised relative phase
+//! on the attractor ([`relative_phase_decay`]: a one-frame shift of one part carried by the
+//! Jacobian) has fallen by tol/|e_0|, t_pred = ln(tol/|e_0|)/λ_φ with λ_φ the exponent of the
+//! relative-phase direction when one exponent rules ([`RelativePhaseDecay::lock_time`]; none
+//! when it does not contract, as on a torus). The exponent second nearest 0 of the spectrum, λ_(2)
+//! ([`relative_phase_exponent`], [`predicted_lock`]), is the same number only while the
+//! amplitude directions contract faster than the relative phase.
 //!
 //! [`model_stability`] puts these together for a model from a start state.
 
@@ -92,8 +97,8 @@ mod report;
 pub use classify::{Attractor, Classification, ClassifyOptions, classify, classify_spectrum};
 pub use dynamics::DynamicsMap;
 pub use lock::{
-    CyclePhase, LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,
-    predicted_lock, relative_phase_exponent,
+    CyclePhase, LOCK_TOLERANCE, RATE_FLOOR, RelativePhaseDecay, instantaneous_phase, measured_lock,
+    phase_error, phase_relation, predicted_lock, relative_phase_decay, relative_phase_exponent,
 };
 pub use lyapunov::{LyapunovOptions, LyapunovSpectrum, lyapunov_spectrum};
 pub use parts::{
@@ -101,8 +106,8 @@ pub use parts::{
     part_attractors, running_amplitude,
 };
 pub use report::{
-    ModelStability, PartStability, PhaseLock, PhaseReference, REFERENCE_CYCLES, StabilityOptions,
-    model_stability, resting_parts,
+    ModelStability, PHASE_RATE_CYCLES, PartStability, PhaseLock, PhaseReference, REFERENCE_CYCLES,
+    StabilityOptions, model_stability, resting_parts,
 };
 
 use faer::MatMut;

@@ -4,7 +4,8 @@
 use faer::{Mat, MatRef};
 
 use super::lock::{
-    CyclePhase, LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_relation, predicted_lock,
+    CyclePhase, LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_relation,
+    relative_phase_decay,
 };
 use super::parts::{
     Amplitudes, BlockAmplitude, ComesToRest, block_amplitudes, comes_to_rest, part_attractors,
@@ -93,12 +94,17 @@ pub struct PartStability {
 pub struct PhaseLock {
     /// The initial phase error e_0 (radians; the largest |e_0| over the pairs, signed).
     pub initial_error: f64,
-    /// The measured lock time (frames; the latest over the pairs; `None` if a pair never
-    /// locks within the roll-out).
+    /// The measured lock time (frames; the latest over the pairs; `None` if a pair does not
+    /// lock at least [`PhaseReference::hold_frames`] before the end of the roll-out).
     pub measured: Option<usize>,
-    /// The predicted lock time (frames; [`predicted_lock`]); `None` when the relative phase
-    /// does not contract or the spectrum diverged.
+    /// The predicted lock time (frames; [`super::RelativePhaseDecay::lock_time`], the latest
+    /// over the pairs; 0 when |e_0| ≤ tol): ln(tol/|e_0|)/λ_φ when one exponent rules; `None`
+    /// when the relative phase does not contract or the spectrum diverged.
     pub predicted: Option<f64>,
+    /// λ_φ: the exponent of the relative phase on the attractor ([`relative_phase_decay`],
+    /// per frame, the slowest over the pairs (part 0, part m), [`PHASE_RATE_CYCLES`] cycles of
+    /// the roll-out's period); `None` when it does not contract.
+    pub rate: Option<f64>,
 }
 
 /// The outcome of [`model_stability`].
@@ -126,6 +132,9 @@ pub struct PhaseReference {
     relations: Vec<f64>,
     cycle: Option<CyclePhase>,
 }
+
+/// Cycles the relative-phase exponent λ_φ is measured over ([`relative_phase_decay`]).
+pub const PHASE_RATE_CYCLES: usize = 6;
 
 /// Periods of the learned roll-out that make up the reference cycle.
 pub const REFERENCE_CYCLES: usize = 3;
@@ -197,6 +206,15 @@ impl PhaseReference {
     /// (radians; NaN where undefined).
     pub fn relations(&self) -> &[f64] {
         &self.relations
+    }
+
+    /// Frames a phase error must stay within the tolerance before the end of a roll-out to
+    /// count as locked: two periods of the learned cycle (0 without one), so that an error
+    /// that passes through the tolerance in the last frames is not a lock.
+    pub fn hold_frames(&self) -> usize {
+        self.cycle
+            .as_ref()
+            .map_or(0, |c| (2.0 * c.period).ceil() as usize)
     }
 
     /// The learned joint cycle, `None` when the learned motion has no period.
@@ -359,7 +377,7 @@ fn data_measures(
 /// same run), and on a mean roll-out of `options.frames` frames from the same start: each part's
 /// amplitude ratio and the period of all columns as `evaluate` measures them, when a part at a
 /// fixed point comes to rest ([`comes_to_rest`], threshold `died_below`), and, given `phase`,
-/// the measured and predicted phase lock ([`measured_lock`], [`predicted_lock`]; e_0 is the
+/// the measured and predicted phase lock ([`measured_lock`], held [`PhaseReference::hold_frames`]; the linearised relative phase of [`relative_phase_decay`]; e_0 is the
 /// first defined phase error).
 ///
 /// # Errors
@@ -416,21 +434,51 @@ pub fn model_stability(
                     what: "phase of the roll-out (no frame has one)",
                     step: 0,
                 })?;
+            let hold = reference.hold_frames();
             let measured = errors
                 .iter()
-                .map(|e| measured_lock(e, options.lock_tolerance))
+                .map(|e| measured_lock(e, options.lock_tolerance).filter(|&f| f + hold <= e.len()))
                 .collect::<Option<Vec<_>>>()
                 .and_then(|v| v.into_iter().max());
-            let predicted = match classification.spectrum.as_ref() {
-                Some(spec) => {
-                    predicted_lock(spec, &classification.tolerances, e0, options.lock_tolerance)?
+            let cycle_period = period
+                .or(reference.cycle().map(|c| c.period))
+                .filter(|p| p.is_finite() && *p > 1.0);
+            let decays = match (classification.spectrum.as_ref(), cycle_period) {
+                (Some(spec), Some(t)) => {
+                    let blocks: Vec<_> = (0..model.n_parts())
+                        .map(|m| map.block(m))
+                        .collect::<Result<_, _>>()?;
+                    (1..model.n_parts())
+                        .map(|m| {
+                            relative_phase_decay(
+                                &map,
+                                &spec.final_state,
+                                &blocks,
+                                (0, m),
+                                t,
+                                PHASE_RATE_CYCLES,
+                                options.classify.zero_floor,
+                            )
+                        })
+                        .collect::<Result<Option<Vec<_>>, _>>()?
                 }
-                None => None,
+                _ => None,
             };
+            let predicted = decays.as_ref().and_then(|d| {
+                d.iter()
+                    .map(|d| d.lock_time(e0, options.lock_tolerance))
+                    .collect::<Option<Vec<_>>>()
+                    .map(|v| v.into_iter().fold(0.0, f64::max))
+            });
+            let rate = decays
+                .as_ref()
+                .and_then(|d| d.iter().map(|d| d.rate).collect::<Option<Vec<_>>>())
+                .map(|v| v.into_iter().fold(f64::NEG_INFINITY, f64::max));
             Some(PhaseLock {
                 initial_error: e0,
                 measured,
                 predicted,
+                rate,
             })
         }
         _ => None,

@@ -1,4 +1,4 @@
-//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|coupling|all] [--out DIR]`: reproduces the
+//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|coupling|stability|all] [--out DIR]`: reproduces the
 //! paper's experiments from the data shipped in `data/` into one folder (default
 //! `target/paper/`), with a progress line per stage, a `report.md` and a summary of where the
 //! time went.
@@ -16,7 +16,9 @@
 //! - `long`: the walking and treadmill data at their own frame rates (not down-sampled),
 //!   dense against sparse terms: fit time, objective, cross-validated evaluation ([`long`]);
 //! - `coupling`: the coupling-validity suite, synthetic systems with known couplings
-//!   ([`coupling`]).
+//!   ([`coupling`]);
+//! - `stability`: attractors of oscillator models with a known answer, and lock time against
+//!   coupling scale and panels a)–f) of the walking and treadmill models ([`stability`]).
 //!
 //! `sync` and `page` need the walking model: asking for either runs `walking` too.
 
@@ -24,6 +26,7 @@ pub mod coupling;
 pub mod evaluation;
 pub mod long;
 pub mod mocap;
+pub mod stability;
 pub mod toy;
 pub mod treadmill;
 pub mod walking;
@@ -55,11 +58,13 @@ pub enum Stage {
     Long,
     /// The coupling-validity suite.
     Coupling,
+    /// Attractors and synchronisation of the learned and modulated dynamics.
+    Stability,
 }
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 9] = [
         Stage::Toy,
         Stage::Walking,
         Stage::Treadmill,
@@ -68,6 +73,7 @@ impl Stage {
         Stage::Evaluation,
         Stage::Long,
         Stage::Coupling,
+        Stage::Stability,
     ];
 
     fn parse(s: &str) -> Option<Vec<Stage>> {
@@ -80,6 +86,7 @@ impl Stage {
             "evaluation" => vec![Stage::Evaluation],
             "long" => vec![Stage::Long],
             "coupling" => vec![Stage::Coupling],
+            "stability" => vec![Stage::Stability],
             "all" => Stage::ALL.to_vec(),
             _ => return None,
         })
@@ -110,7 +117,7 @@ pub fn parse_args(args: &[String]) -> Result<Args, String> {
             stages.extend(s);
         } else {
             return Err(format!(
-                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long coupling all)"
+                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long coupling stability all)"
             ));
         }
     }
@@ -197,6 +204,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             Stage::Coupling => {
                 let r = timer.run("coupling-validity suite", |t| coupling::run(out, t))?;
+                report.append(&r);
+            }
+            Stage::Stability => {
+                let r = timer.run("stability and synchronisation", |t| stability::run(out, t))?;
                 report.append(&r);
             }
         }

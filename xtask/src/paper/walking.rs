@@ -202,7 +202,8 @@ pub fn to_motion(
         .map_err(|e| format!("generated motion: {e}"))
 }
 
-fn settings(upper: usize, lower: usize) -> Vec<(&'static str, String, CouplingPreset, usize)> {
+/// Panels a)-f): key, title, coupling preset and the upper body's start frame.
+pub fn settings(upper: usize, lower: usize) -> Vec<(&'static str, String, CouplingPreset, usize)> {
     vec![
         ("a", "as learned".to_string(), CouplingPreset::AsLearned, 0),
         (

@@ -1,7 +1,7 @@
 //! Benettin's QR method for the Lyapunov spectrum of a [`Map`] (see the
 //! [module documentation](super)).
 
-use faer::Mat;
+use faer::{Mat, MatMut};
 
 use super::{Map, StabilityError, check_start};
 
@@ -122,14 +122,35 @@ impl LyapunovSpectrum {
 }
 
 /// A map's [`StabilityError::NonFinite`] (which does not know the iteration) at step `k`.
-fn at_step(e: StabilityError, k: usize) -> StabilityError {
+pub(super) fn at_step(e: StabilityError, k: usize) -> StabilityError {
     match e {
         StabilityError::NonFinite { what, .. } => StabilityError::NonFinite { what, step: k },
         e => e,
     }
 }
 
-fn norm(v: &[f64]) -> f64 {
+/// Evaluates J(s) into `jac` and checks it is finite; `step` labels the errors.
+pub(super) fn finite_jacobian<M: Map + ?Sized>(
+    map: &M,
+    s: &[f64],
+    mut jac: MatMut<'_, f64>,
+    step: usize,
+) -> Result<(), StabilityError> {
+    map.jacobian(s, jac.as_mut())
+        .map_err(|e| at_step(e, step))?;
+    for j in 0..jac.ncols() {
+        if jac.as_ref().col(j).iter().any(|v| !v.is_finite()) {
+            return Err(StabilityError::NonFinite {
+                what: "Jacobian",
+                step,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The Euclidean norm ‖v‖₂.
+pub(super) fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
@@ -200,15 +221,7 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     let mut max_state_norm = norm(&s);
 
     for k in 0..b_steps + n_steps {
-        map.jacobian(&s, jac.as_mut()).map_err(|e| at_step(e, k))?;
-        for j in 0..n {
-            if jac.col(j).iter().any(|v| !v.is_finite()) {
-                return Err(StabilityError::NonFinite {
-                    what: "Jacobian",
-                    step: k,
-                });
-            }
-        }
+        finite_jacobian(map, &s, jac.as_mut(), k)?;
         // A map that reports a non-finite value of its own has diverged like one that
         // returns it.
         match map.step(&s, &mut next) {

@@ -79,9 +79,17 @@
 //! t_pred = ln(tol/|e_0|)/λ_(2), with λ_(2) the exponent second nearest 0 (the relative phase;
 //! none when it is ≥ −ε, as on a torus).
 //!
+//! **Contraction** ([`contraction`], equations in its module): the largest log-norm
+//! ln ‖Θ J(s) Θ⁻¹‖₂ of the Jacobian over the region the training latents occupy
+//! ([`training_region`]), in the identity metric and in the metric M = ΘᵀΘ solving
+//! J̄ᵀ M J̄ − M = −I for the region-averaged Jacobian ([`region_contraction`]); the transverse
+//! rate ln ‖P_{t+1} J(s_t) P_t‖₂ along the attractor's orbit ([`transverse_contraction`]);
+//! and a [`ContractionVerdict`] that says plainly when the tests are inconclusive.
+//!
 //! [`model_stability`] puts these together for a model from a start state.
 
 mod classify;
+mod contraction;
 mod dynamics;
 pub mod lock;
 mod lyapunov;
@@ -90,6 +98,11 @@ mod parts;
 mod report;
 
 pub use classify::{Attractor, Classification, ClassifyOptions, classify, classify_spectrum};
+pub use contraction::{
+    Contraction, ContractionVerdict, FittedMetric, Metric, RegionContraction,
+    TransverseContraction, contraction, discrete_lyapunov, orbit, region_contraction,
+    spectral_radius, training_region, transverse_contraction,
+};
 pub use dynamics::DynamicsMap;
 pub use lock::{
     CyclePhase, LOCK_TOLERANCE, instantaneous_phase, measured_lock, phase_error, phase_relation,

@@ -11,8 +11,8 @@ use super::parts::{
     running_amplitude, training_amplitude,
 };
 use super::{
-    Attractor, Classification, ClassifyOptions, DynamicsMap, LyapunovOptions, StabilityError,
-    classify,
+    Attractor, Classification, ClassifyOptions, Contraction, DynamicsMap, LyapunovOptions,
+    StabilityError, classify, contraction, orbit, training_region,
 };
 use crate::evaluate::measures::{ColumnGroup, QualityReference, QualitySettings, dominant_period};
 use crate::evaluate::phase::PhasePlane;
@@ -114,6 +114,11 @@ pub struct ModelStability {
     pub period: Option<f64>,
     /// The phase lock, when a [`PhaseReference`] was given (and the model has ≥ 2 parts).
     pub lock: Option<PhaseLock>,
+    /// The contraction tests ([`contraction`]) under the current couplings: the log-norms over
+    /// the training latents ([`training_region`]) and, for a limit cycle, the transverse rates
+    /// along the orbit that continues the spectrum's run for the length of one of its blocks;
+    /// `None` when the run diverged or the model is compact (no training latents).
+    pub contraction: Option<Contraction>,
 }
 
 /// The phase reference of a model: the learned joint cycle ([`CyclePhase`], from the as-learned
@@ -447,12 +452,43 @@ pub fn model_stability(
             rest: measures.rest[m],
         })
         .collect();
+    let contraction = model_contraction(model, &map, &classification, &options.classify)?;
     Ok(ModelStability {
         classification,
         parts,
         period,
         lock,
+        contraction,
     })
+}
+
+/// The contraction tests of [`ModelStability::contraction`].
+fn model_contraction(
+    model: &Cgpdm,
+    map: &DynamicsMap<'_>,
+    classification: &Classification,
+    options: &ClassifyOptions,
+) -> Result<Option<Contraction>, StabilityError> {
+    let Some(spectrum) = classification.spectrum.as_ref() else {
+        return Ok(None);
+    };
+    if model.is_compact() || classification.attractor == Attractor::Diverging {
+        return Ok(None);
+    }
+    let region = training_region(model)?;
+    let cycle = match classification.attractor {
+        Attractor::LimitCycle => {
+            let lyapunov = &options.lyapunov;
+            let steps = (lyapunov.steps / lyapunov.blocks).max(3);
+            match orbit(map, &spectrum.final_state, steps) {
+                Ok(o) => Some(o),
+                Err(StabilityError::Diverged { .. }) => None,
+                Err(e) => return Err(e),
+            }
+        }
+        _ => None,
+    };
+    contraction(map, region.as_ref(), cycle.as_ref().map(Mat::as_ref)).map(Some)
 }
 
 /// The parts that come to rest under the model's current couplings, from `initial`, without

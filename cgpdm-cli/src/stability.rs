@@ -2,7 +2,7 @@
 //! part, through [`cgpdm::stability::model_stability`].
 
 use cgpdm::stability::{
-    Attractor, ModelStability, PhaseReference, StabilityOptions, model_stability,
+    Attractor, Contraction, ModelStability, PhaseReference, StabilityOptions, model_stability,
 };
 use cgpdm::{Cgpdm, InitialState};
 use serde_json::{Map, Value, json};
@@ -67,6 +67,38 @@ fn opt(v: Option<f64>) -> Value {
         .map_or(Value::Null, |x| json!(x))
 }
 
+/// The numbers of the contraction tests: the largest log-norm in the identity metric and in
+/// the fitted one, the transverse maximum and mean (per frame; `None` where a test was not
+/// made).
+fn contraction_numbers(c: Option<&Contraction>) -> [Option<f64>; 4] {
+    let Some(c) = c else {
+        return [None; 4];
+    };
+    [
+        Some(c.region.identity_max),
+        c.region.fitted.as_ref().map(|f| f.max_log_norm),
+        c.transverse.map(|t| t.max),
+        c.transverse.map(|t| t.mean),
+    ]
+}
+
+/// The contraction tests in the JSON: `null` without them (a diverging run, a compact model).
+fn contraction_json(c: Option<&Contraction>) -> Value {
+    let Some(contraction) = c else {
+        return Value::Null;
+    };
+    let [identity, fitted, t_max, t_mean] = contraction_numbers(c);
+    json!({
+        "verdict": contraction.verdict.label(),
+        "reason": contraction.verdict.to_string(),
+        "identity_max": opt(identity),
+        "fitted_max": opt(fitted),
+        "mean_jacobian_radius": opt(Some(contraction.region.mean_radius)),
+        "transverse_max": opt(t_max),
+        "transverse_mean": opt(t_mean),
+    })
+}
+
 fn row_json(row: &Row, frame_time: f64) -> Value {
     let r = &row.result;
     let mut parts = Map::new();
@@ -92,6 +124,7 @@ fn row_json(row: &Row, frame_time: f64) -> Value {
         "initial_phase_error": opt(r.lock.as_ref().map(|l| l.initial_error)),
         "lock_frames_measured": r.lock.as_ref().and_then(|l| l.measured).map_or(Value::Null, |m| json!(m)),
         "lock_frames_predicted": opt(r.lock.as_ref().and_then(|l| l.predicted)),
+        "contraction": contraction_json(r.contraction.as_ref()),
     })
 }
 
@@ -122,10 +155,18 @@ fn to_csv(rows: &[Row], names: &[String], frame_time: f64) -> String {
     header.extend(names.iter().map(|n| format!("amplitude.{n}")));
     header.extend(names.iter().map(|n| format!("rest_frames.{n}")));
     header.extend((1..=n_exp).map(|i| format!("lyapunov.{i}")));
-    header.extend([
-        "lock_frames_measured".to_string(),
-        "lock_frames_predicted".to_string(),
-    ]);
+    header.extend(
+        [
+            "lock_frames_measured",
+            "lock_frames_predicted",
+            "contraction",
+            "contraction_identity_max",
+            "contraction_fitted_max",
+            "contraction_transverse_max",
+            "contraction_transverse_mean",
+        ]
+        .map(String::from),
+    );
     let mut out = header
         .iter()
         .map(|h| csv_field(h))
@@ -160,6 +201,9 @@ fn to_csv(rows: &[Row], names: &[String], frame_time: f64) -> String {
                 .map_or(String::new(), |m| m.to_string()),
         );
         cells.push(num(r.lock.as_ref().and_then(|l| l.predicted)));
+        let c = r.contraction.as_ref();
+        cells.push(c.map_or(String::new(), |c| c.verdict.label().to_string()));
+        cells.extend(contraction_numbers(c).map(num));
         out.push_str(&cells.join(","));
         out.push('\n');
     }
@@ -171,9 +215,15 @@ fn short(v: Option<f64>, digits: usize) -> String {
         .map_or("-".to_string(), |x| format!("{x:.digits$}"))
 }
 
+/// A rate with its sign to 3 decimals, `-` when absent.
+fn signed(v: Option<f64>) -> String {
+    v.filter(|x| x.is_finite())
+        .map_or("-".to_string(), |x| format!("{x:+.3}"))
+}
+
 fn print_table(rows: &[Row], frame_time: f64) {
     println!(
-        "setting | attractor | parts | period frames (s) | amplitude per part | largest exponents (per frame) | lock frames measured / predicted"
+        "setting | attractor | parts | period frames (s) | amplitude per part | largest exponents (per frame) | lock frames measured / predicted | contraction | log-norm identity / fitted, transverse max / mean (per frame)"
     );
     for row in rows {
         let r = &row.result;
@@ -213,8 +263,10 @@ fn print_table(rows: &[Row], frame_time: f64) {
             ),
             None => "-".to_string(),
         };
+        let c = r.contraction.as_ref();
+        let [identity, fitted, t_max, t_mean] = contraction_numbers(c).map(signed);
         println!(
-            "{} | {} | {} | {} ({}) | {} | {} | {}",
+            "{} | {} | {} | {} ({}) | {} | {} | {} | {} | {identity} / {fitted}, {t_max} / {t_mean}",
             row.setting,
             attractor_name(r.classification.attractor),
             parts.join(", "),
@@ -222,7 +274,8 @@ fn print_table(rows: &[Row], frame_time: f64) {
             short(r.period.map(|p| p * frame_time), 3),
             amps.join(", "),
             exps,
-            lock
+            lock,
+            c.map_or("-", |c| c.verdict.label()),
         );
     }
 }

@@ -148,6 +148,71 @@ fn check_row(r: &Value) {
     for key in ["lock_frames_measured", "lock_frames_predicted"] {
         assert!(r.get(key).is_some(), "{key} missing: {r}");
     }
+    check_contraction(r);
+}
+
+const VERDICTS: [&str; 4] = [
+    "contracting (identity)",
+    "contracting (fitted)",
+    "transversely contracting",
+    "inconclusive",
+];
+
+/// The contraction object of a row that did not diverge: its keys, a verdict that agrees with
+/// its numbers (each threshold strictly < 0), finite numbers or null where a test was not made.
+fn check_contraction(r: &Value) {
+    let c = r["contraction"]
+        .as_object()
+        .unwrap_or_else(|| panic!("{r}"));
+    let keys: Vec<&str> = c.keys().map(String::as_str).collect();
+    for key in [
+        "verdict",
+        "reason",
+        "identity_max",
+        "fitted_max",
+        "mean_jacobian_radius",
+        "transverse_max",
+        "transverse_mean",
+    ] {
+        assert!(keys.contains(&key), "{key} missing: {r}");
+    }
+    let verdict = c["verdict"].as_str().unwrap();
+    assert!(VERDICTS.contains(&verdict), "{verdict}");
+    let reason = c["reason"].as_str().unwrap();
+    let finite = |k: &str| c[k].as_f64().filter(|v| v.is_finite());
+    let identity = finite("identity_max").expect("the identity test is always made");
+    let radius = finite("mean_jacobian_radius").unwrap();
+    assert!(radius >= 0.0, "{r}");
+    // A fitted metric exactly when ρ(J̄) < 1.
+    let fitted = finite("fitted_max");
+    assert_eq!(fitted.is_some(), c["fitted_max"].is_number(), "{r}");
+    if radius >= 1.0 {
+        assert!(fitted.is_none(), "{r}");
+    }
+    // The transverse numbers come together, mean ≤ max; only for a limit cycle.
+    let (t_max, t_mean) = (finite("transverse_max"), finite("transverse_mean"));
+    assert_eq!(t_max.is_some(), t_mean.is_some(), "{r}");
+    assert_eq!(t_max.is_some(), c["transverse_max"].is_number(), "{r}");
+    if let (Some(max), Some(mean)) = (t_max, t_mean) {
+        assert!(mean <= max + 1e-12, "{r}");
+        assert_eq!(r["attractor"], "limit cycle", "{r}");
+    }
+    let expected = if identity < 0.0 {
+        "contracting (identity)"
+    } else if fitted.is_some_and(|f| f < 0.0) {
+        "contracting (fitted)"
+    } else if t_max.is_some_and(|t| t < 0.0) {
+        "transversely contracting"
+    } else {
+        "inconclusive"
+    };
+    assert_eq!(verdict, expected, "{r}");
+    if verdict == "inconclusive" {
+        assert!(
+            reason.starts_with("inconclusive: ") && reason.contains("identity"),
+            "{r}"
+        );
+    }
 }
 
 /// Decoupled, the two independent oscillators keep their own phases: a torus, every part a
@@ -256,6 +321,8 @@ fn default_settings_phase_shift_and_csv() {
     for r in t.as_array().unwrap() {
         if r["attractor"] != "diverging" {
             check_row(r);
+        } else {
+            assert!(r["contraction"].is_null(), "{r}");
         }
         let predicted = &r["lock_frames_predicted"];
         assert!(
@@ -299,6 +366,26 @@ fn default_settings_phase_shift_and_csv() {
         lines[0]
     );
     assert!(lines[2].starts_with("\"a,b=0.5;b,a=2\","), "{}", lines[2]);
+    assert!(
+        lines[0].ends_with(
+            ",contraction,contraction_identity_max,contraction_fitted_max,\
+             contraction_transverse_max,contraction_transverse_mean"
+        ),
+        "{}",
+        lines[0]
+    );
+    // The decoupled row: a verdict and a finite identity maximum.
+    let fields: Vec<&str> = lines[1].split(',').collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!(fields.len(), header.len(), "{text}");
+    let at = |name: &str| fields[header.iter().position(|h| *h == name).unwrap()];
+    assert!(VERDICTS.contains(&at("contraction")), "{text}");
+    assert!(
+        at("contraction_identity_max")
+            .parse::<f64>()
+            .unwrap()
+            .is_finite()
+    );
 }
 
 #[test]
@@ -532,6 +619,8 @@ fn compact_models_have_no_amplitude_ratio_nor_phase() {
         r["amplitude"]["a"].is_null() && r["amplitude"]["b"].is_null(),
         "{r}"
     );
+    // No training latents: no region for the contraction tests.
+    assert!(r["contraction"].is_null(), "{r}");
     // Locked parts: a limit cycle of the training period, found from the roll-out alone.
     assert_eq!(r["attractor"], "limit cycle", "{r}");
     let p = r["period_frames"].as_f64().unwrap();

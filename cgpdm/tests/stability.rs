@@ -680,11 +680,7 @@ fn fitted_sinusoid_attractor_with(
     seed: u64,
     preset: Option<CouplingPreset>,
 ) -> Attractor {
-    let phase = 0.3 * seed as f64;
-    let y = Mat::from_fn(100, 4, |t, c| {
-        let w = 2.0 * std::f64::consts::PI / 25.0;
-        (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
-    });
+    let y = common::sinusoid(0.3 * seed as f64);
     let specs = if parts == 1 {
         vec![PartSpec::new("only", vec![0, 1, 2, 3], 2)]
     } else {
@@ -1127,17 +1123,7 @@ fn a_decaying_part_next_to_a_limit_cycle_is_at_a_fixed_point() {
 fn model_stability_of_the_fitted_two_part_sinusoid() {
     use cgpdm::stability::{PhaseReference, StabilityOptions, model_stability};
     for seed in [1, 2] {
-        let phase = 0.3 * seed as f64;
-        let y = Mat::from_fn(100, 4, |t, c| {
-            let w = 2.0 * std::f64::consts::PI / 25.0;
-            (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
-        });
-        let specs = vec![
-            PartSpec::new("a", vec![0, 1], 2),
-            PartSpec::new("b", vec![2, 3], 2),
-        ];
-        let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(specs)).unwrap();
-        model.fit(&FitOptions::scg(40)).unwrap();
+        let mut model = common::fitted_two_part_sinusoid(0.3 * seed as f64);
         let options = StabilityOptions {
             frames: 400,
             ..StabilityOptions::default()

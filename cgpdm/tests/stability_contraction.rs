@@ -3,6 +3,8 @@
 //! along a limit cycle, and the verdict; for linear maps with known norms, the Hopf map and a
 //! fitted model.
 
+mod common;
+
 use cgpdm::faer::linalg::solvers::DenseSolveCore;
 use cgpdm::faer::{Mat, MatRef, Side};
 use cgpdm::stability::maps::{Hopf, LinearMap};
@@ -11,7 +13,6 @@ use cgpdm::stability::{
     discrete_lyapunov, model_stability, orbit, region_contraction, training_region,
     transverse_contraction,
 };
-use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, PartSpec};
 
 /// ‖a‖₂ as the square root of the largest eigenvalue of the symmetric aᵀa (a second way of
 /// computing the largest singular value).
@@ -221,16 +222,7 @@ fn errors_and_degenerate_orbits() {
 /// `DynamicsMap::state`) and their midpoints, with ‖·‖₂ from the eigenvalues of JᵀJ.
 #[test]
 fn model_contraction_matches_an_independent_recomputation() {
-    let y = Mat::from_fn(100, 4, |t, c| {
-        let w = 2.0 * std::f64::consts::PI / 25.0;
-        (w * t as f64 + 0.3 + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
-    });
-    let specs = vec![
-        PartSpec::new("a", vec![0, 1], 2),
-        PartSpec::new("b", vec![2, 3], 2),
-    ];
-    let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(specs)).unwrap();
-    model.fit(&FitOptions::scg(40)).unwrap();
+    let model = common::fitted_two_part_sinusoid(0.3);
     let options = StabilityOptions {
         frames: 200,
         ..StabilityOptions::default()

@@ -66,7 +66,7 @@ use faer::linalg::svd::{ComputeSvdVectors, svd, svd_scratch};
 use faer::linalg::triangular_solve::solve_lower_triangular_in_place;
 use faer::{Accum, Mat, MatRef, Par, Side};
 
-use super::lyapunov::{finite_jacobian, norm};
+use super::lyapunov::{bounded_step, finite_jacobian, norm};
 use super::{DynamicsMap, Map, StabilityError, check_len};
 use crate::Cgpdm;
 
@@ -464,22 +464,7 @@ pub fn orbit<M: Map + ?Sized>(
         if t + 1 == steps {
             break;
         }
-        match map.step(&s, &mut next) {
-            Err(StabilityError::NonFinite { .. }) => {
-                return Err(StabilityError::Diverged {
-                    step: t + 1,
-                    norm: f64::NAN,
-                });
-            }
-            r => r?,
-        }
-        let nn = norm(&next);
-        if !nn.is_finite() {
-            return Err(StabilityError::Diverged {
-                step: t + 1,
-                norm: nn,
-            });
-        }
+        bounded_step(map, &s, &mut next, t, f64::INFINITY)?;
         std::mem::swap(&mut s, &mut next);
     }
     Ok(out)

@@ -149,6 +149,35 @@ pub(super) fn finite_jacobian<M: Map + ?Sized>(
     Ok(())
 }
 
+/// One step `next` = F(s) of a trajectory bounded by `max_norm`, returning ‖next‖₂: a
+/// non-finite value (returned by the map, or reported by it as [`StabilityError::NonFinite`])
+/// or a norm past the bound is [`StabilityError::Diverged`] at step `k + 1`.
+pub(super) fn bounded_step<M: Map + ?Sized>(
+    map: &M,
+    s: &[f64],
+    next: &mut [f64],
+    k: usize,
+    max_norm: f64,
+) -> Result<f64, StabilityError> {
+    match map.step(s, next) {
+        Err(StabilityError::NonFinite { .. }) => {
+            return Err(StabilityError::Diverged {
+                step: k + 1,
+                norm: f64::NAN,
+            });
+        }
+        r => r?,
+    }
+    let nn = norm(next);
+    if !(nn.is_finite() && nn <= max_norm) {
+        return Err(StabilityError::Diverged {
+            step: k + 1,
+            norm: nn,
+        });
+    }
+    Ok(nn)
+}
+
 /// The Euclidean norm ‖v‖₂.
 pub(super) fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
@@ -222,25 +251,8 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
 
     for k in 0..b_steps + n_steps {
         finite_jacobian(map, &s, jac.as_mut(), k)?;
-        // A map that reports a non-finite value of its own has diverged like one that
-        // returns it.
-        match map.step(&s, &mut next) {
-            Err(StabilityError::NonFinite { .. }) => {
-                return Err(StabilityError::Diverged {
-                    step: k + 1,
-                    norm: f64::NAN,
-                });
-            }
-            r => r?,
-        }
-        let nn = norm(&next);
+        let nn = bounded_step(map, &s, &mut next, k, options.max_norm)?;
         max_state_norm = max_state_norm.max(nn);
-        if !(nn.is_finite() && nn <= options.max_norm) {
-            return Err(StabilityError::Diverged {
-                step: k + 1,
-                norm: nn,
-            });
-        }
         // Y = J Q (column-major).
         for j in 0..n {
             let qj = &q[j * n..(j + 1) * n];

@@ -6,7 +6,7 @@ use std::ops::Range;
 use faer::MatRef;
 
 use super::classify::decays;
-use super::lyapunov::Welford;
+use super::lyapunov::{Welford, bounded_step};
 use super::{
     Attractor, ClassifyOptions, LyapunovOptions, Map, StabilityError, check_len, check_start,
 };
@@ -83,22 +83,7 @@ pub fn block_amplitudes<M: Map + ?Sized>(
     let mut s = s0.to_vec();
     let mut next = vec![0.0; n];
     for k in 0..options.burn_in + options.steps {
-        match map.step(&s, &mut next) {
-            Err(StabilityError::NonFinite { .. }) => {
-                return Err(StabilityError::Diverged {
-                    step: k + 1,
-                    norm: f64::NAN,
-                });
-            }
-            r => r?,
-        }
-        let nn = next.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !(nn.is_finite() && nn <= options.max_norm) {
-            return Err(StabilityError::Diverged {
-                step: k + 1,
-                norm: nn,
-            });
-        }
+        bounded_step(map, &s, &mut next, k, options.max_norm)?;
         std::mem::swap(&mut s, &mut next);
         let Some(c) = k.checked_sub(options.burn_in) else {
             continue;

@@ -1,7 +1,7 @@
 //! Small random models shared by the integration tests.
 #![allow(dead_code)]
 
-use cgpdm::{Cgpdm, CgpdmConfig, Couplings, DynamicsWeight, PartSpec};
+use cgpdm::{Cgpdm, CgpdmConfig, Couplings, DynamicsWeight, FitOptions, PartSpec};
 use faer::Mat;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -82,5 +82,27 @@ pub fn random_model_with(
     model
         .set_couplings(Couplings::from_variances(&variances).expect("couplings"))
         .expect("set couplings");
+    model
+}
+
+/// 100 frames of one sinusoid of period 25 frames in four channels: channel c at phase
+/// `phase` + 0.8 c with amplitude 1 + 0.2 c.
+pub fn sinusoid(phase: f64) -> Mat<f64> {
+    Mat::from_fn(100, 4, |t, c| {
+        let w = 2.0 * std::f64::consts::PI / 25.0;
+        (w * t as f64 + phase + 0.8 * c as f64).sin() * (1.0 + 0.2 * c as f64)
+    })
+}
+
+/// The [`sinusoid`] of `phase` as two parts, `a` (channels 0, 1) and `b` (2, 3), of latent
+/// dimension 2, fitted by 40 SCG iterations (deterministic).
+pub fn fitted_two_part_sinusoid(phase: f64) -> Cgpdm {
+    let y = sinusoid(phase);
+    let specs = vec![
+        PartSpec::new("a", vec![0, 1], 2),
+        PartSpec::new("b", vec![2, 3], 2),
+    ];
+    let mut model = Cgpdm::new(y.as_ref(), CgpdmConfig::new(specs)).unwrap();
+    model.fit(&FitOptions::scg(40)).unwrap();
     model
 }

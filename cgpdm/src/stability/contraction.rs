@@ -49,7 +49,11 @@
 //! perturbations evolve by the products of P_{t+1} J(s_t) P_t and the mean rate is an upper
 //! bound of the largest transverse exponent (λ_2 of a limit cycle), equal to it when the
 //! transverse space is one-dimensional (the Hopf map): a negative mean with a positive
-//! maximum says the orbit attracts on average but not at every point.
+//! maximum says the orbit attracts on average but not at every point. The shift rows of an
+//! order-2 model weigh here too: a transverse direction in the newest slot is copied into the
+//! older one unshrunk, so its transverse rate in the identity metric is in general not below 0
+//! either, and the test is expected to be inconclusive for such a model (a transverse test in a
+//! fitted metric would be the next step).
 //!
 //! **Verdict** ([`ContractionVerdict`], in this order): contracting in the identity metric
 //! when its largest log-norm is < 0; else contracting in the fitted metric when that exists
@@ -572,8 +576,13 @@ fn verdict(
     }
     let fitted = match &region.fitted {
         Some(f) => format!("{:+.4} in the fitted one", f.max_log_norm),
-        None => format!(
+        None if region.mean_radius >= 1.0 => format!(
             "no fitted metric (the mean Jacobian has spectral radius {:.4}, not < 1)",
+            region.mean_radius
+        ),
+        None => format!(
+            "no fitted metric (the Lyapunov equation of the mean Jacobian, spectral radius \
+             {:.4}, could not be solved to precision)",
             region.mean_radius
         ),
     };
@@ -582,7 +591,7 @@ fn verdict(
             "transverse max {:+.4} / mean {:+.4} per frame",
             t.max, t.mean
         ),
-        None => "no transverse test (no orbit)".to_string(),
+        None => "no transverse test (no limit-cycle orbit)".to_string(),
     };
     ContractionVerdict::Inconclusive {
         reason: format!(

@@ -79,7 +79,7 @@
 //! t_pred = ln(tol/|e_0|)/λ_(2), with λ_(2) the exponent second nearest 0 (the relative phase;
 //! none when it is ≥ −ε, as on a torus).
 //!
-//! **Contraction** ([`contraction`], equations in its module): the largest log-norm
+//! **Contraction** ([`mod@contraction`], equations there): the largest log-norm
 //! ln ‖Θ J(s) Θ⁻¹‖₂ of the Jacobian over the region the training latents occupy
 //! ([`training_region`]), in the identity metric and in the metric M = ΘᵀΘ solving
 //! J̄ᵀ M J̄ − M = −I for the region-averaged Jacobian ([`region_contraction`]); the transverse
@@ -89,7 +89,7 @@
 //! [`model_stability`] puts these together for a model from a start state.
 
 mod classify;
-mod contraction;
+pub mod contraction;
 mod dynamics;
 pub mod lock;
 mod lyapunov;

@@ -114,7 +114,7 @@ pub struct ModelStability {
     pub period: Option<f64>,
     /// The phase lock, when a [`PhaseReference`] was given (and the model has ≥ 2 parts).
     pub lock: Option<PhaseLock>,
-    /// The contraction tests ([`contraction`]) under the current couplings: the log-norms over
+    /// The contraction tests ([`contraction()`]) under the current couplings: the log-norms over
     /// the training latents ([`training_region`]) and, for a limit cycle, the transverse rates
     /// along the orbit that continues the spectrum's run for the length of one of its blocks;
     /// `None` when the run diverged or the model is compact (no training latents).

@@ -1,7 +1,7 @@
 //! Benettin's QR method for the Lyapunov spectrum of a [`Map`] (see the
 //! [module documentation](super)).
 
-use faer::Mat;
+use faer::{Mat, MatMut};
 
 use super::{Map, StabilityError, check_start};
 
@@ -122,14 +122,64 @@ impl LyapunovSpectrum {
 }
 
 /// A map's [`StabilityError::NonFinite`] (which does not know the iteration) at step `k`.
-fn at_step(e: StabilityError, k: usize) -> StabilityError {
+pub(super) fn at_step(e: StabilityError, k: usize) -> StabilityError {
     match e {
         StabilityError::NonFinite { what, .. } => StabilityError::NonFinite { what, step: k },
         e => e,
     }
 }
 
-fn norm(v: &[f64]) -> f64 {
+/// Evaluates J(s) into `jac` and checks it is finite; `step` labels the errors.
+pub(super) fn finite_jacobian<M: Map + ?Sized>(
+    map: &M,
+    s: &[f64],
+    mut jac: MatMut<'_, f64>,
+    step: usize,
+) -> Result<(), StabilityError> {
+    map.jacobian(s, jac.as_mut())
+        .map_err(|e| at_step(e, step))?;
+    for j in 0..jac.ncols() {
+        if jac.as_ref().col(j).iter().any(|v| !v.is_finite()) {
+            return Err(StabilityError::NonFinite {
+                what: "Jacobian",
+                step,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// One step `next` = F(s) of a trajectory bounded by `max_norm`, returning ‖next‖₂: a
+/// non-finite value (returned by the map, or reported by it as [`StabilityError::NonFinite`])
+/// or a norm past the bound is [`StabilityError::Diverged`] at step `k + 1`.
+pub(super) fn bounded_step<M: Map + ?Sized>(
+    map: &M,
+    s: &[f64],
+    next: &mut [f64],
+    k: usize,
+    max_norm: f64,
+) -> Result<f64, StabilityError> {
+    match map.step(s, next) {
+        Err(StabilityError::NonFinite { .. }) => {
+            return Err(StabilityError::Diverged {
+                step: k + 1,
+                norm: f64::NAN,
+            });
+        }
+        r => r?,
+    }
+    let nn = norm(next);
+    if !(nn.is_finite() && nn <= max_norm) {
+        return Err(StabilityError::Diverged {
+            step: k + 1,
+            norm: nn,
+        });
+    }
+    Ok(nn)
+}
+
+/// The Euclidean norm ‖v‖₂.
+pub(super) fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
@@ -200,34 +250,9 @@ pub fn lyapunov_spectrum<M: Map + ?Sized>(
     let mut max_state_norm = norm(&s);
 
     for k in 0..b_steps + n_steps {
-        map.jacobian(&s, jac.as_mut()).map_err(|e| at_step(e, k))?;
-        for j in 0..n {
-            if jac.col(j).iter().any(|v| !v.is_finite()) {
-                return Err(StabilityError::NonFinite {
-                    what: "Jacobian",
-                    step: k,
-                });
-            }
-        }
-        // A map that reports a non-finite value of its own has diverged like one that
-        // returns it.
-        match map.step(&s, &mut next) {
-            Err(StabilityError::NonFinite { .. }) => {
-                return Err(StabilityError::Diverged {
-                    step: k + 1,
-                    norm: f64::NAN,
-                });
-            }
-            r => r?,
-        }
-        let nn = norm(&next);
+        finite_jacobian(map, &s, jac.as_mut(), k)?;
+        let nn = bounded_step(map, &s, &mut next, k, options.max_norm)?;
         max_state_norm = max_state_norm.max(nn);
-        if !(nn.is_finite() && nn <= options.max_norm) {
-            return Err(StabilityError::Diverged {
-                step: k + 1,
-                norm: nn,
-            });
-        }
         // Y = J Q (column-major).
         for j in 0..n {
             let qj = &q[j * n..(j + 1) * n];

@@ -84,9 +84,17 @@
 //! ([`relative_phase_exponent`], [`predicted_lock`]), is the same number only while the
 //! amplitude directions contract faster than the relative phase.
 //!
+//! **Contraction** ([`mod@contraction`], equations there): the largest log-norm
+//! ln ‖Θ J(s) Θ⁻¹‖₂ of the Jacobian over the region the training latents occupy
+//! ([`training_region`]), in the identity metric and in the metric M = ΘᵀΘ solving
+//! J̄ᵀ M J̄ − M = −I for the region-averaged Jacobian ([`region_contraction`]); the transverse
+//! rate ln ‖P_{t+1} J(s_t) P_t‖₂ along the attractor's orbit ([`transverse_contraction`]);
+//! and a [`ContractionVerdict`] that says plainly when the tests are inconclusive.
+//!
 //! [`model_stability`] puts these together for a model from a start state.
 
 mod classify;
+pub mod contraction;
 mod dynamics;
 pub mod lock;
 mod lyapunov;
@@ -95,6 +103,11 @@ mod parts;
 mod report;
 
 pub use classify::{Attractor, Classification, ClassifyOptions, classify, classify_spectrum};
+pub use contraction::{
+    Contraction, ContractionVerdict, FittedMetric, Metric, RegionContraction,
+    TransverseContraction, contraction, discrete_lyapunov, orbit, region_contraction,
+    spectral_radius, training_region, transverse_contraction,
+};
 pub use dynamics::DynamicsMap;
 pub use lock::{
     CyclePhase, LOCK_TOLERANCE, RATE_FLOOR, RelativePhaseDecay, instantaneous_phase, measured_lock,

@@ -11,8 +11,8 @@
 //!   the end of a 1000-frame mean roll-out, against the learned joint cycle) next to the
 //!   predicted one ln(tol/|e₀|)/λ₍₂₎; `stability_lock.csv`, figure `stability_lock`.
 //! - **Panels a)-f)** of the walking stage (and the same settings for the treadmill model):
-//!   attractor, per-part attractor, period, amplitude, leading exponents;
-//!   `stability_panels.csv`.
+//!   attractor, per-part attractor, period, amplitude, leading exponents, the contraction
+//!   tests of [`cgpdm::stability::contraction`]; `stability_panels.csv`.
 //! - **The rest rule against `evaluate`'s**: for every setting above and every part, whether
 //!   the part is named at a fixed point exactly when `evaluate`'s rule says it died
 //!   (amplitude ratio below `died_below` = 0.1 over the measured window) or its latent
@@ -326,6 +326,12 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         "lock_measured",
         "lock_predicted",
         "lock_agrees",
+        "relative_phase_rate",
+        "contraction",
+        "log_norm_identity_max",
+        "log_norm_fitted_max",
+        "transverse_max",
+        "transverse_mean",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -380,6 +386,14 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             pred.map_or(String::new(), |v| format!("{v:.1}")),
             agrees,
         ];
+        let c = r.contraction.as_ref();
+        let num = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
+        cells.push(num(r.lock.as_ref().and_then(|l| l.rate)));
+        cells.push(c.map_or(String::new(), |c| c.verdict.label().to_string()));
+        cells.push(num(c.map(|c| c.region.identity_max)));
+        cells.push(num(c.and_then(|c| c.region.fitted.as_ref().map(|f| f.max_log_norm))));
+        cells.push(num(c.and_then(|c| c.transverse.map(|t| t.max))));
+        cells.push(num(c.and_then(|c| c.transverse.map(|t| t.mean))));
         for p in &r.parts {
             let (named, died, falling) = rest_check(p, died_below, &options.classify);
             let ok = named == (died || falling);
@@ -405,6 +419,27 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             lock_table.row(&cells);
         } else {
             panel_table.row(&cells);
+        }
+    }
+    // The oscillator models too: the damped one must rest, the others must not.
+    let mut osc_resting = 0usize;
+    for r in &osc {
+        for p in &r.stability.parts {
+            let (named, died, falling) = rest_check(p, died_below, &options.classify);
+            let ok = named == (died || falling);
+            checked += 1;
+            agree += usize::from(ok);
+            osc_resting += usize::from(named);
+            if !ok {
+                disagreements.push(format!(
+                    "{}: part {} named {}, amplitude ratio {}, latent {}",
+                    r.case,
+                    p.name,
+                    attractor_name(p.attractor),
+                    p.amplitude.map_or("–".into(), |a| format!("{a:.3}")),
+                    if falling { "falling" } else { "holding" }
+                ));
+            }
         }
     }
     lock_table.write(&out.join("stability_lock.csv"))?;
@@ -442,20 +477,22 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             y_label: "frames".into(),
             series: vec![
                 Series::xy("measured", xm, ym, PALETTE[0]),
-                Series::xy("predicted ln(tol/|e0|)/λ2", xp, yp, PALETTE[1]),
+                Series::xy("predicted (linearised relative phase)", xp, yp, PALETTE[1]),
             ],
             vlines: vec![0.0],
             hlines: Vec::new(),
         }));
         let (x1, y1) = pick(&|r| Some(lyap(&r.result, 0)));
         let (x2, y2) = pick(&|r| Some(lyap(&r.result, 1)));
+        let (xf, yf) = pick(&|r| r.result.lock.as_ref().and_then(|l| l.rate));
         panels.push(Panel::Lines(LinePlot {
-            title: format!("{}: leading Lyapunov exponents", m.name),
+            title: format!("{}: leading exponents and the relative phase's", m.name),
             x_label: "log10 coupling scale".into(),
             y_label: "per frame".into(),
             series: vec![
                 Series::xy("λ1", x1, y1, PALETTE[0]),
                 Series::xy("λ2", x2, y2, PALETTE[2]),
+                Series::xy("λφ (relative phase)", xf, yf, PALETTE[1]),
             ],
             vlines: vec![0.0],
             hlines: vec![0.0],
@@ -542,6 +579,19 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                 let (meas, pred) = res.lock.as_ref().map_or(("–".into(), "–".into()), |l| {
                     (opt_num(l.measured.map(|f| f as f64)), opt_num(l.predicted))
                 });
+                let contraction = res.contraction.as_ref().map_or("–".to_string(), |c| {
+                    format!(
+                        "{} ({:+.2} / {}, {})",
+                        c.verdict.label(),
+                        c.region.identity_max,
+                        c.region
+                            .fitted
+                            .as_ref()
+                            .map_or("–".into(), |f| format!("{:+.2}", f.max_log_norm)),
+                        c.transverse
+                            .map_or("–".into(), |t| format!("{:+.2}", t.max))
+                    )
+                });
                 vec![
                     r.setting.clone(),
                     attractor_name(res.classification.attractor).to_string(),
@@ -549,9 +599,42 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                     parts.join(", "),
                     meas,
                     pred,
+                    contraction,
                 ]
             })
             .collect();
+        let curve: Vec<&SettingRow> = rows
+            .iter()
+            .filter(|r| r.model == m.name && r.scale.is_some())
+            .collect();
+        let locks = |r: &SettingRow| r.result.lock.as_ref().and_then(|l| l.measured);
+        let never: Vec<String> = curve
+            .iter()
+            .filter(|r| locks(r).is_none())
+            .map(|r| r.setting.trim_start_matches("scale=").to_string())
+            .collect();
+        let at = |x: f64| {
+            curve
+                .iter()
+                .find(|r| r.scale.is_some_and(|s| (s / x - 1.0).abs() < 1e-6))
+                .map_or("–".to_string(), |r| {
+                    locks(r).map_or("never".into(), |f| f.to_string())
+                })
+        };
+        rep.paragraph(&format!(
+            "{}: no lock within the roll-out at scale {}; measured lock at ×0.1 / ×1 / ×10 / \
+             ×100: {} / {} / {} / {} frames.",
+            m.name,
+            if never.is_empty() {
+                "none".to_string()
+            } else {
+                never.join(", ")
+            },
+            at(0.1),
+            at(1.0),
+            at(10.0),
+            at(100.0)
+        ));
         rep.table(
             &[
                 "setting",
@@ -560,6 +643,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                 "parts (amplitude ratio)",
                 "lock measured",
                 "lock predicted",
+                "contraction (log-norm identity / fitted, transverse max)",
             ],
             &table,
         );
@@ -569,7 +653,8 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         "Predicted against measured lock time within 1.5× or 3 frames: {lock_hits}/{lock_pairs} \
          settings where both are finite. Rest rule against `evaluate`'s (a part named at a \
          fixed point exactly when its amplitude ratio is below {died_below} or its latent \
-         amplitude still falls): {agree}/{checked} parts agree{}.",
+         amplitude still falls): {agree}/{checked} parts agree, over every setting above and \
+         the oscillator models ({osc_resting} of whose parts rest){}.",
         if disagreements.is_empty() {
             String::new()
         } else {

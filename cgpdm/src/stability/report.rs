@@ -448,8 +448,13 @@ pub fn model_stability(
             let cycle_period = period
                 .or(reference.cycle().map(|c| c.period))
                 .filter(|p| p.is_finite() && *p > 1.0);
+            // A relative phase exists on a cycle or a torus only (a fixed point has no phase).
+            let cycling = matches!(
+                classification.attractor,
+                Attractor::LimitCycle | Attractor::Torus
+            );
             let decays = match (classification.spectrum.as_ref(), cycle_period) {
-                (Some(spec), Some(t)) => {
+                (Some(spec), Some(t)) if cycling => {
                     let blocks: Vec<_> = (0..model.n_parts())
                         .map(|m| map.block(m))
                         .collect::<Result<_, _>>()?;

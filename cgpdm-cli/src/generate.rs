@@ -5,6 +5,7 @@ use io_mocap::recording::{Format, OutputKind};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
+use crate::drive;
 use crate::input::Kind;
 use crate::modelfile;
 use crate::output::Output;
@@ -243,7 +244,15 @@ pub fn rest_warnings(model: &Cgpdm, initial: &[InitialState]) -> Result<Vec<Stri
 pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
     // Every output checked (and made pending) before anything else.
     let kind = OutputKind::of(&args.output).map_err(|e| CliError::new(format!("-o {e}")))?;
-    let inputs = [args.model.clone()];
+    let drives = drive::parse_drives(&args.drive)?;
+    if !drives.is_empty() && (args.stochastic || !args.switch.is_empty()) {
+        return Err(CliError::new(
+            "--drive: a driven roll-out is a mean roll-out under one setting (not with \
+             --stochastic or --switch)",
+        ));
+    }
+    let mut inputs = vec![args.model.clone()];
+    inputs.extend(drives.iter().map(|d| d.path.clone()));
     let out = Output::prepare("-o", &args.output, &inputs)?;
     let latents_out = match &args.latents {
         Some(path) => {
@@ -313,7 +322,36 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         .iter()
         .map(|&frame| InitialState::FromTraining { sequence, frame })
         .collect();
-    let rollout = if args.stochastic {
+    let driven = drive::driven_latents(
+        &model,
+        &drives,
+        file.source.downsample,
+        args.drive_skip,
+        file.source.frame_time,
+    )?;
+    let mut frames = args.frames;
+    if let Some(shortest) = driven.iter().map(|d| d.path.nrows()).min() {
+        if shortest < frames {
+            eprintln!(
+                "cgpdm: note: --drive: {shortest} frames of drive, so {shortest} frames are \
+                 generated (--frames {frames})"
+            );
+            frames = shortest;
+        }
+    }
+    let mut comparison = Vec::new();
+    let rollout = if !driven.is_empty() {
+        let paths: Vec<(usize, cgpdm::faer::MatRef<'_, f64>)> =
+            driven.iter().map(|d| (d.part, d.path.as_ref())).collect();
+        let r = model
+            .rollout_mean_driven(&initial, &paths, frames)
+            .map_err(|e| CliError::new(format!("generating: {e}")))?;
+        let free = model
+            .rollout_mean(&initial, frames)
+            .map_err(|e| CliError::new(format!("generating: {e}")))?;
+        comparison = drive::against_recording(&model, &driven, &r, &free)?;
+        Ok(r)
+    } else if args.stochastic {
         let mut rng = StdRng::seed_from_u64(args.seed);
         model.rollout_stochastic_switched(&initial, args.frames, &switches, &mut rng)
     } else {
@@ -333,11 +371,14 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
             .map_err(|e| CliError::new(format!("generating: {e}")))?;
         last = Some(m);
     }
-    match rest_warnings(last.as_ref().unwrap_or(&model), &initial) {
-        Ok(warnings) => warnings
-            .iter()
-            .for_each(|w| eprintln!("cgpdm: warning: {w}")),
-        Err(e) => eprintln!("cgpdm: note: {e}"),
+    // A driven part follows its recording, so the model's own rest does not apply.
+    if driven.is_empty() {
+        match rest_warnings(last.as_ref().unwrap_or(&model), &initial) {
+            Ok(warnings) => warnings
+                .iter()
+                .for_each(|w| eprintln!("cgpdm: warning: {w}")),
+            Err(e) => eprintln!("cgpdm: note: {e}"),
+        }
     }
     let encode_err = |e: io_mocap::recording::RecordingError| {
         CliError::new(format!("-o {}: {e}", args.output.display()))
@@ -426,6 +467,13 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
             "couplings switched at frame{} {}",
             if switches.len() > 1 { "s" } else { "" },
             args.switch.join(", ")
+        );
+    }
+    for (m, with_drive, free) in comparison {
+        println!(
+            "part {} against the drive recording: DTW-MSE / variance {with_drive:.3} \
+             (unconditioned roll-out from the same start: {free:.3})",
+            names[m]
         );
     }
     Ok(())

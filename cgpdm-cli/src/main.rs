@@ -22,6 +22,7 @@
 //! Every error is one line on stderr and a non-zero exit status (1 for bad input, 2 for
 //! arguments that do not parse).
 
+mod drive;
 mod evaluate;
 mod fit;
 mod generate;
@@ -369,6 +370,18 @@ pub struct GenerateArgs {
     /// Training sequence to start from (index, or name as shown by `inspect`).
     #[arg(long, default_value = "0")]
     pub sequence: String,
+    /// Drive part PART by a recording (conditional generation): its latents are inferred
+    /// frame by frame from the recording through the part's observation GP, and the other
+    /// parts are generated from them (`lower=walk.bvh`); repeatable. The recording is read as
+    /// the training data were (the model's down-sampling) and must hold the part's columns (by
+    /// name) at the model's frame rate; the roll-out is at most as long as the shortest drive.
+    /// Not with --stochastic or --switch.
+    #[arg(long, value_name = "PART=RECORDING")]
+    pub drive: Vec<String>,
+    /// Frames skipped at the start of every --drive recording (as fit's --skip; before the
+    /// down-sampling).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub drive_skip: usize,
     /// Draw each step from the predictive distribution instead of taking its mean.
     #[arg(long)]
     pub stochastic: bool,

@@ -176,6 +176,15 @@ pub enum CgpdmError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A driven part of a conditional roll-out ([`crate::Cgpdm::rollout_mean_driven`]) that the
+    /// model does not have, or whose latent path does not fit.
+    #[error("driven part {part}: {reason}")]
+    InvalidDrive {
+        /// The part index given.
+        part: usize,
+        /// What is wrong.
+        reason: String,
+    },
     /// A setting outside its allowed range or of the wrong shape (a dynamics weight, a prior,
     /// a coupling or per-pair kernel matrix that is not M×M, a threshold).
     #[error("invalid setting `{name}`: {reason}")]

@@ -28,46 +28,65 @@ impl Cgpdm {
         y: MatRef<'_, f64>,
         optimizer: &Optimizer,
     ) -> Result<Vec<Mat<f64>>, CgpdmError> {
-        let mut out = Vec::with_capacity(self.n_parts());
-        for (m, part) in self.parts.iter().enumerate() {
-            let err = |source| CgpdmError::Inference { part: m, source };
-            if let Some(&c) = part.columns.iter().find(|&&c| c >= y.ncols()) {
-                return Err(CgpdmError::InvalidPart {
-                    part: m,
-                    name: part.name.clone(),
-                    reason: format!(
-                        "reads column {c}, but the new observations have {} columns",
-                        y.ncols()
-                    ),
-                });
-            }
-            let y_part = Mat::from_fn(y.nrows(), part.columns.len(), |i, k| {
-                y[(i, part.columns[k])]
+        (0..self.n_parts())
+            .map(|m| self.infer_part_latents(m, y, optimizer))
+            .collect()
+    }
+
+    /// The latent points of part `m` alone for the rows of `y` (as [`Cgpdm::infer_latents`]:
+    /// new frames with the columns of the training data; only part m's columns are read, the
+    /// others may hold anything): a `T × q_m` matrix.
+    ///
+    /// # Errors
+    /// An unknown part, `y` without part m's columns or with a non-finite value in them, or an
+    /// optimiser that refuses to start ([`CgpdmError::Inference`]).
+    pub fn infer_part_latents(
+        &self,
+        m: usize,
+        y: MatRef<'_, f64>,
+        optimizer: &Optimizer,
+    ) -> Result<Mat<f64>, CgpdmError> {
+        let part = self.parts.get(m).ok_or_else(|| CgpdmError::InvalidPart {
+            part: m,
+            name: String::new(),
+            reason: format!("the model has {} parts", self.n_parts()),
+        })?;
+        let err = |source| CgpdmError::Inference { part: m, source };
+        if let Some(&c) = part.columns.iter().find(|&&c| c >= y.ncols()) {
+            return Err(CgpdmError::InvalidPart {
+                part: m,
+                name: part.name.clone(),
+                reason: format!(
+                    "reads column {c}, but the new observations have {} columns",
+                    y.ncols()
+                ),
             });
-            let predictor = &self.predictor.observation[m];
-            let inferred = if self.compact.is_some() {
-                // No training frames: start from the inducing inputs and their predictions.
-                let centres = predictor.posterior().centres();
-                let outputs = predictor.posterior().mean(centres).map_err(err)?;
-                predictor.infer_latents(
-                    centres,
-                    outputs.as_ref(),
-                    self.priors.initial_variance,
-                    y_part.as_ref(),
-                    optimizer,
-                )
-            } else {
-                predictor.infer_latents(
-                    part.latents.as_ref(),
-                    part.y.as_ref(),
-                    self.priors.initial_variance,
-                    y_part.as_ref(),
-                    optimizer,
-                )
-            };
-            out.push(inferred.map_err(err)?.x);
         }
-        Ok(out)
+        let y_part = Mat::from_fn(y.nrows(), part.columns.len(), |i, k| {
+            y[(i, part.columns[k])]
+        });
+        let predictor = &self.predictor.observation[m];
+        let inferred = if self.compact.is_some() {
+            // No training frames: start from the inducing inputs and their predictions.
+            let centres = predictor.posterior().centres();
+            let outputs = predictor.posterior().mean(centres).map_err(err)?;
+            predictor.infer_latents(
+                centres,
+                outputs.as_ref(),
+                self.priors.initial_variance,
+                y_part.as_ref(),
+                optimizer,
+            )
+        } else {
+            predictor.infer_latents(
+                part.latents.as_ref(),
+                part.y.as_ref(),
+                self.priors.initial_variance,
+                y_part.as_ref(),
+                optimizer,
+            )
+        };
+        Ok(inferred.map_err(err)?.x)
     }
 }
 

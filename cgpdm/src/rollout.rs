@@ -11,6 +11,11 @@
 //!
 //! The couplings can also change during a roll-out ([`Cgpdm::rollout_mean_switched`]): from a
 //! given frame on, the parts continue under another setting, from the state reached so far.
+//!
+//! **Conditional generation** ([`Cgpdm::rollout_mean_driven`]): some parts follow a given latent
+//! path (say, the latents of a recorded walk's legs, from [`Cgpdm::infer_latents`]) and only
+//! the others are generated, their lagged state z_t holding the driven parts' given points:
+//! x^r_t = E[f_r(z_t)] for the generated parts r, x^d_t = the given path for the driven ones.
 
 use faer::{Mat, MatRef};
 use rand::{Rng, RngExt};
@@ -244,14 +249,15 @@ impl Cgpdm {
         let mut latents = self.start_latents(initial, n_frames)?;
         let p = self.order;
         let first = switches.first().map_or(n_frames, |s| s.0).max(p);
-        self.rollout_steps(&mut latents, p, first, &mut mode)?;
+        let all = vec![true; n_parts];
+        self.rollout_steps(&mut latents, p, first, &all, &mut mode)?;
         if !switches.is_empty() {
             let mut model = self.clone();
             for (index, (frame, couplings)) in switches.iter().enumerate() {
                 model.set_couplings(couplings.clone())?;
                 let from = (*frame).max(p);
                 let to = switches.get(index + 1).map_or(n_frames, |s| s.0).max(p);
-                model.rollout_steps(&mut latents, from, to, &mut mode)?;
+                model.rollout_steps(&mut latents, from, to, &all, &mut mode)?;
             }
         }
         self.observe_rollout(latents)
@@ -264,7 +270,70 @@ impl Cgpdm {
         mut mode: Mode<'_, R>,
     ) -> Result<Rollout, CgpdmError> {
         let mut latents = self.start_latents(initial, n_frames)?;
-        self.rollout_steps(&mut latents, self.order, n_frames, &mut mode)?;
+        let all = vec![true; self.n_parts()];
+        self.rollout_steps(&mut latents, self.order, n_frames, &all, &mut mode)?;
+        self.observe_rollout(latents)
+    }
+
+    /// Conditional mean roll-out: the parts in `driven` follow their given latent paths
+    /// (`(part, path)`, the path at least `n_frames` × q_part, finite; for a recording, its
+    /// latents from [`Cgpdm::infer_latents`]) and every other part is generated from its
+    /// initial state in `initial` as by [`Cgpdm::rollout_mean`], its PoE dynamics reading the
+    /// driven parts' given points in the lagged state (module documentation). The driven parts'
+    /// entries of `initial` are not used (their first frames are the path's); their
+    /// observations are the observation GP's mean at the path. With no driven part this is
+    /// [`Cgpdm::rollout_mean`] bit for bit.
+    ///
+    /// # Errors
+    /// [`CgpdmError::InvalidDrive`] for an unknown or repeated part, a path of the wrong width,
+    /// fewer than `n_frames` rows or a non-finite value; and every error of
+    /// [`Cgpdm::rollout_mean`].
+    pub fn rollout_mean_driven(
+        &self,
+        initial: &[InitialState],
+        driven: &[(usize, MatRef<'_, f64>)],
+        n_frames: usize,
+    ) -> Result<Rollout, CgpdmError> {
+        let n_parts = self.n_parts();
+        let mut generate = vec![true; n_parts];
+        for &(m, path) in driven {
+            let bad = |reason: String| CgpdmError::InvalidDrive { part: m, reason };
+            let Some(part) = self.parts.get(m) else {
+                return Err(bad(format!("the model has {n_parts} parts (0..{n_parts})")));
+            };
+            if !generate[m] {
+                return Err(bad("the part is driven twice".into()));
+            }
+            generate[m] = false;
+            let q = part.latents.ncols();
+            if path.ncols() != q {
+                return Err(bad(format!(
+                    "the path has {} latent dimensions, part `{}` has {q}",
+                    path.ncols(),
+                    part.name
+                )));
+            }
+            if path.nrows() < n_frames {
+                return Err(bad(format!(
+                    "the path has {} frames, the roll-out asks for {n_frames}",
+                    path.nrows()
+                )));
+            }
+            if let Some(t) = (0..n_frames).find(|&t| (0..q).any(|c| !path[(t, c)].is_finite())) {
+                return Err(bad(format!("the path is not finite at frame {t}")));
+            }
+        }
+        let mut latents = self.start_latents(initial, n_frames)?;
+        for &(m, path) in driven {
+            latents[m].copy_from(path.subrows(0, n_frames));
+        }
+        self.rollout_steps::<rand::rngs::StdRng>(
+            &mut latents,
+            self.order,
+            n_frames,
+            &generate,
+            &mut Mode::Mean,
+        )?;
         self.observe_rollout(latents)
     }
 
@@ -299,8 +368,9 @@ impl Cgpdm {
         Ok(latents)
     }
 
-    /// Generates frames `from..to` of `latents` (every earlier frame already filled in, `from ≥
-    /// order`) under this model's current couplings.
+    /// Generates frames `from..to` of the parts r with `generate[r]` in `latents` (every earlier
+    /// frame already filled in, `from ≥ order`; the other parts' frames are given) under this
+    /// model's current couplings.
     // Part r indexes its dynamics cache, its latents and its error message together.
     #[allow(clippy::needless_range_loop)]
     fn rollout_steps<R: Rng + ?Sized>(
@@ -308,6 +378,7 @@ impl Cgpdm {
         latents: &mut [Mat<f64>],
         from: usize,
         to: usize,
+        generate: &[bool],
         mode: &mut Mode<'_, R>,
     ) -> Result<(), CgpdmError> {
         let n_parts = self.n_parts();
@@ -326,6 +397,9 @@ impl Cgpdm {
                 }
             }
             for r in 0..n_parts {
+                if !generate[r] {
+                    continue;
+                }
                 let post = &pred.dynamics[r].posterior;
                 let place = || format!("dynamics GP of part {r}");
                 let (mean, std) = match &*mode {

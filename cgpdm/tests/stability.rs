@@ -1006,7 +1006,8 @@ fn the_relative_phase_rate_is_the_closed_form_and_checks_its_input() {
         relative_phase_decay(&map, &s, blocks, (0, 1), period, cycles, floor).is_err()
     };
     assert!(bad(&[0..2, 2..5], 20.0, 4, 0.0));
-    assert!(bad(&[0..2], 20.0, 4, 0.0));
+    let one_block: Vec<std::ops::Range<usize>> = std::iter::once(0..2).collect();
+    assert!(bad(&one_block, 20.0, 4, 0.0)); // part 1 has no block
     assert!(bad(&[0..2, 2..4], f64::NAN, 4, 0.0));
     assert!(bad(&[0..2, 2..4], 20.0, 1, 0.0));
     assert!(bad(&[0..2, 2..4], 20.0, 4, -1.0));

@@ -353,7 +353,7 @@ pub fn relative_phase_decay<M: Map + ?Sized>(
     }
     let mean = |k: usize| cycle_sums[k].0 / cycle_sums[k].1.max(1) as f64;
     let first = mean(0);
-    if !(first > 0.0) {
+    if first.is_nan() || first <= 0.0 {
         return Ok(None);
     }
     // The last cycle still above the rounding floor of d (a difference of two projections of

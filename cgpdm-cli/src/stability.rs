@@ -2,7 +2,7 @@
 //! part, through [`cgpdm::stability::model_stability`].
 
 use cgpdm::stability::{
-    Attractor, Contraction, ModelStability, PhaseReference, StabilityOptions, model_stability,
+    Contraction, ModelStability, PhaseReference, StabilityOptions, model_stability,
 };
 use cgpdm::{Cgpdm, InitialState};
 use serde_json::{Map, Value, json};
@@ -14,17 +14,6 @@ use crate::{CliError, StabilityArgs};
 
 /// The most frames of the roll-out each setting is measured on.
 pub const MAX_FRAMES: usize = 100_000;
-
-/// The name of an attractor in the table and the JSON.
-pub fn attractor_name(a: Attractor) -> &'static str {
-    match a {
-        Attractor::FixedPoint => "fixed point",
-        Attractor::LimitCycle => "limit cycle",
-        Attractor::Torus => "torus",
-        Attractor::Chaotic => "chaotic",
-        Attractor::Diverging => "diverging",
-    }
-}
 
 /// `scale=X` at 12 log-spaced points from 0.01 to 100, X to three significant digits.
 fn scale_settings() -> Vec<String> {
@@ -105,14 +94,14 @@ fn row_json(row: &Row, frame_time: f64) -> Value {
     let mut amplitude = Map::new();
     let mut rest = Map::new();
     for p in &r.parts {
-        parts.insert(p.name.clone(), json!(attractor_name(p.attractor)));
+        parts.insert(p.name.clone(), json!(p.attractor.name()));
         amplitude.insert(p.name.clone(), opt(p.amplitude));
         rest.insert(p.name.clone(), opt(p.rest.map(|x| x.frames)));
     }
     let spectrum = r.classification.spectrum.as_ref();
     json!({
         "setting": row.setting,
-        "attractor": attractor_name(r.classification.attractor),
+        "attractor": r.classification.attractor.name(),
         "part_attractor": parts,
         "period_frames": opt(r.period),
         "period_seconds": opt(r.period.map(|p| p * frame_time)),
@@ -177,13 +166,9 @@ fn to_csv(rows: &[Row], names: &[String], frame_time: f64) -> String {
         let r = &row.result;
         let mut cells = vec![
             csv_field(&row.setting),
-            attractor_name(r.classification.attractor).to_string(),
+            r.classification.attractor.name().to_string(),
         ];
-        cells.extend(
-            r.parts
-                .iter()
-                .map(|p| attractor_name(p.attractor).to_string()),
-        );
+        cells.extend(r.parts.iter().map(|p| p.attractor.name().to_string()));
         cells.push(num(r.period));
         cells.push(num(r.period.map(|p| p * frame_time)));
         cells.extend(r.parts.iter().map(|p| num(p.amplitude)));
@@ -234,7 +219,7 @@ fn print_table(rows: &[Row], frame_time: f64) {
                 let rest = p
                     .rest
                     .map_or(String::new(), |x| format!(", rests ~{:.0}", x.frames));
-                format!("{} {}{rest}", p.name, attractor_name(p.attractor))
+                format!("{} {}{rest}", p.name, p.attractor.name())
             })
             .collect();
         let amps: Vec<String> = r
@@ -268,7 +253,7 @@ fn print_table(rows: &[Row], frame_time: f64) {
         println!(
             "{} | {} | {} | {} ({}) | {} | {} | {} | {} | {identity} / {fitted}, {t_max} / {t_mean}",
             row.setting,
-            attractor_name(r.classification.attractor),
+            r.classification.attractor.name(),
             parts.join(", "),
             short(r.period, 1),
             short(r.period.map(|p| p * frame_time), 3),

@@ -1,12 +1,13 @@
 //! `cgpdm stability` and the rest warning of `cgpdm generate`, driven as a user would: the
 //! built binary on small two-part CSV recordings written here (issue 19, items 2-3 and 5).
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-const BIN: &str = env!("CARGO_BIN_EXE_cgpdm");
+use common::{fails, run, s};
 
 const ATTRACTORS: [&str; 5] = [
     "fixed point",
@@ -17,44 +18,15 @@ const ATTRACTORS: [&str; 5] = [
 ];
 
 fn workdir(test: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("stability-{test}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::workdir("stability", test)
 }
 
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the cgpdm binary runs")
-}
-
+/// Runs the binary, which must succeed; returns its standard output and error.
 fn ok(args: &[&str]) -> (String, String) {
     let o = run(args);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "cgpdm {args:?} failed: {err}");
     (String::from_utf8_lossy(&o.stdout).into_owned(), err)
-}
-
-/// Exit status 1 and one `cgpdm: error:` line (no panic); returns the line.
-fn fails(args: &[&str]) -> String {
-    let o = run(args);
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert_eq!(o.status.code(), Some(1), "cgpdm {args:?}: {err}");
-    assert!(
-        !err.contains("panicked") && !err.contains("internal error"),
-        "{err}"
-    );
-    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
-    assert_eq!(lines.len(), 1, "one line expected: {err}");
-    assert!(lines[0].starts_with("cgpdm: error: "), "{err}");
-    lines[0].to_string()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 /// Two parts of two columns each oscillating independently: part a with period 20 frames,

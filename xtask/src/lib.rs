@@ -10,6 +10,7 @@ pub mod oscillators;
 pub mod page;
 pub mod paper;
 pub mod plot;
+pub mod pool;
 pub mod report;
 pub mod timer;
 pub mod toy;

@@ -21,6 +21,26 @@ pub enum Attractor {
     Diverging,
 }
 
+impl Attractor {
+    /// The name used in tables and files: `fixed point`, `limit cycle`, `torus`, `chaotic`,
+    /// `diverging`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Attractor::FixedPoint => "fixed point",
+            Attractor::LimitCycle => "limit cycle",
+            Attractor::Torus => "torus",
+            Attractor::Chaotic => "chaotic",
+            Attractor::Diverging => "diverging",
+        }
+    }
+}
+
+impl std::fmt::Display for Attractor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// Thresholds of [`classify`]: exponent i counts as ≈ 0 when |λ_i| ≤ ε_i with
 /// ε_i = max(`zero_floor`, `error_factor` · err_i), as < −ε when λ_i < −ε_i and as > ε when
 /// λ_i > ε_i (per frame).

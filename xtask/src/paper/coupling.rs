@@ -6,7 +6,6 @@
 //! thresholds) and a report section with the pass counts per system and setting.
 
 use std::path::Path;
-use std::sync::Mutex;
 
 use cgpdm::{CgpdmConfig, FitOptions};
 
@@ -57,36 +56,11 @@ pub fn cases() -> Vec<Case> {
 /// # Errors
 /// The first case whose fit failed.
 pub fn run_all(cases: &[Case]) -> Result<Vec<CaseResult>, String> {
-    let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Result<CaseResult, String>>>> =
-        Mutex::new((0..cases.len()).map(|_| None).collect());
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(2);
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                loop {
-                    let i = {
-                        let mut n = next.lock().unwrap_or_else(|e| e.into_inner());
-                        let i = *n;
-                        *n += 1;
-                        i
-                    };
-                    let Some(case) = cases.get(i) else { break };
-                    let r = run_case(case, CgpdmConfig::new, &FitOptions::default())
-                        .map_err(|e| e.to_string());
-                    results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
-                }
-            });
-        }
-    });
-    results
-        .into_inner()
-        .unwrap_or_else(|e| e.into_inner())
-        .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err("internal: case not run".into())))
-        .collect()
+    crate::pool::map_parallel(cases, |case| {
+        run_case(case, CgpdmConfig::new, &FitOptions::default()).map_err(|e| e.to_string())
+    })
+    .into_iter()
+    .collect()
 }
 
 fn bound(v: Option<f64>) -> String {

@@ -19,7 +19,6 @@
 //!   amplitude is still falling (last block below half the first).
 
 use std::path::Path;
-use std::sync::Mutex;
 
 use cgpdm::stability::{
     Attractor, ClassifyOptions, ModelStability, PhaseReference, StabilityOptions, model_stability,
@@ -43,17 +42,6 @@ pub fn scales() -> Vec<f64> {
     (0..SCALE_POINTS)
         .map(|k| 10f64.powf(-2.0 + k as f64 / 3.0))
         .collect()
-}
-
-/// The name of an attractor in tables.
-pub fn attractor_name(a: Attractor) -> &'static str {
-    match a {
-        Attractor::FixedPoint => "fixed point",
-        Attractor::LimitCycle => "limit cycle",
-        Attractor::Torus => "torus",
-        Attractor::Chaotic => "chaotic",
-        Attractor::Diverging => "diverging",
-    }
 }
 
 /// Whether a predicted lock time matches the measured one: within 1.5× or 3 frames,
@@ -83,34 +71,8 @@ pub fn oscillator_cases() -> Vec<OscillatorCase> {
 
 /// Runs the cases two at a time (one per core).
 fn run_oscillators(cases: &[OscillatorCase]) -> Result<Vec<OscillatorResult>, String> {
-    let next = Mutex::new(0usize);
-    let results: Mutex<Vec<Option<Result<OscillatorResult, String>>>> =
-        Mutex::new((0..cases.len()).map(|_| None).collect());
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(2);
-    std::thread::scope(|s| {
-        for _ in 0..workers {
-            s.spawn(|| {
-                loop {
-                    let i = {
-                        let mut n = next.lock().unwrap_or_else(|e| e.into_inner());
-                        let i = *n;
-                        *n += 1;
-                        i
-                    };
-                    let Some(case) = cases.get(i) else { break };
-                    let r = run_oscillator(case);
-                    results.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(r);
-                }
-            });
-        }
-    });
-    results
-        .into_inner()
-        .unwrap_or_else(|e| e.into_inner())
+    crate::pool::map_parallel(cases, run_oscillator)
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err("internal: case not run".into())))
         .collect()
 }
 
@@ -159,17 +121,39 @@ fn measure(
     model_stability(&model, &initial, reference, options).map_err(|e| format!("{}: {e}", m.name))
 }
 
-/// The rest check of one part: (named at a fixed point, died by `evaluate`'s rule, latent
-/// amplitude still falling).
-fn rest_check(
-    part: &cgpdm::stability::PartStability,
+/// The rest rule against `evaluate`'s, over many parts: a part is named at a fixed point
+/// exactly when it died by `evaluate`'s rule (amplitude ratio below `died_below`) or its latent
+/// amplitude is still falling.
+struct RestCheck {
     died_below: f64,
-    c: &ClassifyOptions,
-) -> (bool, bool, bool) {
-    let named = part.attractor == Attractor::FixedPoint;
-    let died = part.amplitude.is_some_and(|a| a < died_below);
-    let falling = part.latent.is_some_and(|l| l.decays(c));
-    (named, died, falling)
+    classify: ClassifyOptions,
+    checked: usize,
+    agree: usize,
+    resting: usize,
+    disagreements: Vec<String>,
+}
+
+impl RestCheck {
+    /// Checks one part (`label` names the model and setting); whether the rule holds for it.
+    fn part(&mut self, label: &str, part: &cgpdm::stability::PartStability) -> bool {
+        let named = part.attractor == Attractor::FixedPoint;
+        let died = part.amplitude.is_some_and(|a| a < self.died_below);
+        let falling = part.latent.is_some_and(|l| l.decays(&self.classify));
+        let ok = named == (died || falling);
+        self.checked += 1;
+        self.agree += usize::from(ok);
+        self.resting += usize::from(named);
+        if !ok {
+            self.disagreements.push(format!(
+                "{label}: part {} named {}, amplitude ratio {}, latent {}",
+                part.name,
+                part.attractor.name(),
+                part.amplitude.map_or("–".into(), |a| format!("{a:.3}")),
+                if falling { "falling" } else { "holding" }
+            ));
+        }
+        ok
+    }
 }
 
 fn lyap(result: &ModelStability, i: usize) -> f64 {
@@ -218,11 +202,11 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     for r in &osc {
         t.row(&[
             r.case.system.name().to_string(),
-            attractor_name(r.case.system.expected()).to_string(),
+            r.case.system.expected().name().to_string(),
             r.case.frames.to_string(),
             r.case.noise.to_string(),
             r.case.seed.to_string(),
-            attractor_name(r.attractor()).to_string(),
+            r.attractor().name().to_string(),
             r.passes().to_string(),
             format!("{:.5}", lyap(&r.stability, 0)),
             format!("{:.5}", lyap(&r.stability, 1)),
@@ -344,9 +328,14 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     }
     let mut lock_table = Table::new(&header);
     let mut panel_table = Table::new(&header);
-    let mut agree = 0usize;
-    let mut checked = 0usize;
-    let mut disagreements = Vec::new();
+    let mut rest = RestCheck {
+        died_below,
+        classify: options.classify.clone(),
+        checked: 0,
+        agree: 0,
+        resting: 0,
+        disagreements: Vec::new(),
+    };
     let mut lock_pairs = 0usize;
     let mut lock_hits = 0usize;
     for row in &rows {
@@ -375,7 +364,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             row.setting.clone(),
             row.scale.map_or(String::new(), |s| format!("{s:.4}")),
             row.shift.to_string(),
-            attractor_name(r.classification.attractor).to_string(),
+            r.classification.attractor.name().to_string(),
             r.period.map_or(String::new(), |p| format!("{p:.2}")),
             format!("{:.5}", lyap(r, 0)),
             format!("{:.5}", err(0)),
@@ -391,26 +380,14 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         cells.push(num(r.lock.as_ref().and_then(|l| l.rate)));
         cells.push(c.map_or(String::new(), |c| c.verdict.label().to_string()));
         cells.push(num(c.map(|c| c.region.identity_max)));
-        cells.push(num(c.and_then(|c| c.region.fitted.as_ref().map(|f| f.max_log_norm))));
+        cells.push(num(
+            c.and_then(|c| c.region.fitted.as_ref().map(|f| f.max_log_norm))
+        ));
         cells.push(num(c.and_then(|c| c.transverse.map(|t| t.max))));
         cells.push(num(c.and_then(|c| c.transverse.map(|t| t.mean))));
         for p in &r.parts {
-            let (named, died, falling) = rest_check(p, died_below, &options.classify);
-            let ok = named == (died || falling);
-            checked += 1;
-            agree += usize::from(ok);
-            if !ok {
-                disagreements.push(format!(
-                    "{} {}: part {} named {}, amplitude ratio {}, latent {}",
-                    row.model,
-                    row.setting,
-                    p.name,
-                    attractor_name(p.attractor),
-                    p.amplitude.map_or("–".into(), |a| format!("{a:.3}")),
-                    if falling { "falling" } else { "holding" }
-                ));
-            }
-            cells.push(attractor_name(p.attractor).to_string());
+            let ok = rest.part(&format!("{} {}", row.model, row.setting), p);
+            cells.push(p.attractor.name().to_string());
             cells.push(p.amplitude.map_or(String::new(), |a| format!("{a:.3}")));
             cells.push(p.rest.map_or(String::new(), |c| format!("{:.0}", c.frames)));
             cells.push(ok.to_string());
@@ -422,26 +399,13 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         }
     }
     // The oscillator models too: the damped one must rest, the others must not.
-    let mut osc_resting = 0usize;
+    let mocap_resting = rest.resting;
     for r in &osc {
         for p in &r.stability.parts {
-            let (named, died, falling) = rest_check(p, died_below, &options.classify);
-            let ok = named == (died || falling);
-            checked += 1;
-            agree += usize::from(ok);
-            osc_resting += usize::from(named);
-            if !ok {
-                disagreements.push(format!(
-                    "{}: part {} named {}, amplitude ratio {}, latent {}",
-                    r.case,
-                    p.name,
-                    attractor_name(p.attractor),
-                    p.amplitude.map_or("–".into(), |a| format!("{a:.3}")),
-                    if falling { "falling" } else { "holding" }
-                ));
-            }
+            rest.part(&r.case.to_string(), p);
         }
     }
+    let osc_resting = rest.resting - mocap_resting;
     lock_table.write(&out.join("stability_lock.csv"))?;
     panel_table.write(&out.join("stability_panels.csv"))?;
 
@@ -520,7 +484,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     for system in Oscillator::ALL {
         let mut cells = vec![
             system.name().to_string(),
-            attractor_name(system.expected()).to_string(),
+            system.expected().name().to_string(),
         ];
         for &noise in &NOISES {
             let of: Vec<&OscillatorResult> = osc
@@ -531,7 +495,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             let misses: Vec<String> = of
                 .iter()
                 .filter(|r| !r.passes())
-                .map(|r| format!("seed {}: {}", r.case.seed, attractor_name(r.attractor())))
+                .map(|r| format!("seed {}: {}", r.case.seed, r.attractor().name()))
                 .collect();
             cells.push(if misses.is_empty() {
                 format!("{pass}/{}", of.len())
@@ -571,7 +535,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                         format!(
                             "{} {} ({})",
                             p.name,
-                            attractor_name(p.attractor),
+                            p.attractor.name(),
                             p.amplitude.map_or("–".into(), |a| format!("{a:.2}"))
                         )
                     })
@@ -594,7 +558,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                 });
                 vec![
                     r.setting.clone(),
-                    attractor_name(res.classification.attractor).to_string(),
+                    res.classification.attractor.name().to_string(),
                     format!("{:+.4} / {:+.4}", lyap(res, 0), lyap(res, 1)),
                     parts.join(", "),
                     meas,
@@ -653,12 +617,14 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         "Predicted against measured lock time within 1.5× or 3 frames: {lock_hits}/{lock_pairs} \
          settings where both are finite. Rest rule against `evaluate`'s (a part named at a \
          fixed point exactly when its amplitude ratio is below {died_below} or its latent \
-         amplitude still falls): {agree}/{checked} parts agree, over every setting above and \
-         the oscillator models ({osc_resting} of whose parts rest){}.",
-        if disagreements.is_empty() {
+         amplitude still falls): {}/{} parts agree, over every setting above ({mocap_resting} \
+         parts at rest) and the oscillator models ({osc_resting} of whose parts rest){}.",
+        rest.agree,
+        rest.checked,
+        if rest.disagreements.is_empty() {
             String::new()
         } else {
-            format!("; the others: {}", disagreements.join("; "))
+            format!("; the others: {}", rest.disagreements.join("; "))
         }
     ));
     Ok(rep)

@@ -1757,6 +1757,7 @@ fn evaluate_prints_every_model_and_writes_the_table() {
         "nearest-neighbour",
         "zero-velocity",
         "constant-velocity",
+        "dmp",
     ] {
         assert!(
             out.lines()
@@ -1774,13 +1775,13 @@ fn evaluate_prints_every_model_and_writes_the_table() {
     );
     // A progress line per fold and model (two sequences: leave one out).
     let err = stderr(&o);
-    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 7), "{err}");
+    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 8), "{err}");
     let text = std::fs::read_to_string(&table).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert_eq!(&header[..2], ["model", "folds"]);
     assert!(header.contains(&"dtw_mean") && header.contains(&"fit_s_sd"));
     assert!(header.contains(&"err@400ms_mean") && header.contains(&"err@1s_sd"));
-    assert_eq!(text.lines().count(), 8);
+    assert_eq!(text.lines().count(), 9);
     // JSON keeps every fold.
     let js = dir.join("table.json");
     let mut args = common.to_vec();

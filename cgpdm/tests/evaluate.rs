@@ -105,7 +105,7 @@ fn every_row_on_every_fold_with_progress() {
     .unwrap();
     assert_eq!(eval.folds.len(), 2, "leave one sequence out");
     assert_eq!(eval.horizon, 4);
-    assert_eq!(lines.len(), 2 * (1 + 7));
+    assert_eq!(lines.len(), 2 * (1 + 8));
     let csv = eval.summary.to_csv();
     let names: Vec<&str> = csv
         .lines()
@@ -121,7 +121,8 @@ fn every_row_on_every_fold_with_progress() {
             "mean-pose",
             "nearest-neighbour",
             "zero-velocity",
-            "constant-velocity"
+            "constant-velocity",
+            "dmp"
         ]
     );
     for c in [
@@ -152,7 +153,7 @@ fn every_row_on_every_fold_with_progress() {
     // The JSON holds everything and reads back.
     let json = serde_json::to_string(&eval).unwrap();
     let back: cgpdm::evaluate::Evaluation = serde_json::from_str(&json).unwrap();
-    assert_eq!(back.summary.rows.len(), 7);
+    assert_eq!(back.summary.rows.len(), 8);
     // Every row has the err@ columns (1 s at 10 frames per second: the 10th predicted frame).
     for r in &eval.summary.rows {
         let e = eval.summary.get(&r.model, "err@1s").unwrap();

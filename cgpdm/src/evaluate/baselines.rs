@@ -19,7 +19,9 @@
 //!   Romero, CVPR 2017): ŷ_{t+k−1} = y_{t−1} for the k-th frame ahead from the held-out frames
 //!   before t, and the roll-out holds y_{p−1};
 //! - `constant-velocity`: the last conditioning frame moved on by its last velocity,
-//!   ŷ_{t+k−1} = y_{t−1} + k (y_{t−1} − y_{t−2}) (the roll-out from y_{p−2}, y_{p−1}).
+//!   ŷ_{t+k−1} = y_{t−1} + k (y_{t−1} − y_{t−2}) (the roll-out from y_{p−2}, y_{p−1});
+//! - `dmp`: a rhythmic dynamic movement primitive per channel, fitted on the training frames
+//!   (Ijspeert et al. 2013; [`super::dmp`]), integrated from the last conditioning frames.
 //!
 //! Every forecaster sees of the held-out sequence what the models see: the p frames before the
 //! first predicted one (for the models, the latent points inferred for them). So with order
@@ -51,11 +53,13 @@ pub enum Baseline {
     ZeroVelocity,
     /// The last conditioning frame moved on by its last velocity.
     ConstantVelocity,
+    /// A rhythmic dynamic movement primitive per channel.
+    Dmp,
 }
 
 impl Baseline {
     /// Every row, in table order.
-    pub const ALL: [Baseline; 7] = [
+    pub const ALL: [Baseline; 8] = [
         Baseline::Cgpdm,
         Baseline::CgpdmDecoupled,
         Baseline::Gpdm,
@@ -63,6 +67,7 @@ impl Baseline {
         Baseline::NearestNeighbour,
         Baseline::ZeroVelocity,
         Baseline::ConstantVelocity,
+        Baseline::Dmp,
     ];
 
     /// The row's name in tables and CSV files.
@@ -75,6 +80,7 @@ impl Baseline {
             Baseline::NearestNeighbour => "nearest-neighbour",
             Baseline::ZeroVelocity => "zero-velocity",
             Baseline::ConstantVelocity => "constant-velocity",
+            Baseline::Dmp => "dmp",
         }
     }
 

@@ -24,6 +24,7 @@ use super::baselines::{
     Baseline, Extrapolation, MeanPose, ModelForecaster, NearestNeighbour, gpdm_config,
     model_columns,
 };
+use super::dmp::Dmp;
 use super::dtw::Band;
 use super::folds::{self, Fold, FoldPlan};
 use super::heldout::{
@@ -536,6 +537,17 @@ pub fn evaluate_fold(
             Extrapolation::zero_velocity(target.as_ref(), order)?
         };
         let s = score(name, &f, started, 0.0, None)?;
+        push(s, &mut scores, progress);
+    }
+    if want(Baseline::Dmp) {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::Dmp,
+        });
+        let fit_started = Instant::now();
+        let f = Dmp::fit(train_c.as_ref(), train_lengths, target.as_ref(), order)?;
+        let fit_seconds = fit_started.elapsed().as_secs_f64();
+        let s = score(Baseline::Dmp, &f, Instant::now(), fit_seconds, None)?;
         push(s, &mut scores, progress);
     }
     // Table order, whatever order the settings list them in.

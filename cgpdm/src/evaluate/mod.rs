@@ -42,6 +42,7 @@
 //!         "nearest-neighbour",
 //!         "zero-velocity",
 //!         "constant-velocity",
+//!         "dmp",
 //!     ]
 //! );
 //! // The roll-out's error 80 ms (frame 2 of 30 per second) … 1 s ahead (frame 30: past the end
@@ -56,6 +57,7 @@ mod error;
 
 pub mod baselines;
 pub mod crossval;
+pub mod dmp;
 pub mod dtw;
 pub mod folds;
 pub mod heldout;

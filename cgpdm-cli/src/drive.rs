@@ -144,6 +144,42 @@ pub fn driven_latents(
     Ok(out)
 }
 
+/// The initial state of each generated part from the first drive recording, where it has all
+/// of the part's columns: the latent points of its first `order` frames, inferred through the
+/// part's observation GP (`None` for a driven part or one the recording lacks).
+///
+/// # Errors
+/// A failed inference.
+pub fn recorded_starts(
+    model: &Cgpdm,
+    drives: &[Driven],
+) -> Result<Vec<Option<cgpdm::InitialState>>, CliError> {
+    let optimizer = Optimizer::Scg(ScgOptions {
+        max_iterations: INFER_ITERATIONS,
+        ..ScgOptions::default()
+    });
+    let Some(first) = drives.first() else {
+        return Ok(vec![None; model.n_parts()]);
+    };
+    let p = model.order();
+    model
+        .parts()
+        .iter()
+        .enumerate()
+        .map(|(m, part)| {
+            if drives.iter().any(|d| d.part == m)
+                || part.columns().iter().any(|&c| !first.present[c])
+            {
+                return Ok(None);
+            }
+            let x = model
+                .infer_part_latents(m, first.y.subrows(0, p), &optimizer)
+                .map_err(|e| CliError::new(format!("--drive-start: part {}: {e}", part.name())))?;
+            Ok(Some(cgpdm::InitialState::Latent(x)))
+        })
+        .collect()
+}
+
 /// How near each generated part comes to the first drive recording, where that recording has
 /// all of the part's columns: (part, DTW-MSE of the driven roll-out, DTW-MSE of `free`), both
 /// over the frames of `driven`, divided by the recording's variance of the part's columns (the

@@ -318,10 +318,19 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
     let shifts = parse_phase_shifts(&args.phase_shift, &model, sequence, seq_len)?;
     apply_couplings(&mut model, &args.coupling)?;
     let switches = parse_switches(&args.switch, &model, args.frames)?;
-    let initial: Vec<InitialState> = shifts
+    let mut initial: Vec<InitialState> = shifts
         .iter()
         .map(|&frame| InitialState::FromTraining { sequence, frame })
         .collect();
+    let from_recording = match args.drive_start.as_str() {
+        "recording" => true,
+        "training" => false,
+        other => {
+            return Err(CliError::new(format!(
+                "--drive-start {other}: `recording` or `training`"
+            )));
+        }
+    };
     let driven = drive::driven_latents(
         &model,
         &drives,
@@ -329,6 +338,20 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         args.drive_skip,
         file.source.frame_time,
     )?;
+    if from_recording {
+        for (m, start) in drive::recorded_starts(&model, &driven)?
+            .into_iter()
+            .enumerate()
+        {
+            if let Some(start) = start {
+                eprintln!(
+                    "cgpdm: note: --drive: part {} starts from the drive recording's first frames",
+                    names[m]
+                );
+                initial[m] = start;
+            }
+        }
+    }
     let mut frames = args.frames;
     if let Some(shortest) = driven.iter().map(|d| d.path.nrows()).min() {
         if shortest < frames {

@@ -382,6 +382,11 @@ pub struct GenerateArgs {
     /// down-sampling).
     #[arg(long, default_value_t = 0, value_name = "N")]
     pub drive_skip: usize,
+    /// Where the generated parts start in a driven roll-out: `recording` (the latents of the
+    /// first drive recording's first frames, for every part whose columns it has; the others
+    /// from the training sequence) or `training` (as without --drive).
+    #[arg(long, default_value = "recording", value_name = "recording|training")]
+    pub drive_start: String,
     /// Draw each step from the predictive distribution instead of taking its mean.
     #[arg(long)]
     pub stochastic: bool,

@@ -75,6 +75,40 @@ fn a_part_driven_by_its_recording_pulls_the_other_onto_the_recording() {
         "driven {e_driven} vs free {e_free}"
     );
 
+    // Both parts start from the recording by default; from the training start, b has to be
+    // pulled there first, and with the learned coupling (b mostly its own) it is not.
+    let (rec_start, train_start) = (dir.join("rec_start.csv"), dir.join("train_start.csv"));
+    ok(&[
+        "generate",
+        s(&model),
+        "--drive",
+        &drive,
+        "--frames",
+        "53",
+        "-o",
+        s(&rec_start),
+    ]);
+    ok(&[
+        "generate",
+        s(&model),
+        "--drive",
+        &drive,
+        "--drive-start",
+        "training",
+        "--frames",
+        "53",
+        "-o",
+        s(&train_start),
+    ]);
+    let (e_rec, e_train) = (
+        mse(&frames(&rec_start), &target, 2..4, 0, 53),
+        mse(&frames(&train_start), &target, 2..4, 0, 53),
+    );
+    eprintln!(
+        "part b, learned coupling: start from the recording {e_rec:.4}, from training {e_train:.4}"
+    );
+    assert!(e_rec < 0.5 * e_train, "{e_rec} vs {e_train}");
+
     // A drive shorter than --frames shortens the roll-out, with a note.
     let short = dir.join("short.csv");
     let mut text = lines(&data)[..31].join("\n");

@@ -13,7 +13,8 @@
 //! with α = 25, β = α/4 (critically damped), N = [`BASIS`] von Mises bases at c_i = 2πi/N,
 //! h = N. **Fitting** (from one demonstration, as DMPs are learned: the longest training
 //! sequence): Ω = 2π / the dominant period of all training frames
-//! ([`dominant_period`], autocorrelation), frame t of the demonstration at the canonical phase
+//! ([`dominant_period`], autocorrelation; for sequences too short for it, the mean angle step
+//! of the training frames in their principal plane, [`PhasePlane`]), frame t of the demonstration at the canonical phase
 //! Ω t; with central differences ẏ and ÿ per frame, the
 //! target forcing is f_c = τ² ÿ_c − α (β (g_c − y_c) − τ ẏ_c) and every w_{ic} its locally
 //! weighted regression Σ_t ψ_i(φ_t) f_c(t) / Σ_t ψ_i(φ_t) (the amplitude r = 1: the primitive
@@ -30,6 +31,7 @@ use faer::{Mat, MatRef};
 use super::EvalError;
 use super::heldout::Forecaster;
 use super::measures::dominant_period;
+use super::phase::PhasePlane;
 
 /// Basis functions of the forcing term.
 pub const BASIS: usize = 25;
@@ -57,6 +59,27 @@ pub struct Dmp<'a> {
     substeps: usize,
 }
 
+/// Where the autocorrelation finds no period (sequences shorter than two cycles): the mean
+/// step |Δ angle| of the training frames in the plane of their first two principal components
+/// ([`PhasePlane`]), unwrapped within each sequence (radians per frame).
+fn plane_speed(training: MatRef<'_, f64>, lengths: &[usize]) -> Result<f64, EvalError> {
+    let plane = PhasePlane::from_training(training)?;
+    let (mut steps, mut advance) = (0usize, 0.0);
+    let mut at = 0;
+    for &len in lengths {
+        let ph = plane.phases(training.subrows(at, len));
+        for w in ph.windows(2) {
+            let d = w[1] - w[0];
+            if d.is_finite() {
+                steps += 1;
+                advance += d;
+            }
+        }
+        at += len;
+    }
+    Ok((advance / steps.max(1) as f64).abs())
+}
+
 /// The von Mises bases ψ_i(φ), normalised to sum 1.
 fn bases(phi: f64, out: &mut [f64; BASIS]) {
     let h = BASIS as f64;
@@ -75,8 +98,8 @@ impl<'a> Dmp<'a> {
     ///
     /// # Errors
     /// Fewer than 2 columns, a sequence of fewer than 3 frames, lengths that do not add up,
-    /// training frames without a dominant period, an order of 0 or a held-out sequence shorter
-    /// than it.
+    /// training frames without a rhythm (no dominant period and no phase that advances), an
+    /// order of 0 or a held-out sequence shorter than it.
     pub fn fit(
         training: MatRef<'_, f64>,
         lengths: &[usize],
@@ -112,10 +135,16 @@ impl<'a> Dmp<'a> {
         // Ω from the dominant period of all training frames; the demonstration is the longest
         // training sequence, its frame t at the canonical phase Ω t.
         let all: Vec<usize> = (0..c).collect();
-        let period = dominant_period(training, &all, lengths).ok_or_else(|| {
-            bad("the training frames have no dominant period (no rhythmic motion)".into())
-        })?;
-        let omega = 2.0 * PI / period;
+        let omega = match dominant_period(training, &all, lengths) {
+            Some(period) => 2.0 * PI / period,
+            None => plane_speed(training, lengths)?,
+        };
+        if !(omega.is_finite() && omega > 1e-6) {
+            return Err(bad(format!(
+                "the training frames have no rhythm: no dominant period, and their phase \
+                 advances by {omega} rad/frame"
+            )));
+        }
         let (mut start, mut len) = (0, 0);
         let mut at = 0;
         for &l in lengths {

@@ -241,11 +241,11 @@ pub fn predicted_lock(
 /// The linearised relative phase of parts `a` and `b` on the attractor through `start` and
 /// its exponent λ_φ (per frame; module documentation): the decay of a one-frame shift of part b
 /// carried by the Jacobian over `cycles` cycles of period `period` frames, read as the relative
-/// phase of the two parts' own velocities. `blocks` are the parts' columns of the state (for a
-/// [`super::DynamicsMap`], [`super::DynamicsMap::block`]). `None` when the relative phase does
-/// not contract (λ_φ ≥ −`floor`, with `floor` ≥ 0 the exponent that counts as 0, as
-/// [`super::ClassifyOptions::zero_floor`]) or a part stands still on the orbit (a velocity of
-/// 0: no phase).
+/// phase of the two parts' velocities along the carried flow direction. `blocks` are the
+/// parts' columns of the state (for a [`super::DynamicsMap`], [`super::DynamicsMap::block`]).
+/// Its `rate` is `None` when the relative phase does not contract (λ_φ ≥ −`floor`, with
+/// `floor` ≥ 0 the exponent that counts as 0, as [`super::ClassifyOptions::zero_floor`]); the
+/// whole is `None` when a part stands still on the orbit (a velocity of 0: no phase).
 ///
 /// # Errors
 /// A bad start or block, fewer than 2 cycles or a period that is not finite and > 1, a failure

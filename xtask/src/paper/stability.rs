@@ -12,7 +12,7 @@
 //!   predicted one ln(tol/|e₀|)/λ₍₂₎; `stability_lock.csv`, figure `stability_lock`.
 //! - **Panels a)-f)** of the walking stage (and the same settings for the treadmill model):
 //!   attractor, per-part attractor, period, amplitude, leading exponents, the contraction
-//!   tests of [`cgpdm::stability::contraction`]; `stability_panels.csv`.
+//!   tests of [`mod@cgpdm::stability::contraction`]; `stability_panels.csv`.
 //! - **The rest rule against `evaluate`'s**: for every setting above and every part, whether
 //!   the part is named at a fixed point exactly when `evaluate`'s rule says it died
 //!   (amplitude ratio below `died_below` = 0.1 over the measured window) or its latent

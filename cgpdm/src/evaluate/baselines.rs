@@ -397,18 +397,12 @@ impl Forecaster for NearestNeighbour<'_> {
     }
 
     fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
-        let p = self.order.min(frames);
-        let mut out = Mat::zeros(frames, self.target.ncols());
-        out.as_mut()
-            .subrows_mut(0, p)
-            .copy_from(self.target.subrows(0, p));
-        if frames > p {
-            let rest = self.replay(self.target.subrows(0, self.order), frames - p);
-            out.as_mut()
-                .subrows_mut(p, frames - p)
-                .copy_from(rest.as_ref());
-        }
-        Ok(out)
+        Ok(rollout_from_start(
+            self.target,
+            self.order,
+            frames,
+            |t, k| self.replay(self.target.subrows(t - self.order, self.order), k),
+        ))
     }
 }
 
@@ -478,33 +472,51 @@ impl<'a> Extrapolation<'a> {
 
 impl Forecaster for Extrapolation<'_> {
     fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
-        if t < self.order || t > self.target.nrows() {
-            return Err(EvalError::input(
-                "forecast",
-                format!(
-                    "start {t} outside {}..={} of the held-out sequence",
-                    self.order,
-                    self.target.nrows()
-                ),
-            ));
-        }
+        check_forecast_start(t, self.order, self.target.nrows())?;
         Ok(self.extrapolate(t, k))
     }
 
     fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
-        let p = self.order.min(frames);
-        let mut out = Mat::zeros(frames, self.target.ncols());
-        out.as_mut()
-            .subrows_mut(0, p)
-            .copy_from(self.target.subrows(0, p));
-        if frames > p {
-            let rest = self.extrapolate(self.order, frames - p);
-            out.as_mut()
-                .subrows_mut(p, frames - p)
-                .copy_from(rest.as_ref());
-        }
-        Ok(out)
+        Ok(rollout_from_start(
+            self.target,
+            self.order,
+            frames,
+            |t, k| self.extrapolate(t, k),
+        ))
     }
+}
+
+/// The start `t` of a forecast from the held-out frames before it: order ≤ t ≤ T (`rows`).
+pub(super) fn check_forecast_start(t: usize, order: usize, rows: usize) -> Result<(), EvalError> {
+    if t < order || t > rows {
+        return Err(EvalError::input(
+            "forecast",
+            format!("start {t} outside {order}..={rows} of the held-out sequence"),
+        ));
+    }
+    Ok(())
+}
+
+/// A free roll-out of `frames` frames of a forecaster that continues the held-out sequence:
+/// its first `order` frames copied from `target`, the rest `ahead(order, frames − order)`.
+pub(super) fn rollout_from_start(
+    target: MatRef<'_, f64>,
+    order: usize,
+    frames: usize,
+    ahead: impl FnOnce(usize, usize) -> Mat<f64>,
+) -> Mat<f64> {
+    let p = order.min(frames);
+    let mut out = Mat::zeros(frames, target.ncols());
+    out.as_mut()
+        .subrows_mut(0, p)
+        .copy_from(target.subrows(0, p));
+    if frames > p {
+        let rest = ahead(order, frames - p);
+        out.as_mut()
+            .subrows_mut(p, frames - p)
+            .copy_from(rest.as_ref());
+    }
+    out
 }
 
 #[cfg(test)]

@@ -29,6 +29,7 @@ use std::f64::consts::PI;
 use faer::{Mat, MatRef};
 
 use super::EvalError;
+use super::baselines::{check_forecast_start, rollout_from_start};
 use super::heldout::Forecaster;
 use super::measures::dominant_period;
 use super::phase::PhasePlane;
@@ -284,32 +285,17 @@ impl<'a> Dmp<'a> {
 
 impl Forecaster for Dmp<'_> {
     fn ahead(&self, t: usize, k: usize) -> Result<Mat<f64>, EvalError> {
-        if t < self.order || t > self.target.nrows() || t == 0 {
-            return Err(EvalError::input(
-                "forecast",
-                format!(
-                    "start {t} outside {}..={} of the held-out sequence",
-                    self.order.max(1),
-                    self.target.nrows()
-                ),
-            ));
-        }
+        check_forecast_start(t, self.order, self.target.nrows())?;
         Ok(self.integrate(t, k))
     }
 
     fn rollout(&self, frames: usize) -> Result<Mat<f64>, EvalError> {
-        let p = self.order.min(frames);
-        let mut out = Mat::zeros(frames, self.target.ncols());
-        out.as_mut()
-            .subrows_mut(0, p)
-            .copy_from(self.target.subrows(0, p));
-        if frames > p {
-            let rest = self.integrate(self.order, frames - p);
-            out.as_mut()
-                .subrows_mut(p, frames - p)
-                .copy_from(rest.as_ref());
-        }
-        Ok(out)
+        Ok(rollout_from_start(
+            self.target,
+            self.order,
+            frames,
+            |t, k| self.integrate(t, k),
+        ))
     }
 }
 

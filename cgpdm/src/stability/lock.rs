@@ -302,7 +302,6 @@ pub fn relative_phase_decay<M: Map + ?Sized>(
     let mut u = vec![0.0; n];
     let mut tangent = vec![0.0; n];
     let mut jac = Mat::<f64>::zeros(n, n);
-    let mut cycle_sums = vec![(0.0f64, 0usize); cycles];
     let mut frames = Vec::with_capacity(steps);
     let dot =
         |x: &[f64], y: &[f64], r: &Range<usize>| -> f64 { r.clone().map(|i| x[i] * y[i]).sum() };
@@ -335,9 +334,6 @@ pub fn relative_phase_decay<M: Map + ?Sized>(
                 step: t,
             });
         }
-        let k = ((t as f64 / period) as usize).min(cycles - 1);
-        cycle_sums[k].0 += d.abs();
-        cycle_sums[k].1 += 1;
         frames.push(d.abs());
         map.jacobian(&s, jac.as_mut())?;
         for (i, c) in carried.iter_mut().enumerate() {
@@ -351,7 +347,16 @@ pub fn relative_phase_decay<M: Map + ?Sized>(
         std::mem::swap(&mut prev, &mut s);
         std::mem::swap(&mut s, &mut next);
     }
-    let mean = |k: usize| cycle_sums[k].0 / cycle_sums[k].1.max(1) as f64;
+    // D_k: the mean |d_t| over the frames t of cycle k (t / T rounded down, the last cycle
+    // taking the remainder).
+    let mean = |k: usize| {
+        let (sum, n) = frames
+            .iter()
+            .enumerate()
+            .filter(|(t, _)| ((*t as f64 / period) as usize).min(cycles - 1) == k)
+            .fold((0.0, 0usize), |(s, n), (_, d)| (s + d, n + 1));
+        sum / n.max(1) as f64
+    };
     let first = mean(0);
     if first.is_nan() || first <= 0.0 {
         return Ok(None);

@@ -15,6 +15,14 @@ use crate::{CliError, part_index};
 /// SCG iterations of the latent point of each driven frame.
 pub const INFER_ITERATIONS: usize = 100;
 
+/// The optimiser of every frame's latent point: SCG, [`INFER_ITERATIONS`] iterations.
+fn inference() -> Optimizer {
+    Optimizer::Scg(ScgOptions {
+        max_iterations: INFER_ITERATIONS,
+        ..ScgOptions::default()
+    })
+}
+
 /// One `--drive` value: the part and its recording.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Drive {
@@ -78,10 +86,7 @@ pub fn driven_latents(
     skip: usize,
     frame_time: f64,
 ) -> Result<Vec<Driven>, CliError> {
-    let optimizer = Optimizer::Scg(ScgOptions {
-        max_iterations: INFER_ITERATIONS,
-        ..ScgOptions::default()
-    });
+    let optimizer = inference();
     let mut out: Vec<Driven> = Vec::with_capacity(drives.len());
     for d in drives {
         let bad = |why: String| CliError::new(format!("--drive {}: {why}", d.spec));
@@ -144,6 +149,19 @@ pub fn driven_latents(
     Ok(out)
 }
 
+/// The generated (not driven) parts whose every column the first drive recording has, with
+/// that recording; none without a drive.
+fn recorded_parts<'d>(model: &Cgpdm, drives: &'d [Driven]) -> Option<(&'d Driven, Vec<usize>)> {
+    let first = drives.first()?;
+    let parts = (0..model.n_parts())
+        .filter(|&m| {
+            !drives.iter().any(|d| d.part == m)
+                && model.parts()[m].columns().iter().all(|&c| first.present[c])
+        })
+        .collect();
+    Some((first, parts))
+}
+
 /// The initial state of each generated part from the first drive recording, where it has all
 /// of the part's columns: the latent points of its first `order` frames, inferred through the
 /// part's observation GP (`None` for a driven part or one the recording lacks).
@@ -154,55 +172,54 @@ pub fn recorded_starts(
     model: &Cgpdm,
     drives: &[Driven],
 ) -> Result<Vec<Option<cgpdm::InitialState>>, CliError> {
-    let optimizer = Optimizer::Scg(ScgOptions {
-        max_iterations: INFER_ITERATIONS,
-        ..ScgOptions::default()
-    });
-    let Some(first) = drives.first() else {
-        return Ok(vec![None; model.n_parts()]);
+    let mut out = vec![None; model.n_parts()];
+    let Some((first, parts)) = recorded_parts(model, drives) else {
+        return Ok(out);
     };
-    let p = model.order();
-    model
-        .parts()
-        .iter()
-        .enumerate()
-        .map(|(m, part)| {
-            if drives.iter().any(|d| d.part == m)
-                || part.columns().iter().any(|&c| !first.present[c])
-            {
-                return Ok(None);
-            }
-            let x = model
-                .infer_part_latents(m, first.y.subrows(0, p), &optimizer)
-                .map_err(|e| CliError::new(format!("--drive-start: part {}: {e}", part.name())))?;
-            Ok(Some(cgpdm::InitialState::Latent(x)))
-        })
-        .collect()
+    let optimizer = inference();
+    for m in parts {
+        let x = model
+            .infer_part_latents(m, first.y.subrows(0, model.order()), &optimizer)
+            .map_err(|e| {
+                CliError::new(format!(
+                    "--drive-start: part {}: {e}",
+                    model.parts()[m].name()
+                ))
+            })?;
+        out[m] = Some(cgpdm::InitialState::Latent(x));
+    }
+    Ok(out)
 }
 
 /// How near each generated part comes to the first drive recording, where that recording has
-/// all of the part's columns: (part, DTW-MSE of the driven roll-out, DTW-MSE of `free`), both
-/// over the frames of `driven`, divided by the recording's variance of the part's columns (the
-/// measure of `cgpdm evaluate`).
+/// all of the part's columns: (part, DTW-MSE of the driven roll-out, DTW-MSE of the
+/// unconditioned mean roll-out from `initial`), both over the frames of `driven`, divided by the
+/// recording's variance of the part's columns (the measure of `cgpdm evaluate`). The
+/// unconditioned roll-out is generated only when some part can be compared.
 ///
 /// # Errors
-/// A roll-out or recording DTW cannot take (non-finite values).
+/// The unconditioned roll-out's failure, or a roll-out or recording DTW cannot take
+/// (non-finite values).
 pub fn against_recording(
     model: &Cgpdm,
     drives: &[Driven],
     driven: &cgpdm::Rollout,
-    free: &cgpdm::Rollout,
+    initial: &[cgpdm::InitialState],
 ) -> Result<Vec<(usize, f64, f64)>, CliError> {
     use cgpdm::evaluate::dtw::{Band, dtw};
-    let Some(first) = drives.first() else {
+    let Some((first, parts)) = recorded_parts(model, drives) else {
         return Ok(Vec::new());
     };
-    let frames = driven.n_frames().min(first.y.nrows()).min(free.n_frames());
+    if parts.is_empty() {
+        return Ok(Vec::new());
+    }
+    let free = model
+        .rollout_mean(initial, driven.n_frames())
+        .map_err(|e| CliError::new(format!("generating: {e}")))?;
+    let frames = driven.n_frames().min(first.y.nrows());
     let mut out = Vec::new();
-    for (m, part) in model.parts().iter().enumerate() {
-        if drives.iter().any(|d| d.part == m) || part.columns().iter().any(|&c| !first.present[c]) {
-            continue;
-        }
+    for m in parts {
+        let part = &model.parts()[m];
         let cols = part.columns();
         let target = Mat::from_fn(frames, cols.len(), |t, k| first.y[(t, cols[k])]);
         let var = (0..cols.len())
@@ -224,7 +241,7 @@ pub fn against_recording(
                 .map(|d| d.mse / var)
                 .map_err(|e| CliError::new(format!("--drive: comparing part {}: {e}", part.name())))
         };
-        out.push((m, score(driven)?, score(free)?));
+        out.push((m, score(driven)?, score(&free)?));
     }
     Ok(out)
 }

@@ -369,10 +369,7 @@ pub fn run(args: &GenerateArgs) -> Result<(), CliError> {
         let r = model
             .rollout_mean_driven(&initial, &paths, frames)
             .map_err(|e| CliError::new(format!("generating: {e}")))?;
-        let free = model
-            .rollout_mean(&initial, frames)
-            .map_err(|e| CliError::new(format!("generating: {e}")))?;
-        comparison = drive::against_recording(&model, &driven, &r, &free)?;
+        comparison = drive::against_recording(&model, &driven, &r, &initial)?;
         Ok(r)
     } else if args.stochastic {
         let mut rng = StdRng::seed_from_u64(args.seed);

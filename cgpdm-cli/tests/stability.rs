@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use common::{fails, run, s};
+use common::{fails, fit_two_parts, ok_with_stderr as ok, s};
 
 const ATTRACTORS: [&str; 5] = [
     "fixed point",
@@ -19,14 +19,6 @@ const ATTRACTORS: [&str; 5] = [
 
 fn workdir(test: &str) -> PathBuf {
     common::workdir("stability", test)
-}
-
-/// Runs the binary, which must succeed; returns its standard output and error.
-fn ok(args: &[&str]) -> (String, String) {
-    let o = run(args);
-    let err = String::from_utf8_lossy(&o.stderr).into_owned();
-    assert!(o.status.success(), "cgpdm {args:?} failed: {err}");
-    (String::from_utf8_lossy(&o.stdout).into_owned(), err)
 }
 
 /// Two parts of two columns each oscillating independently: part a with period 20 frames,
@@ -61,21 +53,7 @@ fn fit(dir: &Path, seed: u64) -> PathBuf {
     let csv = dir.join(format!("data{seed}.csv"));
     write_independent_csv(&csv, seed);
     let model = dir.join(format!("model{seed}.json"));
-    ok(&[
-        "fit",
-        s(&csv),
-        "--part",
-        "a=a1,a2",
-        "--part",
-        "b=b1,b2",
-        "--latent",
-        "2",
-        "--iterations",
-        "40",
-        "--quiet",
-        "-o",
-        s(&model),
-    ]);
+    fit_two_parts(&csv, &model, 40);
     model
 }
 

@@ -27,10 +27,15 @@ pub fn run(args: &[&str]) -> Output {
 
 /// Runs the binary, which must succeed; returns its standard output.
 pub fn ok(args: &[&str]) -> String {
+    ok_with_stderr(args).0
+}
+
+/// Runs the binary, which must succeed; returns its standard output and error.
+pub fn ok_with_stderr(args: &[&str]) -> (String, String) {
     let o = run(args);
     let err = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(o.status.success(), "cgpdm {args:?} failed: {err}");
-    String::from_utf8_lossy(&o.stdout).into_owned()
+    (String::from_utf8_lossy(&o.stdout).into_owned(), err)
 }
 
 /// Exit status 1 and one `cgpdm: error:` line (no panic); returns the line.
@@ -70,9 +75,17 @@ pub fn fit(dir: &Path) -> PathBuf {
     }
     std::fs::write(&csv, text).unwrap();
     let model = dir.join("model.json");
+    fit_two_parts(&csv, &model, 25);
+    model
+}
+
+/// Fits a CSV with columns a1, a2, b1, b2 as parts a and b of latent dimension 2 with
+/// `iterations` SCG iterations into `model`.
+pub fn fit_two_parts(csv: &Path, model: &Path, iterations: usize) {
+    let iterations = iterations.to_string();
     ok(&[
         "fit",
-        s(&csv),
+        s(csv),
         "--part",
         "a=a1,a2",
         "--part",
@@ -80,12 +93,11 @@ pub fn fit(dir: &Path) -> PathBuf {
         "--latent",
         "2",
         "--iterations",
-        "25",
+        &iterations,
         "--quiet",
         "-o",
-        s(&model),
+        s(model),
     ]);
-    model
 }
 
 /// The lines of a text file.

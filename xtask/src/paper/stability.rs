@@ -156,13 +156,34 @@ impl RestCheck {
     }
 }
 
+/// Exponent i of the spectrum (per frame; NaN without one).
 fn lyap(result: &ModelStability, i: usize) -> f64 {
+    spectrum_entry(result, i, |s| &s.exponents)
+}
+
+/// The error of exponent i (NaN without a spectrum).
+fn lyap_err(result: &ModelStability, i: usize) -> f64 {
+    spectrum_entry(result, i, |s| &s.errors)
+}
+
+fn spectrum_entry(
+    result: &ModelStability,
+    i: usize,
+    column: fn(&cgpdm::stability::LyapunovSpectrum) -> &[f64],
+) -> f64 {
     result
         .classification
         .spectrum
         .as_ref()
-        .and_then(|s| s.exponents.get(i).copied())
+        .and_then(|s| column(s).get(i).copied())
         .unwrap_or(f64::NAN)
+}
+
+/// The measured and predicted lock time (frames) of a setting started out of phase.
+fn lock_times(result: &ModelStability) -> (Option<f64>, Option<f64>) {
+    result.lock.as_ref().map_or((None, None), |l| {
+        (l.measured.map(|f| f as f64), l.predicted)
+    })
 }
 
 fn opt_num(v: Option<f64>) -> String {
@@ -340,16 +361,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
     let mut lock_hits = 0usize;
     for row in &rows {
         let r = &row.result;
-        let err = |i: usize| {
-            r.classification
-                .spectrum
-                .as_ref()
-                .and_then(|s| s.errors.get(i).copied())
-                .unwrap_or(f64::NAN)
-        };
-        let (meas, pred) = r.lock.as_ref().map_or((None, None), |l| {
-            (l.measured.map(|f| f as f64), l.predicted)
-        });
+        let (meas, pred) = lock_times(r);
         let agrees = match (meas, pred.filter(|p| p.is_finite())) {
             (Some(a), Some(b)) => {
                 lock_pairs += 1;
@@ -367,9 +379,9 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             r.classification.attractor.name().to_string(),
             r.period.map_or(String::new(), |p| format!("{p:.2}")),
             format!("{:.5}", lyap(r, 0)),
-            format!("{:.5}", err(0)),
+            format!("{:.5}", lyap_err(r, 0)),
             format!("{:.5}", lyap(r, 1)),
-            format!("{:.5}", err(1)),
+            format!("{:.5}", lyap_err(r, 1)),
             format!("{:.5}", lyap(r, 2)),
             meas.map_or(String::new(), |v| format!("{v:.0}")),
             pred.map_or(String::new(), |v| format!("{v:.1}")),
@@ -425,13 +437,8 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                 })
                 .unzip()
         };
-        let (xm, ym) = pick(&|r| {
-            r.result
-                .lock
-                .as_ref()
-                .and_then(|l| l.measured.map(|f| f as f64))
-        });
-        let (xp, yp) = pick(&|r| r.result.lock.as_ref().and_then(|l| l.predicted));
+        let (xm, ym) = pick(&|r| lock_times(&r.result).0);
+        let (xp, yp) = pick(&|r| lock_times(&r.result).1);
         panels.push(Panel::Lines(LinePlot {
             title: format!(
                 "{}: frames to lock (upper {SHIFT} frames out of phase)",
@@ -540,9 +547,10 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
                         )
                     })
                     .collect();
-                let (meas, pred) = res.lock.as_ref().map_or(("–".into(), "–".into()), |l| {
-                    (opt_num(l.measured.map(|f| f as f64)), opt_num(l.predicted))
-                });
+                let (meas, pred) = match (res.lock.as_ref(), lock_times(res)) {
+                    (None, _) => ("–".into(), "–".into()),
+                    (Some(_), (m, p)) => (opt_num(m), opt_num(p)),
+                };
                 let contraction = res.contraction.as_ref().map_or("–".to_string(), |c| {
                     format!(
                         "{} ({:+.2} / {}, {})",

@@ -467,21 +467,7 @@ fn locked_parts_lock_back_after_a_phase_shift() {
         let csv = dir.join(format!("locked{seed}.csv"));
         write_locked_csv(&csv, seed);
         let model = dir.join(format!("locked{seed}.json"));
-        ok(&[
-            "fit",
-            s(&csv),
-            "--part",
-            "a=a1,a2",
-            "--part",
-            "b=b1,b2",
-            "--latent",
-            "2",
-            "--iterations",
-            "40",
-            "--quiet",
-            "-o",
-            s(&model),
-        ]);
+        fit_two_parts(&csv, &model, 40);
         let table = dir.join(format!("lock{seed}.json"));
         let (out, _) = ok(&[
             "stability",

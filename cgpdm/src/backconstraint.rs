@@ -134,7 +134,7 @@ pub struct BackConstrainedObjective<'m> {
 
 impl<'m> BackConstrainedObjective<'m> {
     fn new(model: &'m Cgpdm, learn: Learn, bc: BackConstraint) -> Result<Self, CgpdmError> {
-        if matches!(learn, Learn::CouplingsOnly) {
+        if !learn.learns_latents() {
             return Err(CgpdmError::InvalidBackConstraint(
                 "a fit of the couplings alone learns no latents to constrain".into(),
             ));
@@ -335,8 +335,8 @@ impl Cgpdm {
     /// kind `learn`.
     ///
     /// # Errors
-    /// [`CgpdmError::InvalidBackConstraint`] for [`Learn::CouplingsOnly`] (no latents are
-    /// learned) or an invalid map; the errors of [`Cgpdm::objective`].
+    /// [`CgpdmError::InvalidBackConstraint`] for [`Learn::CouplingsOnly`] and
+    /// [`Learn::CrossCouplings`] (no latents are learned) or an invalid map; the errors of [`Cgpdm::objective`].
     pub fn back_constrained_objective(
         &self,
         learn: Learn,

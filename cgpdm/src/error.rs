@@ -185,6 +185,17 @@ pub enum CgpdmError {
         /// What is wrong.
         reason: String,
     },
+    /// Primitives that cannot be composed (see [`crate::compose`]): of different models
+    /// without a joint recording, with settings that differ, or with columns a recording lacks.
+    #[error("primitive `{primitive}`, {field}: {reason}")]
+    InvalidComposition {
+        /// The primitive's (part's) name.
+        primitive: String,
+        /// The field of the primitive at fault (`source`, `order`, `columns`, …).
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// A setting outside its allowed range or of the wrong shape (a dynamics weight, a prior,
     /// a coupling or per-pair kernel matrix that is not M×M, a threshold).
     #[error("invalid setting `{name}`: {reason}")]

@@ -35,8 +35,8 @@ pub struct FitOptions {
     /// Learn each part's latents as a function of its data ([`BackConstraint`]; default
     /// [`BackConstraint::Linear`]: each part's latents an affine map of its centred data, which
     /// keeps a part whose data repeat from unrolling into a drifting latent path; `None`: free
-    /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`], which
-    /// learns no latents.
+    /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`] and
+    /// [`Learn::CrossCouplings`], which learn no latents.
     pub back_constraint: Option<BackConstraint>,
     /// How the parts are trained: jointly (default, the paper), each alone, or each alone and
     /// then the couplings ([`TrainingMode`]).
@@ -320,7 +320,7 @@ impl Cgpdm {
     ) -> Result<FitReport, CgpdmError> {
         let bc = options
             .back_constraint
-            .filter(|_| !matches!(options.learn, Learn::CouplingsOnly));
+            .filter(|_| options.learn.learns_latents());
         let (report, theta, initial_value, n_free) = match bc {
             None => {
                 let mut objective = self.objective_fn(options.learn)?;

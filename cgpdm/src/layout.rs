@@ -37,6 +37,20 @@ pub enum Learn {
     /// Only the coupling variances σ²_{m,r} and (where learned) the dynamics gains a_r;
     /// latents, kernels and scales are held.
     CouplingsOnly,
+    /// Only the cross couplings σ²_{m,r} (m ≠ r) and the free hyperparameters of the cross
+    /// experts k_{m,r} (m ≠ r, none under the default fixed dynamics kernels): each part's own
+    /// expert k_{r,r}, its σ²_{r,r} and gain, the latents, observation kernels, scales and
+    /// inducing inputs are held. The fit of a composition of primitives
+    /// ([`crate::primitive`]), whose parts stay as they were learned.
+    CrossCouplings,
+}
+
+impl Learn {
+    /// Whether a fit of this kind learns the latents (and with them everything but the
+    /// couplings).
+    pub fn learns_latents(self) -> bool {
+        matches!(self, Learn::All | Learn::FixedCouplings)
+    }
 }
 
 /// Offsets of the parameter groups in the full vector.

@@ -73,6 +73,7 @@ struct ReadmeDoctests;
 pub mod backconstraint;
 pub mod columns;
 pub mod compact;
+pub mod compose;
 mod config;
 mod coupling;
 mod error;
@@ -89,6 +90,7 @@ mod objective;
 mod one_part;
 pub mod poe;
 pub mod predict;
+pub mod primitive;
 pub mod rollout;
 pub mod save;
 pub mod stability;
@@ -97,6 +99,7 @@ mod valid;
 pub use backconstraint::{BackConstrainedObjective, BackConstraint};
 pub use columns::{Columns, ConstantColumn, drop_constant_columns};
 pub use compact::COMPACT_START_FRAMES;
+pub use compose::Clip;
 pub use config::{
     AUTO_DENSE_MAX_FRAMES, AUTO_INDUCING, CgpdmConfig, DynamicsKernels, DynamicsWeight,
     ModelSparsity, PartSpec, Priors, Sparsity, default_observation_kernel, fixed_dynamics_kernel,
@@ -114,6 +117,7 @@ pub use layout::{Layout, Learn};
 pub use model::{Cgpdm, Part};
 pub use modulate::CouplingPreset;
 pub use objective::CgpdmObjective;
+pub use primitive::{Primitive, PrimitiveSource, SavedPrimitive};
 pub use rollout::{InitialState, Rollout};
 pub use save::{SavedCgpdm, SavedColumns, SavedCompactPart, SavedMatrix, SavedPart};
 pub use valid::ValidConfig;

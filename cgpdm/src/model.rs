@@ -493,8 +493,9 @@ impl Cgpdm {
     /// experts are never free.
     pub fn free_indices(&self, learn: Learn) -> Vec<usize> {
         let n_parts = self.n_parts();
-        let others = !matches!(learn, Learn::CouplingsOnly);
+        let others = learn.learns_latents();
         let couplings = !matches!(learn, Learn::FixedCouplings);
+        let cross_only = matches!(learn, Learn::CrossCouplings);
         let mut free = Vec::new();
         if others {
             for m in 0..n_parts {
@@ -529,15 +530,29 @@ impl Cgpdm {
                 }
             }
         }
+        if cross_only {
+            for m in 0..n_parts {
+                for r in (0..n_parts).filter(|&r| r != m && self.couplings.is_active(m, r)) {
+                    let mask = self.dynamics[m * n_parts + r].fixed_mask();
+                    free.extend(
+                        self.layout
+                            .dynamics_pair(m, r)
+                            .zip(mask)
+                            .filter(|(_, f)| !f)
+                            .map(|(i, _)| i),
+                    );
+                }
+            }
+        }
         if couplings {
             for m in 0..n_parts {
                 for r in 0..n_parts {
-                    if self.couplings.is_active(m, r) {
+                    if self.couplings.is_active(m, r) && !(cross_only && m == r) {
                         free.push(self.layout.coupling_index(m, r));
                     }
                 }
             }
-            if self.couplings.gain_learned() {
+            if self.couplings.gain_learned() && !cross_only {
                 free.extend((0..n_parts).map(|r| self.layout.gain_index(r)));
             }
         }

@@ -536,20 +536,7 @@ impl Cgpdm {
     /// # Errors
     /// [`CgpdmError::File`] on a write failure (with the path).
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), CgpdmError> {
-        use std::io::Write;
-        let path = path.as_ref();
-        let json = self.to_json()?;
-        // A directory is refused before a temporary file exists (a failed rename would leave it).
-        let open = |p: &Path| match p.is_dir() {
-            true => Err(std::io::Error::from(std::io::ErrorKind::IsADirectory)),
-            false => atomic_write_file::AtomicWriteFile::open(p),
-        };
-        open(path)
-            .and_then(|mut f| f.write_all(json.as_bytes()).and_then(|()| f.commit()))
-            .map_err(|source| CgpdmError::File {
-                path: path.display().to_string(),
-                source,
-            })
+        write_atomic(path.as_ref(), self.to_json()?.as_bytes())
     }
 
     /// Reads a model from a JSON file written by [`Cgpdm::save`].
@@ -564,4 +551,25 @@ impl Cgpdm {
         })?;
         Self::from_json(&s)
     }
+}
+
+/// Writes `bytes` to `path`: to a temporary file in the same directory, renamed into place once
+/// complete (`atomic_write_file`), so an existing file is replaced whole or not at all, keeping
+/// its permissions.
+///
+/// # Errors
+/// [`CgpdmError::File`] on a write failure (with the path).
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CgpdmError> {
+    use std::io::Write;
+    // A directory is refused before a temporary file exists (a failed rename would leave it).
+    let open = |p: &Path| match p.is_dir() {
+        true => Err(std::io::Error::from(std::io::ErrorKind::IsADirectory)),
+        false => atomic_write_file::AtomicWriteFile::open(p),
+    };
+    open(path)
+        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.commit()))
+        .map_err(|source| CgpdmError::File {
+            path: path.display().to_string(),
+            source,
+        })
 }

@@ -16,7 +16,7 @@ use crate::{CliError, part_index};
 pub const INFER_ITERATIONS: usize = 100;
 
 /// The optimiser of every frame's latent point: SCG, [`INFER_ITERATIONS`] iterations.
-fn inference() -> Optimizer {
+pub(crate) fn inference() -> Optimizer {
     Optimizer::Scg(ScgOptions {
         max_iterations: INFER_ITERATIONS,
         ..ScgOptions::default()

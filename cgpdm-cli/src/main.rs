@@ -13,6 +13,9 @@
 //! cgpdm stability model.json [--setting SPEC]… [--phase-shift part=frames] [--frames N]
 //!     [-o table.csv|table.json]
 //! cgpdm fit RECORDING… --show-parts    # the default split, joint by joint (or marker by marker)
+//! cgpdm extract model.json PART -o part.json
+//! cgpdm compose upper.json lower.json [--fit-couplings CLIP… [--skip N] [--downsample K] …]
+//!     -o composed.json
 //! ```
 //!
 //! Every output path is checked before any work is done, and every file is written to a
@@ -31,6 +34,7 @@ mod inspect;
 mod modelfile;
 mod output;
 mod prepare;
+mod primitives;
 mod stability;
 
 use std::path::PathBuf;
@@ -92,6 +96,13 @@ enum Command {
     /// time. Each setting: a spectrum of 3000 steps after a burn-in of 500 (10 blocks), and a
     /// mean roll-out of --frames frames from the start of training sequence 0.
     Stability(StabilityArgs),
+    /// Write one part of a model as a primitive file: its observation GP, its own dynamics
+    /// expert and coupling, its columns and the recording metadata, for `cgpdm compose`.
+    Extract(ExtractArgs),
+    /// Put a model together from primitive files: of one model on its own frames (cross
+    /// experts cut), or of several models on a recording of the combination
+    /// (--fit-couplings), whose frames only the cross couplings are learned on.
+    Compose(ComposeArgs),
 }
 
 /// What to learn from: the recordings, how they are read and how they are split into parts
@@ -335,6 +346,75 @@ pub struct StabilityArgs {
     pub output: Option<PathBuf>,
 }
 
+/// Arguments of `cgpdm extract`.
+#[derive(Args)]
+pub struct ExtractArgs {
+    /// A model written by `cgpdm fit` (not a compact one).
+    #[arg(value_name = "MODEL.json")]
+    pub model: PathBuf,
+    /// The part to extract (name, as `inspect` shows, or index).
+    #[arg(value_name = "PART")]
+    pub part: String,
+    /// Where to write the primitive (JSON).
+    #[arg(short, long, value_name = "PRIMITIVE.json")]
+    pub output: PathBuf,
+}
+
+/// Arguments of `cgpdm compose`.
+#[derive(Args)]
+pub struct ComposeArgs {
+    /// Primitive files written by `cgpdm extract`, one per part of the new model, in order.
+    #[arg(required = true, value_name = "PRIMITIVE.json")]
+    pub primitives: Vec<PathBuf>,
+    /// A recording of the combination (BVH, C3D or CSV; it may be short) that holds every
+    /// primitive's columns by name: the parts' latents for its frames are inferred through
+    /// their own observation GPs, and only the cross couplings are learned on it, the
+    /// primitives frozen. Needed when the primitives come from different models; without it
+    /// primitives of one model are put together on that model's frames, cross experts cut.
+    #[arg(long = "fit-couplings", value_name = "CLIP", num_args = 1..)]
+    pub fit_couplings: Vec<PathBuf>,
+    /// The clip: keep every K-th frame (as `fit`; the frame rate must come out as the
+    /// primitives').
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub downsample: usize,
+    /// The clip: drop the first N frames of every recording before down-sampling (as `fit`).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub skip: usize,
+    /// The clip: drop BVH glitch frames (as `fit`).
+    #[arg(long)]
+    pub drop_glitches: bool,
+    /// The clip: a BVH motion block of another length than `Frames:` is an error (as `fit`).
+    #[arg(long)]
+    pub strict: bool,
+    /// The clip: leave out BVH translation columns below the root (as `fit`).
+    #[arg(long)]
+    pub no_translations: bool,
+    /// The clip: C3D angles or markers (as `fit`).
+    #[arg(long, value_enum, default_value_t = C3dArg::Auto, value_name = "auto|angles|markers")]
+    pub c3d: C3dArg,
+    /// The clip: CSV column naming each row's sequence (as `fit`).
+    #[arg(long, value_name = "NAME")]
+    pub sequence_column: Option<String>,
+    /// The clip: CSV seconds per input frame (as `fit`).
+    #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
+    pub frame_time: f64,
+    /// Iteration cap of the couplings fit (SCG).
+    #[arg(long, default_value_t = cgpdm::DEFAULT_MAX_ITERATIONS)]
+    pub iterations: usize,
+    /// Convergence rule of the couplings fit (as `fit`; 0: run to the cap).
+    #[arg(long, default_value_t = 1e-4, value_name = "FRACTION")]
+    pub tolerance: f64,
+    /// Window of the convergence rule, in iterations.
+    #[arg(long, default_value_t = 100, value_name = "ITERATIONS")]
+    pub window: usize,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Where to write the composed model (JSON, a model file as `fit` writes).
+    #[arg(short, long, value_name = "MODEL.json")]
+    pub output: PathBuf,
+}
+
 /// Arguments of `cgpdm inspect`.
 #[derive(Args)]
 pub struct InspectArgs {
@@ -454,6 +534,8 @@ fn main() -> ExitCode {
         Command::Generate(a) => generate::run(&a),
         Command::Evaluate(a) => evaluate::run(&a),
         Command::Stability(a) => stability::run(&a),
+        Command::Extract(a) => primitives::run_extract(&a),
+        Command::Compose(a) => primitives::run_compose(&a),
     });
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,

@@ -281,3 +281,80 @@ fn bare(path: &Path, model: SavedCgpdm) -> ModelFile {
         model,
     }
 }
+
+/// Format tag of a primitive file (`cgpdm extract`).
+pub const PRIMITIVE_FORMAT: &str = "cgpdm-cli-primitive";
+/// Version of the primitive file written by this program (the only one it reads).
+pub const PRIMITIVE_VERSION: u32 = 1;
+
+/// A primitive file: one part of a model ([`cgpdm::Primitive`]) with the recording metadata of
+/// the model file it came from (its source, skeleton, root start, marker layout), so that a
+/// composition of primitives of one model writes motion as that model does.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PrimitiveFile {
+    /// Always [`PRIMITIVE_FORMAT`].
+    pub format: String,
+    /// [`PRIMITIVE_VERSION`].
+    pub version: u32,
+    /// The source model's training data.
+    pub source: Source,
+    /// BVH skeleton of the source model (BVH recordings only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skeleton: Option<SavedSkeleton>,
+    /// Where the source model's generated motion starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub root_start: Option<SavedRootStart>,
+    /// The source model's marker layout (C3D marker recordings only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub markers: Option<SavedMarkers>,
+    /// The library's primitive.
+    pub primitive: cgpdm::SavedPrimitive,
+}
+
+/// A loaded primitive file: the wrapper and the checked primitive.
+pub struct LoadedPrimitive {
+    /// The wrapper.
+    pub file: PrimitiveFile,
+    /// The primitive.
+    pub primitive: cgpdm::Primitive,
+}
+
+/// Reads a primitive file written by `cgpdm extract`, checking the wrapper and the primitive
+/// (every error names the file and the field).
+pub fn load_primitive(path: &Path) -> Result<LoadedPrimitive, CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::new(format!("{}: cannot read: {e}", path.display())))?;
+    let corrupt = |msg: String| {
+        CliError::new(format!(
+            "{}: not a usable cgpdm primitive file: {msg}",
+            path.display()
+        ))
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| corrupt(format!("invalid JSON ({e})")))?;
+    let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
+    if format != PRIMITIVE_FORMAT {
+        return Err(corrupt(format!(
+            "format tag `{format}` (expected `{PRIMITIVE_FORMAT}` from `cgpdm extract`)"
+        )));
+    }
+    match value.get("version").and_then(serde_json::Value::as_u64) {
+        Some(v) if v == u64::from(PRIMITIVE_VERSION) => {}
+        other => {
+            return Err(corrupt(format!(
+                "file version {}, this program reads version {PRIMITIVE_VERSION}",
+                other.map_or("(none)".to_string(), |v| v.to_string())
+            )));
+        }
+    }
+    let file: PrimitiveFile = serde_json::from_value(value).map_err(|e| corrupt(e.to_string()))?;
+    if !(file.source.frame_time.is_finite() && file.source.frame_time > 0.0) {
+        return Err(corrupt(format!(
+            "source.frame_time {} is not a positive number",
+            file.source.frame_time
+        )));
+    }
+    let primitive =
+        cgpdm::Primitive::from_saved(file.primitive.clone()).map_err(|e| corrupt(e.to_string()))?;
+    Ok(LoadedPrimitive { file, primitive })
+}

@@ -515,9 +515,9 @@ pub fn back_constraint(spec: &str) -> Result<Option<BackConstraint>, CliError> {
     }
 }
 
-/// Reads the recordings of `data`, checks that every sequence is long enough for dynamics of
-/// order `order`, chooses the parts and leaves out constant columns.
-pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError> {
+/// Reads the recordings of `data` and checks that every sequence is long enough for dynamics of
+/// order `order`: the recordings and their frames × columns matrix (no parts chosen).
+pub fn read_frames(data: &DataArgs, order: usize) -> Result<(Recording, Mat<f64>), CliError> {
     if data.downsample == 0 {
         return Err(CliError::new("--downsample must be at least 1"));
     }
@@ -558,6 +558,16 @@ pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError
             )));
         }
     }
+    let n = rec.frames();
+    let c = rec.names.len();
+    let y = Mat::from_fn(n, c, |i, j| rec.values[i * c + j]);
+    Ok((rec, y))
+}
+
+/// Reads the recordings of `data` ([`read_frames`]), chooses the parts and leaves out constant
+/// columns.
+pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError> {
+    let (rec, y) = read_frames(data, order)?;
     let (mut split, mut notes) = choose_parts(&rec, &data.parts)?;
     for g in rec.glitches.iter().filter(|g| !g.dropped) {
         let skip = g.report.suggested_skip;
@@ -572,9 +582,6 @@ pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError
             }
         ));
     }
-    let n = rec.frames();
-    let c = rec.names.len();
-    let y = Mat::from_fn(n, c, |i, j| rec.values[i * c + j]);
     drop_constant(&rec, &y, &mut split, &mut notes, data.min_std)?;
     Ok(Training {
         rec,

@@ -167,7 +167,7 @@ impl Cgpdm {
                     p.name(),
                     "source",
                     format!(
-                        "learned on other frames than primitive `{}` (fingerprints {} and {}): \
+                        "learned on other frames than primitive `{}` (fingerprint {}, theirs {}): \
                          primitives of different models are composed on a recording of the \
                          combination, whose frames their couplings are learned on",
                         first.part.name, s.fingerprint, first.source.fingerprint

@@ -1,0 +1,241 @@
+//! `cgpdm extract` (one part of a model as a primitive file) and `cgpdm compose` (a model from
+//! primitives: of one model on its own frames, or of several on a joint clip whose frames the
+//! cross couplings are learned on, the primitives frozen).
+
+use std::path::Path;
+
+use cgpdm::{Cgpdm, Clip, FitOptions, Learn};
+use gp_optim::Convergence;
+
+use crate::fit::fit_with_progress;
+use crate::input::SavedFormat;
+use crate::modelfile::{self, FitSummary, ModelFile, PrimitiveFile, Source};
+use crate::output::Output;
+use crate::{CliError, ComposeArgs, DataArgs, ExtractArgs, part_index};
+
+/// The largest relative difference between two frame times that counts as the same rate.
+pub const FRAME_TIME_TOLERANCE: f64 = 1e-6;
+
+fn json_output(
+    option: &'static str,
+    path: &Path,
+    inputs: &[std::path::PathBuf],
+) -> Result<Output, CliError> {
+    if !path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+    {
+        return Err(CliError::new(format!(
+            "{option} {}: the file must end in .json",
+            path.display()
+        )));
+    }
+    Output::prepare(option, path, inputs)
+}
+
+/// Runs `cgpdm extract`.
+pub fn run_extract(args: &ExtractArgs) -> Result<(), CliError> {
+    let output = json_output("-o", &args.output, std::slice::from_ref(&args.model))?;
+    let loaded = modelfile::load(&args.model)?;
+    let m = part_index(&loaded.model, &args.part)?;
+    let primitive = loaded
+        .model
+        .primitive(m)
+        .map_err(|e| CliError::new(format!("{}: {e}", args.model.display())))?;
+    let file = PrimitiveFile {
+        format: modelfile::PRIMITIVE_FORMAT.into(),
+        version: modelfile::PRIMITIVE_VERSION,
+        source: loaded.file.source.clone(),
+        skeleton: loaded.file.skeleton.clone(),
+        root_start: loaded.file.root_start,
+        markers: loaded.file.markers.clone(),
+        primitive: primitive.to_saved().clone(),
+    };
+    let bytes = serde_json::to_vec(&file)
+        .map_err(|e| CliError::new(format!("cannot encode the primitive as JSON: {e}")))?;
+    let path = output.path().display().to_string();
+    Output::commit_all(vec![(output, bytes)])?;
+    println!(
+        "extracted part `{}` ({} columns, latent dimension {}, order {}, {} frames) of {}; wrote {path}",
+        primitive.name(),
+        primitive.column_names().len(),
+        primitive.latent_dim(),
+        primitive.order(),
+        primitive.model().n_frames(),
+        args.model.display()
+    );
+    Ok(())
+}
+
+/// Runs `cgpdm compose`.
+pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
+    let mut inputs = args.primitives.clone();
+    inputs.extend(args.fit_couplings.iter().cloned());
+    let output = json_output("-o", &args.output, &inputs)?;
+    if !(args.tolerance.is_finite() && args.tolerance >= 0.0) || args.window == 0 {
+        return Err(CliError::new(
+            "--tolerance must be a number ≥ 0 and --window at least 1",
+        ));
+    }
+    let loaded = args
+        .primitives
+        .iter()
+        .map(|p| modelfile::load_primitive(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let first = &loaded[0];
+    for (path, p) in args.primitives.iter().zip(&loaded).skip(1) {
+        let (a, b) = (first.file.source.frame_time, p.file.source.frame_time);
+        if (a - b).abs() > FRAME_TIME_TOLERANCE * a.max(b) {
+            return Err(CliError::new(format!(
+                "{}: source.frame_time {b} s, but {} has {a} s: primitives of one composition \
+                 must have one frame rate",
+                path.display(),
+                args.primitives[0].display()
+            )));
+        }
+    }
+    let primitives: Vec<_> = loaded.iter().map(|l| l.primitive.clone()).collect();
+    let say = |s: &str| {
+        if !args.quiet {
+            eprintln!("cgpdm: {s}");
+        }
+    };
+    let (model, source, format, fit) = if args.fit_couplings.is_empty() {
+        let model = Cgpdm::compose(&primitives).map_err(|e| CliError::new(e.to_string()))?;
+        let f = &first.file;
+        let format = SavedFormat {
+            skeleton: f.skeleton.clone(),
+            root_start: f.root_start,
+            markers: f.markers.clone(),
+        };
+        (model, f.source.clone(), format, None)
+    } else {
+        let data = DataArgs {
+            recordings: args.fit_couplings.clone(),
+            parts: Vec::new(),
+            downsample: args.downsample,
+            skip: args.skip,
+            drop_glitches: args.drop_glitches,
+            strict: args.strict,
+            no_translations: args.no_translations,
+            c3d: args.c3d,
+            sequence_column: args.sequence_column.clone(),
+            frame_time: args.frame_time,
+            min_std: 0.0,
+        };
+        let (rec, y) = crate::prepare::read_frames(&data, primitives[0].order())?;
+        let rec = &rec;
+        let a = first.file.source.frame_time;
+        if (rec.frame_time - a).abs() > FRAME_TIME_TOLERANCE * a.max(rec.frame_time) {
+            return Err(CliError::new(format!(
+                "--fit-couplings {}: frame time {} s after down-sampling by {}, but the \
+                 primitives' source.frame_time is {a} s: choose --downsample so that they agree",
+                args.fit_couplings[0].display(),
+                rec.frame_time,
+                args.downsample
+            )));
+        }
+        let clip = Clip {
+            frames: y.as_ref(),
+            sequence_lengths: &rec.sequence_lengths,
+            names: &rec.names,
+        };
+        let mut model =
+            Cgpdm::compose_on(&primitives, clip, &crate::drive::inference()).map_err(|e| {
+                CliError::new(format!(
+                    "--fit-couplings {}: {e}",
+                    args.fit_couplings[0].display()
+                ))
+            })?;
+        say(&format!(
+            "learning the cross couplings of {} primitives on {} frames of {} ({} free parameters, the primitives frozen)",
+            primitives.len(),
+            model.n_frames(),
+            args.fit_couplings
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            model.free_indices(Learn::CrossCouplings).len()
+        ));
+        let rule =
+            (args.tolerance > 0.0).then(|| Convergence::relative(args.window, args.tolerance));
+        let options = FitOptions::with_rule(args.iterations, rule)
+            .with_learn(Learn::CrossCouplings)
+            .with_back_constraint(None);
+        let (report, seconds) = fit_with_progress(&mut model, &options, args.quiet)?;
+        let source = Source {
+            kind: crate::input::SavedKind::of(rec.kind),
+            files: rec.files.iter().map(|f| f.display().to_string()).collect(),
+            downsample: args.downsample,
+            frame_time: rec.frame_time,
+            sequence_names: rec.sequence_names.clone(),
+        };
+        let summary = FitSummary {
+            max_iterations: args.iterations,
+            iterations: report.optim.iterations,
+            evaluations: report.optim.evaluations,
+            initial_objective: report.initial_value,
+            final_objective: report.final_value,
+            stop: report.stop_description(),
+            converged: report.converged(),
+            convergence: report.convergence.map(|r| {
+                format!(
+                    "relative change ≤ {:e} over {} iterations",
+                    r.relative_change, r.window
+                )
+            }),
+            legacy: false,
+            anneal: Vec::new(),
+            back_constraint: None,
+            seconds,
+            free_parameters: report.n_free,
+        };
+        (model, source, SavedFormat::of(&rec.format), Some(summary))
+    };
+    let file = ModelFile {
+        format: modelfile::FORMAT.into(),
+        version: modelfile::VERSION,
+        source,
+        skeleton: format.skeleton,
+        root_start: format.root_start,
+        markers: format.markers,
+        fit: fit.clone(),
+        model: model.to_saved(),
+    };
+    let path = output.path().display().to_string();
+    Output::commit_all(vec![(output, file.to_bytes()?)])?;
+    let names: Vec<&str> = model.parts().iter().map(|p| p.name()).collect();
+    let rel = model.relative_coupling_matrix();
+    let matrix: Vec<String> = rel
+        .iter()
+        .enumerate()
+        .map(|(m, row)| {
+            let cells: Vec<String> = row.iter().map(|v| format!("{v:.3}")).collect();
+            format!("{}: {}", names[m], cells.join(" "))
+        })
+        .collect();
+    match fit {
+        Some(f) => println!(
+            "composed {} on {} frames; cross couplings fitted in {:.1} s ({} iterations, {}), objective {:.4} -> {:.4}; relative couplings σ²_rr/σ²_mr (row m drives column r) {}; wrote {path}",
+            names.join(" + "),
+            model.n_frames(),
+            f.seconds,
+            f.iterations,
+            f.stop,
+            f.initial_objective,
+            f.final_objective,
+            matrix.join("; ")
+        ),
+        None => println!(
+            "composed {} on their model's {} frames, cross experts cut (objective {:.4}); wrote {path}",
+            names.join(" + "),
+            model.n_frames(),
+            model
+                .objective()
+                .map_err(|e| CliError::new(e.to_string()))?
+        ),
+    }
+    Ok(())
+}

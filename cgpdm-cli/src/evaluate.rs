@@ -2,7 +2,8 @@
 //! through [`cgpdm::evaluate::cross_validate`].
 
 use cgpdm::evaluate::{
-    ColumnGroup, EvalSettings, FoldPlan, Progress, RootColumns, cross_validate, plan_folds, table,
+    ColumnGroup, Composition, EvalSettings, FoldPlan, Progress, RootColumns, cross_validate,
+    plan_folds, table,
 };
 
 use crate::input::{Format, Recording};
@@ -31,6 +32,54 @@ fn root_columns(rec: &Recording) -> Option<RootColumns> {
     })
 }
 
+/// The configuration of `--compose`: the primitives' parts (names, their columns found by name
+/// in the recording, latent sizes, order) with the other settings of `config`; the split shown
+/// becomes theirs.
+fn composed_config(
+    mut config: cgpdm::CgpdmConfig,
+    primitives: &[crate::modelfile::LoadedPrimitive],
+    paths: &[std::path::PathBuf],
+    training: &mut prepare::Training,
+) -> Result<cgpdm::CgpdmConfig, CliError> {
+    let rec = &training.rec;
+    let mut specs = Vec::with_capacity(primitives.len());
+    for (p, path) in primitives.iter().zip(paths) {
+        crate::primitives::check_frame_time(
+            &format!("the recordings of --compose {}", path.display()),
+            rec.frame_time,
+            p,
+            path,
+        )?;
+        let p = &p.primitive;
+        if p.order() != primitives[0].primitive.order() {
+            return Err(CliError::new(format!(
+                "--compose {}: order {}, but the first primitive's is {}",
+                path.display(),
+                p.order(),
+                primitives[0].primitive.order()
+            )));
+        }
+        let columns = p
+            .column_names()
+            .into_iter()
+            .map(|n| {
+                rec.names.iter().position(|c| c == n).ok_or_else(|| {
+                    CliError::new(format!(
+                        "--compose {}: its column `{n}` is not in the recordings",
+                        path.display()
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        specs.push(cgpdm::PartSpec::new(p.name(), columns, p.latent_dim()));
+    }
+    training.split.names = specs.iter().map(|s| s.name.clone()).collect();
+    training.split.columns = specs.iter().map(|s| s.columns.clone()).collect();
+    config.parts = specs;
+    config.order = primitives[0].primitive.order();
+    Ok(config)
+}
+
 /// Runs `cgpdm evaluate`.
 pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     prepare::check_model_args(&args.model)?;
@@ -57,9 +106,25 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
             Ok::<_, CliError>((table, Output::prepare("-o", o, &args.data.recordings)?))
         })
         .transpose()?;
-    let mut training = prepare::read_training(&args.data, args.model.order)?;
+    if !args.compose.is_empty() && !args.data.parts.is_empty() {
+        return Err(CliError::new(
+            "--compose takes the parts from the primitives: give no --part",
+        ));
+    }
+    let primitives = args
+        .compose
+        .iter()
+        .map(|p| crate::modelfile::load_primitive(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let order = primitives
+        .first()
+        .map_or(args.model.order, |p| p.primitive.order());
+    let mut training = prepare::read_training(&args.data, order)?;
     let mut notes = std::mem::take(&mut training.notes);
-    let config = prepare::config(&args.model, &training, &mut notes)?;
+    let mut config = prepare::config(&args.model, &training, &mut notes)?;
+    if !primitives.is_empty() {
+        config = composed_config(config, &primitives, &args.compose, &mut training)?;
+    }
     training.notes = notes;
     let fit_options = prepare::fit_options(&args.model)?;
     let (rec, y) = (&training.rec, &training.y);
@@ -73,6 +138,12 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     settings.folds = FoldPlan::Auto { folds: args.folds };
     settings.horizon = horizon;
     settings.root = root_columns(rec);
+    if !primitives.is_empty() {
+        settings.composition = Some(Composition {
+            primitives: primitives.iter().map(|p| p.primitive.clone()).collect(),
+            names: rec.names.clone(),
+        });
+    }
     if !args.groups.is_empty() {
         let (groups, _) = prepare::choose_parts(rec, &args.groups)?;
         settings.groups = groups
@@ -94,7 +165,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         training.split.names.join(", "),
         y.nrows(),
         rec.sequence_lengths.len(),
-        args.model.order,
+        config.order,
         prepare::iteration_cap(&args.model),
         settings.horizon_frames()
     ));

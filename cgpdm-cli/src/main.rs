@@ -310,6 +310,12 @@ pub struct EvaluateArgs {
     /// An extra column group measured like a part: NAME=JOINTS (as --part); repeatable.
     #[arg(long = "group", value_name = "NAME=JOINTS")]
     pub groups: Vec<String>,
+    /// A primitive file (`cgpdm extract`) of a model learned elsewhere; repeat for each part.
+    /// Adds the row `composed`: in each fold the primitives are composed on the training
+    /// frames (their columns found by name) and only their cross couplings learned. The parts
+    /// of every row are then the primitives' (names, columns, latent sizes, order; no --part).
+    #[arg(long = "compose", value_name = "PRIMITIVE.json")]
+    pub compose: Vec<PathBuf>,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,

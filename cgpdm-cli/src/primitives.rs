@@ -13,8 +13,27 @@ use crate::modelfile::{self, FitSummary, ModelFile, PrimitiveFile, Source};
 use crate::output::Output;
 use crate::{CliError, ComposeArgs, DataArgs, ExtractArgs, part_index};
 
-/// The largest relative difference between two frame times that counts as the same rate.
-pub const FRAME_TIME_TOLERANCE: f64 = 1e-6;
+/// The largest relative difference between two frame times that counts as the same rate (BVH
+/// files write the frame time with six or seven digits: CMU's 30 fps is 0.0333332 or 0.0333333).
+pub const FRAME_TIME_TOLERANCE: f64 = 1e-3;
+
+/// Checks that `frame_time` (of `what`) is the primitives' frame rate.
+pub fn check_frame_time(
+    what: &str,
+    frame_time: f64,
+    primitive: &crate::modelfile::LoadedPrimitive,
+    primitive_path: &Path,
+) -> Result<(), CliError> {
+    let a = primitive.file.source.frame_time;
+    if (frame_time - a).abs() > FRAME_TIME_TOLERANCE * a.max(frame_time) {
+        return Err(CliError::new(format!(
+            "{what}: frame time {frame_time} s, but {} has source.frame_time {a} s: choose \
+             --downsample so that they agree",
+            primitive_path.display()
+        )));
+    }
+    Ok(())
+}
 
 fn json_output(
     option: &'static str,
@@ -85,15 +104,12 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
         .collect::<Result<Vec<_>, _>>()?;
     let first = &loaded[0];
     for (path, p) in args.primitives.iter().zip(&loaded).skip(1) {
-        let (a, b) = (first.file.source.frame_time, p.file.source.frame_time);
-        if (a - b).abs() > FRAME_TIME_TOLERANCE * a.max(b) {
-            return Err(CliError::new(format!(
-                "{}: source.frame_time {b} s, but {} has {a} s: primitives of one composition \
-                 must have one frame rate",
-                path.display(),
-                args.primitives[0].display()
-            )));
-        }
+        check_frame_time(
+            &path.display().to_string(),
+            p.file.source.frame_time,
+            first,
+            &args.primitives[0],
+        )?;
     }
     let primitives: Vec<_> = loaded.iter().map(|l| l.primitive.clone()).collect();
     let say = |s: &str| {
@@ -126,16 +142,16 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
         };
         let (rec, y) = crate::prepare::read_frames(&data, primitives[0].order())?;
         let rec = &rec;
-        let a = first.file.source.frame_time;
-        if (rec.frame_time - a).abs() > FRAME_TIME_TOLERANCE * a.max(rec.frame_time) {
-            return Err(CliError::new(format!(
-                "--fit-couplings {}: frame time {} s after down-sampling by {}, but the \
-                 primitives' source.frame_time is {a} s: choose --downsample so that they agree",
+        check_frame_time(
+            &format!(
+                "--fit-couplings {} (down-sampled by {})",
                 args.fit_couplings[0].display(),
-                rec.frame_time,
                 args.downsample
-            )));
-        }
+            ),
+            rec.frame_time,
+            first,
+            &args.primitives[0],
+        )?;
         let clip = Clip {
             frames: y.as_ref(),
             sequence_lengths: &rec.sequence_lengths,

@@ -261,3 +261,47 @@ fn a_couplings_fit_of_a_composition_moves_only_the_cross_couplings() {
         assert_eq!(motion.observations[1].nrows(), 50);
     }
 }
+
+#[test]
+fn evaluate_composes_the_primitives_on_every_folds_training_frames() {
+    use cgpdm::evaluate::{Composition, EvalSettings, FoldPlan, cross_validate};
+    let mut a = common::random_model(&[3, 2], 2, &[40], 2, 41);
+    let mut b = common::random_model(&[3, 2], 2, &[40], 2, 42);
+    a.fit(&FitOptions::scg(10)).unwrap();
+    b.fit(&FitOptions::scg(10)).unwrap();
+    let prims = vec![a.primitive(0).unwrap(), b.primitive(1).unwrap()];
+    let y = common::random_data(60, &[3, 2], 43);
+    let names: Vec<String> = (0..5).map(|c| format!("column{c}")).collect();
+    let config = cgpdm::CgpdmConfig::new(vec![
+        cgpdm::PartSpec::new("part0", vec![0, 1, 2], 2),
+        cgpdm::PartSpec::new("part1", vec![3, 4], 2),
+    ]);
+    let mut settings = EvalSettings::new(1.0 / 30.0);
+    settings.folds = FoldPlan::Auto { folds: 2 };
+    settings.horizon = Some(5);
+    settings.quality_seconds = 1.0;
+    settings.models = vec![
+        cgpdm::evaluate::Baseline::Cgpdm,
+        cgpdm::evaluate::Baseline::MeanPose,
+    ];
+    settings.composition = Some(Composition {
+        primitives: prims.clone(),
+        names: names.clone(),
+    });
+    let fit = FitOptions::scg(10);
+    let eval = cross_validate(y.as_ref(), &[60], &config, &fit, &settings, &mut |_| {}).unwrap();
+    for f in &eval.folds {
+        let rows: Vec<&str> = f.models.iter().map(|m| m.model.as_str()).collect();
+        assert_eq!(rows, ["cgpdm", "composed", "mean-pose"]);
+        let composed = &f.models[1];
+        assert!(composed.errors.dtw.mse.is_finite());
+        assert!(composed.fit.as_ref().unwrap().iterations > 0);
+    }
+    // Parts that do not observe the configuration's columns are refused.
+    settings.composition = Some(Composition {
+        primitives: vec![prims[1].clone(), prims[0].clone()],
+        names,
+    });
+    let e = cross_validate(y.as_ref(), &[60], &config, &fit, &settings, &mut |_| {}).unwrap_err();
+    assert!(e.to_string().contains("composition"), "{e}");
+}

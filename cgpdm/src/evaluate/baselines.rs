@@ -55,6 +55,10 @@ pub enum Baseline {
     ConstantVelocity,
     /// A rhythmic dynamic movement primitive per channel.
     Dmp,
+    /// Primitives learned elsewhere, composed on the fold's training frames with only their
+    /// cross couplings learned ([`crate::compose`]); a row only where
+    /// [`super::EvalSettings::composition`] gives the primitives.
+    Composed,
 }
 
 impl Baseline {
@@ -81,13 +85,28 @@ impl Baseline {
             Baseline::ZeroVelocity => "zero-velocity",
             Baseline::ConstantVelocity => "constant-velocity",
             Baseline::Dmp => "dmp",
+            Baseline::Composed => "composed",
         }
     }
 
     /// The row named `name`.
     pub fn from_name(name: &str) -> Option<Baseline> {
-        Baseline::ALL.into_iter().find(|b| b.name() == name)
+        Baseline::TABLE.into_iter().find(|b| b.name() == name)
     }
+
+    /// Every row a table can have, in table order: [`Baseline::ALL`] with
+    /// [`Baseline::Composed`] after the CGPDM's rows.
+    pub const TABLE: [Baseline; 9] = [
+        Baseline::Cgpdm,
+        Baseline::CgpdmDecoupled,
+        Baseline::Composed,
+        Baseline::Gpdm,
+        Baseline::MeanPose,
+        Baseline::NearestNeighbour,
+        Baseline::ZeroVelocity,
+        Baseline::ConstantVelocity,
+        Baseline::Dmp,
+    ];
 }
 
 /// The data columns the model observes, in part order (the columns of every forecast).
@@ -697,7 +716,7 @@ mod tests {
         assert!(g.parts[0].scales);
         assert_eq!(g.order, 1);
         assert_eq!(model_columns(&config), vec![2, 0, 5]);
-        for b in Baseline::ALL {
+        for b in Baseline::TABLE {
             assert_eq!(Baseline::from_name(b.name()), Some(b));
         }
     }

@@ -62,8 +62,24 @@ pub struct EvalSettings {
     /// The optimiser of the latent inference for held-out frames (default SCG, at most 100
     /// iterations per frame).
     pub inference: Optimizer,
-    /// The rows of the table (default every [`Baseline`], in table order).
+    /// The rows of the table (default every [`Baseline`] of [`Baseline::ALL`], in table
+    /// order).
     pub models: Vec<Baseline>,
+    /// Primitives to compose on each fold's training frames (the `composed` row; default
+    /// none).
+    pub composition: Option<Composition>,
+}
+
+/// The `composed` row's primitives: each fold composes them on its training frames
+/// ([`Cgpdm::compose_on`], the columns found by name) and learns only their cross couplings
+/// ([`crate::Learn::CrossCouplings`], with the fit's optimiser, cap and rule). Their parts must
+/// observe the columns of the evaluated configuration's parts, in the same order.
+#[derive(Debug, Clone)]
+pub struct Composition {
+    /// The primitives, one per part of the configuration.
+    pub primitives: Vec<crate::Primitive>,
+    /// The name of every column of the data.
+    pub names: Vec<String>,
 }
 
 impl EvalSettings {
@@ -84,6 +100,7 @@ impl EvalSettings {
                 ..ScgOptions::default()
             }),
             models: Baseline::ALL.to_vec(),
+            composition: None,
         }
     }
 
@@ -550,7 +567,56 @@ pub fn evaluate_fold(
         let s = score(Baseline::Dmp, &f, Instant::now(), fit_seconds, None)?;
         push(s, &mut scores, progress);
     }
+    if let Some(c) = &settings.composition {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::Composed,
+        });
+        let err = EvalError::model(Baseline::Composed.name());
+        let started = Instant::now();
+        let clip = crate::Clip {
+            frames: train,
+            sequence_lengths: train_lengths,
+            names: &c.names,
+        };
+        let mut model =
+            Cgpdm::compose_on(&c.primitives, clip, &settings.inference).map_err(&err)?;
+        let same = model.n_parts() == config.parts.len()
+            && model
+                .parts()
+                .iter()
+                .zip(&config.parts)
+                .all(|(p, spec)| p.columns() == spec.columns.as_slice());
+        if !same {
+            return Err(EvalError::input(
+                "composition",
+                "the primitives' parts do not observe the columns of the configuration's parts, \
+                 in the same order"
+                    .to_string(),
+            ));
+        }
+        let options = FitOptions {
+            learn: crate::Learn::CrossCouplings,
+            back_constraint: None,
+            anneal: Vec::new(),
+            mode: crate::TrainingMode::Joint,
+            ..fit.clone()
+        };
+        let report = model.fit(&options).map_err(&err)?;
+        let seconds = started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let forecaster =
+            ModelForecaster::new(&model, held_out, &settings.inference).map_err(&err)?;
+        let s = score(
+            Baseline::Composed,
+            &forecaster,
+            started,
+            seconds,
+            Some(FitSummary::of(&report)),
+        )?;
+        push(s, &mut scores, progress);
+    }
     // Table order, whatever order the settings list them in.
-    scores.sort_by_key(|s| Baseline::ALL.iter().position(|b| b.name() == s.model));
+    scores.sort_by_key(|s| Baseline::TABLE.iter().position(|b| b.name() == s.model));
     Ok(scores)
 }

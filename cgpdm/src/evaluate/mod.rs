@@ -67,8 +67,8 @@ pub mod table;
 
 pub use baselines::{Baseline, gpdm_config};
 pub use crossval::{
-    EvalSettings, Evaluation, FitSummary, FoldScores, ModelScore, Progress, cross_validate,
-    evaluate_fold, plan_folds,
+    Composition, EvalSettings, Evaluation, FitSummary, FoldScores, ModelScore, Progress,
+    cross_validate, evaluate_fold, plan_folds,
 };
 pub use dtw::{Band, Dtw, dtw};
 pub use error::EvalError;

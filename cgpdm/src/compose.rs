@@ -31,6 +31,31 @@
 //! whose inducing inputs live in the joint lagged space of the composition, with as many
 //! inputs as the primitive had, started by k-means of the clip's joint lagged latents, or
 //! dense when the clip has no more lagged frames than that.
+//!
+//! The upper part of one model and the lower part of another, composed on a clip of both and
+//! their cross couplings learned:
+//!
+//! ```
+//! use cgpdm::{faer::Mat, Cgpdm, CgpdmConfig, Clip, FitOptions, Learn, PartSpec};
+//!
+//! let walk = |f: f64, n: usize| Mat::from_fn(n, 4, |t, c| (f * t as f64 + c as f64).sin());
+//! let parts = || vec![PartSpec::new("upper", vec![0, 1], 1), PartSpec::new("lower", vec![2, 3], 1)];
+//! let mut a = Cgpdm::new(walk(0.30, 50).as_ref(), CgpdmConfig::new(parts()))?;
+//! let mut b = Cgpdm::new(walk(0.35, 50).as_ref(), CgpdmConfig::new(parts()))?;
+//! a.fit(&FitOptions::scg(20))?;
+//! b.fit(&FitOptions::scg(20))?;
+//! let primitives = [a.primitive(0)?, b.primitive(1)?];
+//!
+//! let clip = walk(0.32, 30);
+//! let names: Vec<String> = (0..4).map(|c| format!("column{c}")).collect();
+//! let clip = Clip { frames: clip.as_ref(), sequence_lengths: &[30], names: &names };
+//! let inference = gp_optim::Optimizer::Scg(gp_optim::ScgOptions::default());
+//! let mut composed = Cgpdm::compose_on(&primitives, clip, &inference)?;
+//! composed.fit(&FitOptions::scg(50).with_learn(Learn::CrossCouplings))?;
+//! let motion = composed.rollout_mean(&composed.training_start(), 100)?;
+//! assert_eq!(motion.observations[0].nrows(), 100);
+//! # Ok::<(), cgpdm::CgpdmError>(())
+//! ```
 
 use std::collections::HashMap;
 

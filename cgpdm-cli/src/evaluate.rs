@@ -32,17 +32,17 @@ fn root_columns(rec: &Recording) -> Option<RootColumns> {
     })
 }
 
-/// The configuration of `--compose`: the primitives' parts (names, their columns found by name
-/// in the recording, latent sizes, order) with the other settings of `config`; the split shown
-/// becomes theirs.
-fn composed_config(
-    mut config: cgpdm::CgpdmConfig,
+/// The parts of `--compose`: the primitives' names with their columns found by name in the
+/// recordings (each primitive at the recordings' frame rate and of the first one's order).
+fn composed_split(
+    rec: &crate::input::Recording,
     primitives: &[crate::modelfile::LoadedPrimitive],
     paths: &[std::path::PathBuf],
-    training: &mut prepare::Training,
-) -> Result<cgpdm::CgpdmConfig, CliError> {
-    let rec = &training.rec;
-    let mut specs = Vec::with_capacity(primitives.len());
+) -> Result<prepare::Split, CliError> {
+    let mut split = prepare::Split {
+        names: Vec::new(),
+        columns: Vec::new(),
+    };
     for (p, path) in primitives.iter().zip(paths) {
         crate::primitives::check_frame_time(
             &format!("the recordings of --compose {}", path.display()),
@@ -71,13 +71,10 @@ fn composed_config(
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        specs.push(cgpdm::PartSpec::new(p.name(), columns, p.latent_dim()));
+        split.names.push(p.name().to_string());
+        split.columns.push(columns);
     }
-    training.split.names = specs.iter().map(|s| s.name.clone()).collect();
-    training.split.columns = specs.iter().map(|s| s.columns.clone()).collect();
-    config.parts = specs;
-    config.order = primitives[0].primitive.order();
-    Ok(config)
+    Ok(split)
 }
 
 /// Runs `cgpdm evaluate`.
@@ -119,11 +116,33 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     let order = primitives
         .first()
         .map_or(args.model.order, |p| p.primitive.order());
-    let mut training = prepare::read_training(&args.data, order)?;
+    let mut training = if primitives.is_empty() {
+        prepare::read_training(&args.data, order)?
+    } else {
+        let (rec, y) = prepare::read_frames(&args.data, order)?;
+        let split = composed_split(&rec, &primitives, &args.compose)?;
+        prepare::Training {
+            rec,
+            split,
+            notes: Vec::new(),
+            y,
+        }
+    };
     let mut notes = std::mem::take(&mut training.notes);
-    let mut config = prepare::config(&args.model, &training, &mut notes)?;
+    // With --compose the latent sizes are the primitives' (no notes on choosing them).
+    let mut scratch = Vec::new();
+    let config_notes = if primitives.is_empty() {
+        &mut notes
+    } else {
+        &mut scratch
+    };
+    let mut config = prepare::config(&args.model, &training, config_notes)?;
     if !primitives.is_empty() {
-        config = composed_config(config, &primitives, &args.compose, &mut training)?;
+        // The primitives' latent sizes and order.
+        for (spec, p) in config.parts.iter_mut().zip(&primitives) {
+            spec.latent_dim = p.primitive.latent_dim();
+        }
+        config.order = primitives[0].primitive.order();
     }
     training.notes = notes;
     let fit_options = prepare::fit_options(&args.model)?;
@@ -142,6 +161,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
         settings.composition = Some(Composition {
             primitives: primitives.iter().map(|p| p.primitive.clone()).collect(),
             names: rec.names.clone(),
+            learn: crate::primitives::clip_learn(&args.clip_latents)?,
         });
     }
     if !args.groups.is_empty() {

@@ -316,6 +316,10 @@ pub struct EvaluateArgs {
     /// of every row are then the primitives' (names, columns, latent sizes, order; no --part).
     #[arg(long = "compose", value_name = "PRIMITIVE.json")]
     pub compose: Vec<PathBuf>,
+    /// With --compose: the fold's latents `learned` with the cross couplings or `inferred`
+    /// and held (as `compose --clip-latents`).
+    #[arg(long, default_value = "learned", value_name = "learned|inferred")]
+    pub clip_latents: String,
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
@@ -404,6 +408,13 @@ pub struct ComposeArgs {
     /// The clip: CSV seconds per input frame (as `fit`).
     #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
     pub frame_time: f64,
+    /// The clip's latents: `learned` (re-estimated with the cross couplings under the
+    /// composition's dynamics, as an affine map of each part's clip data, starting from the
+    /// inferred ones; the primitives' kernels, own experts, couplings and gains held) or
+    /// `inferred` (read frame by frame through each primitive's observation GP and held: only
+    /// the cross couplings learned).
+    #[arg(long, default_value = "learned", value_name = "learned|inferred")]
+    pub clip_latents: String,
     /// Iteration cap of the couplings fit (SCG).
     #[arg(long, default_value_t = cgpdm::DEFAULT_MAX_ITERATIONS)]
     pub iterations: usize,

@@ -87,11 +87,34 @@ pub fn run_extract(args: &ExtractArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// `--clip-latents`: what a fit of a composition on a clip learns.
+pub fn clip_learn(spec: &str) -> Result<Learn, CliError> {
+    match spec.trim() {
+        "learned" => Ok(Learn::LatentsAndCrossCouplings),
+        "inferred" => Ok(Learn::CrossCouplings),
+        other => Err(CliError::new(format!(
+            "--clip-latents `{other}`: expected learned or inferred"
+        ))),
+    }
+}
+
+/// The fit of a composition on a clip: SCG with the cap and rule, learning `learn`, the
+/// latents (where learned) through the default back-constraint.
+pub fn clip_fit_options(iterations: usize, rule: Option<Convergence>, learn: Learn) -> FitOptions {
+    let bc = FitOptions::default()
+        .back_constraint
+        .filter(|_| learn.learns_latents());
+    FitOptions::with_rule(iterations, rule)
+        .with_learn(learn)
+        .with_back_constraint(bc)
+}
+
 /// Runs `cgpdm compose`.
 pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
     let mut inputs = args.primitives.clone();
     inputs.extend(args.fit_couplings.iter().cloned());
     let output = json_output("-o", &args.output, &inputs)?;
+    let learn = clip_learn(&args.clip_latents)?;
     if !(args.tolerance.is_finite() && args.tolerance >= 0.0) || args.window == 0 {
         return Err(CliError::new(
             "--tolerance must be a number ≥ 0 and --window at least 1",
@@ -165,7 +188,7 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
                 ))
             })?;
         say(&format!(
-            "learning the cross couplings of {} primitives on {} frames of {} ({} free parameters, the primitives frozen)",
+            "learning the cross couplings of {} primitives on {} frames of {} ({} free parameters{}, the primitives frozen)",
             primitives.len(),
             model.n_frames(),
             args.fit_couplings
@@ -173,13 +196,16 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
                 .map(|p| p.display().to_string())
                 .collect::<Vec<_>>()
                 .join(", "),
-            model.free_indices(Learn::CrossCouplings).len()
+            model.free_indices(learn).len(),
+            if learn.learns_latents() {
+                " with the clip's latents"
+            } else {
+                ""
+            }
         ));
         let rule =
             (args.tolerance > 0.0).then(|| Convergence::relative(args.window, args.tolerance));
-        let options = FitOptions::with_rule(args.iterations, rule)
-            .with_learn(Learn::CrossCouplings)
-            .with_back_constraint(None);
+        let options = clip_fit_options(args.iterations, rule, learn);
         let (report, seconds) = fit_with_progress(&mut model, &options, args.quiet)?;
         let source = Source {
             kind: crate::input::SavedKind::of(rec.kind),
@@ -204,7 +230,7 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
             }),
             legacy: false,
             anneal: Vec::new(),
-            back_constraint: None,
+            back_constraint: options.back_constraint.map(|b| b.describe()),
             seconds,
             free_parameters: report.n_free,
         };

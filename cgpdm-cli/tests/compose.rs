@@ -103,6 +103,25 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
     ok(&["extract", s(&second), "b", "-o", s(&pb)]);
     let clip = recording(&dir, "clip.csv", 40, 1.5);
     let composed = dir.join("composed.json");
+    // Only the cross couplings, the clip's latents as inferred.
+    let held = dir.join("held.json");
+    let (_, err) = common::ok_with_stderr(&[
+        "compose",
+        s(&pa),
+        s(&pb),
+        "--fit-couplings",
+        s(&clip),
+        "--clip-latents",
+        "inferred",
+        "-o",
+        s(&held),
+    ]);
+    assert!(
+        err.contains("(2 free parameters, the primitives frozen)"),
+        "{err}"
+    );
+    assert!(ok(&["inspect", s(&held)]).contains("2 free parameters"));
+    // The default: the clip's latents learned with them.
     let (out, err) = common::ok_with_stderr(&[
         "compose",
         s(&pa),
@@ -113,7 +132,7 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
         s(&composed),
     ]);
     assert!(
-        err.contains("2 free parameters, the primitives frozen"),
+        err.contains("with the clip's latents, the primitives frozen"),
         "{err}"
     );
     assert!(out.contains("composed a + b on 40 frames"), "{out}");
@@ -124,7 +143,6 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
     // The composed model is a model file like any other.
     let inspected = ok(&["inspect", s(&composed)]);
     assert!(inspected.contains("frames: 40"), "{inspected}");
-    assert!(inspected.contains("2 free parameters"), "{inspected}");
     let motion = dir.join("motion.csv");
     ok(&[
         "generate",
@@ -157,6 +175,53 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
         "--frames",
         "200",
     ]);
+    // Cross-validated on the clip: the `composed` row beside the others.
+    let table = ok(&[
+        "evaluate",
+        s(&clip),
+        "--compose",
+        s(&pa),
+        "--compose",
+        s(&pb),
+        "--folds",
+        "2",
+        "--horizon",
+        "5",
+        "--iterations",
+        "5",
+        "--quiet",
+    ]);
+    let rows: Vec<&str> = table
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert!(
+        rows.windows(3)
+            .any(|w| w == ["cgpdm", "cgpdm-decoupled", "composed"]),
+        "{table}"
+    );
+    let e = fails(&[
+        "evaluate",
+        s(&clip),
+        "--compose",
+        s(&pa),
+        "--part",
+        "a=a1,a2",
+        "--quiet",
+    ]);
+    assert!(e.contains("--compose takes the parts"), "{e}");
+    let e = fails(&[
+        "compose",
+        s(&pa),
+        s(&pb),
+        "--fit-couplings",
+        s(&clip),
+        "--clip-latents",
+        "x",
+        "-o",
+        s(&held),
+    ]);
+    assert!(e.contains("--clip-latents `x`"), "{e}");
 }
 
 #[test]

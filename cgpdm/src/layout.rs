@@ -43,13 +43,20 @@ pub enum Learn {
     /// inducing inputs are held. The fit of a composition of primitives
     /// ([`crate::primitive`]), whose parts stay as they were learned.
     CrossCouplings,
+    /// [`Learn::CrossCouplings`] and the latents of every part: the composition's latents for
+    /// the clip's frames re-estimated under its dynamics (MAP, the primitives' kernels, own
+    /// experts, couplings and gains held), instead of only read frame by frame through each
+    /// observation GP.
+    LatentsAndCrossCouplings,
 }
 
 impl Learn {
-    /// Whether a fit of this kind learns the latents (and with them everything but the
-    /// couplings).
+    /// Whether a fit of this kind learns the latents.
     pub fn learns_latents(self) -> bool {
-        matches!(self, Learn::All | Learn::FixedCouplings)
+        matches!(
+            self,
+            Learn::All | Learn::FixedCouplings | Learn::LatentsAndCrossCouplings
+        )
     }
 }
 

@@ -493,14 +493,20 @@ impl Cgpdm {
     /// experts are never free.
     pub fn free_indices(&self, learn: Learn) -> Vec<usize> {
         let n_parts = self.n_parts();
-        let others = learn.learns_latents();
+        let latents = learn.learns_latents();
+        let parts = matches!(learn, Learn::All | Learn::FixedCouplings);
+        let cross_only = matches!(
+            learn,
+            Learn::CrossCouplings | Learn::LatentsAndCrossCouplings
+        );
         let couplings = !matches!(learn, Learn::FixedCouplings);
-        let cross_only = matches!(learn, Learn::CrossCouplings);
         let mut free = Vec::new();
-        if others {
+        if latents {
             for m in 0..n_parts {
                 free.extend(self.layout.latents(m));
             }
+        }
+        if parts {
             for (m, part) in self.parts.iter().enumerate() {
                 let mask = part.kernel.fixed_mask();
                 free.extend(
@@ -514,25 +520,14 @@ impl Cgpdm {
             for m in 0..n_parts {
                 free.extend(self.layout.scales(m));
             }
+        }
+        // Expert hyperparameters: every active expert's, or only the cross experts'.
+        if parts || cross_only {
             for m in 0..n_parts {
                 for r in 0..n_parts {
-                    if !self.couplings.is_active(m, r) {
+                    if !self.couplings.is_active(m, r) || (cross_only && m == r) {
                         continue;
                     }
-                    let mask = self.dynamics[m * n_parts + r].fixed_mask();
-                    free.extend(
-                        self.layout
-                            .dynamics_pair(m, r)
-                            .zip(mask)
-                            .filter(|(_, f)| !f)
-                            .map(|(i, _)| i),
-                    );
-                }
-            }
-        }
-        if cross_only {
-            for m in 0..n_parts {
-                for r in (0..n_parts).filter(|&r| r != m && self.couplings.is_active(m, r)) {
                     let mask = self.dynamics[m * n_parts + r].fixed_mask();
                     free.extend(
                         self.layout
@@ -556,7 +551,7 @@ impl Cgpdm {
                 free.extend((0..n_parts).map(|r| self.layout.gain_index(r)));
             }
         }
-        if others {
+        if parts {
             for m in 0..n_parts {
                 free.extend(self.layout.observation_inducing(m));
             }

@@ -253,6 +253,33 @@ fn a_couplings_fit_of_a_composition_moves_only_the_cross_couplings() {
             free.iter().any(|&i| before[i] != after[i]),
             "no coupling moved"
         );
+        // With the latents: those move as well, nothing else of the primitives.
+        let mut relearned = composed.clone();
+        let free2 = relearned.free_indices(Learn::LatentsAndCrossCouplings);
+        let latents: Vec<usize> = (0..2).flat_map(|m| lay.latents(m)).collect();
+        assert_eq!(free2, [latents.clone(), free.clone()].concat());
+        let before2 = relearned.params();
+        relearned
+            .fit(
+                &FitOptions::scg(20)
+                    .with_learn(Learn::LatentsAndCrossCouplings)
+                    .with_back_constraint(Some(cgpdm::BackConstraint::Linear)),
+            )
+            .unwrap();
+        let after2 = relearned.params();
+        for (i, (x, y)) in before2.iter().zip(&after2).enumerate() {
+            if !free2.contains(&i) {
+                assert_eq!(
+                    x.to_bits(),
+                    y.to_bits(),
+                    "sparse {sparse_terms}: parameter {i} moved"
+                );
+            }
+        }
+        assert!(
+            latents.iter().any(|&i| before2[i] != after2[i]),
+            "no latent moved"
+        );
         // The learned couplings are the fitted ones, and the model generates.
         assert_eq!(composed.learned_couplings(), composed.couplings());
         let motion = composed
@@ -287,6 +314,7 @@ fn evaluate_composes_the_primitives_on_every_folds_training_frames() {
     settings.composition = Some(Composition {
         primitives: prims.clone(),
         names: names.clone(),
+        learn: Learn::CrossCouplings,
     });
     let fit = FitOptions::scg(10);
     let eval = cross_validate(y.as_ref(), &[60], &config, &fit, &settings, &mut |_| {}).unwrap();
@@ -301,6 +329,7 @@ fn evaluate_composes_the_primitives_on_every_folds_training_frames() {
     settings.composition = Some(Composition {
         primitives: vec![prims[1].clone(), prims[0].clone()],
         names,
+        learn: Learn::CrossCouplings,
     });
     let e = cross_validate(y.as_ref(), &[60], &config, &fit, &settings, &mut |_| {}).unwrap_err();
     assert!(e.to_string().contains("composition"), "{e}");

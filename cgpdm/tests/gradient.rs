@@ -266,6 +266,10 @@ fn cross_couplings_select_the_cross_experts_and_their_gradient_matches_differenc
         assert!(!free.contains(&lay.coupling_index(0, 0)));
         assert!(!free.contains(&lay.gain_index(1)));
         check_gradient(&model, Learn::CrossCouplings);
+        let with_latents = model.free_indices(Learn::LatentsAndCrossCouplings);
+        let n_latents: usize = (0..2).map(|m| lay.latents(m).len()).sum();
+        assert_eq!(with_latents.len(), n_latents + free.len());
+        check_gradient(&model, Learn::LatentsAndCrossCouplings);
     }
 }
 

@@ -71,8 +71,8 @@ pub struct EvalSettings {
 }
 
 /// The `composed` row's primitives: each fold composes them on its training frames
-/// ([`Cgpdm::compose_on`], the columns found by name) and learns only their cross couplings
-/// ([`crate::Learn::CrossCouplings`], with the fit's optimiser, cap and rule). Their parts must
+/// ([`Cgpdm::compose_on`], the columns found by name) and learns their cross couplings
+/// ([`Composition::learn`], with the fit's optimiser, cap and rule). Their parts must
 /// observe the columns of the evaluated configuration's parts, in the same order.
 #[derive(Debug, Clone)]
 pub struct Composition {
@@ -80,6 +80,11 @@ pub struct Composition {
     pub primitives: Vec<crate::Primitive>,
     /// The name of every column of the data.
     pub names: Vec<String>,
+    /// What the fit on the training frames learns: [`crate::Learn::CrossCouplings`] (the
+    /// primitives frozen, their latents as inferred) or
+    /// [`crate::Learn::LatentsAndCrossCouplings`] (the latents re-estimated under the
+    /// composition's dynamics too).
+    pub learn: crate::Learn,
 }
 
 impl EvalSettings {
@@ -596,8 +601,8 @@ pub fn evaluate_fold(
             ));
         }
         let options = FitOptions {
-            learn: crate::Learn::CrossCouplings,
-            back_constraint: None,
+            learn: c.learn,
+            back_constraint: fit.back_constraint.filter(|_| c.learn.learns_latents()),
             anneal: Vec::new(),
             mode: crate::TrainingMode::Joint,
             ..fit.clone()

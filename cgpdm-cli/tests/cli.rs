@@ -1752,6 +1752,8 @@ fn evaluate_prints_every_model_and_writes_the_table() {
     for model in [
         "cgpdm",
         "cgpdm-decoupled",
+        "cgpdm-separate",
+        "cgpdm-couplings-only",
         "gpdm",
         "mean-pose",
         "nearest-neighbour",
@@ -1775,13 +1777,13 @@ fn evaluate_prints_every_model_and_writes_the_table() {
     );
     // A progress line per fold and model (two sequences: leave one out).
     let err = stderr(&o);
-    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 8), "{err}");
+    assert_eq!(err.matches("cgpdm: fold ").count(), 2 * (1 + 10), "{err}");
     let text = std::fs::read_to_string(&table).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     assert_eq!(&header[..2], ["model", "folds"]);
     assert!(header.contains(&"dtw_mean") && header.contains(&"fit_s_sd"));
     assert!(header.contains(&"err@400ms_mean") && header.contains(&"err@1s_sd"));
-    assert_eq!(text.lines().count(), 9);
+    assert_eq!(text.lines().count(), 11);
     // JSON keeps every fold.
     let js = dir.join("table.json");
     let mut args = common.to_vec();

@@ -55,8 +55,10 @@ pub enum TrainingMode {
     /// decoupled model.
     Separate,
     /// [`TrainingMode::Separate`], then the cross experts restored at a relative coupling of
-    /// [`COUPLINGS_ONLY_START`] and only the coupling variances (and the gains) learned, the
-    /// parts' latents, observation kernels and experts held ([`Learn::CouplingsOnly`]).
+    /// [`COUPLINGS_ONLY_START`] and only they learned ([`Cgpdm::fit_cross_couplings`]): the
+    /// cross couplings σ²_{m,r} (m ≠ r), the parts as the separate fit left them (latents,
+    /// observation kernels, own experts, σ²_{r,r} and gains), as a composition of primitives
+    /// learns them ([`Learn::CrossCouplings`]).
     CouplingsOnly,
 }
 
@@ -232,23 +234,7 @@ impl Cgpdm {
             TrainingMode::CouplingsOnly => {
                 let initial_value = self.objective()?;
                 let separate = self.fit_separate(options, observer)?;
-                let n = self.n_parts();
-                let mut c = self.couplings.clone();
-                for r in 0..n {
-                    let own = c.variance(r, r)?;
-                    for m in (0..n).filter(|&m| m != r) {
-                        if own.is_finite() {
-                            c.set_variance(m, r, own / COUPLINGS_ONLY_START)?;
-                        }
-                    }
-                }
-                self.set_couplings(c)?;
-                let couplings = FitOptions {
-                    learn: Learn::CouplingsOnly,
-                    anneal: Vec::new(),
-                    ..options.clone()
-                };
-                let mut report = self.fit_stage(&couplings, observer)?;
+                let mut report = self.fit_cross_couplings_observed(options, observer)?;
                 let mut trace = separate.optim.trace.clone();
                 trace.extend_from_slice(&report.optim.trace);
                 report.optim.trace = trace;
@@ -262,6 +248,44 @@ impl Cgpdm {
                 Ok(report)
             }
         }
+    }
+
+    /// The second stage of [`TrainingMode::CouplingsOnly`]: every cut cross expert k_{m,r}
+    /// (m ≠ r) restored at σ²_{m,r} = σ²_{r,r}/[`COUPLINGS_ONLY_START`], then a fit of
+    /// [`Learn::CrossCouplings`] with the optimiser, cap and rule of `options` (its `learn`,
+    /// annealing, back-constraint and mode are not used). Cross experts already active keep
+    /// their couplings as the start.
+    ///
+    /// # Errors
+    /// As [`Cgpdm::fit`].
+    pub fn fit_cross_couplings(&mut self, options: &FitOptions) -> Result<FitReport, CgpdmError> {
+        self.fit_cross_couplings_observed(options, &mut ())
+    }
+
+    fn fit_cross_couplings_observed(
+        &mut self,
+        options: &FitOptions,
+        observer: &mut impl Observer,
+    ) -> Result<FitReport, CgpdmError> {
+        let n = self.n_parts();
+        let mut c = self.couplings.clone();
+        for r in 0..n {
+            let own = c.variance(r, r)?;
+            for m in (0..n).filter(|&m| m != r) {
+                if own.is_finite() && !c.is_active(m, r) {
+                    c.set_variance(m, r, own / COUPLINGS_ONLY_START)?;
+                }
+            }
+        }
+        self.set_couplings(c)?;
+        let couplings = FitOptions {
+            learn: Learn::CrossCouplings,
+            anneal: Vec::new(),
+            back_constraint: None,
+            mode: TrainingMode::Joint,
+            ..options.clone()
+        };
+        self.fit_stage(&couplings, observer)
     }
 
     /// The separate fit: every cross expert cut, then the joint fit of what is left.

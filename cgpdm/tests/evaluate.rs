@@ -105,7 +105,7 @@ fn every_row_on_every_fold_with_progress() {
     .unwrap();
     assert_eq!(eval.folds.len(), 2, "leave one sequence out");
     assert_eq!(eval.horizon, 4);
-    assert_eq!(lines.len(), 2 * (1 + 8));
+    assert_eq!(lines.len(), 2 * (1 + 10));
     let csv = eval.summary.to_csv();
     let names: Vec<&str> = csv
         .lines()
@@ -117,6 +117,8 @@ fn every_row_on_every_fold_with_progress() {
         [
             "cgpdm",
             "cgpdm-decoupled",
+            "cgpdm-separate",
+            "cgpdm-couplings-only",
             "gpdm",
             "mean-pose",
             "nearest-neighbour",
@@ -150,10 +152,19 @@ fn every_row_on_every_fold_with_progress() {
     // The decoupled model is the same fit.
     let fit = |m: &str| eval.summary.get(m, "fit_s").unwrap().mean;
     assert_eq!(fit("cgpdm"), fit("cgpdm-decoupled"));
+    // The couplings-only row is the separate fit and its couplings stage: it takes longer.
+    assert!(fit("cgpdm-couplings-only") >= fit("cgpdm-separate"));
+    for f in &eval.folds {
+        let it = |m: &str| {
+            let s = f.models.iter().find(|s| s.model == m).unwrap();
+            s.fit.as_ref().unwrap().iterations
+        };
+        assert!(it("cgpdm-couplings-only") > it("cgpdm-separate"));
+    }
     // The JSON holds everything and reads back.
     let json = serde_json::to_string(&eval).unwrap();
     let back: cgpdm::evaluate::Evaluation = serde_json::from_str(&json).unwrap();
-    assert_eq!(back.summary.rows.len(), 8);
+    assert_eq!(back.summary.rows.len(), 10);
     // Every row has the err@ columns (1 s at 10 frames per second: the 10th predicted frame).
     for r in &eval.summary.rows {
         let e = eval.summary.get(&r.model, "err@1s").unwrap();

@@ -1,12 +1,12 @@
 //! Training modes: joint, separate (cross experts cut) and couplings-only (separate, then only
-//! the coupling variances and gains learned, the parts held).
+//! the cross couplings learned, the parts held with their own couplings and gains).
 
 mod common;
 
 use cgpdm::{COUPLINGS_ONLY_START, FitOptions, TrainingMode};
 
 #[test]
-fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_couplings_and_gains() {
+fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_the_cross_couplings() {
     let start = common::random_model(&[3, 2], 2, &[14, 12], 2, 7);
     let options = FitOptions::scg(150);
 
@@ -25,14 +25,10 @@ fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_couplings_and_
     assert!(report.optim.iterations > 0);
     let c = both.learned_couplings();
     assert!(c.is_active(0, 1) && c.is_active(1, 0));
-    // every parameter other than the couplings and gains is the separate fit's, bit for bit
+    // every parameter other than the cross couplings is the separate fit's, bit for bit
     let lay = both.layout();
     let (a, b) = (separate.params(), both.params());
-    let coupling: Vec<usize> = (0..2)
-        .flat_map(|m| (0..2).map(move |r| (m, r)))
-        .map(|(m, r)| lay.coupling_index(m, r))
-        .chain((0..2).map(|r| lay.gain_index(r)))
-        .collect();
+    let coupling = [lay.coupling_index(0, 1), lay.coupling_index(1, 0)];
     for i in 0..a.len() {
         if !coupling.contains(&i) {
             assert_eq!(
@@ -46,4 +42,28 @@ fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_couplings_and_
     assert!((rel - COUPLINGS_ONLY_START).abs() > 1e-6, "{rel}");
     // and the couplings-only objective is no worse than the separate one at its start
     assert!(both.objective().unwrap() <= separate.objective().unwrap() + 1e-9);
+}
+
+/// The couplings-only mode is the separate fit followed by its second stage, bit for bit (what
+/// `cgpdm evaluate` relies on to score both rows from one separate fit).
+#[test]
+fn couplings_only_is_the_separate_fit_then_the_cross_couplings_stage() {
+    for seed in [3, 8] {
+        let start = common::random_model(&[3, 2], 2, &[14, 12], 2, seed);
+        let options = FitOptions::scg(60);
+        let mut once = start.clone();
+        once.fit(&options.clone().with_mode(TrainingMode::CouplingsOnly))
+            .unwrap();
+        let mut staged = start.clone();
+        staged
+            .fit(&options.clone().with_mode(TrainingMode::Separate))
+            .unwrap();
+        staged.fit_cross_couplings(&options).unwrap();
+        assert_eq!(once.params(), staged.params(), "seed {seed}");
+        assert_eq!(
+            once.learned_couplings(),
+            staged.learned_couplings(),
+            "seed {seed}"
+        );
+    }
 }

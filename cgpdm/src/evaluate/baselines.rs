@@ -43,6 +43,12 @@ pub enum Baseline {
     Cgpdm,
     /// The same fit, all off-diagonal experts cut.
     CgpdmDecoupled,
+    /// The CGPDM of [`crate::TrainingMode::Separate`]: each part's own GPDM, cross experts
+    /// cut.
+    CgpdmSeparate,
+    /// The CGPDM of [`crate::TrainingMode::CouplingsOnly`]: the separate fit, then only the
+    /// cross couplings learned (its fit time is the separate fit's and the couplings stage's).
+    CgpdmCouplingsOnly,
     /// One monolithic GPDM over all columns.
     Gpdm,
     /// The training mean, held constant.
@@ -63,9 +69,11 @@ pub enum Baseline {
 
 impl Baseline {
     /// Every row, in table order.
-    pub const ALL: [Baseline; 8] = [
+    pub const ALL: [Baseline; 10] = [
         Baseline::Cgpdm,
         Baseline::CgpdmDecoupled,
+        Baseline::CgpdmSeparate,
+        Baseline::CgpdmCouplingsOnly,
         Baseline::Gpdm,
         Baseline::MeanPose,
         Baseline::NearestNeighbour,
@@ -79,6 +87,8 @@ impl Baseline {
         match self {
             Baseline::Cgpdm => "cgpdm",
             Baseline::CgpdmDecoupled => "cgpdm-decoupled",
+            Baseline::CgpdmSeparate => "cgpdm-separate",
+            Baseline::CgpdmCouplingsOnly => "cgpdm-couplings-only",
             Baseline::Gpdm => "gpdm",
             Baseline::MeanPose => "mean-pose",
             Baseline::NearestNeighbour => "nearest-neighbour",
@@ -96,9 +106,11 @@ impl Baseline {
 
     /// Every row a table can have, in table order: [`Baseline::ALL`] with
     /// [`Baseline::Composed`] after the CGPDM's rows.
-    pub const TABLE: [Baseline; 9] = [
+    pub const TABLE: [Baseline; 11] = [
         Baseline::Cgpdm,
         Baseline::CgpdmDecoupled,
+        Baseline::CgpdmSeparate,
+        Baseline::CgpdmCouplingsOnly,
         Baseline::Composed,
         Baseline::Gpdm,
         Baseline::MeanPose,

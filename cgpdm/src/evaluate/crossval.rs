@@ -3,7 +3,11 @@
 //!
 //! For each fold ([`super::folds`]) the CGPDM and the `gpdm` baseline are built from the
 //! training rows only and fitted with the same [`FitOptions`]; the decoupled model is the
-//! fitted CGPDM with its off-diagonal experts cut; `mean-pose` and `nearest-neighbour` read the
+//! fitted CGPDM with its off-diagonal experts cut; `cgpdm-separate` is fitted in
+//! [`crate::TrainingMode::Separate`] and `cgpdm-couplings-only` is that fit with its cross
+//! couplings then learned ([`Cgpdm::fit_cross_couplings`], the model of
+//! [`crate::TrainingMode::CouplingsOnly`]); `composed` composes given primitives on the
+//! training rows ([`Composition`]); `mean-pose` and `nearest-neighbour` read the
 //! training rows; `zero-velocity` and `constant-velocity` read only the held-out frames every
 //! model starts from. Each model then gets the held-out errors of [`super::heldout`] (also the
 //! err@h errors at [`EvalSettings::horizons_ms`]) and the measures of [`super::measures`] on
@@ -497,6 +501,56 @@ pub fn evaluate_fold(
                 Some(summary),
             )?;
             s.eval_seconds += inference_seconds;
+            push(s, &mut scores, progress);
+        }
+    }
+    if want(Baseline::CgpdmSeparate) || want(Baseline::CgpdmCouplingsOnly) {
+        progress(Progress::Model {
+            fold,
+            model: Baseline::CgpdmSeparate,
+        });
+        let separate_fit = fit.clone().with_mode(crate::TrainingMode::Separate);
+        let err = EvalError::model(Baseline::CgpdmSeparate.name());
+        let started = Instant::now();
+        let mut model =
+            Cgpdm::with_sequences(train, train_lengths, config.clone()).map_err(&err)?;
+        let report = model.fit(&separate_fit).map_err(&err)?;
+        let seconds = started.elapsed().as_secs_f64();
+        if want(Baseline::CgpdmSeparate) {
+            let started = Instant::now();
+            let f = ModelForecaster::new(&model, held_out, &settings.inference).map_err(&err)?;
+            let s = score(
+                Baseline::CgpdmSeparate,
+                &f,
+                started,
+                seconds,
+                Some(FitSummary::of(&report)),
+            )?;
+            push(s, &mut scores, progress);
+        }
+        if want(Baseline::CgpdmCouplingsOnly) {
+            progress(Progress::Model {
+                fold,
+                model: Baseline::CgpdmCouplingsOnly,
+            });
+            // The couplings-only mode's second stage on the separate fit: the same model as
+            // a fit with TrainingMode::CouplingsOnly, without fitting the parts twice.
+            let err = EvalError::model(Baseline::CgpdmCouplingsOnly.name());
+            let stage_started = Instant::now();
+            let separate_report = report;
+            let report = model.fit_cross_couplings(fit).map_err(&err)?;
+            let seconds = seconds + stage_started.elapsed().as_secs_f64();
+            let mut summary = FitSummary::of(&report);
+            summary.iterations += separate_report.optim.iterations;
+            let started = Instant::now();
+            let f = ModelForecaster::new(&model, held_out, &settings.inference).map_err(&err)?;
+            let s = score(
+                Baseline::CgpdmCouplingsOnly,
+                &f,
+                started,
+                seconds,
+                Some(summary),
+            )?;
             push(s, &mut scores, progress);
         }
     }

@@ -10,8 +10,9 @@
 //! - [`folds`]: cross-validation splits (leave one sequence out, contiguous folds);
 //! - [`heldout`]: k-step-ahead errors and free roll-out errors on a held-out sequence (also at
 //!   the horizons motion-prediction papers report, `err@80ms` … `err@1s`);
-//! - [`baselines`]: the rows of every table (`cgpdm`, `cgpdm-decoupled`, `gpdm`, `mean-pose`,
-//!   `nearest-neighbour`, `zero-velocity`, `constant-velocity`) as forecasters;
+//! - [`baselines`]: the rows of every table (`cgpdm`, `cgpdm-decoupled`, `cgpdm-separate`,
+//!   `cgpdm-couplings-only`, `composed` where primitives are given, `gpdm`, `mean-pose`,
+//!   `nearest-neighbour`, `zero-velocity`, `constant-velocity`, `dmp`) as forecasters;
 //! - [`crossval`]: the driver ([`cross_validate`]);
 //! - [`table`]: mean ± s.d. over folds, as text, CSV or JSON (serde).
 //!
@@ -37,6 +38,8 @@
 //!     [
 //!         "cgpdm",
 //!         "cgpdm-decoupled",
+//!         "cgpdm-separate",
+//!         "cgpdm-couplings-only",
 //!         "gpdm",
 //!         "mean-pose",
 //!         "nearest-neighbour",

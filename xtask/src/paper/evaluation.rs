@@ -169,9 +169,11 @@ struct IterationPoint {
     summary: Summary,
 }
 
-const MODEL_COLOURS: [RGBColor; 7] = [
+const MODEL_COLOURS: [RGBColor; 9] = [
     PALETTE[1],
     PALETTE[2],
+    RGBColor(20, 170, 190),
+    RGBColor(190, 80, 140),
     PALETTE[0],
     PALETTE[4],
     PALETTE[3],

@@ -101,7 +101,7 @@ enum Command {
     Extract(ExtractArgs),
     /// Put a model together from primitive files: of one model on its own frames (cross
     /// experts cut), or of several models on a recording of the combination
-    /// (--fit-couplings), whose frames only the cross couplings are learned on.
+    /// (--fit-couplings), whose frames their couplings are learned on.
     Compose(ComposeArgs),
 }
 
@@ -312,12 +312,12 @@ pub struct EvaluateArgs {
     pub groups: Vec<String>,
     /// A primitive file (`cgpdm extract`) of a model learned elsewhere; repeat for each part.
     /// Adds the row `composed`: in each fold the primitives are composed on the training
-    /// frames (their columns found by name) and only their cross couplings learned. The parts
+    /// frames (their columns found by name) and their couplings learned. The parts
     /// of every row are then the primitives' (names, columns, latent sizes, order; no --part).
     #[arg(long = "compose", value_name = "PRIMITIVE.json")]
     pub compose: Vec<PathBuf>,
-    /// With --compose: the fold's latents `learned` with the cross couplings or `inferred`
-    /// and held (as `compose --clip-latents`).
+    /// With --compose: the fold's latents `learned` with the couplings or `inferred` and held
+    /// (as `compose --clip-latents`).
     #[arg(long, default_value = "learned", value_name = "learned|inferred")]
     pub clip_latents: String,
     /// No progress output.
@@ -378,8 +378,8 @@ pub struct ComposeArgs {
     pub primitives: Vec<PathBuf>,
     /// A recording of the combination (BVH, C3D or CSV; it may be short) that holds every
     /// primitive's columns by name: the parts' latents for its frames are inferred through
-    /// their own observation GPs, and only the cross couplings are learned on it, the
-    /// primitives frozen. Needed when the primitives come from different models; without it
+    /// their own observation GPs, and the couplings (every σ²_mr and gain, the cross experts
+    /// new) are learned on it, the primitives' kernels held. Needed when the primitives come from different models; without it
     /// primitives of one model are put together on that model's frames, cross experts cut.
     #[arg(long = "fit-couplings", value_name = "CLIP", num_args = 1..)]
     pub fit_couplings: Vec<PathBuf>,
@@ -408,11 +408,10 @@ pub struct ComposeArgs {
     /// The clip: CSV seconds per input frame (as `fit`).
     #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
     pub frame_time: f64,
-    /// The clip's latents: `learned` (re-estimated with the cross couplings under the
-    /// composition's dynamics, as an affine map of each part's clip data, starting from the
-    /// inferred ones; the primitives' kernels, own experts, couplings and gains held) or
-    /// `inferred` (read frame by frame through each primitive's observation GP and held: only
-    /// the cross couplings learned).
+    /// The clip's latents: `learned` (re-estimated with the couplings under the composition's
+    /// dynamics, as an affine map of each part's clip data, starting from the inferred ones;
+    /// the primitives' kernels held) or `inferred` (read frame by frame through each
+    /// primitive's observation GP and held: only the couplings and gains learned).
     #[arg(long, default_value = "learned", value_name = "learned|inferred")]
     pub clip_latents: String,
     /// Iteration cap of the couplings fit (SCG).

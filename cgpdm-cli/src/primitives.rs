@@ -1,6 +1,6 @@
 //! `cgpdm extract` (one part of a model as a primitive file) and `cgpdm compose` (a model from
 //! primitives: of one model on its own frames, or of several on a joint clip whose frames the
-//! cross couplings are learned on, the primitives frozen).
+//! couplings are learned on, the primitives' kernels held).
 
 use std::path::Path;
 
@@ -90,8 +90,8 @@ pub fn run_extract(args: &ExtractArgs) -> Result<(), CliError> {
 /// `--clip-latents`: what a fit of a composition on a clip learns.
 pub fn clip_learn(spec: &str) -> Result<Learn, CliError> {
     match spec.trim() {
-        "learned" => Ok(Learn::LatentsAndCrossCouplings),
-        "inferred" => Ok(Learn::CrossCouplings),
+        "learned" => Ok(Learn::LatentsAndCouplings),
+        "inferred" => Ok(Learn::CouplingsOnly),
         other => Err(CliError::new(format!(
             "--clip-latents `{other}`: expected learned or inferred"
         ))),
@@ -188,7 +188,7 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
                 ))
             })?;
         say(&format!(
-            "learning the cross couplings of {} primitives on {} frames of {} ({} free parameters{}, the primitives frozen)",
+            "learning the couplings of {} primitives on {} frames of {} ({} free parameters{}, the primitives' kernels held)",
             primitives.len(),
             model.n_frames(),
             args.fit_couplings
@@ -260,7 +260,7 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
         .collect();
     match fit {
         Some(f) => println!(
-            "composed {} on {} frames; cross couplings fitted in {:.1} s ({} iterations, {}), objective {:.4} -> {:.4}; relative couplings σ²_rr/σ²_mr (row m drives column r) {}; wrote {path}",
+            "composed {} on {} frames; couplings fitted in {:.1} s ({} iterations, {}), objective {:.4} -> {:.4}; relative couplings σ²_rr/σ²_mr (row m drives column r) {}; wrote {path}",
             names.join(" + "),
             model.n_frames(),
             f.seconds,

@@ -117,10 +117,10 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
         s(&held),
     ]);
     assert!(
-        err.contains("(2 free parameters, the primitives frozen)"),
+        err.contains("(6 free parameters, the primitives' kernels held)"),
         "{err}"
     );
-    assert!(ok(&["inspect", s(&held)]).contains("2 free parameters"));
+    assert!(ok(&["inspect", s(&held)]).contains("6 free parameters"));
     // The default: the clip's latents learned with them.
     let (out, err) = common::ok_with_stderr(&[
         "compose",
@@ -132,7 +132,7 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
         s(&composed),
     ]);
     assert!(
-        err.contains("with the clip's latents, the primitives frozen"),
+        err.contains("with the clip's latents, the primitives' kernels held"),
         "{err}"
     );
     assert!(out.contains("composed a + b on 40 frames"), "{out}");
@@ -196,8 +196,8 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
         .filter_map(|l| l.split_whitespace().next())
         .collect();
     assert!(
-        rows.windows(3)
-            .any(|w| w == ["cgpdm", "cgpdm-decoupled", "composed"]),
+        rows.windows(2)
+            .any(|w| w == ["cgpdm-couplings-only", "composed"]),
         "{table}"
     );
     let e = fails(&[

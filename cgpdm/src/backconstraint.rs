@@ -335,8 +335,8 @@ impl Cgpdm {
     /// kind `learn`.
     ///
     /// # Errors
-    /// [`CgpdmError::InvalidBackConstraint`] for [`Learn::CouplingsOnly`] and
-    /// [`Learn::CrossCouplings`] (no latents are learned) or an invalid map; the errors of [`Cgpdm::objective`].
+    /// [`CgpdmError::InvalidBackConstraint`] for [`Learn::CouplingsOnly`] (no latents are
+    /// learned) or an invalid map; the errors of [`Cgpdm::objective`].
     pub fn back_constrained_objective(
         &self,
         learn: Learn,

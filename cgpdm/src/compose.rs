@@ -11,11 +11,19 @@
 //! together. The composed model's frames are those of a recording of the combination (the
 //! *clip*, which may be short): each primitive reads its columns of the clip by name, its
 //! latents for the clip's frames are inferred through its own observation GP
-//! ([`crate::infer`]), and it keeps its observation kernel, scales, inducing inputs, own expert,
-//! σ²_{m,m} and gain. The cross expert k_{m,r} starts as part m's own expert (same input
-//! space) at σ²_{m,r} = σ²_{r,r}/[`crate::COUPLINGS_ONLY_START`]; a fit with
-//! [`crate::Learn::CrossCouplings`] then learns only the cross couplings (and the cross
-//! experts' free hyperparameters, none under the default fixed kernels), the primitives frozen.
+//! ([`crate::infer`]), and it keeps its observation kernel, scales, inducing inputs and own
+//! expert. The cross expert k_{m,r} starts as part m's own expert (same input space, as
+//! learned) at σ²_{m,r} = σ²_{r,r}/[`crate::COUPLINGS_ONLY_START`]. The couplings and gains
+//! belong to the composition, not to a primitive (expert r's weight σ_r²/σ²_{r,r} changes as
+//! soon as another expert joins it), so a fit with [`crate::Learn::LatentsAndCouplings`] (the
+//! default of `cgpdm compose`) learns every coupling σ²_{m,r} and gain a_r together with the
+//! clip's latents, or one with [`crate::Learn::CouplingsOnly`] the couplings and gains alone
+//! with the latents as inferred; the primitives' kernels, scales and inducing inputs never
+//! move. Learning the cross couplings alone, with each part's own coupling and gain held,
+//! was tried first: a cross expert then can only take weight from the own expert the
+//! separate fit tuned, and the fit drove every cross coupling to about 0.002 (CMU 07_01 arms
+//! on CMU 35_01 legs, held-out DTW-MSE 0.53 against 0.20 with the couplings and gains free;
+//! `cargo xtask paper modular`).
 //!
 //! What a composition on a clip can and cannot do: its Gaussian processes are conditioned on
 //! the clip's frames, so it generates, modulates and is driven like any model, but the
@@ -51,7 +59,7 @@
 //! let clip = Clip { frames: clip.as_ref(), sequence_lengths: &[30], names: &names };
 //! let inference = gp_optim::Optimizer::Scg(gp_optim::ScgOptions::default());
 //! let mut composed = Cgpdm::compose_on(&primitives, clip, &inference)?;
-//! composed.fit(&FitOptions::scg(50).with_learn(Learn::CrossCouplings))?;
+//! composed.fit(&FitOptions::scg(50).with_learn(Learn::LatentsAndCouplings))?;
 //! let motion = composed.rollout_mean(&composed.training_start(), 100)?;
 //! assert_eq!(motion.observations[0].nrows(), 100);
 //! # Ok::<(), cgpdm::CgpdmError>(())
@@ -277,7 +285,8 @@ impl Cgpdm {
     /// The model of primitives (of one model or of several) on the frames of `clip`, a
     /// recording of the combination: latents inferred through each primitive's observation
     /// GP with `optimizer`, cross experts started at σ²_{r,r}/[`COUPLINGS_ONLY_START`], ready
-    /// for a fit with [`crate::Learn::CrossCouplings`] (see the
+    /// for a fit with [`crate::Learn::LatentsAndCouplings`] or [`crate::Learn::CouplingsOnly`]
+    /// (see the
     /// [module documentation](crate::compose)).
     ///
     /// # Errors

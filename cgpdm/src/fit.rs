@@ -35,8 +35,8 @@ pub struct FitOptions {
     /// Learn each part's latents as a function of its data ([`BackConstraint`]; default
     /// [`BackConstraint::Linear`]: each part's latents an affine map of its centred data, which
     /// keeps a part whose data repeat from unrolling into a drifting latent path; `None`: free
-    /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`] and
-    /// [`Learn::CrossCouplings`], which learn no latents.
+    /// latents, as the first releases fitted them). Ignored by [`Learn::CouplingsOnly`], which
+    /// learns no latents.
     pub back_constraint: Option<BackConstraint>,
     /// How the parts are trained: jointly (default, the paper), each alone, or each alone and
     /// then the couplings ([`TrainingMode`]).
@@ -55,10 +55,9 @@ pub enum TrainingMode {
     /// decoupled model.
     Separate,
     /// [`TrainingMode::Separate`], then the cross experts restored at a relative coupling of
-    /// [`COUPLINGS_ONLY_START`] and only they learned ([`Cgpdm::fit_cross_couplings`]): the
-    /// cross couplings σ²_{m,r} (m ≠ r), the parts as the separate fit left them (latents,
-    /// observation kernels, own experts, σ²_{r,r} and gains), as a composition of primitives
-    /// learns them ([`Learn::CrossCouplings`]).
+    /// [`COUPLINGS_ONLY_START`] and only the couplings and gains learned
+    /// ([`Cgpdm::fit_couplings`], [`Learn::CouplingsOnly`]), the parts' latents, observation
+    /// kernels and experts as the separate fit left them.
     CouplingsOnly,
 }
 
@@ -234,7 +233,7 @@ impl Cgpdm {
             TrainingMode::CouplingsOnly => {
                 let initial_value = self.objective()?;
                 let separate = self.fit_separate(options, observer)?;
-                let mut report = self.fit_cross_couplings_observed(options, observer)?;
+                let mut report = self.fit_couplings_observed(options, observer)?;
                 let mut trace = separate.optim.trace.clone();
                 trace.extend_from_slice(&report.optim.trace);
                 report.optim.trace = trace;
@@ -252,17 +251,17 @@ impl Cgpdm {
 
     /// The second stage of [`TrainingMode::CouplingsOnly`]: every cut cross expert k_{m,r}
     /// (m ≠ r) restored at σ²_{m,r} = σ²_{r,r}/[`COUPLINGS_ONLY_START`], then a fit of
-    /// [`Learn::CrossCouplings`] with the optimiser, cap and rule of `options` (its `learn`,
-    /// annealing, back-constraint and mode are not used). Cross experts already active keep
-    /// their couplings as the start.
+    /// [`Learn::CouplingsOnly`] (every coupling and gain) with the optimiser, cap and rule of
+    /// `options` (its `learn`, annealing, back-constraint and mode are not used). Cross experts
+    /// already active keep their couplings as the start.
     ///
     /// # Errors
     /// As [`Cgpdm::fit`].
-    pub fn fit_cross_couplings(&mut self, options: &FitOptions) -> Result<FitReport, CgpdmError> {
-        self.fit_cross_couplings_observed(options, &mut ())
+    pub fn fit_couplings(&mut self, options: &FitOptions) -> Result<FitReport, CgpdmError> {
+        self.fit_couplings_observed(options, &mut ())
     }
 
-    fn fit_cross_couplings_observed(
+    fn fit_couplings_observed(
         &mut self,
         options: &FitOptions,
         observer: &mut impl Observer,
@@ -279,7 +278,7 @@ impl Cgpdm {
         }
         self.set_couplings(c)?;
         let couplings = FitOptions {
-            learn: Learn::CrossCouplings,
+            learn: Learn::CouplingsOnly,
             anneal: Vec::new(),
             back_constraint: None,
             mode: TrainingMode::Joint,

@@ -37,17 +37,11 @@ pub enum Learn {
     /// Only the coupling variances σ²_{m,r} and (where learned) the dynamics gains a_r;
     /// latents, kernels and scales are held.
     CouplingsOnly,
-    /// Only the cross couplings σ²_{m,r} (m ≠ r) and the free hyperparameters of the cross
-    /// experts k_{m,r} (m ≠ r, none under the default fixed dynamics kernels): each part's own
-    /// expert k_{r,r}, its σ²_{r,r} and gain, the latents, observation kernels, scales and
-    /// inducing inputs are held. The fit of a composition of primitives
-    /// ([`crate::primitive`]), whose parts stay as they were learned.
-    CrossCouplings,
-    /// [`Learn::CrossCouplings`] and the latents of every part: the composition's latents for
-    /// the clip's frames re-estimated under its dynamics (MAP, the primitives' kernels, own
-    /// experts, couplings and gains held), instead of only read frame by frame through each
-    /// observation GP.
-    LatentsAndCrossCouplings,
+    /// [`Learn::CouplingsOnly`] and the latents of every part: the fit of a composition of
+    /// primitives on a clip ([`crate::compose`]), whose latents for the clip's frames are
+    /// re-estimated under its dynamics with the couplings and gains, the primitives' kernels,
+    /// scales and inducing inputs held.
+    LatentsAndCouplings,
 }
 
 impl Learn {
@@ -55,7 +49,7 @@ impl Learn {
     pub fn learns_latents(self) -> bool {
         matches!(
             self,
-            Learn::All | Learn::FixedCouplings | Learn::LatentsAndCrossCouplings
+            Learn::All | Learn::FixedCouplings | Learn::LatentsAndCouplings
         )
     }
 }

@@ -495,10 +495,6 @@ impl Cgpdm {
         let n_parts = self.n_parts();
         let latents = learn.learns_latents();
         let parts = matches!(learn, Learn::All | Learn::FixedCouplings);
-        let cross_only = matches!(
-            learn,
-            Learn::CrossCouplings | Learn::LatentsAndCrossCouplings
-        );
         let couplings = !matches!(learn, Learn::FixedCouplings);
         let mut free = Vec::new();
         if latents {
@@ -520,12 +516,9 @@ impl Cgpdm {
             for m in 0..n_parts {
                 free.extend(self.layout.scales(m));
             }
-        }
-        // Expert hyperparameters: every active expert's, or only the cross experts'.
-        if parts || cross_only {
             for m in 0..n_parts {
                 for r in 0..n_parts {
-                    if !self.couplings.is_active(m, r) || (cross_only && m == r) {
+                    if !self.couplings.is_active(m, r) {
                         continue;
                     }
                     let mask = self.dynamics[m * n_parts + r].fixed_mask();
@@ -542,12 +535,12 @@ impl Cgpdm {
         if couplings {
             for m in 0..n_parts {
                 for r in 0..n_parts {
-                    if self.couplings.is_active(m, r) && !(cross_only && m == r) {
+                    if self.couplings.is_active(m, r) {
                         free.push(self.layout.coupling_index(m, r));
                     }
                 }
             }
-            if self.couplings.gain_learned() && !cross_only {
+            if self.couplings.gain_learned() {
                 free.extend((0..n_parts).map(|r| self.layout.gain_index(r)));
             }
         }

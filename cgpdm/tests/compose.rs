@@ -1,6 +1,6 @@
 //! Primitives and compositions: a part of a model taken whole, parts put together on their own
 //! frames (the same objective as the model they came from) or on a joint recording (only the
-//! cross couplings learned, the primitives frozen).
+//! couplings learned, the primitives' kernels held).
 
 mod common;
 
@@ -194,7 +194,7 @@ fn inference() -> Optimizer {
 }
 
 #[test]
-fn a_couplings_fit_of_a_composition_moves_only_the_cross_couplings() {
+fn a_couplings_fit_of_a_composition_moves_only_couplings_gains_and_latents() {
     for sparse_terms in [false, true] {
         // Upper part from one model, lower part from another (different data), composed on a
         // third recording holding both.
@@ -223,16 +223,18 @@ fn a_couplings_fit_of_a_composition_moves_only_the_cross_couplings() {
             composed.couplings().variance(1, 1).unwrap().to_bits(),
             b.couplings().variance(1, 1).unwrap().to_bits()
         );
-        let free = composed.free_indices(Learn::CrossCouplings);
+        let free = composed.free_indices(Learn::CouplingsOnly);
         let lay = composed.layout().clone();
-        assert_eq!(
-            free,
-            vec![lay.coupling_index(0, 1), lay.coupling_index(1, 0)]
-        );
+        let couplings: Vec<usize> = (0..2)
+            .flat_map(|m| (0..2).map(move |r| (m, r)))
+            .map(|(m, r)| lay.coupling_index(m, r))
+            .chain((0..2).map(|r| lay.gain_index(r)))
+            .collect();
+        assert_eq!(free, couplings);
         let before = composed.params();
         let start = composed.objective().unwrap();
         let report = composed
-            .fit(&FitOptions::scg(40).with_learn(Learn::CrossCouplings))
+            .fit(&FitOptions::scg(40).with_learn(Learn::CouplingsOnly))
             .unwrap();
         assert!(
             report.final_value <= start,
@@ -255,14 +257,14 @@ fn a_couplings_fit_of_a_composition_moves_only_the_cross_couplings() {
         );
         // With the latents: those move as well, nothing else of the primitives.
         let mut relearned = composed.clone();
-        let free2 = relearned.free_indices(Learn::LatentsAndCrossCouplings);
+        let free2 = relearned.free_indices(Learn::LatentsAndCouplings);
         let latents: Vec<usize> = (0..2).flat_map(|m| lay.latents(m)).collect();
         assert_eq!(free2, [latents.clone(), free.clone()].concat());
         let before2 = relearned.params();
         relearned
             .fit(
                 &FitOptions::scg(20)
-                    .with_learn(Learn::LatentsAndCrossCouplings)
+                    .with_learn(Learn::LatentsAndCouplings)
                     .with_back_constraint(Some(cgpdm::BackConstraint::Linear)),
             )
             .unwrap();
@@ -314,7 +316,7 @@ fn evaluate_composes_the_primitives_on_every_folds_training_frames() {
     settings.composition = Some(Composition {
         primitives: prims.clone(),
         names: names.clone(),
-        learn: Learn::CrossCouplings,
+        learn: Learn::CouplingsOnly,
     });
     let fit = FitOptions::scg(10);
     let eval = cross_validate(y.as_ref(), &[60], &config, &fit, &settings, &mut |_| {}).unwrap();
@@ -329,7 +331,7 @@ fn evaluate_composes_the_primitives_on_every_folds_training_frames() {
     settings.composition = Some(Composition {
         primitives: vec![prims[1].clone(), prims[0].clone()],
         names,
-        learn: Learn::CrossCouplings,
+        learn: Learn::CouplingsOnly,
     });
     let e = cross_validate(y.as_ref(), &[60], &config, &fit, &settings, &mut |_| {}).unwrap_err();
     assert!(e.to_string().contains("composition"), "{e}");

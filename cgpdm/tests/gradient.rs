@@ -3,7 +3,6 @@
 mod common;
 
 use cgpdm::{BackConstraint, Cgpdm, DynamicsWeight, Learn, Priors};
-use gp_kernels::Kernel;
 
 /// Checks every free parameter's derivative; returns the worst relative error.
 fn check_gradient(model: &Cgpdm, learn: Learn) -> f64 {
@@ -228,48 +227,26 @@ fn couplings_only_and_fixed_couplings_select_complementary_parameters() {
     check_gradient(&model, Learn::CouplingsOnly);
 }
 
-/// The fit of a composition's couplings: only the cross couplings and, where the experts'
-/// hyperparameters are learned, the cross experts' free ones; its gradient against central
-/// differences (dense, and sparse with inducing inputs, with learned dynamics kernels).
+/// The fit of a composition on a clip: the latents with every coupling and gain, nothing of
+/// the kernels; its gradient against central differences (dense, and sparse with inducing
+/// inputs, with learned dynamics kernels whose hyperparameters stay held).
 #[test]
-fn cross_couplings_select_the_cross_experts_and_their_gradient_matches_differences() {
-    let learned = |c: cgpdm::CgpdmConfig| {
-        c.with_dynamics_kernels(cgpdm::DynamicsKernels::Same(
-            cgpdm::learned_dynamics_kernel(),
-        ))
-    };
-    let fixed = common::random_model(&[2, 2, 1], 1, &[9], 2, 19);
-    let lay = fixed.layout();
-    let cross: Vec<usize> = (0..3)
-        .flat_map(|m| (0..3).filter(move |&r| r != m).map(move |r| (m, r)))
-        .map(|(m, r)| lay.coupling_index(m, r))
-        .collect();
-    let mut got = fixed.free_indices(Learn::CrossCouplings);
-    got.sort_unstable();
-    assert_eq!(got, cross);
-    check_gradient(&fixed, Learn::CrossCouplings);
+fn latents_and_couplings_select_latents_couplings_and_gains_and_their_gradient_matches() {
     for sparse in [false, true] {
         let model = common::random_model_with(&[2, 2], 1, &[12], 2, 23, |c| {
-            let c = learned(c);
+            let c = c.with_dynamics_kernels(cgpdm::DynamicsKernels::Same(
+                cgpdm::learned_dynamics_kernel(),
+            ));
             if sparse { c.with_inducing(5) } else { c }
         });
-        let free = model.free_indices(Learn::CrossCouplings);
         let lay = model.layout();
-        let hyper = |m: usize, r: usize| {
-            let k = model.dynamics_kernel(m, r).unwrap();
-            k.fixed_mask().iter().filter(|f| !**f).count()
-        };
-        assert_eq!(free.len(), 2 + hyper(0, 1) + hyper(1, 0));
-        for i in lay.dynamics_pair(0, 0).chain(lay.dynamics_pair(1, 1)) {
-            assert!(!free.contains(&i), "own expert parameter {i} is free");
+        let mut want: Vec<usize> = (0..2).flat_map(|m| lay.latents(m)).collect();
+        want.extend(model.free_indices(Learn::CouplingsOnly));
+        assert_eq!(model.free_indices(Learn::LatentsAndCouplings), want);
+        for i in lay.dynamics_pair(0, 1).chain(lay.dynamics_pair(1, 1)) {
+            assert!(!want.contains(&i), "expert parameter {i} is free");
         }
-        assert!(!free.contains(&lay.coupling_index(0, 0)));
-        assert!(!free.contains(&lay.gain_index(1)));
-        check_gradient(&model, Learn::CrossCouplings);
-        let with_latents = model.free_indices(Learn::LatentsAndCrossCouplings);
-        let n_latents: usize = (0..2).map(|m| lay.latents(m).len()).sum();
-        assert_eq!(with_latents.len(), n_latents + free.len());
-        check_gradient(&model, Learn::LatentsAndCrossCouplings);
+        check_gradient(&model, Learn::LatentsAndCouplings);
     }
 }
 

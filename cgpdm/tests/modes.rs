@@ -1,12 +1,12 @@
 //! Training modes: joint, separate (cross experts cut) and couplings-only (separate, then only
-//! the cross couplings learned, the parts held with their own couplings and gains).
+//! the coupling variances and gains learned, the parts held).
 
 mod common;
 
 use cgpdm::{COUPLINGS_ONLY_START, FitOptions, TrainingMode};
 
 #[test]
-fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_the_cross_couplings() {
+fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_couplings_and_gains() {
     let start = common::random_model(&[3, 2], 2, &[14, 12], 2, 7);
     let options = FitOptions::scg(150);
 
@@ -25,10 +25,14 @@ fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_the_cross_coup
     assert!(report.optim.iterations > 0);
     let c = both.learned_couplings();
     assert!(c.is_active(0, 1) && c.is_active(1, 0));
-    // every parameter other than the cross couplings is the separate fit's, bit for bit
+    // every parameter other than the couplings and gains is the separate fit's, bit for bit
     let lay = both.layout();
     let (a, b) = (separate.params(), both.params());
-    let coupling = [lay.coupling_index(0, 1), lay.coupling_index(1, 0)];
+    let coupling: Vec<usize> = (0..2)
+        .flat_map(|m| (0..2).map(move |r| (m, r)))
+        .map(|(m, r)| lay.coupling_index(m, r))
+        .chain((0..2).map(|r| lay.gain_index(r)))
+        .collect();
     for i in 0..a.len() {
         if !coupling.contains(&i) {
             assert_eq!(
@@ -58,7 +62,7 @@ fn couplings_only_is_the_separate_fit_then_the_cross_couplings_stage() {
         staged
             .fit(&options.clone().with_mode(TrainingMode::Separate))
             .unwrap();
-        staged.fit_cross_couplings(&options).unwrap();
+        staged.fit_couplings(&options).unwrap();
         assert_eq!(once.params(), staged.params(), "seed {seed}");
         assert_eq!(
             once.learned_couplings(),

@@ -13,7 +13,7 @@ use xtask::{check, paper};
 const USAGE: &str = "usage: cargo xtask <command>
   check                               fmt --check, clippy -D warnings, tests (stops at first failure)
   paper [STAGE...] [--out DIR]        reproduce the paper into DIR (default target/paper/)
-        stages: toy walking treadmill sync page evaluation long coupling all (default: all)";
+        stages: toy walking treadmill sync page evaluation long coupling stability modular all (default: all)";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();

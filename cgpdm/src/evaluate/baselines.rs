@@ -47,7 +47,7 @@ pub enum Baseline {
     /// cut.
     CgpdmSeparate,
     /// The CGPDM of [`crate::TrainingMode::CouplingsOnly`]: the separate fit, then only the
-    /// cross couplings learned (its fit time is the separate fit's and the couplings stage's).
+    /// couplings and gains learned (its fit time is the separate fit's and the couplings stage's).
     CgpdmCouplingsOnly,
     /// One monolithic GPDM over all columns.
     Gpdm,
@@ -61,8 +61,8 @@ pub enum Baseline {
     ConstantVelocity,
     /// A rhythmic dynamic movement primitive per channel.
     Dmp,
-    /// Primitives learned elsewhere, composed on the fold's training frames with only their
-    /// cross couplings learned ([`crate::compose`]); a row only where
+    /// Primitives learned elsewhere, composed on the fold's training frames with their
+    /// couplings learned ([`crate::compose`]); a row only where
     /// [`super::EvalSettings::composition`] gives the primitives.
     Composed,
 }

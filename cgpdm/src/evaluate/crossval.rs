@@ -5,7 +5,7 @@
 //! training rows only and fitted with the same [`FitOptions`]; the decoupled model is the
 //! fitted CGPDM with its off-diagonal experts cut; `cgpdm-separate` is fitted in
 //! [`crate::TrainingMode::Separate`] and `cgpdm-couplings-only` is that fit with its cross
-//! couplings then learned ([`Cgpdm::fit_cross_couplings`], the model of
+//! couplings then learned ([`Cgpdm::fit_couplings`], the model of
 //! [`crate::TrainingMode::CouplingsOnly`]); `composed` composes given primitives on the
 //! training rows ([`Composition`]); `mean-pose` and `nearest-neighbour` read the
 //! training rows; `zero-velocity` and `constant-velocity` read only the held-out frames every
@@ -75,7 +75,7 @@ pub struct EvalSettings {
 }
 
 /// The `composed` row's primitives: each fold composes them on its training frames
-/// ([`Cgpdm::compose_on`], the columns found by name) and learns their cross couplings
+/// ([`Cgpdm::compose_on`], the columns found by name) and learns their couplings
 /// ([`Composition::learn`], with the fit's optimiser, cap and rule). Their parts must
 /// observe the columns of the evaluated configuration's parts, in the same order.
 #[derive(Debug, Clone)]
@@ -84,10 +84,9 @@ pub struct Composition {
     pub primitives: Vec<crate::Primitive>,
     /// The name of every column of the data.
     pub names: Vec<String>,
-    /// What the fit on the training frames learns: [`crate::Learn::CrossCouplings`] (the
-    /// primitives frozen, their latents as inferred) or
-    /// [`crate::Learn::LatentsAndCrossCouplings`] (the latents re-estimated under the
-    /// composition's dynamics too).
+    /// What the fit on the training frames learns: [`crate::Learn::LatentsAndCouplings`] (the
+    /// couplings, gains and latents, the latents through the fit's back-constraint) or
+    /// [`crate::Learn::CouplingsOnly`] (the couplings and gains, the latents as inferred).
     pub learn: crate::Learn,
 }
 
@@ -538,7 +537,7 @@ pub fn evaluate_fold(
             let err = EvalError::model(Baseline::CgpdmCouplingsOnly.name());
             let stage_started = Instant::now();
             let separate_report = report;
-            let report = model.fit_cross_couplings(fit).map_err(&err)?;
+            let report = model.fit_couplings(fit).map_err(&err)?;
             let seconds = seconds + stage_started.elapsed().as_secs_f64();
             let mut summary = FitSummary::of(&report);
             summary.iterations += separate_report.optim.iterations;

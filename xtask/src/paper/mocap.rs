@@ -122,6 +122,7 @@ pub fn fit_config(
     seed: Option<u64>,
 ) -> Result<Learned, String> {
     let mut model = Cgpdm::with_sequences(ds.y.as_ref(), &ds.lengths, config)
+        .and_then(|m| m.with_column_names(ds.names.clone()))
         .map_err(|e| format!("building the model: {e}"))?;
     if let Some(seed) = seed {
         perturb_latents(&mut model, seed)?;

@@ -1,4 +1,4 @@
-//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|coupling|stability|all] [--out DIR]`: reproduces the
+//! `cargo xtask paper [toy|walking|treadmill|sync|page|evaluation|long|coupling|stability|modular|all] [--out DIR]`: reproduces the
 //! paper's experiments from the data shipped in `data/` into one folder (default
 //! `target/paper/`), with a progress line per stage, a `report.md` and a summary of where the
 //! time went.
@@ -18,7 +18,9 @@
 //! - `coupling`: the coupling-validity suite, synthetic systems with known couplings
 //!   ([`coupling`]);
 //! - `stability`: attractors of oscillator models with a known answer, and lock time against
-//!   coupling scale and panels a)–f) of the walking and treadmill models ([`stability`]).
+//!   coupling scale and panels a)–f) of the walking and treadmill models ([`stability`]);
+//! - `modular`: the training modes on CMU 35, and primitives of two recordings composed on a
+//!   short clip of a third ([`modular`]).
 //!
 //! `sync` and `page` need the walking model: asking for either runs `walking` too.
 
@@ -26,6 +28,7 @@ pub mod coupling;
 pub mod evaluation;
 pub mod long;
 pub mod mocap;
+pub mod modular;
 pub mod stability;
 pub mod toy;
 pub mod treadmill;
@@ -60,11 +63,13 @@ pub enum Stage {
     Coupling,
     /// Attractors and synchronisation of the learned and modulated dynamics.
     Stability,
+    /// Training modes and primitives composed across recordings.
+    Modular,
 }
 
 impl Stage {
     /// Every stage, in the order they run.
-    pub const ALL: [Stage; 9] = [
+    pub const ALL: [Stage; 10] = [
         Stage::Toy,
         Stage::Walking,
         Stage::Treadmill,
@@ -74,6 +79,7 @@ impl Stage {
         Stage::Long,
         Stage::Coupling,
         Stage::Stability,
+        Stage::Modular,
     ];
 
     fn parse(s: &str) -> Option<Vec<Stage>> {
@@ -87,6 +93,7 @@ impl Stage {
             "long" => vec![Stage::Long],
             "coupling" => vec![Stage::Coupling],
             "stability" => vec![Stage::Stability],
+            "modular" => vec![Stage::Modular],
             "all" => Stage::ALL.to_vec(),
             _ => return None,
         })
@@ -117,7 +124,7 @@ pub fn parse_args(args: &[String]) -> Result<Args, String> {
             stages.extend(s);
         } else {
             return Err(format!(
-                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long coupling stability all)"
+                "unknown stage `{a}` (stages: toy walking treadmill sync page evaluation long coupling stability modular all)"
             ));
         }
     }
@@ -208,6 +215,10 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
             Stage::Stability => {
                 let r = timer.run("stability and synchronisation", |t| stability::run(out, t))?;
+                report.append(&r);
+            }
+            Stage::Modular => {
+                let r = timer.run("modular primitives", |t| modular::run(out, t))?;
                 report.append(&r);
             }
         }

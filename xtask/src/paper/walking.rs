@@ -840,7 +840,7 @@ pub fn sync(w: &Walking, out: &Path, timer: &mut Stages) -> Result<Report, Strin
 }
 
 /// Part index (0 upper, 1 lower, as in `PartSplit::cmu`) of every joint, for the bone colour.
-fn joint_parts(skeleton: &Skeleton) -> Vec<usize> {
+pub(super) fn joint_parts(skeleton: &Skeleton) -> Vec<usize> {
     let split = PartSplit::cmu();
     skeleton
         .joints

@@ -157,6 +157,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     settings.folds = FoldPlan::Auto { folds: args.folds };
     settings.horizon = horizon;
     settings.root = root_columns(rec);
+    settings.rotations = io_mocap::motion::rotation_columns(&rec.names);
     if !primitives.is_empty() {
         settings.composition = Some(Composition {
             primitives: primitives.iter().map(|p| p.primitive.clone()).collect(),

@@ -1824,6 +1824,51 @@ fn evaluate_prints_every_model_and_writes_the_table() {
 }
 
 #[test]
+fn evaluate_on_bvh_reports_joint_angle_errors() {
+    // The rotation channels (exponential maps) of a BVH recording give the angle@h columns:
+    // the mean geodesic angle in degrees between predicted and recorded joint rotations.
+    let dir = workdir("evaluate-angles");
+    let table = dir.join("angles.csv");
+    let out = ok(&[
+        "evaluate",
+        s(&data("cmu_35_01_walk.bvh")),
+        "--skip",
+        "1",
+        "--downsample",
+        "8",
+        "--folds",
+        "2",
+        "--horizon",
+        "5",
+        "--iterations",
+        "3",
+        "--quiet",
+        "-o",
+        s(&table),
+    ]);
+    assert!(
+        out.contains("angle@80ms") && out.contains("angle@320ms"),
+        "{out}"
+    );
+    let text = std::fs::read_to_string(&table).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header
+        .iter()
+        .position(|c| *c == "angle@160ms_mean")
+        .expect("angle column");
+    for line in text.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let v: f64 = cells[col].parse().unwrap();
+        let model = cells[0];
+        assert!((0.0..=180.0).contains(&v), "{model}: {v}");
+        if model == "zero-velocity" {
+            // Holding the last frame is off by the motion of 160 ms: more than nothing.
+            assert!(v > 0.1, "{v}");
+        }
+    }
+}
+
+#[test]
 fn the_model_file_records_the_settings_default_and_legacy() {
     // The defaults (linear back-constraint, coupling prior τ = 1, scale prior, no hyperprior)
     // and `--legacy` (free latents, Wang's hyperprior, no scale or coupling prior) are both

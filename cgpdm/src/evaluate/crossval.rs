@@ -32,7 +32,8 @@ use super::dmp::Dmp;
 use super::dtw::Band;
 use super::folds::{self, Fold, FoldPlan};
 use super::heldout::{
-    Forecaster, HORIZONS_MS, HeldOutErrors, HorizonError, held_out_errors, horizon_errors,
+    Forecaster, HORIZONS_MS, HeldOutErrors, HorizonError, held_out_errors,
+    horizon_errors_with_rotations,
 };
 use super::measures::{ColumnGroup, Quality, QualityReference, QualitySettings, RootColumns};
 use super::table::Summary;
@@ -72,6 +73,10 @@ pub struct EvalSettings {
     /// Primitives to compose on each fold's training frames (the `composed` row; default
     /// none).
     pub composition: Option<Composition>,
+    /// The rotation channels of the data: each three data columns holding one joint's
+    /// exponential map (`io_mocap::motion::rotation_columns` finds them by name), for the
+    /// angle@h columns (default none; triples the model does not observe whole are skipped).
+    pub rotations: Vec<[usize; 3]>,
 }
 
 /// The `composed` row's primitives: each fold composes them on its training frames
@@ -109,6 +114,7 @@ impl EvalSettings {
             }),
             models: Baseline::ALL.to_vec(),
             composition: None,
+            rotations: Vec::new(),
         }
     }
 
@@ -392,6 +398,11 @@ pub fn evaluate_fold(
             Ok(ColumnGroup::new(g.name.clone(), cols))
         })
         .collect::<Result<Vec<_>, EvalError>>()?;
+    let rotations: Vec<[usize; 3]> = settings
+        .rotations
+        .iter()
+        .filter_map(|r| Some([position(r[0])?, position(r[1])?, position(r[2])?]))
+        .collect();
     let root = settings.root.and_then(|r| {
         Some(RootColumns {
             height: position(r.height)?,
@@ -426,12 +437,13 @@ pub fn evaluate_fold(
             settings.band,
             rollout.as_ref(),
         )?;
-        let horizons = horizon_errors(
+        let horizons = horizon_errors_with_rotations(
             target.as_ref(),
             order,
             rollout.as_ref(),
             settings.frame_time,
             &settings.horizons_ms,
+            &rotations,
         )?;
         let quality = reference.measure(rollout.as_ref())?;
         Ok(ModelScore {

@@ -12,6 +12,10 @@
 //!                       roll-out, k = max(1, round(h / frame time)): the RMSE (data units) of
 //!                       the k-th predicted frame, k counted as in e_k (k = 1: ŷ_p, one frame
 //!                       time after the last start frame y_{p−1}); none where p+k−1 ≥ T
+//! angle@h             = mean over the rotation channels (exponential maps, three columns per
+//!                       joint) of the geodesic angle in degrees between the predicted and the
+//!                       recorded rotation of that same frame, 2 acos|⟨q̂, q⟩| for their unit
+//!                       quaternions; only where rotation channels are given
 //! relative            = error / v,  v = 1/C Σ_c var_t(y_tc)   (1.0: no better than the held-out
 //!                       sequence's own mean)
 //! ```
@@ -83,6 +87,11 @@ pub struct HorizonError {
     /// The RMSE over the columns of the k-th predicted frame (data units); `None` where the
     /// held-out sequence ends before it.
     pub rmse: Option<f64>,
+    /// The mean geodesic angle (degrees) between predicted and recorded joint rotations of the
+    /// k-th predicted frame; `None` where it is past the end or no rotation channels are given
+    /// (absent in older files).
+    #[serde(default)]
+    pub angle_deg: Option<f64>,
 }
 
 impl HorizonError {
@@ -90,6 +99,40 @@ impl HorizonError {
     pub fn column(&self) -> String {
         horizon_column(self.ms)
     }
+
+    /// The table column of the angle error: `angle@80ms`, …, `angle@1s`.
+    pub fn angle_column(&self) -> String {
+        horizon_column(self.ms).replacen("err@", "angle@", 1)
+    }
+}
+
+/// The unit quaternion (w, x, y, z) of the exponential map `v` (rotation by |v| about v/|v|).
+fn quaternion(v: [f64; 3]) -> [f64; 4] {
+    let theta = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    // sin(θ/2)/θ → 1/2 as θ → 0 (series to second order below 1e-6).
+    let s = if theta < 1e-6 {
+        0.5 - theta * theta / 48.0
+    } else {
+        (0.5 * theta).sin() / theta
+    };
+    [(0.5 * theta).cos(), s * v[0], s * v[1], s * v[2]]
+}
+
+/// The geodesic angle in degrees between the rotations of the exponential maps `a` and `b`,
+/// in [0, 180]: 2 acos|⟨q_a, q_b⟩|, computed as 2 atan2(|v|, |w|) of the relative quaternion
+/// q_a* q_b = (w, v) (acos loses half the digits near 0).
+pub fn rotation_angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let (qa, qb) = (quaternion(a), quaternion(b));
+    let w = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3];
+    let (va, vb) = ([qa[1], qa[2], qa[3]], [qb[1], qb[2], qb[3]]);
+    let cross = [
+        va[1] * vb[2] - va[2] * vb[1],
+        va[2] * vb[0] - va[0] * vb[2],
+        va[0] * vb[1] - va[1] * vb[0],
+    ];
+    let v: [f64; 3] = std::array::from_fn(|i| qa[0] * vb[i] - qb[0] * va[i] - cross[i]);
+    let norm = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    2.0 * norm.atan2(w.abs()).to_degrees()
 }
 
 /// The table column of horizon `ms`: `err@80ms`, `err@1s`.
@@ -123,7 +166,29 @@ pub fn horizon_errors(
     frame_time: f64,
     ms: &[u32],
 ) -> Result<Vec<HorizonError>, EvalError> {
+    horizon_errors_with_rotations(target, order, rollout, frame_time, ms, &[])
+}
+
+/// [`horizon_errors`] with the angle@h errors of the rotation channels `rotations` (each three
+/// columns of `target` holding one joint's exponential map, see the module documentation).
+///
+/// # Errors
+/// As [`horizon_errors`], and a rotation column out of range.
+pub fn horizon_errors_with_rotations(
+    target: MatRef<'_, f64>,
+    order: usize,
+    rollout: MatRef<'_, f64>,
+    frame_time: f64,
+    ms: &[u32],
+    rotations: &[[usize; 3]],
+) -> Result<Vec<HorizonError>, EvalError> {
     let (t_len, c) = (target.nrows(), target.ncols());
+    if let Some(r) = rotations.iter().find(|r| r.iter().any(|&j| j >= c)) {
+        return Err(EvalError::input(
+            "rotation columns",
+            format!("{r:?} for {c} columns"),
+        ));
+    }
     if !(frame_time.is_finite() && frame_time > 0.0) {
         return Err(EvalError::setting(
             "frame_time",
@@ -144,7 +209,8 @@ pub fn horizon_errors(
         .map(|&h| {
             let step = horizon_step(h, frame_time);
             let row = order + step - 1;
-            let rmse = if row < t_len && c > 0 {
+            let inside = row < t_len && c > 0;
+            let rmse = if inside {
                 check_finite("held-out data", target.subrows(row, 1))?;
                 check_finite("roll-out", rollout.subrows(row, 1))?;
                 let sq: f64 = (0..c)
@@ -154,7 +220,20 @@ pub fn horizon_errors(
             } else {
                 None
             };
-            Ok(HorizonError { ms: h, step, rmse })
+            let angle_deg = (inside && !rotations.is_empty()).then(|| {
+                let at = |m: MatRef<'_, f64>, r: &[usize; 3]| r.map(|j| m[(row, j)]);
+                rotations
+                    .iter()
+                    .map(|r| rotation_angle_deg(at(rollout, r), at(target, r)))
+                    .sum::<f64>()
+                    / rotations.len() as f64
+            });
+            Ok(HorizonError {
+                ms: h,
+                step,
+                rmse,
+                angle_deg,
+            })
         })
         .collect()
 }
@@ -255,6 +334,104 @@ pub fn held_out_errors(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Rodrigues' rotation matrix of the exponential map `v`.
+    fn matrix(v: [f64; 3]) -> [[f64; 3]; 3] {
+        let t = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        let k = if t > 0.0 {
+            v.map(|x| x / t)
+        } else {
+            [1.0, 0.0, 0.0]
+        };
+        let (s, c) = t.sin_cos();
+        let kk = [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]];
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                let k2: f64 = (0..3).map(|l| kk[i][l] * kk[l][j]).sum();
+                r[i][j] = f64::from(u8::from(i == j)) + s * kk[i][j] + (1.0 - c) * k2;
+            }
+        }
+        r
+    }
+
+    #[test]
+    fn the_rotation_angle_is_the_trace_formula_and_a_metric() {
+        // Against acos((tr(RaᵀRb) − 1)/2) of Rodrigues' matrices, for maps of all sizes.
+        let maps = [
+            [0.0, 0.0, 0.0],
+            [0.3, -0.2, 0.1],
+            [1.5, 0.4, -0.7],
+            [-2.0, 1.0, 0.5],
+            [0.0, 3.0, 0.1],
+            [1e-8, 0.0, 2e-8],
+        ];
+        for &a in &maps {
+            for &b in &maps {
+                let (ra, rb) = (matrix(a), matrix(b));
+                let tr: f64 = (0..3)
+                    .map(|i| (0..3).map(|l| ra[l][i] * rb[l][i]).sum::<f64>())
+                    .sum();
+                let want = ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+                let got = rotation_angle_deg(a, b);
+                assert!(
+                    (got - want).abs() < 1e-6,
+                    "{a:?} {b:?}: {got} against {want}"
+                );
+                assert!((got - rotation_angle_deg(b, a)).abs() < 1e-12);
+            }
+        }
+        // The angle from the identity is |v| (up to 180°), and v and v + 2π v/|v| are one
+        // rotation.
+        assert!((rotation_angle_deg([0.0; 3], [0.0, 0.0, 1.0]) - 1f64.to_degrees()).abs() < 1e-9);
+        let v = [0.6, -0.8, 0.0];
+        let w = v.map(|x| x * (1.0 + 2.0 * std::f64::consts::PI));
+        assert!(rotation_angle_deg(v, w) < 1e-6);
+    }
+
+    #[test]
+    fn angle_errors_average_the_joints_of_the_predicted_frame() {
+        // Two joints (columns 1..4 and 4..7) and a non-rotation column 0; the roll-out turns
+        // the second joint by 30° about z from frame 3 on.
+        let mut target = Mat::from_fn(12, 7, |t, c| 0.01 * (t * 7 + c) as f64);
+        for t in 0..12 {
+            target[(t, 4)] = 0.0;
+            target[(t, 5)] = 0.0;
+        }
+        let mut roll = target.clone();
+        for t in 3..12 {
+            roll[(t, 6)] += 30f64.to_radians();
+        }
+        let rotations = [[1, 2, 3], [4, 5, 6]];
+        let e = horizon_errors_with_rotations(
+            target.as_ref(),
+            2,
+            roll.as_ref(),
+            0.1,
+            &[100, 200, 2000],
+            &rotations,
+        )
+        .unwrap();
+        // 100 ms: predicted frame 1 = row 2, before the turn; 200 ms: row 3.
+        assert!(e[0].angle_deg.unwrap() < 1e-9, "{:?}", e[0]);
+        assert!((e[1].angle_deg.unwrap() - 15.0).abs() < 1e-9, "{:?}", e[1]);
+        assert_eq!(e[2].angle_deg, None, "past the end");
+        assert_eq!(e[1].angle_column(), "angle@200ms");
+        // Without rotation channels: no angle; a rotation column out of range is refused.
+        let plain = horizon_errors(target.as_ref(), 2, roll.as_ref(), 0.1, &[200]).unwrap();
+        assert_eq!(plain[0].angle_deg, None);
+        assert!(
+            horizon_errors_with_rotations(
+                target.as_ref(),
+                2,
+                roll.as_ref(),
+                0.1,
+                &[200],
+                &[[5, 6, 7]]
+            )
+            .is_err()
+        );
+    }
 
     /// Predicts the truth shifted by a constant.
     struct Offset<'a> {

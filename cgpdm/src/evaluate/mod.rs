@@ -78,7 +78,7 @@ pub use error::EvalError;
 pub use folds::{Fold, FoldPlan};
 pub use heldout::{
     ErrorValue, Forecaster, HORIZONS_MS, HeldOutErrors, HorizonError, held_out_errors,
-    horizon_errors,
+    horizon_errors, horizon_errors_with_rotations, rotation_angle_deg,
 };
 pub use measures::{
     ColumnGroup, GroupQuality, PhaseRelation, Quality, QualityReference, QualitySettings,

@@ -9,6 +9,7 @@
 //! | `mse@K`, `mse@K_rel` | MSE of the free roll-out over its first K predicted frames |
 //! | `dtw`, `dtw_rel` | DTW-MSE of the free roll-out over the held-out sequence |
 //! | `err@80ms`, `err@160ms`, `err@320ms`, `err@400ms`, `err@1s` | RMSE over the columns of the free roll-out's predicted frame nearest the horizon (data units; none for a fold that ends before it) |
+//! | `angle@80ms`, …, `angle@1s` | mean geodesic angle (degrees) between the predicted and recorded joint rotations of that frame, over the rotation channels ([`super::EvalSettings::rotations`]; only where given) |
 //! | `amp_G` | amplitude ratio of group G (the parts, then extra groups) |
 //! | `period_G` | period ratio of group G |
 //! | `phase_A_B_deg` | final cycle-mean phase error of parts A and B (degrees) |
@@ -88,6 +89,9 @@ fn scores(s: &ModelScore, horizon: usize) -> Vec<(String, f64)> {
     ];
     for h in &s.horizons {
         out.push((h.column(), h.rmse.unwrap_or(f64::NAN)));
+    }
+    for h in s.horizons.iter().filter(|h| h.angle_deg.is_some()) {
+        out.push((h.angle_column(), h.angle_deg.unwrap_or(f64::NAN)));
     }
     for g in &s.quality.groups {
         out.push((format!("amp_{}", g.name), g.amplitude));
@@ -287,7 +291,7 @@ impl Summary {
         out.extend(
             self.columns
                 .iter()
-                .filter(|c| c.starts_with("err@"))
+                .filter(|c| c.starts_with("err@") || c.starts_with("angle@"))
                 .cloned(),
         );
         out.extend(

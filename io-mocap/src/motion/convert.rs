@@ -131,6 +131,31 @@ pub fn is_translation_column(name: &str) -> bool {
         .is_some_and(|(_, c)| TRANSLATIONS.contains(&c))
 }
 
+/// The exponential-map columns of `names`: for every joint whose `Joint.ex`, `Joint.ey` and
+/// `Joint.ez` are all present, their indices in that order (joints in the order their `.ex`
+/// column comes). Other columns (root velocities, heights, translations, markers) are not
+/// rotations and are left out.
+///
+/// ```
+/// use io_mocap::motion::rotation_columns;
+/// let names: Vec<String> = ["Hips.py", "Hips.ex", "Hips.ey", "Hips.ez", "Knee.ex", "Knee.ez"]
+///     .iter()
+///     .map(|s| s.to_string())
+///     .collect();
+/// assert_eq!(rotation_columns(&names), vec![[1, 2, 3]]); // Knee.ey is missing
+/// ```
+pub fn rotation_columns(names: &[String]) -> Vec<[usize; 3]> {
+    let find = |joint: &str, c: &str| {
+        let want = format!("{joint}.{c}");
+        names.iter().position(|n| *n == want)
+    };
+    names
+        .iter()
+        .filter_map(|n| n.strip_suffix(".ex"))
+        .filter_map(|joint| Some([find(joint, "ex")?, find(joint, "ey")?, find(joint, "ez")?]))
+        .collect()
+}
+
 /// Column names [`MotionData::from_bvh`] produces for a skeleton: the root's four, then per
 /// joint in file order its exponential map (`.ex .ey .ez`) and, for position channels below the
 /// root, its local translation (`.tx .ty .tz`, the axes it has).

@@ -23,7 +23,9 @@ mod convert;
 mod error;
 pub(crate) mod root;
 
-pub use convert::{MotionOptions, RootStart, column_names, is_translation_column};
+pub use convert::{
+    MotionOptions, RootStart, column_names, is_translation_column, rotation_columns,
+};
 pub use error::MotionError;
 pub use root::{horizontal_axes, split_heading};
 

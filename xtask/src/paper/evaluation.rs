@@ -119,6 +119,7 @@ pub(super) fn evaluate(
 ) -> Result<Evaluation, String> {
     let mut settings = EvalSettings::new(case.data.frame_time);
     settings.root = case.root;
+    settings.rotations = io_mocap::motion::rotation_columns(&case.data.names);
     settings.models = models.to_vec();
     let config = mocap::config(&case.data, walking::LATENT_DIM).with_sparsity(case.sparsity);
     let mut progress = |p: Progress<'_>| match p {

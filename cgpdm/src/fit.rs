@@ -62,9 +62,13 @@ pub enum TrainingMode {
 }
 
 /// The relative coupling σ²_{r,r}/σ²_{m,r} at which [`TrainingMode::CouplingsOnly`] restores
-/// every cross expert after the separate fit (weak: the couplings are grown from it by the
-/// data).
-pub const COUPLINGS_ONLY_START: f64 = 0.1;
+/// every cross expert after the separate fit, and a composition on a clip starts its cross
+/// experts ([`crate::compose`]): 1, every expert of a part at the same weight, so that the
+/// data decide which one predicts it. A weak start (0.1, the first choice) stays where it
+/// starts: on the CMU 35 walks (leave one trial out, `cargo xtask paper modular`) the
+/// couplings-only fit then had held-out DTW-MSE 0.264, as the separate fit, against 0.180 from
+/// 1 (joint fit 0.168).
+pub const COUPLINGS_ONLY_START: f64 = 1.0;
 
 impl Default for FitOptions {
     fn default() -> Self {

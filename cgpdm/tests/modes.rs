@@ -44,8 +44,16 @@ fn separate_cuts_every_cross_expert_and_couplings_only_moves_only_couplings_and_
     // the couplings moved away from their start
     let rel = c.relative(0, 1);
     assert!((rel - COUPLINGS_ONLY_START).abs() > 1e-6, "{rel}");
-    // and the couplings-only objective is no worse than the separate one at its start
-    assert!(both.objective().unwrap() <= separate.objective().unwrap() + 1e-9);
+    // and the couplings-only stage ends no worse than it starts: the separate fit with every
+    // cross expert restored at COUPLINGS_ONLY_START
+    let mut restored = separate.clone();
+    let mut cs = restored.couplings().clone();
+    for (m, r) in [(0, 1), (1, 0)] {
+        let own = cs.variance(r, r).unwrap();
+        cs.set_variance(m, r, own / COUPLINGS_ONLY_START).unwrap();
+    }
+    restored.set_couplings(cs).unwrap();
+    assert!(both.objective().unwrap() <= restored.objective().unwrap() + 1e-9);
 }
 
 /// The couplings-only mode is the separate fit followed by its second stage, bit for bit (what

@@ -363,36 +363,13 @@ pub fn fixed_dynamics(model: &ModelArgs) -> bool {
     !(model.learn_dynamics || model.legacy)
 }
 
-/// The dynamics kernel of `--dynamics-kernel`: terms joined by `+` (rbf, linear, white, bias,
-/// matern32, matern52, each at its default initial values), all fixed when `fixed`.
+/// The dynamics kernel of `--dynamics-kernel`: a kernel expression of gp-kernels
+/// ([`gp_kernels::spec`]: terms joined by `+`, each at its default initial values), all fixed
+/// when `fixed`.
 pub fn dynamics_kernel(spec: &str, fixed: bool) -> Result<AnyKernel, CliError> {
-    const NAMES: &str = "rbf, linear, white, bias, matern32, matern52";
-    let mut terms = Vec::new();
-    for name in spec.split('+').map(str::trim) {
-        terms.push(match name.to_ascii_lowercase().as_str() {
-            "rbf" => AnyKernel::rbf(1.0, 1.0),
-            "linear" => AnyKernel::linear(1.0),
-            "white" => AnyKernel::white(0.01),
-            "bias" => AnyKernel::bias(0.1),
-            "matern32" => AnyKernel::matern32(1.0, 1.0),
-            "matern52" => AnyKernel::matern52(1.0, 1.0),
-            "" => {
-                return Err(CliError::new(format!(
-                    "--dynamics-kernel `{spec}`: an empty term (terms: {NAMES}, joined by +)"
-                )));
-            }
-            other => {
-                return Err(CliError::new(format!(
-                    "--dynamics-kernel `{spec}`: unknown term `{other}` (terms: {NAMES}, joined by +)"
-                )));
-            }
-        });
-    }
-    let mut kernel = if terms.len() == 1 {
-        terms.remove(0)
-    } else {
-        AnyKernel::sum(terms)
-    };
+    let mut kernel: AnyKernel = spec
+        .parse()
+        .map_err(|e| CliError::new(format!("--dynamics-kernel: {e}")))?;
     if fixed {
         kernel.fix_all(true);
     }

@@ -161,6 +161,34 @@ fn column(rows: &[Vec<f64>], j: usize) -> Vec<f64> {
 }
 
 #[test]
+fn dynamics_kernel_expressions_are_parsed_by_gp_kernels() {
+    let dir = workdir("dynamics-kernel");
+    let csv = dir.join("toy.csv");
+    write_toy_csv(&csv);
+    let model = dir.join("toy.json");
+    let fit = |kernel: &str| {
+        let mut args = vec!["fit", s(&csv)];
+        args.extend(TOY_PARTS);
+        args.extend(["--latent", "1", "--iterations", "2", "--quiet"]);
+        args.extend(["--dynamics-kernel", kernel, "-o", s(&model)]);
+        args.iter().map(|a| a.to_string()).collect::<Vec<String>>()
+    };
+    let args = fit("Matern52 + white");
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let k = &json(&model)["model"]["dynamics_kernels"][0][1];
+    assert!(
+        k.to_string().contains("matern52") && k.to_string().contains("white"),
+        "{k}"
+    );
+    let args = fit("rbf+cosine");
+    let e = fails(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(
+        e.contains("--dynamics-kernel: kernel `rbf+cosine`: unknown term `cosine`"),
+        "{e}"
+    );
+}
+
+#[test]
 fn csv_fit_inspect_generate() {
     let (dir, model, rows) = fit_toy("csv");
     let file = json(&model);

@@ -184,6 +184,7 @@ mod pairs;
 mod product;
 mod scale;
 mod simd;
+pub mod spec;
 mod stationary;
 mod sum;
 pub mod testing;
@@ -203,6 +204,7 @@ pub use scale::Scale;
 /// kernels never needs to (see `simd.rs` for the measurement behind it).
 #[doc(hidden)]
 pub use simd::clear_upper_simd_state;
+pub use spec::{KERNEL_TERMS, KernelSpecError};
 pub use stationary::{
     Matern32, Matern32Profile, Matern52, Matern52Profile, Profile, Rbf, RbfProfile, Stationary,
 };

@@ -119,7 +119,7 @@ pub fn run(args: &EvaluateArgs) -> Result<(), CliError> {
     let mut training = if primitives.is_empty() {
         prepare::read_training(&args.data, order)?
     } else {
-        let (rec, y) = prepare::read_frames(&args.data, order)?;
+        let (rec, y) = prepare::read_frames(&args.data.recordings, &args.data.read, order)?;
         let split = composed_split(&rec, &primitives, &args.compose)?;
         prepare::Training {
             rec,

@@ -7,7 +7,7 @@ use cgpdm::{Cgpdm, FitOptions, FitReport};
 use gp_optim::{Control, Progress};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::input::{SavedFormat, SavedKind};
+use crate::input::SavedFormat;
 use crate::modelfile::{FitSummary, ModelFile, Source};
 use crate::output::Output;
 use crate::prepare::{self, Training};
@@ -167,40 +167,17 @@ pub fn run(args: &FitArgs) -> Result<(), CliError> {
     let file = ModelFile {
         format: crate::modelfile::FORMAT.into(),
         version: crate::modelfile::VERSION,
-        source: Source {
-            kind: SavedKind::of(rec.kind),
-            files: rec.files.iter().map(|f| f.display().to_string()).collect(),
-            downsample: args.data.downsample,
-            frame_time: rec.frame_time,
-            sequence_names: rec.sequence_names.clone(),
-        },
+        source: Source::of(rec, args.data.read.downsample),
         skeleton: saved.skeleton,
         root_start: saved.root_start,
         markers: saved.markers,
-        fit: Some(FitSummary {
-            max_iterations: prepare::iteration_cap(&args.model),
-            iterations: report.optim.iterations,
-            evaluations: report.optim.evaluations,
-            initial_objective: report.initial_value,
-            final_objective: report.final_value,
-            stop: report.stop_description(),
-            converged: report.converged(),
-            convergence: report.convergence.map(|r| {
-                format!(
-                    "relative change ≤ {:e} over {} iterations",
-                    r.relative_change, r.window
-                )
-            }),
-            legacy: args.model.legacy,
-            anneal: report
-                .anneal
-                .iter()
-                .map(|a| (a.weight, a.iterations))
-                .collect(),
-            back_constraint: options.back_constraint.map(|b| b.describe()),
+        fit: Some(FitSummary::of(
+            &report,
+            &options,
+            prepare::iteration_cap(&args.model),
             seconds,
-            free_parameters: report.n_free,
-        }),
+            args.model.legacy,
+        )),
         model: if args.compact {
             model
                 .to_saved_compact()

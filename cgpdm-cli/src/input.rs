@@ -11,10 +11,10 @@ pub use io_mocap::recording::{Format, ReadOptions, Recording, RecordingKind as K
 use io_mocap::rotation::Axis;
 use serde::{Deserialize, Serialize};
 
-use crate::{C3dArg, CliError, DataArgs};
+use crate::{C3dArg, CliError, ReadArgs};
 
 /// The reading options of the data arguments.
-pub fn read_options(data: &DataArgs) -> ReadOptions {
+pub fn read_options(data: &ReadArgs) -> ReadOptions {
     ReadOptions {
         downsample: data.downsample,
         skip: data.skip,

@@ -121,6 +121,19 @@ pub struct DataArgs {
     /// C3D angles by Plug-in Gait names; --show-parts prints the split.
     #[arg(long = "part", value_name = "NAME=JOINTS")]
     pub parts: Vec<String>,
+    /// How the recordings are read.
+    #[command(flatten)]
+    pub read: ReadArgs,
+    /// Leave out (hold at their mean) columns whose standard deviation over the training frames
+    /// is below this; constant channels (joints that never move) make the likelihood degenerate.
+    #[arg(long, default_value_t = 1e-6, value_name = "S")]
+    pub min_std: f64,
+}
+
+/// How recordings are read (shared by `fit`, every command that fits models, and `compose`'s
+/// clip).
+#[derive(Args, Clone)]
+pub struct ReadArgs {
     /// Keep every K-th frame (120 fps motion capture: 4 gives 30 fps).
     #[arg(long, default_value_t = 1, value_name = "K")]
     pub downsample: usize,
@@ -154,10 +167,6 @@ pub struct DataArgs {
     /// CSV: seconds per input frame (before down-sampling).
     #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
     pub frame_time: f64,
-    /// Leave out (hold at their mean) columns whose standard deviation over the training frames
-    /// is below this; constant channels (joints that never move) make the likelihood degenerate.
-    #[arg(long, default_value_t = 1e-6, value_name = "S")]
-    pub min_std: f64,
 }
 
 /// `--c3d`: which content of a C3D file is learned.
@@ -383,31 +392,10 @@ pub struct ComposeArgs {
     /// primitives of one model are put together on that model's frames, cross experts cut.
     #[arg(long = "fit-couplings", value_name = "CLIP", num_args = 1..)]
     pub fit_couplings: Vec<PathBuf>,
-    /// The clip: keep every K-th frame (as `fit`; the frame rate must come out as the
-    /// primitives').
-    #[arg(long, default_value_t = 1, value_name = "K")]
-    pub downsample: usize,
-    /// The clip: drop the first N frames of every recording before down-sampling (as `fit`).
-    #[arg(long, default_value_t = 0, value_name = "N")]
-    pub skip: usize,
-    /// The clip: drop BVH glitch frames (as `fit`).
-    #[arg(long)]
-    pub drop_glitches: bool,
-    /// The clip: a BVH motion block of another length than `Frames:` is an error (as `fit`).
-    #[arg(long)]
-    pub strict: bool,
-    /// The clip: leave out BVH translation columns below the root (as `fit`).
-    #[arg(long)]
-    pub no_translations: bool,
-    /// The clip: C3D angles or markers (as `fit`).
-    #[arg(long, value_enum, default_value_t = C3dArg::Auto, value_name = "auto|angles|markers")]
-    pub c3d: C3dArg,
-    /// The clip: CSV column naming each row's sequence (as `fit`).
-    #[arg(long, value_name = "NAME")]
-    pub sequence_column: Option<String>,
-    /// The clip: CSV seconds per input frame (as `fit`).
-    #[arg(long, default_value_t = 1.0 / 30.0, value_name = "SECONDS")]
-    pub frame_time: f64,
+    /// How the clip is read (as `fit` reads its recordings; the frame rate must come out as
+    /// the primitives').
+    #[command(flatten)]
+    pub read: ReadArgs,
     /// The clip's latents: `learned` (re-estimated with the couplings under the composition's
     /// dynamics, as an affine map of each part's clip data, starting from the inferred ones;
     /// the primitives' kernels held) or `inferred` (read frame by frame through each

@@ -77,6 +77,56 @@ pub struct FitSummary {
     pub free_parameters: usize,
 }
 
+impl Source {
+    /// The origin of the recordings `rec`, read with down-sampling `downsample`.
+    pub fn of(rec: &crate::input::Recording, downsample: usize) -> Self {
+        Self {
+            kind: SavedKind::of(rec.kind),
+            files: rec.files.iter().map(|f| f.display().to_string()).collect(),
+            downsample,
+            frame_time: rec.frame_time,
+            sequence_names: rec.sequence_names.clone(),
+        }
+    }
+}
+
+impl FitSummary {
+    /// The summary of the fit `report` with `options` (at most `max_iterations` iterations,
+    /// `seconds` of wall-clock time, `legacy` with `--legacy`).
+    pub fn of(
+        report: &cgpdm::FitReport,
+        options: &cgpdm::FitOptions,
+        max_iterations: usize,
+        seconds: f64,
+        legacy: bool,
+    ) -> Self {
+        Self {
+            max_iterations,
+            iterations: report.optim.iterations,
+            evaluations: report.optim.evaluations,
+            initial_objective: report.initial_value,
+            final_objective: report.final_value,
+            stop: report.stop_description(),
+            converged: report.converged(),
+            convergence: report.convergence.map(|r| {
+                format!(
+                    "relative change ≤ {:e} over {} iterations",
+                    r.relative_change, r.window
+                )
+            }),
+            legacy,
+            anneal: report
+                .anneal
+                .iter()
+                .map(|a| (a.weight, a.iterations))
+                .collect(),
+            back_constraint: options.back_constraint.map(|b| b.describe()),
+            seconds,
+            free_parameters: report.n_free,
+        }
+    }
+}
+
 /// The whole file (version 2).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ModelFile {
@@ -184,19 +234,32 @@ impl ModelFile {
     }
 }
 
+/// The error for a damaged file of kind `what` at `path`: `PATH: not a usable cgpdm WHAT: …`.
+fn corrupt<'a>(path: &'a Path, what: &'static str) -> impl Fn(String) -> CliError + Copy + 'a {
+    move |msg| {
+        CliError::new(format!(
+            "{}: not a usable cgpdm {what}: {msg}",
+            path.display()
+        ))
+    }
+}
+
+/// The JSON value of the file at `path` (read errors name the path, JSON errors go through
+/// `corrupt`).
+fn read_json(
+    path: &Path,
+    corrupt: &impl Fn(String) -> CliError,
+) -> Result<serde_json::Value, CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::new(format!("{}: cannot read: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| corrupt(format!("invalid JSON ({e})")))
+}
+
 /// Reads a model file: the wrapper written by `cgpdm fit` (version 1 or 2), or a bare model
 /// saved by the library (`Cgpdm::save`), which is taken as a CSV model of its columns.
 pub fn load(path: &Path) -> Result<Loaded, CliError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::new(format!("{}: cannot read: {e}", path.display())))?;
-    let corrupt = |msg: String| {
-        CliError::new(format!(
-            "{}: not a usable cgpdm model file: {msg}",
-            path.display()
-        ))
-    };
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| corrupt(format!("invalid JSON ({e})")))?;
+    let corrupt = corrupt(path, "model file");
+    let value = read_json(path, &corrupt)?;
     let format = value
         .get("format")
         .and_then(|f| f.as_str())
@@ -322,16 +385,8 @@ pub struct LoadedPrimitive {
 /// Reads a primitive file written by `cgpdm extract`, checking the wrapper and the primitive
 /// (every error names the file and the field).
 pub fn load_primitive(path: &Path) -> Result<LoadedPrimitive, CliError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::new(format!("{}: cannot read: {e}", path.display())))?;
-    let corrupt = |msg: String| {
-        CliError::new(format!(
-            "{}: not a usable cgpdm primitive file: {msg}",
-            path.display()
-        ))
-    };
-    let value: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| corrupt(format!("invalid JSON ({e})")))?;
+    let corrupt = corrupt(path, "primitive file");
+    let value = read_json(path, &corrupt)?;
     let format = value.get("format").and_then(|f| f.as_str()).unwrap_or("");
     if format != PRIMITIVE_FORMAT {
         return Err(corrupt(format!(

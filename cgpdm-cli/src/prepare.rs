@@ -12,7 +12,7 @@ use gp_optim::Convergence;
 use io_mocap::parts::{ItemPart, ItemSplit, Placement};
 
 use crate::input::{self, Kind, ReadOptions, Recording};
-use crate::{CliError, DataArgs, ModelArgs};
+use crate::{CliError, DataArgs, ModelArgs, ReadArgs};
 
 /// The columns of each part, by name (io-mocap's [`Parts`](io_mocap::parts::Parts): part names
 /// and the column indices of each).
@@ -492,9 +492,14 @@ pub fn back_constraint(spec: &str) -> Result<Option<BackConstraint>, CliError> {
     }
 }
 
-/// Reads the recordings of `data` and checks that every sequence is long enough for dynamics of
-/// order `order`: the recordings and their frames × columns matrix (no parts chosen).
-pub fn read_frames(data: &DataArgs, order: usize) -> Result<(Recording, Mat<f64>), CliError> {
+/// Reads `recordings` as `data` says and checks that every sequence is long enough for
+/// dynamics of order `order`: the recordings and their frames × columns matrix (no parts
+/// chosen).
+pub fn read_frames(
+    recordings: &[std::path::PathBuf],
+    data: &ReadArgs,
+    order: usize,
+) -> Result<(Recording, Mat<f64>), CliError> {
     if data.downsample == 0 {
         return Err(CliError::new("--downsample must be at least 1"));
     }
@@ -504,8 +509,7 @@ pub fn read_frames(data: &DataArgs, order: usize) -> Result<(Recording, Mat<f64>
         ));
     }
     if data.sequence_column.is_some() {
-        if let Some(f) = data
-            .recordings
+        if let Some(f) = recordings
             .iter()
             .find(|f| !f.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")))
         {
@@ -515,11 +519,8 @@ pub fn read_frames(data: &DataArgs, order: usize) -> Result<(Recording, Mat<f64>
             )));
         }
     }
-    if !(data.min_std.is_finite() && data.min_std >= 0.0) {
-        return Err(CliError::new("--min-std must be a number ≥ 0"));
-    }
     let opts: ReadOptions = input::read_options(data);
-    let rec = io_mocap::recording::read_recordings(&data.recordings, &opts)
+    let rec = io_mocap::recording::read_recordings(recordings, &opts)
         .map_err(|e| CliError::new(e.to_string()))?;
     for (s, (&len, name)) in rec
         .sequence_lengths
@@ -544,7 +545,10 @@ pub fn read_frames(data: &DataArgs, order: usize) -> Result<(Recording, Mat<f64>
 /// Reads the recordings of `data` ([`read_frames`]), chooses the parts and leaves out constant
 /// columns.
 pub fn read_training(data: &DataArgs, order: usize) -> Result<Training, CliError> {
-    let (rec, y) = read_frames(data, order)?;
+    if !(data.min_std.is_finite() && data.min_std >= 0.0) {
+        return Err(CliError::new("--min-std must be a number ≥ 0"));
+    }
+    let (rec, y) = read_frames(&data.recordings, &data.read, order)?;
     let (mut split, mut notes) = choose_parts(&rec, &data.parts)?;
     for g in rec.glitches.iter().filter(|g| !g.dropped) {
         let skip = g.report.suggested_skip;

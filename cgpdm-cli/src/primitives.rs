@@ -11,7 +11,7 @@ use crate::fit::fit_with_progress;
 use crate::input::SavedFormat;
 use crate::modelfile::{self, FitSummary, ModelFile, PrimitiveFile, Source};
 use crate::output::Output;
-use crate::{CliError, ComposeArgs, DataArgs, ExtractArgs, part_index};
+use crate::{CliError, ComposeArgs, ExtractArgs, part_index};
 
 /// The largest relative difference between two frame times that counts as the same rate (BVH
 /// files write the frame time with six or seven digits: CMU's 30 fps is 0.0333332 or 0.0333333).
@@ -150,26 +150,14 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
         };
         (model, f.source.clone(), format, None)
     } else {
-        let data = DataArgs {
-            recordings: args.fit_couplings.clone(),
-            parts: Vec::new(),
-            downsample: args.downsample,
-            skip: args.skip,
-            drop_glitches: args.drop_glitches,
-            strict: args.strict,
-            no_translations: args.no_translations,
-            c3d: args.c3d,
-            sequence_column: args.sequence_column.clone(),
-            frame_time: args.frame_time,
-            min_std: 0.0,
-        };
-        let (rec, y) = crate::prepare::read_frames(&data, primitives[0].order())?;
+        let (rec, y) =
+            crate::prepare::read_frames(&args.fit_couplings, &args.read, primitives[0].order())?;
         let rec = &rec;
         check_frame_time(
             &format!(
                 "--fit-couplings {} (down-sampled by {})",
                 args.fit_couplings[0].display(),
-                args.downsample
+                args.read.downsample
             ),
             rec.frame_time,
             first,
@@ -207,33 +195,8 @@ pub fn run_compose(args: &ComposeArgs) -> Result<(), CliError> {
             (args.tolerance > 0.0).then(|| Convergence::relative(args.window, args.tolerance));
         let options = clip_fit_options(args.iterations, rule, learn);
         let (report, seconds) = fit_with_progress(&mut model, &options, args.quiet)?;
-        let source = Source {
-            kind: crate::input::SavedKind::of(rec.kind),
-            files: rec.files.iter().map(|f| f.display().to_string()).collect(),
-            downsample: args.downsample,
-            frame_time: rec.frame_time,
-            sequence_names: rec.sequence_names.clone(),
-        };
-        let summary = FitSummary {
-            max_iterations: args.iterations,
-            iterations: report.optim.iterations,
-            evaluations: report.optim.evaluations,
-            initial_objective: report.initial_value,
-            final_objective: report.final_value,
-            stop: report.stop_description(),
-            converged: report.converged(),
-            convergence: report.convergence.map(|r| {
-                format!(
-                    "relative change ≤ {:e} over {} iterations",
-                    r.relative_change, r.window
-                )
-            }),
-            legacy: false,
-            anneal: Vec::new(),
-            back_constraint: options.back_constraint.map(|b| b.describe()),
-            seconds,
-            free_parameters: report.n_free,
-        };
+        let source = Source::of(rec, args.read.downsample);
+        let summary = FitSummary::of(&report, &options, args.iterations, seconds, false);
         (model, source, SavedFormat::of(&rec.format), Some(summary))
     };
     let file = ModelFile {

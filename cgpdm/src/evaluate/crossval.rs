@@ -464,6 +464,17 @@ pub fn evaluate_fold(
             let report = model.fit(fit).map_err(&err)?;
             Ok((model, report, started.elapsed().as_secs_f64()))
         };
+    // A fitted model's row: its forecaster (latents inferred for the held-out frames) scored.
+    let score_model = |name: Baseline,
+                       model: &Cgpdm,
+                       fit_seconds: f64,
+                       fit: FitSummary|
+     -> Result<ModelScore, EvalError> {
+        let started = Instant::now();
+        let f = ModelForecaster::new(model, held_out, &settings.inference)
+            .map_err(EvalError::model(name.name()))?;
+        score(name, &f, started, fit_seconds, Some(fit))
+    };
     let want = |b: Baseline| settings.models.contains(&b);
     let mut scores = Vec::new();
     let push =
@@ -528,14 +539,11 @@ pub fn evaluate_fold(
         let report = model.fit(&separate_fit).map_err(&err)?;
         let seconds = started.elapsed().as_secs_f64();
         if want(Baseline::CgpdmSeparate) {
-            let started = Instant::now();
-            let f = ModelForecaster::new(&model, held_out, &settings.inference).map_err(&err)?;
-            let s = score(
+            let s = score_model(
                 Baseline::CgpdmSeparate,
-                &f,
-                started,
+                &model,
                 seconds,
-                Some(FitSummary::of(&report)),
+                FitSummary::of(&report),
             )?;
             push(s, &mut scores, progress);
         }
@@ -553,15 +561,7 @@ pub fn evaluate_fold(
             let seconds = seconds + stage_started.elapsed().as_secs_f64();
             let mut summary = FitSummary::of(&report);
             summary.iterations += separate_report.optim.iterations;
-            let started = Instant::now();
-            let f = ModelForecaster::new(&model, held_out, &settings.inference).map_err(&err)?;
-            let s = score(
-                Baseline::CgpdmCouplingsOnly,
-                &f,
-                started,
-                seconds,
-                Some(summary),
-            )?;
+            let s = score_model(Baseline::CgpdmCouplingsOnly, &model, seconds, summary)?;
             push(s, &mut scores, progress);
         }
     }
@@ -571,16 +571,7 @@ pub fn evaluate_fold(
             model: Baseline::Gpdm,
         });
         let (model, report, seconds) = fit_model(Baseline::Gpdm, gpdm_config(config))?;
-        let started = Instant::now();
-        let forecaster = ModelForecaster::new(&model, held_out, &settings.inference)
-            .map_err(EvalError::model("gpdm"))?;
-        let s = score(
-            Baseline::Gpdm,
-            &forecaster,
-            started,
-            seconds,
-            Some(FitSummary::of(&report)),
-        )?;
+        let s = score_model(Baseline::Gpdm, &model, seconds, FitSummary::of(&report))?;
         push(s, &mut scores, progress);
     }
     if want(Baseline::MeanPose) {
@@ -674,16 +665,7 @@ pub fn evaluate_fold(
         };
         let report = model.fit(&options).map_err(&err)?;
         let seconds = started.elapsed().as_secs_f64();
-        let started = Instant::now();
-        let forecaster =
-            ModelForecaster::new(&model, held_out, &settings.inference).map_err(&err)?;
-        let s = score(
-            Baseline::Composed,
-            &forecaster,
-            started,
-            seconds,
-            Some(FitSummary::of(&report)),
-        )?;
+        let s = score_model(Baseline::Composed, &model, seconds, FitSummary::of(&report))?;
         push(s, &mut scores, progress);
     }
     // Table order, whatever order the settings list them in.

@@ -3,28 +3,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-
 use common::{fails, fit_two_parts, ok, s};
-
-/// A CSV with columns a1, a2, b1, b2 (b at twice a's frequency, phase `phase`), `n` frames.
-fn recording(dir: &Path, name: &str, n: usize, phase: f64) -> PathBuf {
-    let csv = dir.join(name);
-    let mut text = String::from("a1,a2,b1,b2\n");
-    for t in 0..n {
-        let w = 2.0 * std::f64::consts::PI * t as f64 / 20.0;
-        let e = 0.01 * ((t * 37 % 11) as f64 - 5.0);
-        text.push_str(&format!(
-            "{},{},{},{}\n",
-            w.sin() + e,
-            w.cos() - e,
-            (2.0 * w + phase).sin() + e,
-            (2.0 * w + phase).cos()
-        ));
-    }
-    std::fs::write(&csv, text).unwrap();
-    csv
-}
 
 /// The number after `key` in `text` (`objective -12.3` → -12.3).
 fn number_after(text: &str, key: &str) -> f64 {
@@ -44,25 +23,9 @@ fn number_after(text: &str, key: &str) -> f64 {
 #[test]
 fn a_separate_models_parts_compose_back_into_it() {
     let dir = common::workdir("compose", "separate");
-    let data = recording(&dir, "data.csv", 60, 1.0);
+    let data = common::two_part_csv(&dir, "data.csv", 60, 1.0);
     let model = dir.join("separate.json");
-    ok(&[
-        "fit",
-        s(&data),
-        "--part",
-        "a=a1,a2",
-        "--part",
-        "b=b1,b2",
-        "--latent",
-        "2",
-        "--iterations",
-        "20",
-        "--mode",
-        "separate",
-        "--quiet",
-        "-o",
-        s(&model),
-    ]);
+    common::fit_two_parts_with(&data, &model, 20, &["--mode", "separate"]);
     let (pa, pb) = (dir.join("a.json"), dir.join("b.json"));
     let out = ok(&["extract", s(&model), "a", "-o", s(&pa)]);
     assert!(
@@ -96,12 +59,20 @@ fn a_separate_models_parts_compose_back_into_it() {
 fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
     let dir = common::workdir("compose", "clip");
     let (first, second) = (dir.join("first.json"), dir.join("second.json"));
-    fit_two_parts(&recording(&dir, "first.csv", 60, 1.0), &first, 20);
-    fit_two_parts(&recording(&dir, "second.csv", 60, 2.0), &second, 20);
+    fit_two_parts(
+        &common::two_part_csv(&dir, "first.csv", 60, 1.0),
+        &first,
+        20,
+    );
+    fit_two_parts(
+        &common::two_part_csv(&dir, "second.csv", 60, 2.0),
+        &second,
+        20,
+    );
     let (pa, pb) = (dir.join("a.json"), dir.join("b.json"));
     ok(&["extract", s(&first), "a", "-o", s(&pa)]);
     ok(&["extract", s(&second), "b", "-o", s(&pb)]);
-    let clip = recording(&dir, "clip.csv", 40, 1.5);
+    let clip = common::two_part_csv(&dir, "clip.csv", 40, 1.5);
     let composed = dir.join("composed.json");
     // Only the cross couplings, the clip's latents as inferred.
     let held = dir.join("held.json");
@@ -228,9 +199,13 @@ fn parts_of_two_models_compose_on_a_clip_and_the_composition_generates() {
 fn bad_compositions_and_primitive_files_are_refused_and_nothing_is_written() {
     let dir = common::workdir("compose", "errors");
     let (first, second) = (dir.join("first.json"), dir.join("second.json"));
-    let data = recording(&dir, "first.csv", 60, 1.0);
+    let data = common::two_part_csv(&dir, "first.csv", 60, 1.0);
     fit_two_parts(&data, &first, 10);
-    fit_two_parts(&recording(&dir, "second.csv", 60, 2.0), &second, 10);
+    fit_two_parts(
+        &common::two_part_csv(&dir, "second.csv", 60, 2.0),
+        &second,
+        10,
+    );
     let (pa, pb) = (dir.join("a.json"), dir.join("b.json"));
     ok(&["extract", s(&first), "a", "-o", s(&pa)]);
     ok(&["extract", s(&second), "b", "-o", s(&pb)]);
@@ -319,24 +294,7 @@ fn bad_compositions_and_primitive_files_are_refused_and_nothing_is_written() {
     let e = fails(&["extract", s(&first), "a", "-o", s(&dir.join("a.txt"))]);
     assert!(e.contains(".json"), "{e}");
     let compact = dir.join("compact.json");
-    ok(&[
-        "fit",
-        s(&data),
-        "--part",
-        "a=a1,a2",
-        "--part",
-        "b=b1,b2",
-        "--latent",
-        "2",
-        "--iterations",
-        "5",
-        "--inducing",
-        "8",
-        "--compact",
-        "--quiet",
-        "-o",
-        s(&compact),
-    ]);
+    common::fit_two_parts_with(&data, &compact, 5, &["--inducing", "8", "--compact"]);
     let e = fails(&["extract", s(&compact), "a", "-o", s(&out)]);
     assert!(e.contains("compact"), "{e}");
     keep();

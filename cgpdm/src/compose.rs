@@ -265,21 +265,13 @@ impl Cgpdm {
             })
             .collect();
         let couplings = coupling_rows(primitives, |_, _| None);
-        Self::from_saved(SavedCgpdm {
-            format: FORMAT.into(),
-            format_version: FORMAT_VERSION,
-            n_frames: first.sequence_lengths.iter().sum(),
-            order,
-            sequence_lengths: first.sequence_lengths.clone(),
-            priors: first.priors,
-            dynamics_weight: first.dynamics_weight,
+        Self::from_saved(composition(
+            primitives,
+            first.sequence_lengths.clone(),
             parts,
-            dynamics_kernels: expert_rows(primitives),
-            learned_couplings: couplings.clone(),
             couplings,
-            columns: Some(first.source_columns.clone()),
-            dynamics_gain: gains(primitives),
-        })
+            first.source_columns.clone(),
+        ))
     }
 
     /// The model of primitives (of one model or of several) on the frames of `clip`, a
@@ -386,24 +378,17 @@ impl Cgpdm {
         let couplings = coupling_rows(primitives, |_, r| {
             Some(primitives[r].to_saved().ln_own_coupling - ln_start)
         });
-        Self::from_saved(SavedCgpdm {
-            format: FORMAT.into(),
-            format_version: FORMAT_VERSION,
-            n_frames: y.nrows(),
-            order,
-            sequence_lengths: clip.sequence_lengths.to_vec(),
-            priors: first.priors,
-            dynamics_weight: first.dynamics_weight,
+        let columns = SavedColumns {
+            names: clip.names.to_vec(),
+            means,
+        };
+        Self::from_saved(composition(
+            primitives,
+            clip.sequence_lengths.to_vec(),
             parts,
-            dynamics_kernels: expert_rows(primitives),
-            learned_couplings: couplings.clone(),
             couplings,
-            columns: Some(SavedColumns {
-                names: clip.names.to_vec(),
-                means,
-            }),
-            dynamics_gain: gains(primitives),
-        })
+            columns,
+        ))
     }
 
     /// The same model with expert k_{m,r} set to `kernel` at coupling variance σ²_{m,r} =
@@ -439,6 +424,35 @@ impl Cgpdm {
         let mut model = Self::from_saved(s)?;
         model.threads = self.threads;
         Ok(model)
+    }
+}
+
+/// The saved form of a composition of `primitives` (which agree on order, priors, dynamics
+/// weight and gains: [`check_agree`]) on frames of `sequence_lengths`: its parts, the experts of
+/// [`expert_rows`], the couplings `couplings` (in use and as learned) and the column set
+/// `columns`.
+fn composition(
+    primitives: &[Primitive],
+    sequence_lengths: Vec<usize>,
+    parts: Vec<SavedPart>,
+    couplings: Vec<Vec<Option<f64>>>,
+    columns: SavedColumns,
+) -> SavedCgpdm {
+    let first = primitives[0].to_saved();
+    SavedCgpdm {
+        format: FORMAT.into(),
+        format_version: FORMAT_VERSION,
+        n_frames: sequence_lengths.iter().sum(),
+        order: first.order,
+        sequence_lengths,
+        priors: first.priors,
+        dynamics_weight: first.dynamics_weight,
+        parts,
+        dynamics_kernels: expert_rows(primitives),
+        learned_couplings: couplings.clone(),
+        couplings,
+        columns: Some(columns),
+        dynamics_gain: gains(primitives),
     }
 }
 

@@ -58,22 +58,30 @@ pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// Two coupled parts of two columns each (b at twice a's frequency, locked to it), 60 frames.
-pub fn fit(dir: &Path) -> PathBuf {
-    let csv = dir.join("data.csv");
+/// A CSV `name` in `dir` of two coupled parts of two columns each, `n` frames: a1, a2 a
+/// sinusoid of period 20 frames, b1, b2 one at twice its frequency, `phase` ahead (locked to it).
+pub fn two_part_csv(dir: &Path, name: &str, n: usize, phase: f64) -> PathBuf {
+    let csv = dir.join(name);
     let mut text = String::from("a1,a2,b1,b2\n");
-    for t in 0..60 {
+    for t in 0..n {
         let w = 2.0 * std::f64::consts::PI * t as f64 / 20.0;
         let e = 0.01 * ((t * 37 % 11) as f64 - 5.0);
         text.push_str(&format!(
             "{},{},{},{}\n",
             w.sin() + e,
             w.cos() - e,
-            (2.0 * w + 1.0).sin() + e,
-            (2.0 * w + 1.0).cos()
+            (2.0 * w + phase).sin() + e,
+            (2.0 * w + phase).cos()
         ));
     }
     std::fs::write(&csv, text).unwrap();
+    csv
+}
+
+/// Two coupled parts of two columns each ([`two_part_csv`], 60 frames, phase 1) in
+/// `data.csv`, fitted by 25 iterations ([`fit_two_parts`]) into `model.json`.
+pub fn fit(dir: &Path) -> PathBuf {
+    let csv = two_part_csv(dir, "data.csv", 60, 1.0);
     let model = dir.join("model.json");
     fit_two_parts(&csv, &model, 25);
     model
@@ -82,8 +90,13 @@ pub fn fit(dir: &Path) -> PathBuf {
 /// Fits a CSV with columns a1, a2, b1, b2 as parts a and b of latent dimension 2 with
 /// `iterations` SCG iterations into `model`.
 pub fn fit_two_parts(csv: &Path, model: &Path, iterations: usize) {
+    fit_two_parts_with(csv, model, iterations, &[]);
+}
+
+/// [`fit_two_parts`] with the `fit` options `extra` too.
+pub fn fit_two_parts_with(csv: &Path, model: &Path, iterations: usize, extra: &[&str]) {
     let iterations = iterations.to_string();
-    ok(&[
+    let mut args = vec![
         "fit",
         s(csv),
         "--part",
@@ -95,9 +108,10 @@ pub fn fit_two_parts(csv: &Path, model: &Path, iterations: usize) {
         "--iterations",
         &iterations,
         "--quiet",
-        "-o",
-        s(model),
-    ]);
+    ];
+    args.extend_from_slice(extra);
+    args.extend(["-o", s(model)]);
+    ok(&args);
 }
 
 /// The lines of a text file.

@@ -122,7 +122,21 @@ pub(super) fn evaluate(
     settings.rotations = io_mocap::motion::rotation_columns(&case.data.names);
     settings.models = models.to_vec();
     let config = mocap::config(&case.data, walking::LATENT_DIM).with_sparsity(case.sparsity);
-    let mut progress = |p: Progress<'_>| match p {
+    let mut progress = log_progress;
+    cross_validate(
+        case.data.y.as_ref(),
+        &case.data.lengths,
+        &config,
+        fit,
+        &settings,
+        &mut progress,
+    )
+    .map_err(|e| format!("{}: {e}", case.key))
+}
+
+/// Prints a cross-validation's progress: each fold, and each model's scores as it is done.
+pub(super) fn log_progress(p: Progress<'_>) {
+    match p {
         Progress::Fold { fold, of } => eprintln!(
             "        fold {}/{of}: holding out frames {}..{} of sequence {}",
             fold.index + 1,
@@ -147,16 +161,7 @@ pub(super) fn evaluate(
             ))
         ),
         Progress::Model { .. } => {}
-    };
-    cross_validate(
-        case.data.y.as_ref(),
-        &case.data.lengths,
-        &config,
-        fit,
-        &settings,
-        &mut progress,
-    )
-    .map_err(|e| format!("{}: {e}", case.key))
+    }
 }
 
 /// One point of the iteration study.

@@ -18,7 +18,7 @@
 use std::path::Path;
 
 use cgpdm::evaluate::{
-    Baseline, ColumnGroup, Composition, EvalSettings, ModelScore, Progress, QualityReference,
+    Baseline, ColumnGroup, Composition, EvalSettings, ModelScore, QualityReference,
     QualitySettings, evaluate_fold, table::format_value,
 };
 use cgpdm::{Cgpdm, CgpdmConfig, FitOptions, Learn, PartSpec, Primitive};
@@ -46,8 +46,9 @@ pub const ROLLOUT_FRAMES: usize = 600;
 /// The source of the upper-body primitive (another subject, 30 fps as recorded).
 pub const OTHER_SUBJECT: &str = "cmu_07_01_walk_30fps.bvh";
 
-/// The rows fitted on the clip beside the compositions.
-const CLIP_ROWS: [Baseline; 7] = [
+/// The rows of both studies: the training modes and the baselines (fitted on the clip beside
+/// the compositions in the second).
+const ROWS: [Baseline; 7] = [
     Baseline::Cgpdm,
     Baseline::CgpdmSeparate,
     Baseline::CgpdmCouplingsOnly,
@@ -109,23 +110,6 @@ fn settings(frame_time: f64) -> EvalSettings {
     s
 }
 
-fn log(p: Progress<'_>) {
-    if let Progress::Scored { score, .. } = p {
-        eprintln!(
-            "          {:<22} dtw {} of the variance, amplitude {}",
-            score.model,
-            format_value(score.errors.dtw.relative),
-            score
-                .quality
-                .groups
-                .iter()
-                .map(|g| format!("{} {}", g.name, format_value(g.amplitude)))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
-}
-
 /// A group's amplitude or period ratio in a score (`NaN` where not measured).
 fn group(score: &ModelScore, name: &str, period: bool) -> f64 {
     score
@@ -154,17 +138,8 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         .into_iter()
         .find(|c| c.key == "walking")
         .ok_or("no walking case")?;
-    let modes = [
-        Baseline::Cgpdm,
-        Baseline::CgpdmSeparate,
-        Baseline::CgpdmCouplingsOnly,
-        Baseline::Gpdm,
-        Baseline::NearestNeighbour,
-        Baseline::ZeroVelocity,
-        Baseline::Dmp,
-    ];
     let eval = timer.step("cross-validate the training modes on CMU 35", || {
-        evaluation::evaluate(&walk, &FitOptions::scg(walking::ITERATIONS), &modes)
+        evaluation::evaluate(&walk, &FitOptions::scg(walking::ITERATIONS), &ROWS)
     })?;
     std::fs::write(out.join("modular_modes.csv"), eval.summary.to_csv())
         .map_err(|e| format!("writing modular_modes.csv: {e}"))?;
@@ -174,7 +149,7 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             .map_or((f64::NAN, f64::NAN), |v| (v.mean, v.sd))
     };
     let mut mode_rows = Vec::new();
-    for b in modes {
+    for b in ROWS {
         let (d, dsd) = stat(b.name(), "dtw_rel");
         let (e400, _) = stat(b.name(), "err@400ms");
         let (e1, _) = stat(b.name(), "err@1s");
@@ -278,11 +253,22 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
         let train = target.y.subrows(0, clip);
         let held_out = target.y.subrows(clip, n - clip);
         let mut s = settings(frame_time);
-        s.models = CLIP_ROWS.to_vec();
+        s.models = ROWS.to_vec();
         let scores = timer
             .step(
                 &format!("clip of {clip} frames: models and baselines"),
-                || evaluate_fold(0, train, &[clip], held_out, &config, &options, &s, &mut log),
+                || {
+                    evaluate_fold(
+                        0,
+                        train,
+                        &[clip],
+                        held_out,
+                        &config,
+                        &options,
+                        &s,
+                        &mut evaluation::log_progress,
+                    )
+                },
             )
             .map_err(|e| format!("clip of {clip} frames: {e}"))?;
         rows.extend(scores.into_iter().map(|score| Row {
@@ -301,7 +287,16 @@ pub fn run(out: &Path, timer: &mut Stages) -> Result<Report, String> {
             });
             let scores = timer
                 .step(&format!("clip of {clip} frames: {}", v.label), || {
-                    evaluate_fold(0, train, &[clip], held_out, &config, &options, &s, &mut log)
+                    evaluate_fold(
+                        0,
+                        train,
+                        &[clip],
+                        held_out,
+                        &config,
+                        &options,
+                        &s,
+                        &mut evaluation::log_progress,
+                    )
                 })
                 .map_err(|e| format!("clip of {clip} frames, {}: {e}", v.label))?;
             let score = scores

@@ -19,16 +19,10 @@ fn root_columns(rec: &Recording) -> Option<RootColumns> {
         Format::C3dMarkers { layout, .. } => layout.root.name().to_string(),
         _ => return None,
     };
-    let find = |pred: &dyn Fn(&str) -> bool| {
-        rec.names.iter().position(|n| {
-            n.strip_prefix(root.as_str())
-                .and_then(|s| s.strip_prefix('.'))
-                .is_some_and(pred)
-        })
-    };
+    let (height, heading_rate) = io_mocap::motion::root_columns(&rec.names, &root)?;
     Some(RootColumns {
-        height: find(&|c| c.len() == 2 && c.starts_with('p'))?,
-        heading_rate: find(&|c| c == "vyaw")?,
+        height,
+        heading_rate,
     })
 }
 

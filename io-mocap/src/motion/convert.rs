@@ -131,6 +131,36 @@ pub fn is_translation_column(name: &str) -> bool {
         .is_some_and(|(_, c)| TRANSLATIONS.contains(&c))
 }
 
+/// The root's height and heading-rate columns among `names` (`ROOT.p{up}` and `ROOT.vyaw`, as
+/// [`MotionData::from_bvh`] and the C3D marker reading of a pelvis root write them), as
+/// (height, heading rate); `None` when either is missing.
+///
+/// ```
+/// use io_mocap::motion::root_columns;
+/// let names: Vec<String> = ["Hips.py", "Hips.vz", "Hips.vx", "Hips.vyaw", "Knee.ex"]
+///     .iter()
+///     .map(|s| s.to_string())
+///     .collect();
+/// assert_eq!(root_columns(&names, "Hips"), Some((0, 3)));
+/// assert_eq!(root_columns(&names, "Pelvis"), None);
+/// ```
+pub fn root_columns(names: &[String], root: &str) -> Option<(usize, usize)> {
+    let component = |n: &String| {
+        n.strip_prefix(root)
+            .and_then(|s| s.strip_prefix('.'))
+            .map(str::to_string)
+    };
+    let find = |pred: &dyn Fn(&str) -> bool| {
+        names
+            .iter()
+            .position(|n| component(n).is_some_and(|c| pred(&c)))
+    };
+    Some((
+        find(&|c| c.len() == 2 && c.starts_with('p'))?,
+        find(&|c| c == "vyaw")?,
+    ))
+}
+
 /// The exponential-map columns of `names`: for every joint whose `Joint.ex`, `Joint.ey` and
 /// `Joint.ez` are all present, their indices in that order (joints in the order their `.ex`
 /// column comes). Other columns (root velocities, heights, translations, markers) are not

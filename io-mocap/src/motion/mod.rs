@@ -24,7 +24,7 @@ mod error;
 pub(crate) mod root;
 
 pub use convert::{
-    MotionOptions, RootStart, column_names, is_translation_column, rotation_columns,
+    MotionOptions, RootStart, column_names, is_translation_column, root_columns, rotation_columns,
 };
 pub use error::MotionError;
 pub use root::{horizontal_axes, split_heading};

@@ -64,8 +64,7 @@ pub(super) fn cases(timer: &mut Stages, rate: Rate) -> Result<Vec<Case>, String>
         .first()
         .map(|j| j.name.clone())
         .unwrap_or_default();
-    let col = |ds: &Dataset, name: String| ds.names.iter().position(|n| *n == name);
-    let walk_root = col(&walk, format!("{root}.py")).zip(col(&walk, format!("{root}.vyaw")));
+    let walk_root = io_mocap::motion::root_columns(&walk.names, &root);
     let (tread, _, _) = timer.step("read the treadmill C3D", || match rate {
         Rate::Sections => treadmill::load(),
         Rate::Full => treadmill::load_at(1, usize::MAX),

@@ -357,10 +357,20 @@ pub fn sparsity(spec: &str) -> Result<ModelSparsity, CliError> {
     }
 }
 
+/// The library profile of the options: [`cgpdm::Profile::Legacy`] with `--legacy`, else the
+/// current defaults; every other option is applied on top of it.
+pub fn profile(model: &ModelArgs) -> cgpdm::Profile {
+    if model.legacy {
+        cgpdm::Profile::Legacy
+    } else {
+        cgpdm::Profile::Current
+    }
+}
+
 /// Whether the dynamics hyperparameters stay fixed: by default, not with `--learn-dynamics` or
-/// `--legacy`.
+/// in a profile that learns them (`--legacy`).
 pub fn fixed_dynamics(model: &ModelArgs) -> bool {
-    !(model.learn_dynamics || model.legacy)
+    !(model.learn_dynamics || profile(model).learns_dynamics_kernels())
 }
 
 /// The dynamics kernel of `--dynamics-kernel`: a kernel expression of gp-kernels
@@ -390,14 +400,9 @@ pub fn dynamics_weight(spec: &str) -> Result<DynamicsWeight, CliError> {
     }
 }
 
-/// The priors: the library's defaults (or [`Priors::legacy`] with `--legacy`), with the
-/// options given.
+/// The priors: the profile's ([`profile`]), with the options given.
 pub fn priors(model: &ModelArgs) -> Result<Priors, CliError> {
-    let mut p = if model.legacy {
-        Priors::legacy()
-    } else {
-        Priors::default()
-    };
+    let mut p = profile(model).priors();
     if let Some(v) = model.noise_floor {
         p.noise_floor = v;
     }
@@ -424,26 +429,22 @@ pub fn priors(model: &ModelArgs) -> Result<Priors, CliError> {
     Ok(p)
 }
 
-/// The iteration cap: `--iterations`, else 200 with `--legacy` and
-/// [`cgpdm::DEFAULT_MAX_ITERATIONS`] otherwise.
+/// The iteration cap: `--iterations`, else the profile's ([`cgpdm::DEFAULT_MAX_ITERATIONS`], or
+/// [`cgpdm::LEGACY_ITERATIONS`] with `--legacy`).
 pub fn iteration_cap(model: &ModelArgs) -> usize {
-    model.iterations.unwrap_or(if model.legacy {
-        200
-    } else {
-        cgpdm::DEFAULT_MAX_ITERATIONS
-    })
+    model
+        .iterations
+        .unwrap_or_else(|| profile(model).max_iterations())
 }
 
-/// How to fit: SCG with the iteration cap and the convergence rule (none with `--legacy`, unless
-/// --tolerance or --window were given; none with `--tolerance 0`).
+/// How to fit: SCG with the iteration cap and the convergence rule of --tolerance and --window
+/// (none with `--tolerance 0`, or in a profile without one, `--legacy`), the profile's
+/// back-constraint unless --back-constraint is given.
 pub fn fit_options(model: &ModelArgs) -> Result<FitOptions, CliError> {
-    let rule = (model.tolerance > 0.0 && !model.legacy)
+    let base = profile(model).fit_options();
+    let rule = (model.tolerance > 0.0 && base.convergence().is_some())
         .then(|| Convergence::relative(model.window, model.tolerance));
-    let default = if model.legacy {
-        None
-    } else {
-        FitOptions::default().back_constraint
-    };
+    let default = base.back_constraint;
     let bc = match &model.back_constraint {
         None => default,
         Some(spec) => back_constraint(spec)?,
@@ -621,10 +622,10 @@ pub fn config(
         .with_dynamics_gain(dynamics_gain(model)?))
 }
 
-/// `--dynamics-gain`: learned unless `fixed`, or `--legacy` without the option.
+/// `--dynamics-gain`: `learned` or `fixed`, else the profile's (fixed with `--legacy`).
 fn dynamics_gain(model: &ModelArgs) -> Result<bool, CliError> {
     match model.dynamics_gain.as_deref() {
-        None => Ok(!model.legacy),
+        None => Ok(profile(model).dynamics_gain()),
         Some("learned") => Ok(true),
         Some("fixed") => Ok(false),
         Some(other) => Err(CliError::new(format!(

@@ -22,142 +22,20 @@ pub type Split = io_mocap::parts::Parts;
 /// CSV), or the recording's default upper/lower split (from the skeleton for BVH, marker-set
 /// conventions for C3D markers, Plug-in Gait names for C3D angles).
 pub fn choose_parts(rec: &Recording, specs: &[String]) -> Result<(Split, Vec<String>), CliError> {
-    let mut notes = Vec::new();
-    if specs.is_empty() {
-        let Some(default) = &rec.default_split else {
-            return Err(CliError::new(
-                "a CSV recording needs its parts: --part NAME=COLUMN,COLUMN,… (at least one)",
-            ));
-        };
-        // The default splits place every item of the recording they came from.
-        let parts = default.assign(&rec.names).map_err(|e| {
-            CliError::new(format!(
-                "default split: {e}; give the parts with --part NAME={}S",
+    use io_mocap::recording::SelectError;
+    rec.select_parts(specs).map_err(|e| {
+        CliError::new(match e {
+            SelectError::NoDefault => {
+                "a CSV recording needs its parts: --part NAME=COLUMN,COLUMN,… (at least one)"
+                    .to_string()
+            }
+            SelectError::Default { reason } => format!(
+                "default split: {reason}; give the parts with --part NAME={}S",
                 rec.kind.item().to_uppercase()
-            ))
-        })?;
-        let mut split = Split {
-            names: Vec::new(),
-            columns: Vec::new(),
-        };
-        for (name, cols) in parts.names.into_iter().zip(parts.columns) {
-            if cols.is_empty() {
-                notes.push(format!(
-                    "default split: no {} of the recording belongs to part `{name}`; left out",
-                    rec.kind.item()
-                ));
-            } else {
-                split.names.push(name);
-                split.columns.push(cols);
-            }
-        }
-        return Ok((split, notes));
-    }
-    let by_joint = rec.kind != Kind::Csv;
-    let what = rec.kind.item();
-    let key = |c: &str| {
-        if by_joint {
-            input::joint_of(c).to_string()
-        } else {
-            c.to_string()
-        }
-    };
-    let mut available: Vec<String> = Vec::new();
-    for c in &rec.names {
-        let k = key(c);
-        if !available.contains(&k) {
-            available.push(k);
-        }
-    }
-    let mut owner: Vec<Option<usize>> = vec![None; rec.names.len()];
-    let mut split = Split {
-        names: Vec::new(),
-        columns: Vec::new(),
-    };
-    for spec in specs {
-        let (name, items) = spec.split_once('=').ok_or_else(|| {
-            CliError::new(format!(
-                "--part `{spec}`: expected NAME={}S separated by commas",
-                what.to_uppercase()
-            ))
-        })?;
-        let name = name.trim();
-        if name.is_empty() {
-            return Err(CliError::new(format!(
-                "--part `{spec}`: the part needs a name before `=`"
-            )));
-        }
-        if split.names.iter().any(|n| n == name) {
-            return Err(CliError::new(format!("--part `{name}` given twice")));
-        }
-        let p = split.names.len();
-        let mut cols = Vec::new();
-        for item in items.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            let (prefix, is_prefix) = match item.strip_suffix('*') {
-                Some(p) => (p, true),
-                None => (item, false),
-            };
-            let matched: Vec<usize> = (0..rec.names.len())
-                .filter(|&c| {
-                    let k = key(&rec.names[c]);
-                    if is_prefix {
-                        k.starts_with(prefix)
-                    } else {
-                        k == item
-                    }
-                })
-                .collect();
-            if matched.is_empty() {
-                let shown: Vec<&str> = available.iter().take(40).map(String::as_str).collect();
-                let more = if available.len() > 40 { ", …" } else { "" };
-                return Err(CliError::new(format!(
-                    "--part {name}: unknown {what} `{item}` in {} (its {what}s: {}{more})",
-                    rec.files[0].display(),
-                    shown.join(", ")
-                )));
-            }
-            for c in matched {
-                match owner[c] {
-                    Some(q) if q == p => {}
-                    Some(q) => {
-                        return Err(CliError::new(format!(
-                            "{what} `{}` is in part `{}` and in part `{name}`",
-                            key(&rec.names[c]),
-                            split.names[q]
-                        )));
-                    }
-                    None => {
-                        owner[c] = Some(p);
-                        cols.push(c);
-                    }
-                }
-            }
-        }
-        if cols.is_empty() {
-            return Err(CliError::new(format!("--part {name}: no {what}s given")));
-        }
-        cols.sort_unstable();
-        split.names.push(name.to_string());
-        split.columns.push(cols);
-    }
-    let unused: Vec<String> = {
-        let mut u: Vec<String> = Vec::new();
-        for (c, o) in owner.iter().enumerate() {
-            let k = key(&rec.names[c]);
-            if o.is_none() && !u.contains(&k) {
-                u.push(k);
-            }
-        }
-        u
-    };
-    if !unused.is_empty() {
-        notes.push(format!(
-            "{} {what}s in no part (generated motion keeps their training mean): {}",
-            unused.len(),
-            unused.join(", ")
-        ));
-    }
-    Ok((split, notes))
+            ),
+            e => format!("--part {e}"),
+        })
+    })
 }
 
 /// Removes from every part the columns whose standard deviation is below `min_std`

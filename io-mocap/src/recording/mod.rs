@@ -46,6 +46,9 @@
 //! ```
 
 pub mod csv;
+mod select;
+
+pub use select::SelectError;
 
 use std::path::{Path, PathBuf};
 

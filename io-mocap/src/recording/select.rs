@@ -68,8 +68,9 @@ pub enum SelectError {
 }
 
 impl Recording {
-    /// The parts of `specs` (`NAME=ITEM,ITEM,…`, see the [module documentation](self)), or,
-    /// for no specification, the recording's default split (parts it leaves empty are left out),
+    /// The parts of `specs`: `NAME=ITEM,ITEM,…` with joint names (BVH, C3D angles), marker names
+    /// (C3D markers) or column names (CSV), a trailing `*` matching a prefix; or, for no
+    /// specification, the recording's default split (parts it leaves empty are left out),
     /// with notes for the user (parts left out, items in no part).
     ///
     /// # Errors

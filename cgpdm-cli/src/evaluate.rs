@@ -54,17 +54,8 @@ fn composed_split(
             )));
         }
         let columns = p
-            .column_names()
-            .into_iter()
-            .map(|n| {
-                rec.names.iter().position(|c| c == n).ok_or_else(|| {
-                    CliError::new(format!(
-                        "--compose {}: its column `{n}` is not in the recordings",
-                        path.display()
-                    ))
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+            .columns_in(&rec.names)
+            .map_err(|e| CliError::new(format!("--compose {}: {e}", path.display())))?;
         split.names.push(p.name().to_string());
         split.columns.push(columns);
     }

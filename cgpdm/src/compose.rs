@@ -74,7 +74,7 @@ use gpdm::Sequences;
 use gpdm::lagged::LaggedIndex;
 use gplvm::inducing::{KMEANS_ITERATIONS, kmeans};
 
-use crate::primitive::{Primitive, SavedPrimitive};
+use crate::primitive::{Primitive, SavedPrimitive, column_blocks};
 use crate::save::{FORMAT, FORMAT_VERSION, SavedCgpdm, SavedColumns, SavedMatrix, SavedPart};
 use crate::{COUPLINGS_ONLY_START, Cgpdm, CgpdmError};
 
@@ -229,38 +229,15 @@ impl Cgpdm {
             ));
         }
         // The composition's joint lagged space: the source's blocks of the composed parts.
-        let order = first.order;
-        let source_block = |s: usize| {
-            let start: usize = first.source.latent_dims[..s]
-                .iter()
-                .map(|q| q * order)
-                .sum();
-            start..start + first.source.latent_dims[s] * order
-        };
         let blocks: Vec<_> = primitives
             .iter()
-            .map(|p| source_block(p.source().part))
+            .map(|p| first.source.block(p.source().part, first.order))
             .collect();
         let parts = primitives
             .iter()
             .map(|p| {
                 let mut part = p.to_saved().part.clone();
-                part.dynamics_inducing = part.dynamics_inducing.map(|z| {
-                    let mut values = Vec::new();
-                    for i in 0..z.rows {
-                        for b in &blocks {
-                            values.extend_from_slice(
-                                &z.values[i * z.cols + b.start..i * z.cols + b.end],
-                            );
-                        }
-                    }
-                    let cols = blocks.iter().map(|b| b.len()).sum();
-                    SavedMatrix {
-                        rows: z.rows,
-                        cols,
-                        values,
-                    }
-                });
+                part.dynamics_inducing = part.dynamics_inducing.map(|z| column_blocks(&z, &blocks));
                 part
             })
             .collect();
@@ -303,31 +280,13 @@ impl Cgpdm {
         let order = first.order;
         let sequences = Sequences::new(clip.sequence_lengths.to_vec(), y.nrows(), order)?;
         let lagged = LaggedIndex::new(&sequences, order)?;
-        let index: HashMap<&str, usize> = clip
-            .names
-            .iter()
-            .enumerate()
-            .map(|(c, n)| (n.as_str(), c))
-            .collect();
         let mut means: Vec<f64> = (0..y.ncols())
             .map(|c| (0..y.nrows()).map(|i| y[(i, c)]).sum::<f64>() / y.nrows().max(1) as f64)
             .collect();
         let mut parts: Vec<SavedPart> = Vec::with_capacity(primitives.len());
         let mut latents = Vec::with_capacity(primitives.len());
         for p in primitives {
-            let columns = p
-                .column_names()
-                .into_iter()
-                .map(|name| {
-                    index.get(name).copied().ok_or_else(|| {
-                        invalid(
-                            p.name(),
-                            "columns",
-                            format!("its column `{name}` is not in the clip"),
-                        )
-                    })
-                })
-                .collect::<Result<Vec<usize>, _>>()?;
+            let columns = p.columns_in(clip.names)?;
             let raw = Mat::from_fn(y.nrows(), columns.len(), |i, k| y[(i, columns[k])]);
             if let Some((i, k)) = (0..raw.nrows())
                 .flat_map(|i| (0..raw.ncols()).map(move |k| (i, k)))
@@ -356,14 +315,7 @@ impl Cgpdm {
         }
         // Sparse dynamics terms: as many inducing inputs as the primitive had, from k-means of
         // the clip's joint lagged latents (dense when the clip has no more lagged frames).
-        let width: usize = latents.iter().map(|x| order * x.ncols()).sum();
-        let mut z = Mat::zeros(lagged.n_out(), width);
-        let mut at = 0;
-        for x in &latents {
-            let w = order * x.ncols();
-            lagged.inputs_into(x.as_ref(), z.as_mut().subcols_mut(at, w));
-            at += w;
-        }
+        let z = crate::inducing::joint_lagged_of(latents.iter().map(Mat::as_ref), &lagged);
         for (p, part) in primitives.iter().zip(&mut parts) {
             if let Some(count) = p.to_saved().part.dynamics_inducing.as_ref().map(|z| z.rows) {
                 if count < lagged.n_out() {

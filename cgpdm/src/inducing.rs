@@ -50,12 +50,20 @@ pub(crate) fn sparsity_of(z: Option<&Mat<f64>>) -> Sparsity {
 
 /// The joint lagged inputs Z = [Z¹ | … | Z^M] of the latents of `parts` (N_out × Σ p·q_m).
 pub(crate) fn joint_lagged(parts: &[Part], lagged: &LaggedIndex) -> Mat<f64> {
-    let width: usize = parts.iter().map(|p| lagged.order() * p.latent_dim()).sum();
+    joint_lagged_of(parts.iter().map(|p| p.latents.as_ref()), lagged)
+}
+
+/// The joint lagged inputs [Z¹ | … | Z^M] of the latent matrices `latents` (N × q_m each).
+pub(crate) fn joint_lagged_of<'a>(
+    latents: impl Iterator<Item = MatRef<'a, f64>> + Clone,
+    lagged: &LaggedIndex,
+) -> Mat<f64> {
+    let width: usize = latents.clone().map(|x| lagged.order() * x.ncols()).sum();
     let mut z = Mat::zeros(lagged.n_out(), width);
     let mut at = 0;
-    for p in parts {
-        let w = lagged.order() * p.latent_dim();
-        lagged.inputs_into(p.latents.as_ref(), z.as_mut().subcols_mut(at, w));
+    for x in latents {
+        let w = lagged.order() * x.ncols();
+        lagged.inputs_into(x, z.as_mut().subcols_mut(at, w));
         at += w;
     }
     z

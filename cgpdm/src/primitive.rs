@@ -18,6 +18,7 @@
 //! at load by building that one-part model (every check of [`Cgpdm::from_saved`]), plus the
 //! primitive's own fields (source index and sizes, column names, the own coupling and gain).
 
+use std::ops::Range;
 use std::path::Path;
 
 use gp_kernels::AnyKernel;
@@ -103,16 +104,28 @@ fn fnv1a(words: impl Iterator<Item = u64>) -> u64 {
     h
 }
 
-/// The columns `block` (of a matrix of `width` columns) of `z`, row by row.
-fn subcols(z: &SavedMatrix, block: std::ops::Range<usize>) -> SavedMatrix {
-    let mut values = Vec::with_capacity(z.rows * block.len());
+/// The column blocks `blocks` of `z`, side by side in that order, row by row.
+pub(crate) fn column_blocks(z: &SavedMatrix, blocks: &[Range<usize>]) -> SavedMatrix {
+    let cols = blocks.iter().map(Range::len).sum();
+    let mut values = Vec::with_capacity(z.rows * cols);
     for i in 0..z.rows {
-        values.extend_from_slice(&z.values[i * z.cols + block.start..i * z.cols + block.end]);
+        for b in blocks {
+            values.extend_from_slice(&z.values[i * z.cols + b.start..i * z.cols + b.end]);
+        }
     }
     SavedMatrix {
         rows: z.rows,
-        cols: block.len(),
+        cols,
         values,
+    }
+}
+
+impl PrimitiveSource {
+    /// The columns of source part `s`'s lagged latents in the source's joint lagged space
+    /// (`order` lags of each part's latents, parts in order).
+    pub fn block(&self, s: usize, order: usize) -> Range<usize> {
+        let start: usize = self.latent_dims[..s].iter().map(|q| q * order).sum();
+        start..start + self.latent_dims[s] * order
     }
 }
 
@@ -268,13 +281,7 @@ impl Primitive {
             .iter()
             .try_fold(0usize, |a, &q| a.checked_add(q.checked_mul(saved.order)?))
             .ok_or_else(|| bad(&name, "source.latent_dims overflow"))?;
-        let own_block = {
-            let start: usize = src.latent_dims[..src.part]
-                .iter()
-                .map(|q| q * saved.order)
-                .sum();
-            start..start + q * saved.order
-        };
+        let own_block = src.block(src.part, saved.order);
         if let Some(z) = &saved.part.dynamics_inducing {
             if z.cols != width {
                 return Err(bad(
@@ -317,6 +324,27 @@ impl Primitive {
             .columns
             .iter()
             .map(|&c| self.saved.source_columns.names[c].as_str())
+            .collect()
+    }
+
+    /// The indices of the part's columns among `names` (a recording's columns), found by name.
+    ///
+    /// # Errors
+    /// [`CgpdmError::InvalidComposition`] (field `columns`) naming the first column `names`
+    /// lacks.
+    pub fn columns_in(&self, names: &[String]) -> Result<Vec<usize>, CgpdmError> {
+        self.column_names()
+            .into_iter()
+            .map(|name| {
+                names
+                    .iter()
+                    .position(|n| n == name)
+                    .ok_or_else(|| CgpdmError::InvalidComposition {
+                        primitive: self.name().to_string(),
+                        field: "columns",
+                        reason: format!("its column `{name}` is not in the recording"),
+                    })
+            })
             .collect()
     }
 
@@ -382,7 +410,7 @@ impl Primitive {
 impl SavedPrimitive {
     /// The one-part saved model of the part alone (own expert only, the own block of its
     /// sparse dynamics inducing inputs).
-    fn alone(&self, own_block: std::ops::Range<usize>) -> Result<SavedCgpdm, CgpdmError> {
+    fn alone(&self, own_block: Range<usize>) -> Result<SavedCgpdm, CgpdmError> {
         let name = &self.part.name;
         let n_frames = self
             .sequence_lengths
@@ -399,7 +427,7 @@ impl SavedPrimitive {
         part.dynamics_inducing = part
             .dynamics_inducing
             .as_ref()
-            .map(|z| subcols(z, own_block));
+            .map(|z| column_blocks(z, &[own_block]));
         Ok(SavedCgpdm {
             format: FORMAT.into(),
             format_version: FORMAT_VERSION,

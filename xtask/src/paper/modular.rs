@@ -90,15 +90,7 @@ fn primitive(model: &Cgpdm, name: &str) -> Result<Primitive, String> {
 fn target_config(target: &Dataset, primitives: &[Primitive]) -> Result<CgpdmConfig, String> {
     let mut parts = Vec::new();
     for p in primitives {
-        let columns =
-            p.column_names()
-                .iter()
-                .map(|n| {
-                    target.names.iter().position(|c| c == n).ok_or_else(|| {
-                        format!("primitive `{}`: no column {n} in the target", p.name())
-                    })
-                })
-                .collect::<Result<Vec<_>, _>>()?;
+        let columns = p.columns_in(&target.names).map_err(|e| e.to_string())?;
         parts.push(PartSpec::new(p.name(), columns, p.latent_dim()));
     }
     Ok(CgpdmConfig::new(parts).with_order(primitives[0].order()))
